@@ -1,0 +1,4 @@
+//! The `rigmap` subcommands, one module each. `main.rs` parses the command line into these
+//! argument structs and calls `run`; everything else happens here and below.
+
+pub mod map;

@@ -1,0 +1,378 @@
+//! The TOML configuration, in two stages: [`RawConfig`] mirrors the file as written (unknown
+//! keys are errors, every key has a default), and [`Config`] is the validated, typed result
+//! that the commands use. `rigmap map` and `rigmap check` run exactly this loader.
+//!
+//! ```toml
+//! [skeleton]
+//! profile = "kinect-v1"                   # kinect-v1 | nite | kinect-v2
+//!
+//! [armature]
+//! file = "armatures/dog.toml"             # .toml, .gltf or .glb, relative to this file
+//! # skin = "Armature"                     # glTF: which skin, when there are several
+//! # ...or the armature inline: name, up, [[armature.bone]] (see armature::toml)
+//!
+//! [mapping]
+//! iterations = 11                         # and every weight of mapping::Settings
+//! exclusive_limbs = true
+//! spread = false
+//! [mapping.pin]                           # forced pairs; "" leaves a bone unmapped
+//! "tail" = "neck"
+//! [mapping.forbid]                        # pairs the scorer may not choose
+//! "head" = ["neck"]
+//! [mapping.spread_chain]                  # spread on or off for the chain holding a bone
+//! "tail" = true
+//! [mapping.preference]                    # replace a human bone's preference
+//! "shoulder.L" = 0.0
+//! ```
+//!
+//! Errors name the file, the line and the offending value:
+//! `dog.toml:12: mapping.pin.tail = "nek": not a bone of the kinect-v1 skeleton (...)`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::armature::toml::{RawArmature, line_of};
+use crate::armature::{self, Armature, ArmatureError, Location};
+use crate::mapping::{Choices, Pin, Settings};
+use crate::skeleton::Profile;
+
+/// The config file as written.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    #[serde(default)]
+    pub skeleton: RawSkeleton,
+    pub armature: Option<RawArmature>,
+    #[serde(default)]
+    pub mapping: RawMapping,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSkeleton {
+    pub profile: Option<Spanned<String>>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMapping {
+    pub iterations: Option<Spanned<i64>>,
+    pub similarity_weight: Option<Spanned<f64>>,
+    pub dof_penalty: Option<Spanned<f64>>,
+    pub chain_root_bonus: Option<Spanned<f64>>,
+    pub chain_tip_bonus: Option<Spanned<f64>>,
+    pub attach_weight: Option<Spanned<f64>>,
+    pub preference_weight: Option<Spanned<f64>>,
+    pub symmetry_same: Option<Spanned<f64>>,
+    pub symmetry_opposite: Option<Spanned<f64>>,
+    pub exclusive_limbs: Option<bool>,
+    pub spread: Option<bool>,
+    #[serde(default)]
+    pub pin: BTreeMap<String, Spanned<String>>,
+    #[serde(default)]
+    pub forbid: BTreeMap<String, Spanned<Vec<String>>>,
+    #[serde(default)]
+    pub spread_chain: BTreeMap<String, Spanned<bool>>,
+    #[serde(default)]
+    pub preference: BTreeMap<String, Spanned<f64>>,
+}
+
+/// A validated configuration.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// The file it was read from.
+    pub path: PathBuf,
+    pub profile: Profile,
+    pub armature: Armature,
+    pub settings: Settings,
+    pub choices: Choices,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{}: cannot read the config: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{at}: {message}")]
+    Parse { at: Location, message: String },
+    #[error("{at}: {key} = {value}: {reason}")]
+    Invalid {
+        at: Location,
+        key: String,
+        value: String,
+        reason: String,
+    },
+    #[error("{}: no [armature] table (name an armature file, or give its bones inline)", path.display())]
+    NoArmature { path: PathBuf },
+    #[error(transparent)]
+    Armature(#[from] ArmatureError),
+}
+
+/// Command-line overrides, applied before validation.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    pub profile: Option<Profile>,
+    /// An armature file replacing the config's `[armature]`.
+    pub armature: Option<PathBuf>,
+}
+
+impl Config {
+    /// Loads a config, or an armature file on its own (a `.toml` holding only `[armature]`,
+    /// or a `.gltf`/`.glb`), with defaults for everything else.
+    pub fn load(path: &Path, overrides: &Overrides) -> Result<Config, ConfigError> {
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        if matches!(ext.as_deref(), Some("gltf" | "glb")) {
+            return Config::from_raw(RawConfig::default(), "", path, &Overrides {
+                armature: Some(overrides.armature.clone().unwrap_or_else(|| path.into())),
+                ..overrides.clone()
+            });
+        }
+        let source = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.into(),
+            source,
+        })?;
+        Config::from_str(&source, path, overrides)
+    }
+
+    /// Parses and validates config text; `path` names it in errors and anchors relative paths.
+    pub fn from_str(source: &str, path: &Path, overrides: &Overrides) -> Result<Config, ConfigError> {
+        let raw: RawConfig = toml::from_str(source).map_err(|e| ConfigError::Parse {
+            at: Location::new(path, e.span().map(|s| line_of(source, s.start))),
+            message: e.message().trim().to_string(),
+        })?;
+        Config::from_raw(raw, source, path, overrides)
+    }
+
+    fn from_raw(raw: RawConfig, source: &str, path: &Path, overrides: &Overrides) -> Result<Config, ConfigError> {
+        let at = |span: std::ops::Range<usize>| Location::new(path, Some(line_of(source, span.start)));
+        let invalid = |span: std::ops::Range<usize>, key: &str, value: String, reason: String| ConfigError::Invalid {
+            at: at(span),
+            key: key.into(),
+            value,
+            reason,
+        };
+
+        let profile = match (&overrides.profile, &raw.skeleton.profile) {
+            (Some(p), _) => *p,
+            (None, None) => Profile::KinectV1,
+            (None, Some(name)) => Profile::from_name(name.get_ref()).ok_or_else(|| {
+                invalid(
+                    name.span(),
+                    "skeleton.profile",
+                    format!("{:?}", name.get_ref()),
+                    format!("expected one of {}", profile_names()),
+                )
+            })?,
+        };
+
+        let armature = match (&overrides.armature, &raw.armature) {
+            (Some(file), _) => Armature::load(file, raw.armature.as_ref().and_then(|a| a.skin.as_deref()))?,
+            (None, None) => return Err(ConfigError::NoArmature { path: path.into() }),
+            (None, Some(a)) => match &a.file {
+                Some(file) => {
+                    if !a.bone.is_empty() {
+                        return Err(invalid(
+                            file.span(),
+                            "armature.file",
+                            format!("{:?}", file.get_ref()),
+                            "give the armature either as a file or as inline bones, not both".into(),
+                        ));
+                    }
+                    let base = path.parent().unwrap_or(Path::new("."));
+                    Armature::load(&base.join(file.get_ref()), a.skin.as_deref())?
+                }
+                None => armature::toml::from_raw(a, source, path)?,
+            },
+        };
+
+        let settings = settings(&raw.mapping, &invalid)?;
+        let skeleton = profile.skeleton();
+        let human = |s: &Spanned<String>, key: &str| -> Result<usize, ConfigError> {
+            skeleton.bone_index(s.get_ref()).ok_or_else(|| {
+                invalid(
+                    s.span(),
+                    key,
+                    format!("{:?}", s.get_ref()),
+                    format!(
+                        "not a bone of the {profile} skeleton ({})",
+                        skeleton.bone_names().collect::<Vec<_>>().join(", ")
+                    ),
+                )
+            })
+        };
+        let bone = |name: &str, span: std::ops::Range<usize>, key: &str| -> Result<usize, ConfigError> {
+            armature.bone_index(name).ok_or_else(|| {
+                invalid(span, key, format!("{name:?}"), format!("{name:?} is not a bone of the armature {:?}", armature.name))
+            })
+        };
+        let mut choices = Choices::default();
+        for (name, target) in &raw.mapping.pin {
+            let key = format!("mapping.pin.{name}");
+            let i = bone(name, target.span(), &key)?;
+            let pin = if target.get_ref().is_empty() { Pin::Unmapped } else { Pin::To(human(target, &key)?) };
+            choices.pins.push((i, pin));
+        }
+        for (name, targets) in &raw.mapping.forbid {
+            let key = format!("mapping.forbid.{name}");
+            let i = bone(name, targets.span(), &key)?;
+            for t in targets.get_ref() {
+                let j = skeleton.bone_index(t).ok_or_else(|| {
+                    invalid(targets.span(), &key, format!("{t:?}"), format!("not a bone of the {profile} skeleton"))
+                })?;
+                choices.forbid.push((i, j));
+            }
+        }
+        for (name, on) in &raw.mapping.spread_chain {
+            let i = bone(name, on.span(), &format!("mapping.spread_chain.{name}"))?;
+            choices.spread_chains.push((i, *on.get_ref()));
+        }
+        for (name, value) in &raw.mapping.preference {
+            let key = format!("mapping.preference.{name}");
+            let j = human(&Spanned::new(value.span(), name.clone()), &key)?;
+            let v = *value.get_ref();
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(value.span(), &key, v.to_string(), "must be a number ≥ 0".into()));
+            }
+            choices.preference.push((j, v));
+        }
+        Ok(Config {
+            path: path.into(),
+            profile,
+            armature,
+            settings,
+            choices,
+        })
+    }
+}
+
+fn profile_names() -> String {
+    Profile::ALL.iter().map(|p| format!("{:?}", p.name())).collect::<Vec<_>>().join(", ")
+}
+
+fn settings(
+    raw: &RawMapping,
+    invalid: &dyn Fn(std::ops::Range<usize>, &str, String, String) -> ConfigError,
+) -> Result<Settings, ConfigError> {
+    let mut s = Settings::default();
+    if let Some(it) = &raw.iterations {
+        let v = *it.get_ref();
+        if !(1..=10_000).contains(&v) {
+            return Err(invalid(it.span(), "mapping.iterations", v.to_string(), "must be between 1 and 10000".into()));
+        }
+        s.iterations = v as u32;
+    }
+    let weights: [(&str, &Option<Spanned<f64>>, &mut f64); 8] = [
+        ("similarity_weight", &raw.similarity_weight, &mut s.similarity_weight),
+        ("dof_penalty", &raw.dof_penalty, &mut s.dof_penalty),
+        ("chain_root_bonus", &raw.chain_root_bonus, &mut s.chain_root_bonus),
+        ("chain_tip_bonus", &raw.chain_tip_bonus, &mut s.chain_tip_bonus),
+        ("attach_weight", &raw.attach_weight, &mut s.attach_weight),
+        ("preference_weight", &raw.preference_weight, &mut s.preference_weight),
+        ("symmetry_same", &raw.symmetry_same, &mut s.symmetry_same),
+        ("symmetry_opposite", &raw.symmetry_opposite, &mut s.symmetry_opposite),
+    ];
+    for (key, value, slot) in weights {
+        if let Some(v) = value {
+            let x = *v.get_ref();
+            // Weights beyond 1000 would only push the integer assignment towards overflow.
+            if !(x.is_finite() && (0.0..=1000.0).contains(&x)) {
+                return Err(invalid(v.span(), &format!("mapping.{key}"), x.to_string(), "must be a number between 0 and 1000".into()));
+            }
+            *slot = x;
+        }
+    }
+    if let Some(v) = raw.exclusive_limbs {
+        s.exclusive_limbs = v;
+    }
+    if let Some(v) = raw.spread {
+        s.spread = v;
+    }
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str) -> Result<Config, ConfigError> {
+        Config::from_str(text, Path::new("c.toml"), &Overrides::default())
+    }
+
+    const LAMP: &str = r#"
+[armature]
+name = "stick"
+[[armature.bone]]
+name = "a"
+tail = [0.0, 0.0, 1.0]
+[[armature.bone]]
+name = "b"
+parent = "a"
+length = 1.0
+"#;
+
+    #[test]
+    fn defaults() {
+        let c = load(LAMP).unwrap();
+        assert_eq!(c.profile, Profile::KinectV1);
+        assert_eq!(c.settings, Settings::default());
+        assert_eq!(c.armature.bones.len(), 2);
+    }
+
+    #[test]
+    fn mapping_choices_resolve() {
+        let c = load(&format!(
+            "{LAMP}\n[mapping]\niterations = 12\nexclusive_limbs = false\n[mapping.pin]\na = \"neck\"\nb = \"\"\n[mapping.forbid]\na = [\"spine\", \"hand.L\"]\n[mapping.preference]\n\"shoulder.L\" = 0.0\n"
+        ))
+        .unwrap();
+        let s = Profile::KinectV1.skeleton();
+        assert_eq!(c.settings.iterations, 12);
+        assert!(!c.settings.exclusive_limbs);
+        assert_eq!(c.choices.pins, vec![(0, Pin::To(s.bone_index("neck").unwrap())), (1, Pin::Unmapped)]);
+        assert_eq!(c.choices.forbid.len(), 2);
+        assert_eq!(c.choices.preference, vec![(s.bone_index("shoulder.L").unwrap(), 0.0)]);
+    }
+
+    #[test]
+    fn errors_name_line_key_and_value() {
+        let err = load(&format!("{LAMP}\n[mapping.pin]\na = \"nek\"\n")).unwrap_err().to_string();
+        assert!(err.starts_with("c.toml:13: mapping.pin.a = \"nek\": not a bone of the kinect-v1 skeleton"), "{err}");
+
+        let err = load(&format!("{LAMP}\n[mapping.pin]\nzz = \"neck\"\n")).unwrap_err().to_string();
+        assert!(err.contains("mapping.pin.zz = \"zz\": \"zz\" is not a bone of the armature \"stick\""), "{err}");
+
+        let err = load(&format!("[skeleton]\nprofile = \"kinect\"\n{LAMP}")).unwrap_err().to_string();
+        assert!(err.starts_with("c.toml:2: skeleton.profile = \"kinect\": expected one of"), "{err}");
+
+        let err = load(&format!("{LAMP}\n[mapping]\ndof_penalty = -1.0\n")).unwrap_err().to_string();
+        assert!(err.starts_with("c.toml:13: mapping.dof_penalty = -1"), "{err}");
+
+        let err = load(&format!("{LAMP}\n[mapping]\niterations = 0\n")).unwrap_err().to_string();
+        assert!(err.contains("mapping.iterations = 0"), "{err}");
+
+        let err = load(&format!("{LAMP}\n[mapping]\nweights = 1\n")).unwrap_err().to_string();
+        assert!(err.starts_with("c.toml:13:") && err.contains("weights"), "{err}");
+
+        let err = load("[mapping]\n").unwrap_err().to_string();
+        assert!(err.contains("no [armature] table"), "{err}");
+
+        let err = load("[armature\n").unwrap_err().to_string();
+        assert!(err.starts_with("c.toml:1:"), "{err}");
+    }
+
+    #[test]
+    fn armature_file_and_inline_bones_conflict() {
+        let err = load("[armature]\nfile = \"x.toml\"\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\n").unwrap_err().to_string();
+        assert!(err.starts_with("c.toml:2: armature.file"), "{err}");
+    }
+
+    #[test]
+    fn missing_armature_file_is_named() {
+        let err = load("[armature]\nfile = \"nowhere.glb\"\n").unwrap_err().to_string();
+        assert!(err.starts_with("nowhere.glb: cannot read"), "{err}");
+    }
+}

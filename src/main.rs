@@ -1,0 +1,30 @@
+//! The `rigmap` command line: parses arguments and calls into the library.
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "rigmap", version, about = "Maps a tracked human skeleton onto any character armature and drives it")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Compute which human bone drives which armature bone, and show why.
+    Map(rigmap::cmd::map::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Map(args) => rigmap::cmd::map::run(args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rigmap: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

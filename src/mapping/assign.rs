@@ -1,0 +1,385 @@
+//! Step 7 (paper §3.6–3.7): the assignment.
+//!
+//! In order:
+//! 1. Pinned pairs (`[mapping.pin]`) are taken as they are; their human bones leave the pool.
+//! 2. First pass: the Hungarian method (`pathfinding`'s Kuhn–Munkres) over the free bones,
+//!    maximising the sum of squared scores. Pairs scoring zero or less, or forbidden, are not
+//!    pairs. Rectangular either way: the smaller side is matched completely where it can be.
+//! 3. Limb exclusivity (`exclusive_limbs`, the paper's "avoid the mapping of the unused parts
+//!    of a mapped arm"): each human group used in the first pass belongs to the armature
+//!    chain holding most of its bones; other bones placed in that group are unmapped, and
+//!    the group's remaining bones leave the pool. A second pass assigns the bones still free
+//!    to the bones of groups no chain uses.
+//! 4. Tidying, which never lowers the score of a chain by more than a mirror's rounding:
+//!    an unsided chain laid over both arms (or both legs) is rearranged into one run per
+//!    side, its root end on the performer's left (a lamp: bones 1–2 left, 3–5 right); and the
+//!    bones of one chain within one group are put back in chain order.
+//! 5. Spread (`spread`, per chain `[mapping.spread_chain]`): a run of unmapped bones next to a
+//!    mapped bone in its chain shares that bone's human bone, so one human bone drives a chain
+//!    of several armature bones.
+
+use nalgebra::DMatrix;
+use pathfinding::kuhn_munkres::kuhn_munkres;
+use pathfinding::matrix::Matrix;
+
+use super::{BoneSet, Choices, Matrices, Pair, Pin, Reason, Settings};
+use crate::skeleton::Group;
+
+/// Maximum-weight matching of `rows` to `cols` with weights `score²` (positive scores only).
+pub fn hungarian(scores: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> Vec<(usize, usize)> {
+    let weight = |i: usize, j: usize| {
+        let s = scores[(i, j)];
+        if s.is_finite() && s > 0.0 { s * s } else { 0.0 }
+    };
+    let max = rows
+        .iter()
+        .flat_map(|&i| cols.iter().map(move |&j| (i, j)))
+        .map(|(i, j)| weight(i, j))
+        .fold(0.0, f64::max);
+    if max <= 0.0 {
+        return Vec::new();
+    }
+    // Kuhn–Munkres needs exact arithmetic: scale to integers. 1e12 at the largest weight keeps
+    // sums over thousands of rows far from i64's limit and resolves weights to 1e-12.
+    let scale = 1e12 / max;
+    let int = |i: usize, j: usize| (weight(i, j) * scale).round() as i64;
+    // Kuhn–Munkres wants no more rows than columns.
+    let transposed = rows.len() > cols.len();
+    let pairs: Vec<(usize, usize)> = if transposed {
+        let m = Matrix::from_fn(cols.len(), rows.len(), |(c, r)| int(rows[r], cols[c]));
+        let (_, assignment) = kuhn_munkres(&m);
+        assignment
+            .into_iter()
+            .enumerate()
+            .map(|(c, r)| (rows[r], cols[c]))
+            .collect()
+    } else {
+        let m = Matrix::from_fn(rows.len(), cols.len(), |(r, c)| int(rows[r], cols[c]));
+        let (_, assignment) = kuhn_munkres(&m);
+        assignment
+            .into_iter()
+            .enumerate()
+            .map(|(r, c)| (rows[r], cols[c]))
+            .collect()
+    };
+    let mut pairs: Vec<_> = pairs.into_iter().filter(|&(i, j)| weight(i, j) > 0.0).collect();
+    pairs.sort();
+    pairs
+}
+
+pub fn assign(
+    a: &BoneSet,
+    h: &BoneSet,
+    mx: &Matrices,
+    settings: &Settings,
+    choices: &Choices,
+) -> (Vec<Pair>, Vec<(usize, Reason)>) {
+    let (n, m) = (a.len(), h.len());
+    let fin = &mx.final_;
+    let mut human_of: Vec<Option<usize>> = vec![None; n];
+    let mut pinned = vec![false; n];
+    let mut col_used = vec![false; m];
+    for &(i, pin) in &choices.pins {
+        pinned[i] = true;
+        if let Pin::To(j) = pin {
+            human_of[i] = Some(j);
+            col_used[j] = true;
+        }
+    }
+
+    // First pass.
+    let rows: Vec<usize> = (0..n).filter(|&i| !pinned[i]).collect();
+    let cols: Vec<usize> = (0..m).filter(|&j| !col_used[j]).collect();
+    for (i, j) in hungarian(fin, &rows, &cols) {
+        human_of[i] = Some(j);
+        col_used[j] = true;
+    }
+
+    // Limb exclusivity and the second pass.
+    let mut limb_taken: Vec<Option<(Group, usize)>> = vec![None; n];
+    if settings.exclusive_limbs {
+        let mut owned = Vec::new();
+        for group in Group::ALL {
+            let members: Vec<usize> = (0..n)
+                .filter(|&i| human_of[i].is_some_and(|j| h.group[j] == Some(group)))
+                .collect();
+            if members.is_empty() {
+                continue;
+            }
+            owned.push(group);
+            let owner = owner_chain(a, fin, &human_of, &members);
+            for &i in &members {
+                if a.chains.chain_of[i] != owner && !pinned[i] {
+                    let j = human_of[i].take().expect("member");
+                    col_used[j] = false;
+                    limb_taken[i] = Some((group, a.chains.chains[owner].bones[0]));
+                }
+            }
+        }
+        let rows: Vec<usize> = (0..n).filter(|&i| !pinned[i] && human_of[i].is_none()).collect();
+        let cols: Vec<usize> = (0..m)
+            .filter(|&j| !col_used[j] && !h.group[j].is_some_and(|g| owned.contains(&g)))
+            .collect();
+        for (i, j) in hungarian(fin, &rows, &cols) {
+            human_of[i] = Some(j);
+            col_used[j] = true;
+            limb_taken[i] = None;
+        }
+    }
+
+    one_run_per_side(a, h, fin, &pinned, &mut human_of);
+    chain_order(a, h, &pinned, &mut human_of);
+
+    let mut spread = vec![false; n];
+    spread_runs(a, settings, choices, &mx.forbidden, &pinned, &mut human_of, &mut spread);
+
+    let mut pairs = Vec::new();
+    let mut unmapped = Vec::new();
+    for i in 0..n {
+        match human_of[i] {
+            Some(j) => pairs.push(Pair {
+                armature_bone: i,
+                human_bone: j,
+                score: fin[(i, j)],
+                spread: spread[i],
+                pinned: pinned[i],
+            }),
+            None => unmapped.push((i, reason(i, fin, &mx.forbidden, pinned[i], limb_taken[i], &human_of))),
+        }
+    }
+    (pairs, unmapped)
+}
+
+/// The chain that owns a human group: the one holding most of the group's bones, ties to the
+/// larger score sum.
+fn owner_chain(a: &BoneSet, fin: &DMatrix<f64>, human_of: &[Option<usize>], members: &[usize]) -> usize {
+    let mut best: Option<(usize, usize, f64)> = None;
+    for &i in members {
+        let c = a.chains.chain_of[i];
+        let in_chain: Vec<usize> = members.iter().copied().filter(|&k| a.chains.chain_of[k] == c).collect();
+        let score: f64 = in_chain
+            .iter()
+            .map(|&k| human_of[k].map_or(0.0, |j| fin[(k, j)].max(0.0)))
+            .sum();
+        let better = match best {
+            None => true,
+            Some((_, count, s)) => in_chain.len() > count || (in_chain.len() == count && score > s),
+        };
+        if better {
+            best = Some((c, in_chain.len(), score));
+        }
+    }
+    best.expect("members is not empty").0
+}
+
+/// The human bone on the other side (`upper_arm.L` ↔ `upper_arm.R`).
+fn mirror(h: &BoneSet, j: usize) -> Option<usize> {
+    let name = &h.names[j];
+    let (stem, other) = if let Some(s) = name.strip_suffix(".L") {
+        (s, ".R")
+    } else if let Some(s) = name.strip_suffix(".R") {
+        (s, ".L")
+    } else {
+        return None;
+    };
+    let target = format!("{stem}{other}");
+    h.names.iter().position(|n| *n == target)
+}
+
+/// An unsided chain laid over both sides of a mirrored pair of groups is rearranged into one
+/// run per side, the chain's root end on the left. Mirror pairs score the same for a bone
+/// without a side, so this changes which solution of equal score is kept, never the score.
+fn one_run_per_side(a: &BoneSet, h: &BoneSet, fin: &DMatrix<f64>, pinned: &[bool], human_of: &mut [Option<usize>]) {
+    use crate::side::Side;
+    for chain in &a.chains.chains {
+        if a.side[chain.bones[0]].is_some() || chain.bones.iter().any(|&i| pinned[i]) {
+            continue;
+        }
+        let mirrored: Vec<usize> = chain
+            .bones
+            .iter()
+            .copied()
+            .filter(|&i| human_of[i].is_some_and(|j| mirror(h, j).is_some()))
+            .collect();
+        let sides: std::collections::BTreeSet<_> = mirrored
+            .iter()
+            .map(|&i| h.side[human_of[i].expect("filtered")])
+            .collect();
+        if sides.len() < 2 {
+            continue;
+        }
+        let held_elsewhere: Vec<usize> = (0..human_of.len())
+            .filter(|i| !mirrored.contains(i))
+            .filter_map(|i| human_of[i])
+            .collect();
+        let mut side = Side::Left;
+        let mut taken: Vec<usize> = Vec::new();
+        let mut plan = Vec::new();
+        let ok = mirrored.iter().all(|&i| {
+            let j = human_of[i].expect("filtered");
+            let on = |s: Side| if h.side[j] == Some(s) { Some(j) } else { mirror(h, j) };
+            let Some(mut want) = on(side) else { return false };
+            if taken.contains(&want) {
+                if side == Side::Right {
+                    return false;
+                }
+                side = Side::Right;
+                match on(side) {
+                    Some(w) => want = w,
+                    None => return false,
+                }
+            }
+            if held_elsewhere.contains(&want) || taken.contains(&want) {
+                return false;
+            }
+            // Only ever trade a bone for its exact mirror image.
+            if (fin[(i, want)] - fin[(i, j)]).abs() > 1e-9 * fin[(i, j)].abs().max(1.0) {
+                return false;
+            }
+            taken.push(want);
+            plan.push((i, want));
+            true
+        });
+        if ok {
+            for (i, j) in plan {
+                human_of[i] = Some(j);
+            }
+        }
+    }
+}
+
+/// Within each (armature chain, human group), armature bones earlier in their chain get the
+/// human bones nearer the group's root: chain order is kept.
+fn chain_order(a: &BoneSet, h: &BoneSet, pinned: &[bool], human_of: &mut [Option<usize>]) {
+    for chain in &a.chains.chains {
+        for group in Group::ALL {
+            let bones: Vec<usize> = chain
+                .bones
+                .iter()
+                .copied()
+                .filter(|&i| !pinned[i] && human_of[i].is_some_and(|j| h.group[j] == Some(group)))
+                .collect();
+            if bones.len() < 2 {
+                continue;
+            }
+            // The profile lists each group from its root end outwards.
+            let mut humans: Vec<usize> = bones.iter().map(|&i| human_of[i].expect("filtered")).collect();
+            humans.sort_unstable();
+            for (&i, j) in bones.iter().zip(humans) {
+                human_of[i] = Some(j);
+            }
+        }
+    }
+}
+
+fn spread_runs(
+    a: &BoneSet,
+    settings: &Settings,
+    choices: &Choices,
+    forbidden: &DMatrix<bool>,
+    pinned: &[bool],
+    human_of: &mut [Option<usize>],
+    spread: &mut [bool],
+) {
+    for (c, chain) in a.chains.chains.iter().enumerate() {
+        let on = choices
+            .spread_chains
+            .iter()
+            .rev()
+            .find(|&&(bone, _)| a.chains.chain_of[bone] == c)
+            .map_or(settings.spread, |&(_, on)| on);
+        if !on {
+            continue;
+        }
+        let bones = &chain.bones;
+        let free = |i: usize, human_of: &[Option<usize>]| human_of[i].is_none() && !pinned[i];
+        // Runs after a mapped bone take that bone's human bone.
+        for k in 1..bones.len() {
+            let (prev, cur) = (bones[k - 1], bones[k]);
+            if let Some(j) = human_of[prev]
+                && free(cur, human_of)
+                && !forbidden[(cur, j)]
+            {
+                human_of[cur] = Some(j);
+                spread[cur] = true;
+            }
+        }
+        // A run at the start of the chain takes the first mapped bone's.
+        if let Some(first) = bones.iter().position(|&i| human_of[i].is_some()) {
+            let j = human_of[bones[first]].expect("found");
+            for &i in bones[..first].iter().rev() {
+                if !free(i, human_of) || forbidden[(i, j)] {
+                    break;
+                }
+                human_of[i] = Some(j);
+                spread[i] = true;
+            }
+        }
+    }
+}
+
+fn reason(
+    i: usize,
+    fin: &DMatrix<f64>,
+    forbidden: &DMatrix<bool>,
+    pinned: bool,
+    limb_taken: Option<(Group, usize)>,
+    human_of: &[Option<usize>],
+) -> Reason {
+    if pinned {
+        return Reason::Pinned;
+    }
+    let m = fin.ncols();
+    if (0..m).all(|j| forbidden[(i, j)]) {
+        return Reason::Incompatible;
+    }
+    if let Some((group, owner)) = limb_taken {
+        return Reason::LimbTaken { group, owner };
+    }
+    let best = (0..m)
+        .filter(|&j| !forbidden[(i, j)])
+        .max_by(|&p, &q| fin[(i, p)].total_cmp(&fin[(i, q)]))
+        .expect("some pair is allowed");
+    if fin[(i, best)] <= 0.0 {
+        return Reason::NoPositiveScore;
+    }
+    Reason::Outscored {
+        best,
+        holder: human_of.iter().position(|&h| h == Some(best)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hungarian_maximises_squared_scores() {
+        // Sum of scores prefers (0,0)+(1,1) = 2.0 + 0.1 vs (0,1)+(1,0) = 1.05 + 1.05; squares
+        // prefer the first (4.01 vs 2.205).
+        let s = DMatrix::from_row_slice(2, 2, &[2.0, 1.05, 1.05, 0.1]);
+        assert_eq!(hungarian(&s, &[0, 1], &[0, 1]), vec![(0, 0), (1, 1)]);
+        let s = DMatrix::from_row_slice(2, 2, &[1.0, 0.9, 0.9, 0.1]);
+        // squares: 1 + 0.01 = 1.01 vs 0.81 + 0.81 = 1.62
+        assert_eq!(hungarian(&s, &[0, 1], &[0, 1]), vec![(0, 1), (1, 0)]);
+    }
+
+    #[test]
+    fn hungarian_is_rectangular_both_ways_and_drops_non_positive_pairs() {
+        let wide = DMatrix::from_row_slice(2, 3, &[0.1, 0.9, 0.2, 0.8, 0.7, 0.0]);
+        assert_eq!(hungarian(&wide, &[0, 1], &[0, 1, 2]), vec![(0, 1), (1, 0)]);
+        let tall = wide.transpose();
+        assert_eq!(hungarian(&tall, &[0, 1, 2], &[0, 1]), vec![(0, 1), (1, 0)]);
+        let s = DMatrix::from_row_slice(2, 2, &[1.0, f64::NEG_INFINITY, -0.5, -1.0]);
+        assert_eq!(hungarian(&s, &[0, 1], &[0, 1]), vec![(0, 0)]);
+        assert!(hungarian(&s, &[1], &[0, 1]).is_empty());
+        assert!(hungarian(&s, &[], &[0, 1]).is_empty());
+    }
+
+    #[test]
+    fn mirror_names() {
+        let h = crate::mapping::tests::human_set(crate::skeleton::Profile::KinectV1);
+        assert_eq!(mirror(&h, h.index("hand.L")), Some(h.index("hand.R")));
+        assert_eq!(mirror(&h, h.index("spine")), None);
+    }
+}

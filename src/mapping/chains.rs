@@ -1,0 +1,267 @@
+//! Kinematic chains: a skeleton split into runs of bones, and where each run hangs off the
+//! trunk. Steps 4 (chain position) and 6 (limb exclusivity, spread) work on chains.
+//!
+//! A chain starts at a root, or at a bone that does not continue its parent's chain, and
+//! continues from a bone into its *continuation*: the only child on the same side, or the
+//! same-side child with the strictly largest subtree. Where no child qualifies (a hand with
+//! five equal fingers), the chain ends and every child starts a chain of its own. So a dog's
+//! trunk runs spine → spine.001 → spine.002 → head while legs and tail branch off, a human
+//! arm runs clavicle → upper arm → forearm → hand, and fingers are chains of their own.
+//!
+//! The *trunk* of a tree is its root chain. A chain's *trunk position* is where the limb it
+//! belongs to joins the trunk, from 0 at the trunk's root end to 1 at its far end, measured
+//! in bones and refined by where along the attaching bone the limb starts. Human arms join
+//! at about 2/3 (the top of the spine), legs at 0 (the hips).
+
+use nalgebra::Point3;
+
+use super::graph::Graph;
+use crate::side::Side;
+
+#[derive(Debug, Clone)]
+pub struct Chain {
+    /// Bones from the chain's root end to its tip.
+    pub bones: Vec<usize>,
+    /// The bone this chain hangs from; `None` for a trunk.
+    pub attach: Option<usize>,
+    /// 0 for a trunk, 1 for a limb on the trunk, 2 for a finger on a limb, ...
+    pub depth: usize,
+    /// Where the chain's limb joins the trunk (0..=1); `None` for a trunk.
+    pub trunk_pos: Option<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Chains {
+    pub chain_of: Vec<usize>,
+    pub chains: Vec<Chain>,
+}
+
+impl Chains {
+    pub fn decompose(
+        graph: &Graph,
+        side: &[Option<Side>],
+        head: &[Point3<f64>],
+        tail: &[Point3<f64>],
+    ) -> Chains {
+        let n = graph.len();
+        let mut subtree = vec![1usize; n];
+        for i in post_order(graph) {
+            if let Some(p) = graph.parent[i] {
+                subtree[p] += subtree[i];
+            }
+        }
+        let continuation = |i: usize| -> Option<usize> {
+            let mut same: Vec<usize> = graph.children[i]
+                .iter()
+                .copied()
+                .filter(|&c| side[c] == side[i])
+                .collect();
+            same.sort_by_key(|&c| std::cmp::Reverse(subtree[c]));
+            match same.as_slice() {
+                [] => None,
+                [only] => Some(*only),
+                [a, b, ..] => (subtree[*a] > subtree[*b]).then_some(*a),
+            }
+        };
+        let mut chain_of = vec![usize::MAX; n];
+        let mut chains: Vec<Chain> = Vec::new();
+        // Chain starts, in order: roots first, then branches as found.
+        let mut starts: std::collections::VecDeque<(usize, Option<usize>)> = (0..n)
+            .filter(|&i| graph.parent[i].is_none())
+            .map(|i| (i, None))
+            .collect();
+        while let Some((start, attach)) = starts.pop_front() {
+            let id = chains.len();
+            let mut bones = Vec::new();
+            let mut cur = Some(start);
+            while let Some(i) = cur {
+                bones.push(i);
+                chain_of[i] = id;
+                let next = continuation(i);
+                for &c in &graph.children[i] {
+                    if Some(c) != next {
+                        starts.push_back((c, Some(i)));
+                    }
+                }
+                cur = next;
+            }
+            chains.push(Chain {
+                bones,
+                attach,
+                depth: 0,
+                trunk_pos: None,
+            });
+        }
+        // Depth and trunk position, parents' chains first (they were created first).
+        for id in 0..chains.len() {
+            let Some(a) = chains[id].attach else { continue };
+            let parent_chain = chain_of[a];
+            let (depth, trunk_pos) = if chains[parent_chain].attach.is_none() {
+                let trunk = &chains[parent_chain].bones;
+                let k = trunk.iter().position(|&b| b == a).unwrap_or(0) as f64;
+                let t = along(head[a], tail[a], head[chains[id].bones[0]]);
+                (1, Some((k + t) / trunk.len() as f64))
+            } else {
+                (chains[parent_chain].depth + 1, chains[parent_chain].trunk_pos)
+            };
+            chains[id].depth = depth;
+            chains[id].trunk_pos = trunk_pos;
+        }
+        Chains { chain_of, chains }
+    }
+
+    /// The chain holding bone `i`.
+    pub fn chain(&self, i: usize) -> &Chain {
+        &self.chains[self.chain_of[i]]
+    }
+
+    /// Position of each bone counted from its chain's root end over movable bones only
+    /// (rigid bones take no position).
+    pub fn root_positions(&self, movable: &[bool]) -> Vec<Option<u8>> {
+        let mut pos = vec![None; movable.len()];
+        for c in &self.chains {
+            let mut k = 0u8;
+            for &b in &c.bones {
+                if movable[b] {
+                    pos[b] = Some(k);
+                    k = k.saturating_add(1);
+                }
+            }
+        }
+        pos
+    }
+
+    /// Position of each bone counted back from its chain's tip, over movable bones only.
+    pub fn tip_positions(&self, movable: &[bool]) -> Vec<Option<u8>> {
+        let mut pos = vec![None; movable.len()];
+        for c in &self.chains {
+            let mut k = 0u8;
+            for &b in c.bones.iter().rev() {
+                if movable[b] {
+                    pos[b] = Some(k);
+                    k = k.saturating_add(1);
+                }
+            }
+        }
+        pos
+    }
+}
+
+/// Where `p` projects onto the segment head → tail, clamped to 0..=1.
+fn along(head: Point3<f64>, tail: Point3<f64>, p: Point3<f64>) -> f64 {
+    let d = tail - head;
+    let len2 = d.norm_squared();
+    if len2 <= 0.0 {
+        return 0.0;
+    }
+    ((p - head).dot(&d) / len2).clamp(0.0, 1.0)
+}
+
+/// Children before parents.
+fn post_order(graph: &Graph) -> Vec<usize> {
+    let mut order = Vec::with_capacity(graph.len());
+    let mut stack: Vec<(usize, bool)> = (0..graph.len())
+        .filter(|&i| graph.parent[i].is_none())
+        .map(|i| (i, false))
+        .collect();
+    while let Some((i, expanded)) = stack.pop() {
+        if expanded {
+            order.push(i);
+        } else {
+            stack.push((i, true));
+            stack.extend(graph.children[i].iter().map(|&c| (c, false)));
+        }
+    }
+    order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::Profile;
+
+    fn human(profile: Profile) -> (Chains, &'static crate::skeleton::HumanSkeleton) {
+        let s = profile.skeleton();
+        let g = Graph::from_parents(s.bones.iter().map(|b| b.parent).collect());
+        let side: Vec<_> = s.bones.iter().map(|b| b.group.side()).collect();
+        let head: Vec<_> = (0..s.bones.len()).map(|i| s.head(i)).collect();
+        let tail: Vec<_> = (0..s.bones.len()).map(|i| s.tail(i)).collect();
+        (Chains::decompose(&g, &side, &head, &tail), s)
+    }
+
+    fn names(c: &Chain, s: &crate::skeleton::HumanSkeleton) -> Vec<&'static str> {
+        c.bones.iter().map(|&b| s.bones[b].name).collect()
+    }
+
+    #[test]
+    fn human_chains_are_the_groups() {
+        let (chains, s) = human(Profile::KinectV1);
+        let all: Vec<Vec<&str>> = chains.chains.iter().map(|c| names(c, s)).collect();
+        assert_eq!(all[0], ["spine", "spine.001", "neck"]);
+        assert!(all.contains(&vec!["shoulder.L", "upper_arm.L", "forearm.L", "hand.L"]));
+        assert!(all.contains(&vec!["pelvis.R", "thigh.R", "shin.R", "foot.R"]));
+        assert_eq!(all.len(), 5);
+        for c in &chains.chains {
+            let groups: std::collections::BTreeSet<_> = c.bones.iter().map(|&b| s.bones[b].group).collect();
+            assert_eq!(groups.len(), 1, "{:?}", names(c, s));
+        }
+    }
+
+    #[test]
+    fn arms_join_high_legs_low() {
+        for profile in Profile::ALL {
+            let (chains, s) = human(profile);
+            for c in &chains.chains[1..] {
+                let first = &s.bones[c.bones[0]];
+                let pos = c.trunk_pos.unwrap();
+                if first.name.starts_with("shoulder") {
+                    assert!(pos > 0.45, "{profile}: {} at {pos}", first.name);
+                } else if first.name.starts_with("pelvis") {
+                    assert!(pos < 0.01, "{profile}: {} at {pos}", first.name);
+                }
+            }
+        }
+        let (chains, _) = human(Profile::KinectV1);
+        let arm = chains.chains.iter().find(|c| c.depth == 1 && c.trunk_pos.unwrap() > 0.5).unwrap();
+        assert!((arm.trunk_pos.unwrap() - 2.0 / 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn kinect_v2_thumb_is_a_finger_chain_on_the_arm() {
+        let (chains, s) = human(Profile::KinectV2);
+        let thumb = chains.chain(s.bone_index("thumb.L").unwrap());
+        assert_eq!(thumb.depth, 2);
+        assert_eq!(chains.chain(s.bone_index("fingers.L").unwrap()).bones.len(), 5);
+    }
+
+    #[test]
+    fn equal_fingers_end_the_chain_at_the_hand() {
+        // arm(0) → hand(1) → three one-bone fingers
+        let g = Graph::from_parents(vec![None, Some(0), Some(1), Some(1), Some(1)]);
+        let p = Point3::origin();
+        let c = Chains::decompose(&g, &[None; 5], &[p; 5], &[Point3::new(0.0, 1.0, 0.0); 5]);
+        assert_eq!(c.chains[0].bones, vec![0, 1]);
+        assert_eq!(c.chains.len(), 4);
+        assert!(c.chains[1..].iter().all(|ch| ch.attach == Some(1) && ch.depth == 1));
+    }
+
+    #[test]
+    fn positions_skip_rigid_bones() {
+        let (chains, s) = human(Profile::KinectV1);
+        let movable: Vec<bool> = s.bones.iter().map(|b| b.dof > 0).collect();
+        let root = chains.root_positions(&movable);
+        let tip = chains.tip_positions(&movable);
+        let i = |n: &str| s.bone_index(n).unwrap();
+        assert_eq!(root[i("pelvis.L")], None);
+        assert_eq!(root[i("thigh.L")], Some(0));
+        assert_eq!(root[i("foot.L")], Some(2));
+        assert_eq!(tip[i("hand.R")], Some(0));
+        assert_eq!(tip[i("shoulder.R")], Some(3));
+        // The profile's own table agrees with the computed positions where it has them.
+        for (b, bone) in s.bones.iter().enumerate() {
+            if let Some(t) = bone.tip_pos {
+                assert_eq!(tip[b], Some(t), "{}", bone.name);
+            }
+        }
+    }
+}

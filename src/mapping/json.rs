@@ -1,0 +1,244 @@
+//! `rigmap map --json`: the mapping as one JSON document. Other tools (the Blender add-on,
+//! scripts) read it, so these keys are stable:
+//!
+//! ```text
+//! {
+//!   "profile": "kinect-v1",
+//!   "armature": "dog",
+//!   "settings": {"iterations": 11, "similarity_weight": 0.5, ...every [mapping] weight},
+//!   "mapping": [{"armature_bone", "human_bone", "human_group", "score", "spread", "pinned"}],
+//!   "unmapped": [{"armature_bone", "reason", "detail"}],
+//!   "armature_bones": [{"name", "parent", "side", "chain", "dof"}],
+//!   "human_bones": [{"name", "parent", "group"}],
+//!   "matrices": {"similarity": M, "constraints": M, "chain": M, "symmetry": M,
+//!                "preferences": M, "final": M}
+//! }
+//! ```
+//!
+//! Each M is `{"rows": [armature bone names], "cols": [human bone names], "values": [[..]]}`
+//! (rows × cols); forbidden pairs are `null` in `constraints` and `final`. `side` is `"L"`,
+//! `"R"` or `null`; a group is one of `body`, `arm.L`, `arm.R`, `leg.L`, `leg.R`; `reason` is
+//! one of `pinned`, `incompatible`, `no-positive-score`, `limb-taken`, `outscored`.
+
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+use super::{Mapping, Reason, Settings};
+use crate::side::Side;
+use crate::skeleton::Group;
+
+#[derive(Serialize)]
+struct Doc<'a> {
+    profile: &'static str,
+    armature: &'a str,
+    settings: SettingsDoc,
+    mapping: Vec<PairDoc<'a>>,
+    unmapped: Vec<UnmappedDoc<'a>>,
+    armature_bones: Vec<ArmatureBoneDoc<'a>>,
+    human_bones: Vec<HumanBoneDoc<'a>>,
+    matrices: MatricesDoc<'a>,
+}
+
+#[derive(Serialize)]
+struct SettingsDoc {
+    iterations: u32,
+    similarity_weight: f64,
+    dof_penalty: f64,
+    chain_root_bonus: f64,
+    chain_tip_bonus: f64,
+    attach_weight: f64,
+    preference_weight: f64,
+    symmetry_same: f64,
+    symmetry_opposite: f64,
+    exclusive_limbs: bool,
+    spread: bool,
+}
+
+impl From<&Settings> for SettingsDoc {
+    fn from(s: &Settings) -> SettingsDoc {
+        SettingsDoc {
+            iterations: s.iterations,
+            similarity_weight: s.similarity_weight,
+            dof_penalty: s.dof_penalty,
+            chain_root_bonus: s.chain_root_bonus,
+            chain_tip_bonus: s.chain_tip_bonus,
+            attach_weight: s.attach_weight,
+            preference_weight: s.preference_weight,
+            symmetry_same: s.symmetry_same,
+            symmetry_opposite: s.symmetry_opposite,
+            exclusive_limbs: s.exclusive_limbs,
+            spread: s.spread,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct PairDoc<'a> {
+    armature_bone: &'a str,
+    human_bone: &'a str,
+    human_group: Group,
+    score: f64,
+    spread: bool,
+    pinned: bool,
+}
+
+#[derive(Serialize)]
+struct UnmappedDoc<'a> {
+    armature_bone: &'a str,
+    reason: &'static str,
+    detail: String,
+}
+
+#[derive(Serialize)]
+struct ArmatureBoneDoc<'a> {
+    name: &'a str,
+    parent: Option<&'a str>,
+    side: Option<Side>,
+    chain: &'a str,
+    dof: u8,
+}
+
+#[derive(Serialize)]
+struct HumanBoneDoc<'a> {
+    name: &'a str,
+    parent: Option<&'a str>,
+    group: Group,
+}
+
+#[derive(Serialize)]
+struct MatrixDoc<'a> {
+    rows: &'a [String],
+    cols: &'a [String],
+    values: Vec<Vec<Option<f64>>>,
+}
+
+#[derive(Serialize)]
+struct MatricesDoc<'a> {
+    similarity: MatrixDoc<'a>,
+    constraints: MatrixDoc<'a>,
+    chain: MatrixDoc<'a>,
+    symmetry: MatrixDoc<'a>,
+    preferences: MatrixDoc<'a>,
+    #[serde(rename = "final")]
+    final_: MatrixDoc<'a>,
+}
+
+/// Short machine-readable name of a reason, and a sentence for people.
+pub fn reason_text(mapping: &Mapping, reason: &Reason) -> (&'static str, String) {
+    let a = &mapping.armature.names;
+    let h = &mapping.human.names;
+    match reason {
+        Reason::Pinned => ("pinned", "left unmapped by [mapping.pin]".into()),
+        Reason::Incompatible => (
+            "incompatible",
+            "its motion matches no human bone (rigid or translation only), or every candidate is forbidden".into(),
+        ),
+        Reason::NoPositiveScore => ("no-positive-score", "no human bone scores above zero for it".into()),
+        Reason::LimbTaken { group, owner } => (
+            "limb-taken",
+            format!(
+                "its candidates are in {}, which drives the chain starting at {:?} (exclusive_limbs)",
+                group.name(),
+                a[*owner]
+            ),
+        ),
+        Reason::Outscored { best, holder } => (
+            "outscored",
+            match holder {
+                Some(k) => format!("its best candidate {:?} drives {:?}, which scores higher there", h[*best], a[*k]),
+                None => format!("its best candidate {:?} was not available in the second pass", h[*best]),
+            },
+        ),
+    }
+}
+
+fn matrix<'a>(m: &'a Mapping, values: &DMatrix<f64>, forbidden: bool) -> MatrixDoc<'a> {
+    let f = &m.matrices.forbidden;
+    MatrixDoc {
+        rows: &m.armature.names,
+        cols: &m.human.names,
+        values: (0..values.nrows())
+            .map(|i| {
+                (0..values.ncols())
+                    .map(|j| {
+                        if forbidden && f[(i, j)] {
+                            None
+                        } else {
+                            Some(round(values[(i, j)]))
+                        }
+                    })
+                    .collect()
+            })
+            .collect(),
+    }
+}
+
+/// Twelve significant digits are plenty and keep the document small.
+fn round(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    let digits = 12 - v.abs().log10().ceil() as i32;
+    let f = 10f64.powi(digits.clamp(0, 300));
+    (v * f).round() / f
+}
+
+/// The JSON document for a mapping.
+pub fn to_json(m: &Mapping, armature_name: &str) -> serde_json::Value {
+    let a = &m.armature;
+    let h = &m.human;
+    let doc = Doc {
+        profile: m.profile.name(),
+        armature: armature_name,
+        settings: (&m.settings).into(),
+        mapping: m
+            .pairs
+            .iter()
+            .map(|p| PairDoc {
+                armature_bone: &a.names[p.armature_bone],
+                human_bone: &h.names[p.human_bone],
+                human_group: h.group[p.human_bone].expect("human bones have groups"),
+                score: round(p.score),
+                spread: p.spread,
+                pinned: p.pinned,
+            })
+            .collect(),
+        unmapped: m
+            .unmapped
+            .iter()
+            .map(|(i, r)| {
+                let (reason, detail) = reason_text(m, r);
+                UnmappedDoc {
+                    armature_bone: &a.names[*i],
+                    reason,
+                    detail,
+                }
+            })
+            .collect(),
+        armature_bones: (0..a.len())
+            .map(|i| ArmatureBoneDoc {
+                name: &a.names[i],
+                parent: a.graph.parent[i].map(|p| a.names[p].as_str()),
+                side: a.side[i],
+                chain: &a.names[a.chains.chain(i).bones[0]],
+                dof: a.dof[i],
+            })
+            .collect(),
+        human_bones: (0..h.len())
+            .map(|j| HumanBoneDoc {
+                name: &h.names[j],
+                parent: h.graph.parent[j].map(|p| h.names[p].as_str()),
+                group: h.group[j].expect("human bones have groups"),
+            })
+            .collect(),
+        matrices: MatricesDoc {
+            similarity: matrix(m, &m.matrices.similarity, false),
+            constraints: matrix(m, &m.matrices.constraints, true),
+            chain: matrix(m, &m.matrices.chain, false),
+            symmetry: matrix(m, &m.matrices.symmetry, false),
+            preferences: matrix(m, &m.matrices.preferences, false),
+            final_: matrix(m, &m.matrices.final_, true),
+        },
+    };
+    serde_json::to_value(doc).expect("the mapping document serialises")
+}

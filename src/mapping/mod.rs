@@ -1,0 +1,363 @@
+//! The scorer (paper §3): which human bone drives which armature bone.
+//!
+//! Every step is its own module and produces an n × m matrix (n armature bones as rows, m
+//! human bones as columns) that `rigmap map --json` and `--explain` show:
+//!
+//! 1. [`graph`]: both skeletons as directed graphs;
+//! 2. [`similarity`]: Zager's coupled node-edge similarity (`mapping.iterations` steps), scaled
+//!    so its largest entry is `similarity_weight`;
+//! 3. [`constraints`]: the degree-of-freedom penalty, and forbidden pairs;
+//! 4. [`chain_position`]: the chain-position bonus and the attachment term;
+//! 5. [`symmetry`]: multipliers 0 / 1 / 2 by side;
+//! 6. [`preferences`]: what the performer should rather use;
+//! 7. [`assign`]: the Hungarian method on the final matrix, maximising the sum of squared
+//!    scores, then limb exclusivity and the second pass for bones still free, then spread.
+//!
+//! `final = (similarity + constraints + chain) × symmetry + preferences`, and forbidden pairs
+//! (by motion, or by the user's `[mapping.forbid]`) are −∞. The scorer keeps no state: [`map`]
+//! is a pure function of the armature, the profile, the settings and the user's choices.
+
+pub mod assign;
+pub mod chain_position;
+pub mod chains;
+pub mod constraints;
+pub mod explain;
+pub mod graph;
+pub mod json;
+pub mod preferences;
+pub mod similarity;
+pub mod svg;
+pub mod symmetry;
+
+use nalgebra::{DMatrix, Point3};
+
+use crate::armature::{Armature, MotionKind};
+use crate::side::Side;
+use crate::skeleton::{Group, HumanSkeleton, Profile};
+use chains::Chains;
+use graph::Graph;
+
+/// The scorer's weights, validated (`[mapping]` in the TOML). The defaults reproduce the
+/// paper's lamp, fish and dog with one set of weights.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// Steps of the similarity iteration (the paper's 11).
+    pub iterations: u32,
+    /// The largest similarity entry after scaling.
+    pub similarity_weight: f64,
+    /// Penalty for a pair whose rotational degrees of freedom differ by three.
+    pub dof_penalty: f64,
+    /// Bonus for the same position counted from the chains' root ends.
+    pub chain_root_bonus: f64,
+    /// Bonus for the same position counted back from the end effector (arms).
+    pub chain_tip_bonus: f64,
+    /// Weight of the attachment term (where a limb joins the trunk).
+    pub attach_weight: f64,
+    /// Weight of the human bones' preferences.
+    pub preference_weight: f64,
+    /// Multiplier for a sided bone against its own side.
+    pub symmetry_same: f64,
+    /// Multiplier for a sided bone against the other side.
+    pub symmetry_opposite: f64,
+    /// Leave unmapped the rest of a human limb that an armature chain already uses, so that
+    /// one human limb drives one armature chain (the paper's dog: head and tail stay free).
+    pub exclusive_limbs: bool,
+    /// Let runs of unmapped bones share a neighbouring mapped bone's human bone (per chain
+    /// overrides in [`Choices::spread_chains`]).
+    pub spread: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Settings {
+        Settings {
+            iterations: 11,
+            similarity_weight: 0.5,
+            dof_penalty: 0.2,
+            chain_root_bonus: 0.4,
+            chain_tip_bonus: 0.5,
+            attach_weight: 1.5,
+            preference_weight: 2.0,
+            symmetry_same: 2.0,
+            symmetry_opposite: 0.0,
+            exclusive_limbs: true,
+            spread: false,
+        }
+    }
+}
+
+/// A user's pinned mapping for one armature bone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pin {
+    /// Driven by this human bone, whatever the scores say.
+    To(usize),
+    /// Left unmapped.
+    Unmapped,
+}
+
+/// The user's choices from the TOML, resolved to bone indices.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Choices {
+    /// `[mapping.pin]`: armature bone → pin.
+    pub pins: Vec<(usize, Pin)>,
+    /// `[mapping.forbid]`: (armature bone, human bone) pairs that may not be chosen.
+    pub forbid: Vec<(usize, usize)>,
+    /// `[mapping.spread_chain]`: the chain holding this armature bone spreads (or not).
+    pub spread_chains: Vec<(usize, bool)>,
+    /// `[mapping.preference]`: human bone → preference, replacing the profile's.
+    pub preference: Vec<(usize, f64)>,
+}
+
+/// What the scorer needs of either skeleton, in one shape.
+#[derive(Debug, Clone)]
+pub struct BoneSet {
+    pub names: Vec<String>,
+    pub graph: Graph,
+    pub side: Vec<Option<Side>>,
+    pub head: Vec<Point3<f64>>,
+    pub tail: Vec<Point3<f64>>,
+    pub dof: Vec<u8>,
+    pub kind: Vec<MotionKind>,
+    pub chains: Chains,
+    pub root_pos: Vec<Option<u8>>,
+    pub tip_pos: Vec<Option<u8>>,
+    /// Human only: the bone's group and preference.
+    pub group: Vec<Option<Group>>,
+    pub preference: Vec<f64>,
+}
+
+impl BoneSet {
+    pub fn from_armature(arm: &Armature) -> BoneSet {
+        let graph = Graph::from_parents(arm.bones.iter().map(|b| b.parent).collect());
+        let side: Vec<_> = arm.bones.iter().map(|b| b.side).collect();
+        let head: Vec<_> = arm.bones.iter().map(|b| b.head).collect();
+        let tail: Vec<_> = arm.bones.iter().map(|b| b.tail).collect();
+        let chains = Chains::decompose(&graph, &side, &head, &tail);
+        let kind: Vec<_> = arm.bones.iter().map(|b| b.motion.kind()).collect();
+        let movable: Vec<bool> = kind.iter().map(|&k| k == MotionKind::Rotates).collect();
+        BoneSet {
+            names: arm.bones.iter().map(|b| b.name.clone()).collect(),
+            side,
+            head,
+            tail,
+            dof: arm.bones.iter().map(|b| b.motion.rotation_dof()).collect(),
+            root_pos: chains.root_positions(&movable),
+            tip_pos: chains.tip_positions(&movable),
+            kind,
+            chains,
+            graph,
+            group: vec![None; arm.bones.len()],
+            preference: vec![0.0; arm.bones.len()],
+        }
+    }
+
+    pub fn from_skeleton(s: &HumanSkeleton, preference: &[(usize, f64)]) -> BoneSet {
+        let graph = Graph::from_parents(s.bones.iter().map(|b| b.parent).collect());
+        let side: Vec<_> = s.bones.iter().map(|b| b.group.side()).collect();
+        let head: Vec<_> = (0..s.bones.len()).map(|i| s.head(i)).collect();
+        let tail: Vec<_> = (0..s.bones.len()).map(|i| s.tail(i)).collect();
+        let chains = Chains::decompose(&graph, &side, &head, &tail);
+        let mut pref: Vec<f64> = s.bones.iter().map(|b| b.preference).collect();
+        for &(j, p) in preference {
+            pref[j] = p;
+        }
+        BoneSet {
+            names: s.bones.iter().map(|b| b.name.to_string()).collect(),
+            side,
+            head,
+            tail,
+            dof: s.bones.iter().map(|b| b.dof).collect(),
+            kind: s
+                .bones
+                .iter()
+                .map(|b| if b.dof == 0 { MotionKind::Rigid } else { MotionKind::Rotates })
+                .collect(),
+            chains,
+            graph,
+            root_pos: s.bones.iter().map(|b| b.root_pos).collect(),
+            tip_pos: s.bones.iter().map(|b| b.tip_pos).collect(),
+            group: s.bones.iter().map(|b| Some(b.group)).collect(),
+            preference: pref,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    /// Index of a bone by name; panics on an unknown name (tests and internal use with
+    /// names known to exist).
+    pub fn index(&self, name: &str) -> usize {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .unwrap_or_else(|| panic!("no bone {name:?}"))
+    }
+}
+
+/// Every step's matrix, armature rows × human columns.
+#[derive(Debug, Clone)]
+pub struct Matrices {
+    pub similarity: DMatrix<f64>,
+    pub constraints: DMatrix<f64>,
+    pub chain: DMatrix<f64>,
+    pub symmetry: DMatrix<f64>,
+    pub preferences: DMatrix<f64>,
+    /// The matrix the assignment maximises over; −∞ where forbidden.
+    pub final_: DMatrix<f64>,
+    pub forbidden: DMatrix<bool>,
+}
+
+/// One driven armature bone.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pair {
+    pub armature_bone: usize,
+    pub human_bone: usize,
+    /// The pair's final score (for a spread pair: the score of the bone it shares with).
+    pub score: f64,
+    /// The bone shares its human bone with a mapped neighbour in its chain.
+    pub spread: bool,
+    /// The pair came from `[mapping.pin]`.
+    pub pinned: bool,
+}
+
+/// Why an armature bone is left unmapped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reason {
+    /// `[mapping.pin]` says so.
+    Pinned,
+    /// Its motion matches no human bone (rigid, or translation only), or the user forbade
+    /// every candidate.
+    Incompatible,
+    /// No human bone scored above zero for it.
+    NoPositiveScore,
+    /// Its candidates belong to a human limb that another armature chain uses
+    /// (`exclusive_limbs`); `owner` is the first bone of that chain.
+    LimbTaken { group: Group, owner: usize },
+    /// Its best candidate went to a bone that scored higher (`holder`), and no other was left.
+    Outscored { best: usize, holder: Option<usize> },
+}
+
+/// The scorer's result.
+#[derive(Debug, Clone)]
+pub struct Mapping {
+    pub profile: Profile,
+    pub settings: Settings,
+    pub armature: BoneSet,
+    pub human: BoneSet,
+    pub matrices: Matrices,
+    /// At most one per armature bone, in armature order.
+    pub pairs: Vec<Pair>,
+    pub unmapped: Vec<(usize, Reason)>,
+}
+
+impl Mapping {
+    /// The pair driving armature bone `i`, if any.
+    pub fn pair_of(&self, i: usize) -> Option<&Pair> {
+        self.pairs.iter().find(|p| p.armature_bone == i)
+    }
+
+    /// The human bone name driving the armature bone `name`, if any.
+    pub fn human_of(&self, name: &str) -> Option<&str> {
+        let i = self.armature.names.iter().position(|n| n == name)?;
+        self.pair_of(i).map(|p| self.human.names[p.human_bone].as_str())
+    }
+}
+
+/// Runs the scorer.
+pub fn map(arm: &Armature, skeleton: &HumanSkeleton, settings: &Settings, choices: &Choices) -> Mapping {
+    let a = BoneSet::from_armature(arm);
+    let h = BoneSet::from_skeleton(skeleton, &choices.preference);
+    let (n, m) = (a.len(), h.len());
+
+    let x = similarity::similarity(&a.graph, &h.graph, settings.iterations);
+    let max = x.max();
+    let sim = if max > 0.0 { x * (settings.similarity_weight / max) } else { DMatrix::zeros(n, m) };
+    let (cons, mut forbidden) = constraints::constraints(&a, &h, settings.dof_penalty);
+    for &(i, j) in &choices.forbid {
+        forbidden[(i, j)] = true;
+    }
+    let chain = chain_position::chain_position(&a, &h, settings);
+    let sym = symmetry::symmetry(&a, &h, settings);
+    let pref = preferences::preferences(&h.preference, &sym, settings.preference_weight);
+    let final_ = DMatrix::from_fn(n, m, |i, j| {
+        if forbidden[(i, j)] {
+            f64::NEG_INFINITY
+        } else {
+            (sim[(i, j)] + cons[(i, j)] + chain[(i, j)]) * sym[(i, j)] + pref[(i, j)]
+        }
+    });
+    let matrices = Matrices {
+        similarity: sim,
+        constraints: cons,
+        chain,
+        symmetry: sym,
+        preferences: pref,
+        final_,
+        forbidden,
+    };
+    let (pairs, unmapped) = assign::assign(&a, &h, &matrices, settings, choices);
+    Mapping {
+        profile: skeleton.profile,
+        settings: settings.clone(),
+        armature: a,
+        human: h,
+        matrices,
+        pairs,
+        unmapped,
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::armature::{AxisMotion, BoneSpec, Motion};
+    use nalgebra::UnitQuaternion;
+    use std::path::Path;
+
+    /// A bone set from (parent, dof) rows, bones along +Y, no sides.
+    pub fn bone_set(rows: &[(Option<usize>, u8)]) -> BoneSet {
+        let specs = rows
+            .iter()
+            .enumerate()
+            .map(|(i, &(parent, dof))| {
+                let mut motion = Motion::free();
+                for axis in dof as usize..3 {
+                    motion.rotation[axis] = AxisMotion::Locked;
+                }
+                BoneSpec {
+                    name: format!("b{i}"),
+                    parent: parent.map(|p| format!("b{p}")),
+                    head: Point3::new(0.0, i as f64, 0.0),
+                    tail: Point3::new(0.0, i as f64 + 1.0, 0.0),
+                    rest: UnitQuaternion::identity(),
+                    motion,
+                    line: None,
+                }
+            })
+            .collect();
+        set_of(&Armature::from_specs("t".into(), Path::new("t"), specs, vec![]).unwrap())
+    }
+
+    pub fn lamp_set(k: usize) -> BoneSet {
+        let rows: Vec<_> = (0..k).map(|i| (i.checked_sub(1), 3)).collect();
+        bone_set(&rows)
+    }
+
+    pub fn set_of(arm: &Armature) -> BoneSet {
+        BoneSet::from_armature(arm)
+    }
+
+    pub fn human_set(p: Profile) -> BoneSet {
+        BoneSet::from_skeleton(p.skeleton(), &[])
+    }
+
+    /// An armature from `config/armatures/`.
+    pub fn load(file: &str) -> Armature {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/armatures").join(file);
+        Armature::load(&path, None).unwrap()
+    }
+}
