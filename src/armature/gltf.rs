@@ -236,7 +236,9 @@ fn rotation_of(m: &Matrix4<f64>) -> UnitQuaternion<f64> {
             c /= n;
         }
     }
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&r))
+    // `Rotation3::from_matrix` iterates until machine precision, which some inputs never
+    // reach; bound it.
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_eps(&r, 1e-12, 100, Rotation3::identity()))
 }
 
 fn subtree_sizes(children: &[Vec<usize>], parent: &[Option<usize>]) -> Vec<usize> {
