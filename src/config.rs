@@ -100,17 +100,22 @@ pub enum ConfigError {
     },
     #[error("{at}: {message}")]
     Parse { at: Location, message: String },
-    #[error("{at}: {key} = {value}: {reason}")]
-    Invalid {
-        at: Location,
-        key: String,
-        value: String,
-        reason: String,
-    },
+    #[error("{0}")]
+    Invalid(Box<InvalidValue>),
     #[error("{}: no [armature] table (name an armature file, or give its bones inline)", path.display())]
     NoArmature { path: PathBuf },
     #[error(transparent)]
     Armature(#[from] ArmatureError),
+}
+
+/// A key whose value is wrong: where, which key, the value, and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{at}: {key} = {value}: {reason}")]
+pub struct InvalidValue {
+    pub at: Location,
+    pub key: String,
+    pub value: String,
+    pub reason: String,
 }
 
 /// Command-line overrides, applied before validation.
@@ -125,12 +130,20 @@ impl Config {
     /// Loads a config, or an armature file on its own (a `.toml` holding only `[armature]`,
     /// or a `.gltf`/`.glb`), with defaults for everything else.
     pub fn load(path: &Path, overrides: &Overrides) -> Result<Config, ConfigError> {
-        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
         if matches!(ext.as_deref(), Some("gltf" | "glb")) {
-            return Config::from_raw(RawConfig::default(), "", path, &Overrides {
-                armature: Some(overrides.armature.clone().unwrap_or_else(|| path.into())),
-                ..overrides.clone()
-            });
+            return Config::from_raw(
+                RawConfig::default(),
+                "",
+                path,
+                &Overrides {
+                    armature: Some(overrides.armature.clone().unwrap_or_else(|| path.into())),
+                    ..overrides.clone()
+                },
+            );
         }
         let source = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
             path: path.into(),
@@ -140,7 +153,11 @@ impl Config {
     }
 
     /// Parses and validates config text; `path` names it in errors and anchors relative paths.
-    pub fn from_str(source: &str, path: &Path, overrides: &Overrides) -> Result<Config, ConfigError> {
+    pub fn from_str(
+        source: &str,
+        path: &Path,
+        overrides: &Overrides,
+    ) -> Result<Config, ConfigError> {
         let raw: RawConfig = toml::from_str(source).map_err(|e| ConfigError::Parse {
             at: Location::new(path, e.span().map(|s| line_of(source, s.start))),
             message: e.message().trim().to_string(),
@@ -148,13 +165,21 @@ impl Config {
         Config::from_raw(raw, source, path, overrides)
     }
 
-    fn from_raw(raw: RawConfig, source: &str, path: &Path, overrides: &Overrides) -> Result<Config, ConfigError> {
-        let at = |span: std::ops::Range<usize>| Location::new(path, Some(line_of(source, span.start)));
-        let invalid = |span: std::ops::Range<usize>, key: &str, value: String, reason: String| ConfigError::Invalid {
-            at: at(span),
-            key: key.into(),
-            value,
-            reason,
+    fn from_raw(
+        raw: RawConfig,
+        source: &str,
+        path: &Path,
+        overrides: &Overrides,
+    ) -> Result<Config, ConfigError> {
+        let at =
+            |span: std::ops::Range<usize>| Location::new(path, Some(line_of(source, span.start)));
+        let invalid = |span: std::ops::Range<usize>, key: &str, value: String, reason: String| {
+            ConfigError::Invalid(Box::new(InvalidValue {
+                at: at(span),
+                key: key.into(),
+                value,
+                reason,
+            }))
         };
 
         let profile = match (&overrides.profile, &raw.skeleton.profile) {
@@ -171,7 +196,9 @@ impl Config {
         };
 
         let armature = match (&overrides.armature, &raw.armature) {
-            (Some(file), _) => Armature::load(file, raw.armature.as_ref().and_then(|a| a.skin.as_deref()))?,
+            (Some(file), _) => {
+                Armature::load(file, raw.armature.as_ref().and_then(|a| a.skin.as_deref()))?
+            }
             (None, None) => return Err(ConfigError::NoArmature { path: path.into() }),
             (None, Some(a)) => match &a.file {
                 Some(file) => {
@@ -180,7 +207,8 @@ impl Config {
                             file.span(),
                             "armature.file",
                             format!("{:?}", file.get_ref()),
-                            "give the armature either as a file or as inline bones, not both".into(),
+                            "give the armature either as a file or as inline bones, not both"
+                                .into(),
                         ));
                     }
                     let base = path.parent().unwrap_or(Path::new("."));
@@ -205,16 +233,26 @@ impl Config {
                 )
             })
         };
-        let bone = |name: &str, span: std::ops::Range<usize>, key: &str| -> Result<usize, ConfigError> {
-            armature.bone_index(name).ok_or_else(|| {
-                invalid(span, key, format!("{name:?}"), format!("{name:?} is not a bone of the armature {:?}", armature.name))
-            })
-        };
+        let bone =
+            |name: &str, span: std::ops::Range<usize>, key: &str| -> Result<usize, ConfigError> {
+                armature.bone_index(name).ok_or_else(|| {
+                    invalid(
+                        span,
+                        key,
+                        format!("{name:?}"),
+                        format!("{name:?} is not a bone of the armature {:?}", armature.name),
+                    )
+                })
+            };
         let mut choices = Choices::default();
         for (name, target) in &raw.mapping.pin {
             let key = format!("mapping.pin.{name}");
             let i = bone(name, target.span(), &key)?;
-            let pin = if target.get_ref().is_empty() { Pin::Unmapped } else { Pin::To(human(target, &key)?) };
+            let pin = if target.get_ref().is_empty() {
+                Pin::Unmapped
+            } else {
+                Pin::To(human(target, &key)?)
+            };
             choices.pins.push((i, pin));
         }
         for (name, targets) in &raw.mapping.forbid {
@@ -222,7 +260,12 @@ impl Config {
             let i = bone(name, targets.span(), &key)?;
             for t in targets.get_ref() {
                 let j = skeleton.bone_index(t).ok_or_else(|| {
-                    invalid(targets.span(), &key, format!("{t:?}"), format!("not a bone of the {profile} skeleton"))
+                    invalid(
+                        targets.span(),
+                        &key,
+                        format!("{t:?}"),
+                        format!("not a bone of the {profile} skeleton"),
+                    )
                 })?;
                 choices.forbid.push((i, j));
             }
@@ -236,7 +279,12 @@ impl Config {
             let j = human(&Spanned::new(value.span(), name.clone()), &key)?;
             let v = *value.get_ref();
             if !(v.is_finite() && v >= 0.0) {
-                return Err(invalid(value.span(), &key, v.to_string(), "must be a number ≥ 0".into()));
+                return Err(invalid(
+                    value.span(),
+                    &key,
+                    v.to_string(),
+                    "must be a number ≥ 0".into(),
+                ));
             }
             choices.preference.push((j, v));
         }
@@ -250,38 +298,72 @@ impl Config {
     }
 }
 
+/// Builds the error for a bad value: (span, key, value, reason).
+type MakeInvalid<'a> = dyn Fn(std::ops::Range<usize>, &str, String, String) -> ConfigError + 'a;
+
 fn profile_names() -> String {
-    Profile::ALL.iter().map(|p| format!("{:?}", p.name())).collect::<Vec<_>>().join(", ")
+    Profile::ALL
+        .iter()
+        .map(|p| format!("{:?}", p.name()))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
-fn settings(
-    raw: &RawMapping,
-    invalid: &dyn Fn(std::ops::Range<usize>, &str, String, String) -> ConfigError,
-) -> Result<Settings, ConfigError> {
+fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, ConfigError> {
     let mut s = Settings::default();
     if let Some(it) = &raw.iterations {
         let v = *it.get_ref();
         if !(1..=10_000).contains(&v) {
-            return Err(invalid(it.span(), "mapping.iterations", v.to_string(), "must be between 1 and 10000".into()));
+            return Err(invalid(
+                it.span(),
+                "mapping.iterations",
+                v.to_string(),
+                "must be between 1 and 10000".into(),
+            ));
         }
         s.iterations = v as u32;
     }
     let weights: [(&str, &Option<Spanned<f64>>, &mut f64); 8] = [
-        ("similarity_weight", &raw.similarity_weight, &mut s.similarity_weight),
+        (
+            "similarity_weight",
+            &raw.similarity_weight,
+            &mut s.similarity_weight,
+        ),
         ("dof_penalty", &raw.dof_penalty, &mut s.dof_penalty),
-        ("chain_root_bonus", &raw.chain_root_bonus, &mut s.chain_root_bonus),
-        ("chain_tip_bonus", &raw.chain_tip_bonus, &mut s.chain_tip_bonus),
+        (
+            "chain_root_bonus",
+            &raw.chain_root_bonus,
+            &mut s.chain_root_bonus,
+        ),
+        (
+            "chain_tip_bonus",
+            &raw.chain_tip_bonus,
+            &mut s.chain_tip_bonus,
+        ),
         ("attach_weight", &raw.attach_weight, &mut s.attach_weight),
-        ("preference_weight", &raw.preference_weight, &mut s.preference_weight),
+        (
+            "preference_weight",
+            &raw.preference_weight,
+            &mut s.preference_weight,
+        ),
         ("symmetry_same", &raw.symmetry_same, &mut s.symmetry_same),
-        ("symmetry_opposite", &raw.symmetry_opposite, &mut s.symmetry_opposite),
+        (
+            "symmetry_opposite",
+            &raw.symmetry_opposite,
+            &mut s.symmetry_opposite,
+        ),
     ];
     for (key, value, slot) in weights {
         if let Some(v) = value {
             let x = *v.get_ref();
             // Weights beyond 1000 would only push the integer assignment towards overflow.
             if !(x.is_finite() && (0.0..=1000.0).contains(&x)) {
-                return Err(invalid(v.span(), &format!("mapping.{key}"), x.to_string(), "must be a number between 0 and 1000".into()));
+                return Err(invalid(
+                    v.span(),
+                    &format!("mapping.{key}"),
+                    x.to_string(),
+                    "must be a number between 0 and 1000".into(),
+                ));
             }
             *slot = x;
         }
@@ -332,30 +414,68 @@ length = 1.0
         let s = Profile::KinectV1.skeleton();
         assert_eq!(c.settings.iterations, 12);
         assert!(!c.settings.exclusive_limbs);
-        assert_eq!(c.choices.pins, vec![(0, Pin::To(s.bone_index("neck").unwrap())), (1, Pin::Unmapped)]);
+        assert_eq!(
+            c.choices.pins,
+            vec![
+                (0, Pin::To(s.bone_index("neck").unwrap())),
+                (1, Pin::Unmapped)
+            ]
+        );
         assert_eq!(c.choices.forbid.len(), 2);
-        assert_eq!(c.choices.preference, vec![(s.bone_index("shoulder.L").unwrap(), 0.0)]);
+        assert_eq!(
+            c.choices.preference,
+            vec![(s.bone_index("shoulder.L").unwrap(), 0.0)]
+        );
     }
 
     #[test]
     fn errors_name_line_key_and_value() {
-        let err = load(&format!("{LAMP}\n[mapping.pin]\na = \"nek\"\n")).unwrap_err().to_string();
-        assert!(err.starts_with("c.toml:13: mapping.pin.a = \"nek\": not a bone of the kinect-v1 skeleton"), "{err}");
+        let err = load(&format!("{LAMP}\n[mapping.pin]\na = \"nek\"\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with(
+                "c.toml:13: mapping.pin.a = \"nek\": not a bone of the kinect-v1 skeleton"
+            ),
+            "{err}"
+        );
 
-        let err = load(&format!("{LAMP}\n[mapping.pin]\nzz = \"neck\"\n")).unwrap_err().to_string();
-        assert!(err.contains("mapping.pin.zz = \"zz\": \"zz\" is not a bone of the armature \"stick\""), "{err}");
+        let err = load(&format!("{LAMP}\n[mapping.pin]\nzz = \"neck\"\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("mapping.pin.zz = \"zz\": \"zz\" is not a bone of the armature \"stick\""),
+            "{err}"
+        );
 
-        let err = load(&format!("[skeleton]\nprofile = \"kinect\"\n{LAMP}")).unwrap_err().to_string();
-        assert!(err.starts_with("c.toml:2: skeleton.profile = \"kinect\": expected one of"), "{err}");
+        let err = load(&format!("[skeleton]\nprofile = \"kinect\"\n{LAMP}"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("c.toml:2: skeleton.profile = \"kinect\": expected one of"),
+            "{err}"
+        );
 
-        let err = load(&format!("{LAMP}\n[mapping]\ndof_penalty = -1.0\n")).unwrap_err().to_string();
-        assert!(err.starts_with("c.toml:13: mapping.dof_penalty = -1"), "{err}");
+        let err = load(&format!("{LAMP}\n[mapping]\ndof_penalty = -1.0\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("c.toml:13: mapping.dof_penalty = -1"),
+            "{err}"
+        );
 
-        let err = load(&format!("{LAMP}\n[mapping]\niterations = 0\n")).unwrap_err().to_string();
+        let err = load(&format!("{LAMP}\n[mapping]\niterations = 0\n"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("mapping.iterations = 0"), "{err}");
 
-        let err = load(&format!("{LAMP}\n[mapping]\nweights = 1\n")).unwrap_err().to_string();
-        assert!(err.starts_with("c.toml:13:") && err.contains("weights"), "{err}");
+        let err = load(&format!("{LAMP}\n[mapping]\nweights = 1\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("c.toml:13:") && err.contains("weights"),
+            "{err}"
+        );
 
         let err = load("[mapping]\n").unwrap_err().to_string();
         assert!(err.contains("no [armature] table"), "{err}");
@@ -366,13 +486,19 @@ length = 1.0
 
     #[test]
     fn armature_file_and_inline_bones_conflict() {
-        let err = load("[armature]\nfile = \"x.toml\"\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\n").unwrap_err().to_string();
+        let err = load(
+            "[armature]\nfile = \"x.toml\"\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\n",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(err.starts_with("c.toml:2: armature.file"), "{err}");
     }
 
     #[test]
     fn missing_armature_file_is_named() {
-        let err = load("[armature]\nfile = \"nowhere.glb\"\n").unwrap_err().to_string();
+        let err = load("[armature]\nfile = \"nowhere.glb\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(err.starts_with("nowhere.glb: cannot read"), "{err}");
     }
 }

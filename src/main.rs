@@ -3,7 +3,11 @@
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "rigmap", version, about = "Maps a tracked human skeleton onto any character armature and drives it")]
+#[command(
+    name = "rigmap",
+    version,
+    about = "Maps a tracked human skeleton onto any character armature and drives it"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -59,14 +59,8 @@ pub enum ArmatureError {
     },
     #[error("{}: the parents of bones {} form a cycle", path.display(), quoted(bones))]
     Cycle { path: PathBuf, bones: Vec<String> },
-    #[error("{at}: bone {bone:?}: {key} = {value}: {reason}")]
-    InvalidBone {
-        at: Location,
-        bone: String,
-        key: String,
-        value: String,
-        reason: String,
-    },
+    #[error("{0}")]
+    InvalidBone(Box<InvalidBone>),
     #[error("{}: the glTF file has no skin, so no armature (export it with its armature)", path.display())]
     NoSkin { path: PathBuf },
     #[error("{}: no skin named {name:?}; the file has {}", path.display(), quoted(available))]
@@ -75,6 +69,17 @@ pub enum ArmatureError {
         name: String,
         available: Vec<String>,
     },
+}
+
+/// A bone whose value is wrong: where, which bone, which key, the value, and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{at}: bone {bone:?}: {key} = {value}: {reason}")]
+pub struct InvalidBone {
+    pub at: Location,
+    pub bone: String,
+    pub key: String,
+    pub value: String,
+    pub reason: String,
 }
 
 fn quoted(names: &[String]) -> String {

@@ -54,10 +54,14 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
                 .ok_or_else(|| ArmatureError::NoSkin { path: path.into() })?;
             if skins.len() > 1 {
                 notes.push(format!(
-                    "{}: the file has {} skins ({}); using {} (choose with armature.skin)",
+                    "{}: the file has {} skins ({}); using {:?} (choose with armature.skin)",
                     path.display(),
                     skins.len(),
-                    skins.iter().map(skin_label).collect::<Vec<_>>().join(", "),
+                    skins
+                        .iter()
+                        .map(|s| format!("{:?}", skin_label(s)))
+                        .collect::<Vec<_>>()
+                        .join(", "),
                     skin_label(&first)
                 ));
             }
@@ -104,7 +108,10 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         .iter()
         .map(|&node| Point3::from(world[node].fixed_view::<3, 1>(0, 3).into_owned()))
         .collect();
-    let frames: Vec<UnitQuaternion<f64>> = joints.iter().map(|&node| rotation_of(&world[node])).collect();
+    let frames: Vec<UnitQuaternion<f64>> = joints
+        .iter()
+        .map(|&node| rotation_of(&world[node]))
+        .collect();
     let mut children = vec![Vec::new(); joints.len()];
     for (j, p) in parent.iter().enumerate() {
         if let Some(p) = *p {
@@ -138,7 +145,11 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
                 let (dir, len) = match parent[j].and_then(|p| tails[p].map(|t| (p, t))) {
                     Some((p, ptail)) => {
                         let pdir = ptail - heads[p];
-                        let dir = if y_follows_bones { frames[j] * Vector3::y() } else { pdir };
+                        let dir = if y_follows_bones {
+                            frames[j] * Vector3::y()
+                        } else {
+                            pdir
+                        };
                         (dir, 0.5 * pdir.norm())
                     }
                     None => (frames[j] * Vector3::y(), 0.1),
@@ -154,7 +165,8 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         .map(|&node| {
             doc.animations().any(|a| {
                 a.channels().any(|c| {
-                    c.target().node().index() == node && c.target().property() == Property::Translation
+                    c.target().node().index() == node
+                        && c.target().property() == Property::Translation
                 })
             })
         })
@@ -184,14 +196,19 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         .name()
         .filter(|n| !n.is_empty() && *n != "Armature")
         .map(str::to_string)
-        .or_else(|| path.file_stem().and_then(|s| s.to_str()).map(str::to_string))
+        .or_else(|| {
+            path.file_stem()
+                .and_then(|s| s.to_str())
+                .map(str::to_string)
+        })
         .unwrap_or_else(|| "armature".into());
     Armature::from_specs(name, path, specs, notes)
 }
 
+/// A skin's name, or `#index` for an unnamed one.
 fn skin_label(skin: &gltf::Skin<'_>) -> String {
     match skin.name() {
-        Some(n) => format!("{n:?}"),
+        Some(n) => n.to_string(),
         None => format!("#{}", skin.index()),
     }
 }
@@ -224,7 +241,9 @@ fn world_matrices(nodes: &[gltf::Node<'_>], parent: &[Option<usize>]) -> Vec<Mat
         world[i] = Some(m);
         m
     }
-    (0..nodes.len()).map(|i| get(i, &local, parent, &mut world, 0)).collect()
+    (0..nodes.len())
+        .map(|i| get(i, &local, parent, &mut world, 0))
+        .collect()
 }
 
 /// The rotation part of a transform that may carry scale.
@@ -238,7 +257,12 @@ fn rotation_of(m: &Matrix4<f64>) -> UnitQuaternion<f64> {
     }
     // `Rotation3::from_matrix` iterates until machine precision, which some inputs never
     // reach; bound it.
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_eps(&r, 1e-12, 100, Rotation3::identity()))
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_eps(
+        &r,
+        1e-12,
+        100,
+        Rotation3::identity(),
+    ))
 }
 
 fn subtree_sizes(children: &[Vec<usize>], parent: &[Option<usize>]) -> Vec<usize> {
@@ -282,7 +306,11 @@ fn main_child(
         [only] => Some(*only),
         _ => {
             let side = side_from_name(&names[j]);
-            let mut same: Vec<usize> = away.iter().copied().filter(|&c| side_from_name(&names[c]) == side).collect();
+            let mut same: Vec<usize> = away
+                .iter()
+                .copied()
+                .filter(|&c| side_from_name(&names[c]) == side)
+                .collect();
             same.sort_by_key(|&c| std::cmp::Reverse(subtree[c]));
             match same.as_slice() {
                 [one] => return Some(*one),

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Point3, Rotation3, Unit, UnitQuaternion, Vector3};
 use serde::Serialize;
 
-pub use error::{ArmatureError, Location};
+pub use error::{ArmatureError, InvalidBone, Location};
 
 use crate::side::{Side, side_from_name};
 
@@ -34,7 +34,10 @@ pub enum AxisMotion {
     Locked,
     Free,
     /// Rotation limited to `min_deg..=max_deg` about the axis, in the bone's rest frame.
-    Limited { min_deg: f64, max_deg: f64 },
+    Limited {
+        min_deg: f64,
+        max_deg: f64,
+    },
 }
 
 impl AxisMotion {
@@ -161,14 +164,14 @@ impl Armature {
             index.insert(s.name.as_str(), i);
             let length = (s.tail - s.head).norm();
             if !(length.is_finite() && length > 1e-9) {
-                return Err(ArmatureError::InvalidBone {
+                return Err(ArmatureError::InvalidBone(Box::new(InvalidBone {
                     at: at(s.line),
                     bone: s.name.clone(),
                     key: "tail".into(),
                     value: format!("{:?}", s.tail.coords.as_slice()),
                     reason: "the bone has no length (tail equals head) or a non-finite position"
                         .into(),
-                });
+                })));
             }
         }
         let mut parent = vec![None; specs.len()];
@@ -290,8 +293,9 @@ fn topological_order(parent: &[Option<usize>]) -> Vec<usize> {
 pub fn blender_bone_frame(direction: &Vector3<f64>, roll_rad: f64) -> UnitQuaternion<f64> {
     let y = Vector3::y();
     let dir = Unit::new_normalize(*direction);
-    let minimal = UnitQuaternion::rotation_between(&y, &dir)
-        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+    let minimal = UnitQuaternion::rotation_between(&y, &dir).unwrap_or_else(|| {
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    });
     UnitQuaternion::from_axis_angle(&dir, roll_rad) * minimal
 }
 
@@ -314,7 +318,10 @@ pub fn align_y(frame: &UnitQuaternion<f64>, direction: &Vector3<f64>) -> UnitQua
     let dir = direction.normalize();
     let turn = UnitQuaternion::rotation_between(&y, &dir).unwrap_or_else(|| {
         // Opposite: turn half a revolution about the frame's own X.
-        UnitQuaternion::from_axis_angle(&Unit::new_normalize(frame * Vector3::x()), std::f64::consts::PI)
+        UnitQuaternion::from_axis_angle(
+            &Unit::new_normalize(frame * Vector3::x()),
+            std::f64::consts::PI,
+        )
     });
     turn * frame
 }
@@ -364,10 +371,16 @@ mod tests {
             spec("a", None, [0.0; 3], [0.0, 1.0, 0.0]),
         ])
         .unwrap_err();
-        assert_eq!(err.to_string(), "t.toml:7: bone \"a\" is defined twice (first at t.toml:7)");
+        assert_eq!(
+            err.to_string(),
+            "t.toml:7: bone \"a\" is defined twice (first at t.toml:7)"
+        );
 
         let err = build(vec![spec("a", Some("nope"), [0.0; 3], [0.0, 1.0, 0.0])]).unwrap_err();
-        assert_eq!(err.to_string(), "t.toml:7: bone \"a\": parent \"nope\" is not a bone of this armature");
+        assert_eq!(
+            err.to_string(),
+            "t.toml:7: bone \"a\": parent \"nope\" is not a bone of this armature"
+        );
 
         let err = build(vec![
             spec("a", Some("c"), [0.0; 3], [0.0, 1.0, 0.0]),

@@ -106,7 +106,9 @@ pub fn load_file(path: &Path) -> Result<Armature, ArmatureError> {
     if let Some(f) = &file.armature.file {
         return Err(ArmatureError::Parse {
             at: Location::new(path, Some(line_of(&source, f.span().start))),
-            message: "armature.file: an armature file holds its bones itself; `file` belongs in a config".into(),
+            message:
+                "armature.file: an armature file holds its bones itself; `file` belongs in a config"
+                    .into(),
         });
     }
     from_raw(&file.armature, &source, path)
@@ -122,7 +124,9 @@ pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature
         Some(other) => {
             return Err(ArmatureError::Parse {
                 at: Location::new(path, raw.up.as_ref().and_then(line)),
-                message: format!("armature.up = {other:?}: expected \"z\" (Blender's axes) or \"y\" (glTF's)"),
+                message: format!(
+                    "armature.up = {other:?}: expected \"z\" (Blender's axes) or \"y\" (glTF's)"
+                ),
             });
         }
     };
@@ -139,7 +143,11 @@ pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature
     let n = raw.bone.len();
     let mut ends: Vec<Option<(Point3<f64>, Point3<f64>)>> = vec![None; n];
     let index_of = |name: &str| raw.bone.iter().position(|b| b.name.get_ref() == name);
-    let file_up = if blender_axes { Vector3::z() } else { Vector3::y() };
+    let file_up = if blender_axes {
+        Vector3::z()
+    } else {
+        Vector3::y()
+    };
     loop {
         let mut progress = false;
         for i in 0..n {
@@ -200,21 +208,41 @@ pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature
     Armature::from_specs(name, path, specs, Vec::new())
 }
 
-fn invalid(b: &RawBone, path: &Path, at: Option<usize>, key: &str, value: String, reason: &str) -> ArmatureError {
-    ArmatureError::InvalidBone {
+fn invalid(
+    b: &RawBone,
+    path: &Path,
+    at: Option<usize>,
+    key: &str,
+    value: String,
+    reason: &str,
+) -> ArmatureError {
+    ArmatureError::InvalidBone(Box::new(super::InvalidBone {
         at: Location::new(path, at),
         bone: b.name.get_ref().clone(),
         key: key.into(),
         value,
         reason: reason.into(),
-    }
+    }))
 }
 
-fn check_finite(values: &[f64], key: &str, b: &RawBone, path: &Path, at: Option<usize>) -> Result<(), ArmatureError> {
+fn check_finite(
+    values: &[f64],
+    key: &str,
+    b: &RawBone,
+    path: &Path,
+    at: Option<usize>,
+) -> Result<(), ArmatureError> {
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(invalid(b, path, at, key, format!("{values:?}"), "must be finite numbers"))
+        Err(invalid(
+            b,
+            path,
+            at,
+            key,
+            format!("{values:?}"),
+            "must be finite numbers",
+        ))
     }
 }
 
@@ -234,18 +262,39 @@ fn resolve_ends(
     };
     let tail = match (b.tail, b.length) {
         (Some(_), Some(_)) => {
-            return Err(invalid(b, path, at, "length", format!("{}", b.length.unwrap_or(0.0)), "give either tail or length, not both"));
+            return Err(invalid(
+                b,
+                path,
+                at,
+                "length",
+                format!("{}", b.length.unwrap_or(0.0)),
+                "give either tail or length, not both",
+            ));
         }
         (Some(t), None) => {
             if b.direction.is_some() {
-                return Err(invalid(b, path, at, "direction", format!("{:?}", b.direction.unwrap_or_default()), "direction goes with length, not with tail"));
+                return Err(invalid(
+                    b,
+                    path,
+                    at,
+                    "direction",
+                    format!("{:?}", b.direction.unwrap_or_default()),
+                    "direction goes with length, not with tail",
+                ));
             }
             check_finite(&t, "tail", b, path, at)?;
             Point3::from(t)
         }
         (None, Some(length)) => {
             if !(length.is_finite() && length > 0.0) {
-                return Err(invalid(b, path, at, "length", format!("{length}"), "must be a positive number of metres"));
+                return Err(invalid(
+                    b,
+                    path,
+                    at,
+                    "length",
+                    format!("{length}"),
+                    "must be a positive number of metres",
+                ));
             }
             let dir = match b.direction {
                 Some(d) => {
@@ -256,28 +305,64 @@ fn resolve_ends(
             };
             let norm = dir.norm();
             if norm < 1e-12 {
-                return Err(invalid(b, path, at, "direction", format!("{:?}", dir.as_slice()), "must not be zero"));
+                return Err(invalid(
+                    b,
+                    path,
+                    at,
+                    "direction",
+                    format!("{:?}", dir.as_slice()),
+                    "must not be zero",
+                ));
             }
             head + dir / norm * length
         }
         (None, None) => {
-            return Err(invalid(b, path, at, "tail", "(missing)".into(), "a bone needs a tail, or a length (with a direction)"));
+            return Err(invalid(
+                b,
+                path,
+                at,
+                "tail",
+                "(missing)".into(),
+                "a bone needs a tail, or a length (with a direction)",
+            ));
         }
     };
     Ok((head, tail))
 }
 
-fn axes(spec: &str, key: &str, b: &RawBone, path: &Path, at: Option<usize>) -> Result<[bool; 3], ArmatureError> {
+fn axes(
+    spec: &str,
+    key: &str,
+    b: &RawBone,
+    path: &Path,
+    at: Option<usize>,
+) -> Result<[bool; 3], ArmatureError> {
     let mut set = [false; 3];
     for c in spec.chars() {
         let i = match c.to_ascii_lowercase() {
             'x' => 0,
             'y' => 1,
             'z' => 2,
-            _ => return Err(invalid(b, path, at, key, format!("{spec:?}"), "expected a combination of the axes x, y and z, such as \"xz\"")),
+            _ => {
+                return Err(invalid(
+                    b,
+                    path,
+                    at,
+                    key,
+                    format!("{spec:?}"),
+                    "expected a combination of the axes x, y and z, such as \"xz\"",
+                ));
+            }
         };
         if set[i] {
-            return Err(invalid(b, path, at, key, format!("{spec:?}"), "names an axis twice"));
+            return Err(invalid(
+                b,
+                path,
+                at,
+                key,
+                format!("{spec:?}"),
+                "names an axis twice",
+            ));
         }
         set[i] = true;
     }
@@ -287,7 +372,14 @@ fn axes(spec: &str, key: &str, b: &RawBone, path: &Path, at: Option<usize>) -> R
 fn motion(b: &RawBone, path: &Path, at: Option<usize>) -> Result<Motion, ArmatureError> {
     let given = [b.rotate.is_some(), b.lock.is_some(), b.dof.is_some()];
     if given.iter().filter(|&&g| g).count() > 1 {
-        return Err(invalid(b, path, at, "rotate", format!("{:?}", b.rotate.clone().unwrap_or_default()), "give only one of rotate, lock and dof"));
+        return Err(invalid(
+            b,
+            path,
+            at,
+            "rotate",
+            format!("{:?}", b.rotate.clone().unwrap_or_default()),
+            "give only one of rotate, lock and dof",
+        ));
     }
     let mut free = [true; 3];
     if let Some(r) = &b.rotate {
@@ -299,28 +391,67 @@ fn motion(b: &RawBone, path: &Path, at: Option<usize>) -> Result<Motion, Armatur
     }
     if let Some(dof) = b.dof {
         if dof > 3 {
-            return Err(invalid(b, path, at, "dof", dof.to_string(), "a bone has at most 3 rotational degrees of freedom"));
+            return Err(invalid(
+                b,
+                path,
+                at,
+                "dof",
+                dof.to_string(),
+                "a bone has at most 3 rotational degrees of freedom",
+            ));
         }
         // X, Z, Y: bend, side bend, twist.
         free = [dof >= 1, dof >= 3, dof >= 2];
     }
-    let mut rotation = free.map(|f| if f { AxisMotion::Free } else { AxisMotion::Locked });
+    let mut rotation = free.map(|f| {
+        if f {
+            AxisMotion::Free
+        } else {
+            AxisMotion::Locked
+        }
+    });
     if let Some(limits) = &b.limits_deg {
-        for (i, (axis, lim)) in [("x", limits.x), ("y", limits.y), ("z", limits.z)].into_iter().enumerate() {
-            let Some([min_deg, max_deg]) = lim else { continue };
+        for (i, (axis, lim)) in [("x", limits.x), ("y", limits.y), ("z", limits.z)]
+            .into_iter()
+            .enumerate()
+        {
+            let Some([min_deg, max_deg]) = lim else {
+                continue;
+            };
             let key = format!("limits_deg.{axis}");
             let value = format!("[{min_deg}, {max_deg}]");
             if !free[i] {
-                return Err(invalid(b, path, at, &key, value, "limits an axis that is locked"));
+                return Err(invalid(
+                    b,
+                    path,
+                    at,
+                    &key,
+                    value,
+                    "limits an axis that is locked",
+                ));
             }
             if !(min_deg.is_finite() && max_deg.is_finite()) {
-                return Err(invalid(b, path, at, &key, value, "must be finite numbers of degrees"));
+                return Err(invalid(
+                    b,
+                    path,
+                    at,
+                    &key,
+                    value,
+                    "must be finite numbers of degrees",
+                ));
             }
             if min_deg >= max_deg {
                 return Err(invalid(b, path, at, &key, value, "min must be below max"));
             }
             if min_deg < -180.0 || max_deg > 180.0 {
-                return Err(invalid(b, path, at, &key, value, "limits must lie within -180..180 degrees"));
+                return Err(invalid(
+                    b,
+                    path,
+                    at,
+                    &key,
+                    value,
+                    "limits must lie within -180..180 degrees",
+                ));
             }
             rotation[i] = AxisMotion::Limited { min_deg, max_deg };
         }
@@ -340,7 +471,8 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn parse(text: &str) -> Result<Armature, ArmatureError> {
-        let file: ArmatureFile = ::toml::from_str(text).map_err(|e| parse_error(Path::new("a.toml"), text, &e))?;
+        let file: ArmatureFile =
+            ::toml::from_str(text).map_err(|e| parse_error(Path::new("a.toml"), text, &e))?;
         from_raw(&file.armature, text, Path::new("a.toml"))
     }
 
@@ -420,12 +552,24 @@ translate = true
         )
         .unwrap();
         let m = |i: usize| a.bones[i].motion;
-        assert_eq!(m(0).rotation[0], AxisMotion::Limited { min_deg: -10.0, max_deg: 120.0 });
+        assert_eq!(
+            m(0).rotation[0],
+            AxisMotion::Limited {
+                min_deg: -10.0,
+                max_deg: 120.0
+            }
+        );
         assert_eq!(m(0).rotation_dof(), 1);
         assert!(!m(0).inferred);
-        assert_eq!(m(1).rotation, [AxisMotion::Free, AxisMotion::Locked, AxisMotion::Free]);
+        assert_eq!(
+            m(1).rotation,
+            [AxisMotion::Free, AxisMotion::Locked, AxisMotion::Free]
+        );
         // dof = 2 frees bend (X) and side bend (Z), not twist (Y).
-        assert_eq!(m(2).rotation, [AxisMotion::Free, AxisMotion::Locked, AxisMotion::Free]);
+        assert_eq!(
+            m(2).rotation,
+            [AxisMotion::Free, AxisMotion::Locked, AxisMotion::Free]
+        );
         assert_eq!(m(3).kind(), super::super::MotionKind::TranslatesOnly);
     }
 
@@ -435,25 +579,41 @@ translate = true
             "[armature]\n[[armature.bone]]\nname = \"a\"\ntail = [0.0, 1.0, 0.0]\nlimits_deg = { x = [90.0, -30.0] }\n",
         )
         .unwrap_err();
-        assert_eq!(err.to_string(), "a.toml:3: bone \"a\": limits_deg.x = [90, -30]: min must be below max");
+        assert_eq!(
+            err.to_string(),
+            "a.toml:3: bone \"a\": limits_deg.x = [90, -30]: min must be below max"
+        );
 
         let err = parse("[armature]\n[[armature.bone]]\nname = \"a\"\n").unwrap_err();
-        assert!(err.to_string().starts_with("a.toml:3: bone \"a\": tail"), "{err}");
+        assert!(
+            err.to_string().starts_with("a.toml:3: bone \"a\": tail"),
+            "{err}"
+        );
 
-        let err = parse("[armature]\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\nrotate = \"xw\"\n").unwrap_err();
+        let err = parse(
+            "[armature]\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\nrotate = \"xw\"\n",
+        )
+        .unwrap_err();
         assert!(err.to_string().contains("rotate = \"xw\""), "{err}");
 
-        let err = parse("[armature]\n[[armature.bone]]\nname = \"a\"\ntial = [0, 1, 0]\n").unwrap_err();
+        let err =
+            parse("[armature]\n[[armature.bone]]\nname = \"a\"\ntial = [0, 1, 0]\n").unwrap_err();
         assert!(err.to_string().starts_with("a.toml:4:"), "{err}");
         assert!(err.to_string().contains("tial"), "{err}");
 
-        let err = parse("[armature]\nup = \"x\"\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\n").unwrap_err();
-        assert!(err.to_string().starts_with("a.toml:2: armature.up = \"x\""), "{err}");
+        let err =
+            parse("[armature]\nup = \"x\"\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\n")
+                .unwrap_err();
+        assert!(
+            err.to_string().starts_with("a.toml:2: armature.up = \"x\""),
+            "{err}"
+        );
 
         let err = parse("[armature]\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\ndof = 2\nlock = \"x\"\n").unwrap_err();
         assert!(err.to_string().contains("only one of"), "{err}");
 
-        let err = parse("[armature]\n[[armature.bone]]\nname = \"a\"\nlength = -1.0\n").unwrap_err();
+        let err =
+            parse("[armature]\n[[armature.bone]]\nname = \"a\"\nlength = -1.0\n").unwrap_err();
         assert!(err.to_string().contains("positive"), "{err}");
     }
 

@@ -52,14 +52,22 @@ pub fn parse_profile(s: &str) -> Result<Profile, String> {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let config = Config::load(&args.input, &Overrides {
-        profile: args.skeleton,
-        armature: None,
-    })?;
+    let config = Config::load(
+        &args.input,
+        &Overrides {
+            profile: args.skeleton,
+            armature: None,
+        },
+    )?;
     for note in &config.armature.notes {
         eprintln!("note: {note}");
     }
-    let m = mapping::map(&config.armature, config.profile.skeleton(), &config.settings, &config.choices);
+    let m = mapping::map(
+        &config.armature,
+        config.profile.skeleton(),
+        &config.settings,
+        &config.choices,
+    );
     let explained = match &args.explain {
         Some(bone) => {
             let i = config.armature.bone_index(bone).with_context(|| {
@@ -74,12 +82,21 @@ pub fn run(args: &Args) -> Result<()> {
         None => None,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&json::to_json(&m, &config.armature.name))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json::to_json(&m, &config.armature.name))?
+        );
         if let Some(e) = explained {
             eprint!("{e}");
         }
     } else {
-        println!("{} → {} ({} bones, {} mapped)", config.profile, config.armature.name, m.armature.len(), m.pairs.len());
+        println!(
+            "{} → {} ({} bones, {} mapped)",
+            config.profile,
+            config.armature.name,
+            m.armature.len(),
+            m.pairs.len()
+        );
         print!("{}", explain::table(&m));
         if let Some(e) = explained {
             print!("\n{e}");
@@ -126,7 +143,9 @@ pub fn write_pins(config: &Config, m: &Mapping, target: &Path) -> Result<usize> 
         .with_context(|| format!("{}: `mapping.pin` is not a table", target.display()))?;
     pin.clear();
     for (i, name) in m.armature.names.iter().enumerate() {
-        let human = m.pair_of(i).map_or("", |p| m.human.names[p.human_bone].as_str());
+        let human = m
+            .pair_of(i)
+            .map_or("", |p| m.human.names[p.human_bone].as_str());
         pin.insert(name, toml_edit::value(human));
     }
     // Check that the result loads with the same armature before replacing anything.
@@ -134,7 +153,11 @@ pub fn write_pins(config: &Config, m: &Mapping, target: &Path) -> Result<usize> 
     let check = Config::from_str(&out, target, &Overrides::default())
         .with_context(|| format!("the pinned config {} would not load", target.display()))?;
     if check.armature.bones.len() != config.armature.bones.len() {
-        bail!("{} names a different armature than {}", target.display(), config.path.display());
+        bail!(
+            "{} names a different armature than {}",
+            target.display(),
+            config.path.display()
+        );
     }
     std::fs::write(target, out).with_context(|| format!("cannot write {}", target.display()))?;
     Ok(m.armature.names.len())
@@ -145,12 +168,17 @@ fn new_config(config: &Config, target: &Path) -> Result<String> {
     // `[armature] file` accepts an armature file, or a glTF; a config whose bones are inline
     // in it is an armature file too, since the loader reads only its [armature] table.
     let arm = &config.armature.path;
-    let base = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let base = target
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let rel = pathdiff::diff_paths(abs(arm), abs(base)).unwrap_or_else(|| abs(arm));
     Ok(format!(
         "# rigmap config written by `rigmap map --write`.\n\n[skeleton]\nprofile = \"{}\"\n\n[armature]\nfile = {}\n",
         config.profile,
-        toml_edit::value(rel.to_string_lossy().as_ref()).to_string().trim()
+        toml_edit::value(rel.to_string_lossy().as_ref())
+            .to_string()
+            .trim()
     ))
 }

@@ -62,7 +62,10 @@ pub fn hungarian(scores: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> Vec<(
             .map(|(r, c)| (rows[r], cols[c]))
             .collect()
     };
-    let mut pairs: Vec<_> = pairs.into_iter().filter(|&(i, j)| weight(i, j) > 0.0).collect();
+    let mut pairs: Vec<_> = pairs
+        .into_iter()
+        .filter(|&(i, j)| weight(i, j) > 0.0)
+        .collect();
     pairs.sort();
     pairs
 }
@@ -116,7 +119,9 @@ pub fn assign(
                 }
             }
         }
-        let rows: Vec<usize> = (0..n).filter(|&i| !pinned[i] && human_of[i].is_none()).collect();
+        let rows: Vec<usize> = (0..n)
+            .filter(|&i| !pinned[i] && human_of[i].is_none())
+            .collect();
         let cols: Vec<usize> = (0..m)
             .filter(|&j| !col_used[j] && !h.group[j].is_some_and(|g| owned.contains(&g)))
             .collect();
@@ -131,7 +136,15 @@ pub fn assign(
     chain_order(a, h, &pinned, &mut human_of);
 
     let mut spread = vec![false; n];
-    spread_runs(a, settings, choices, &mx.forbidden, &pinned, &mut human_of, &mut spread);
+    spread_runs(
+        a,
+        settings,
+        choices,
+        &mx.forbidden,
+        &pinned,
+        &mut human_of,
+        &mut spread,
+    );
 
     let mut pairs = Vec::new();
     let mut unmapped = Vec::new();
@@ -144,7 +157,10 @@ pub fn assign(
                 spread: spread[i],
                 pinned: pinned[i],
             }),
-            None => unmapped.push((i, reason(i, fin, &mx.forbidden, pinned[i], limb_taken[i], &human_of))),
+            None => unmapped.push((
+                i,
+                reason(i, fin, &mx.forbidden, pinned[i], limb_taken[i], &human_of),
+            )),
         }
     }
     (pairs, unmapped)
@@ -152,11 +168,20 @@ pub fn assign(
 
 /// The chain that owns a human group: the one holding most of the group's bones, ties to the
 /// larger score sum.
-fn owner_chain(a: &BoneSet, fin: &DMatrix<f64>, human_of: &[Option<usize>], members: &[usize]) -> usize {
+fn owner_chain(
+    a: &BoneSet,
+    fin: &DMatrix<f64>,
+    human_of: &[Option<usize>],
+    members: &[usize],
+) -> usize {
     let mut best: Option<(usize, usize, f64)> = None;
     for &i in members {
         let c = a.chains.chain_of[i];
-        let in_chain: Vec<usize> = members.iter().copied().filter(|&k| a.chains.chain_of[k] == c).collect();
+        let in_chain: Vec<usize> = members
+            .iter()
+            .copied()
+            .filter(|&k| a.chains.chain_of[k] == c)
+            .collect();
         let score: f64 = in_chain
             .iter()
             .map(|&k| human_of[k].map_or(0.0, |j| fin[(k, j)].max(0.0)))
@@ -189,7 +214,13 @@ fn mirror(h: &BoneSet, j: usize) -> Option<usize> {
 /// An unsided chain laid over both sides of a mirrored pair of groups is rearranged into one
 /// run per side, the chain's root end on the left. Mirror pairs score the same for a bone
 /// without a side, so this changes which solution of equal score is kept, never the score.
-fn one_run_per_side(a: &BoneSet, h: &BoneSet, fin: &DMatrix<f64>, pinned: &[bool], human_of: &mut [Option<usize>]) {
+fn one_run_per_side(
+    a: &BoneSet,
+    h: &BoneSet,
+    fin: &DMatrix<f64>,
+    pinned: &[bool],
+    human_of: &mut [Option<usize>],
+) {
     use crate::side::Side;
     for chain in &a.chains.chains {
         if a.side[chain.bones[0]].is_some() || chain.bones.iter().any(|&i| pinned[i]) {
@@ -217,8 +248,16 @@ fn one_run_per_side(a: &BoneSet, h: &BoneSet, fin: &DMatrix<f64>, pinned: &[bool
         let mut plan = Vec::new();
         let ok = mirrored.iter().all(|&i| {
             let j = human_of[i].expect("filtered");
-            let on = |s: Side| if h.side[j] == Some(s) { Some(j) } else { mirror(h, j) };
-            let Some(mut want) = on(side) else { return false };
+            let on = |s: Side| {
+                if h.side[j] == Some(s) {
+                    Some(j)
+                } else {
+                    mirror(h, j)
+                }
+            };
+            let Some(mut want) = on(side) else {
+                return false;
+            };
             if taken.contains(&want) {
                 if side == Side::Right {
                     return false;
@@ -263,7 +302,10 @@ fn chain_order(a: &BoneSet, h: &BoneSet, pinned: &[bool], human_of: &mut [Option
                 continue;
             }
             // The profile lists each group from its root end outwards.
-            let mut humans: Vec<usize> = bones.iter().map(|&i| human_of[i].expect("filtered")).collect();
+            let mut humans: Vec<usize> = bones
+                .iter()
+                .map(|&i| human_of[i].expect("filtered"))
+                .collect();
             humans.sort_unstable();
             for (&i, j) in bones.iter().zip(humans) {
                 human_of[i] = Some(j);

@@ -102,7 +102,10 @@ impl Chains {
                 let t = along(head[a], tail[a], head[chains[id].bones[0]]);
                 (1, Some((k + t) / trunk.len() as f64))
             } else {
-                (chains[parent_chain].depth + 1, chains[parent_chain].trunk_pos)
+                (
+                    chains[parent_chain].depth + 1,
+                    chains[parent_chain].trunk_pos,
+                )
             };
             chains[id].depth = depth;
             chains[id].trunk_pos = trunk_pos;
@@ -202,7 +205,8 @@ mod tests {
         assert!(all.contains(&vec!["pelvis.R", "thigh.R", "shin.R", "foot.R"]));
         assert_eq!(all.len(), 5);
         for c in &chains.chains {
-            let groups: std::collections::BTreeSet<_> = c.bones.iter().map(|&b| s.bones[b].group).collect();
+            let groups: std::collections::BTreeSet<_> =
+                c.bones.iter().map(|&b| s.bones[b].group).collect();
             assert_eq!(groups.len(), 1, "{:?}", names(c, s));
         }
     }
@@ -222,7 +226,11 @@ mod tests {
             }
         }
         let (chains, _) = human(Profile::KinectV1);
-        let arm = chains.chains.iter().find(|c| c.depth == 1 && c.trunk_pos.unwrap() > 0.5).unwrap();
+        let arm = chains
+            .chains
+            .iter()
+            .find(|c| c.depth == 1 && c.trunk_pos.unwrap() > 0.5)
+            .unwrap();
         assert!((arm.trunk_pos.unwrap() - 2.0 / 3.0).abs() < 1e-9);
     }
 
@@ -231,7 +239,10 @@ mod tests {
         let (chains, s) = human(Profile::KinectV2);
         let thumb = chains.chain(s.bone_index("thumb.L").unwrap());
         assert_eq!(thumb.depth, 2);
-        assert_eq!(chains.chain(s.bone_index("fingers.L").unwrap()).bones.len(), 5);
+        assert_eq!(
+            chains.chain(s.bone_index("fingers.L").unwrap()).bones.len(),
+            5
+        );
     }
 
     #[test]
@@ -242,7 +253,11 @@ mod tests {
         let c = Chains::decompose(&g, &[None; 5], &[p; 5], &[Point3::new(0.0, 1.0, 0.0); 5]);
         assert_eq!(c.chains[0].bones, vec![0, 1]);
         assert_eq!(c.chains.len(), 4);
-        assert!(c.chains[1..].iter().all(|ch| ch.attach == Some(1) && ch.depth == 1));
+        assert!(
+            c.chains[1..]
+                .iter()
+                .all(|ch| ch.attach == Some(1) && ch.depth == 1)
+        );
     }
 
     #[test]

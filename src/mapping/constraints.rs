@@ -11,7 +11,11 @@ use super::BoneSet;
 use crate::armature::MotionKind;
 
 /// The penalty matrix (≤ 0) and the forbidden mask.
-pub fn constraints(arm: &BoneSet, human: &BoneSet, dof_penalty: f64) -> (DMatrix<f64>, DMatrix<bool>) {
+pub fn constraints(
+    arm: &BoneSet,
+    human: &BoneSet,
+    dof_penalty: f64,
+) -> (DMatrix<f64>, DMatrix<bool>) {
     let (n, m) = (arm.len(), human.len());
     let penalty = DMatrix::from_fn(n, m, |i, j| {
         -dof_penalty * f64::from(arm.dof[i].abs_diff(human.dof[j])) / 3.0

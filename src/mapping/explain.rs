@@ -47,8 +47,21 @@ impl Breakdown {
 pub fn table(m: &Mapping) -> String {
     let a = &m.armature;
     let h = &m.human;
-    let wa = a.names.iter().map(|s| s.len()).max().unwrap_or(0).max("armature bone".len());
-    let wh = h.names.iter().map(|s| s.len()).max().unwrap_or(0).max("human bone".len()) + 9;
+    let wa = a
+        .names
+        .iter()
+        .map(|s| s.len())
+        .max()
+        .unwrap_or(0)
+        .max("armature bone".len());
+    let wh = h
+        .names
+        .iter()
+        .map(|s| s.len())
+        .max()
+        .unwrap_or(0)
+        .max("human bone".len())
+        + 9;
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -112,7 +125,11 @@ pub fn explain(m: &Mapping, i: usize) -> String {
     );
     let mut order: Vec<usize> = (0..h.len()).collect();
     order.sort_by(|&p, &q| fin[(i, q)].total_cmp(&fin[(i, p)]));
-    let holder = |j: usize| m.pairs.iter().find(|p| p.human_bone == j && p.armature_bone != i);
+    let holder = |j: usize| {
+        m.pairs
+            .iter()
+            .find(|p| p.human_bone == j && p.armature_bone != i)
+    };
     match m.pair_of(i) {
         Some(p) => {
             let j = p.human_bone;
@@ -131,9 +148,15 @@ pub fn explain(m: &Mapping, i: usize) -> String {
                 fin[(i, j)],
                 breakdown(m, i, j).formula()
             );
-            if let Some(&r) = order.iter().find(|&&r| r != j && !m.matrices.forbidden[(i, r)]) {
+            if let Some(&r) = order
+                .iter()
+                .find(|&&r| r != j && !m.matrices.forbidden[(i, r)])
+            {
                 let why = match holder(r) {
-                    Some(o) => format!("it drives {:?}, where it scores {:.3}", a.names[o.armature_bone], o.score),
+                    Some(o) => format!(
+                        "it drives {:?}, where it scores {:.3}",
+                        a.names[o.armature_bone], o.score
+                    ),
                     None if fin[(i, r)] < fin[(i, j)] => "it scores lower".into(),
                     None => "taking it would lower the total of the whole assignment".into(),
                 };

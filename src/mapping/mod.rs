@@ -169,7 +169,13 @@ impl BoneSet {
             kind: s
                 .bones
                 .iter()
-                .map(|b| if b.dof == 0 { MotionKind::Rigid } else { MotionKind::Rotates })
+                .map(|b| {
+                    if b.dof == 0 {
+                        MotionKind::Rigid
+                    } else {
+                        MotionKind::Rotates
+                    }
+                })
                 .collect(),
             chains,
             graph,
@@ -263,19 +269,29 @@ impl Mapping {
     /// The human bone name driving the armature bone `name`, if any.
     pub fn human_of(&self, name: &str) -> Option<&str> {
         let i = self.armature.names.iter().position(|n| n == name)?;
-        self.pair_of(i).map(|p| self.human.names[p.human_bone].as_str())
+        self.pair_of(i)
+            .map(|p| self.human.names[p.human_bone].as_str())
     }
 }
 
 /// Runs the scorer.
-pub fn map(arm: &Armature, skeleton: &HumanSkeleton, settings: &Settings, choices: &Choices) -> Mapping {
+pub fn map(
+    arm: &Armature,
+    skeleton: &HumanSkeleton,
+    settings: &Settings,
+    choices: &Choices,
+) -> Mapping {
     let a = BoneSet::from_armature(arm);
     let h = BoneSet::from_skeleton(skeleton, &choices.preference);
     let (n, m) = (a.len(), h.len());
 
     let x = similarity::similarity(&a.graph, &h.graph, settings.iterations);
     let max = x.max();
-    let sim = if max > 0.0 { x * (settings.similarity_weight / max) } else { DMatrix::zeros(n, m) };
+    let sim = if max > 0.0 {
+        x * (settings.similarity_weight / max)
+    } else {
+        DMatrix::zeros(n, m)
+    };
     let (cons, mut forbidden) = constraints::constraints(&a, &h, settings.dof_penalty);
     for &(i, j) in &choices.forbid {
         forbidden[(i, j)] = true;
@@ -357,7 +373,9 @@ pub(crate) mod tests {
 
     /// An armature from `config/armatures/`.
     pub fn load(file: &str) -> Armature {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/armatures").join(file);
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("config/armatures")
+            .join(file);
         Armature::load(&path, None).unwrap()
     }
 }

@@ -10,7 +10,11 @@ use nalgebra::DMatrix;
 
 pub fn preferences(preference: &[f64], symmetry: &DMatrix<f64>, weight: f64) -> DMatrix<f64> {
     DMatrix::from_fn(symmetry.nrows(), symmetry.ncols(), |i, j| {
-        if symmetry[(i, j)] > 0.0 { weight * preference[j] } else { 0.0 }
+        if symmetry[(i, j)] > 0.0 {
+            weight * preference[j]
+        } else {
+            0.0
+        }
     })
 }
 

@@ -88,7 +88,17 @@ mod tests {
         let graphs = [
             tree(&[None, Some(0), Some(1), Some(2), Some(3)]), // lamp: a chain
             tree(&[None, Some(0), Some(1), Some(0), Some(3), Some(0), Some(5)]), // fish
-            tree(&[None, Some(0), Some(1), Some(1), Some(1), Some(0), Some(0), Some(3), Some(4)]),
+            tree(&[
+                None,
+                Some(0),
+                Some(1),
+                Some(1),
+                Some(1),
+                Some(0),
+                Some(0),
+                Some(3),
+                Some(4),
+            ]),
             human(crate::skeleton::Profile::KinectV1),
             human(crate::skeleton::Profile::Nite),
         ];
@@ -98,7 +108,12 @@ mod tests {
                     let fast = similarity(a, b, iterations);
                     let slow = dense(a, b, iterations);
                     let diff = (&fast - &slow).abs().max();
-                    assert!(diff < 1e-9, "{} × {} after {iterations}: {diff}", a.len(), b.len());
+                    assert!(
+                        diff < 1e-9,
+                        "{} × {} after {iterations}: {diff}",
+                        a.len(),
+                        b.len()
+                    );
                 }
             }
         }
@@ -119,8 +134,14 @@ mod tests {
         let human = human(crate::skeleton::Profile::KinectV1);
         let star = tree(&[None, Some(0), Some(0), Some(0)]);
         let x = similarity(&star, &human, 11);
-        let best = (0..human.len()).max_by(|&p, &q| x[(0, p)].total_cmp(&x[(0, q)])).unwrap();
-        assert!(human.children[best].len() == 3, "best match has {} children", human.children[best].len());
+        let best = (0..human.len())
+            .max_by(|&p, &q| x[(0, p)].total_cmp(&x[(0, q)]))
+            .unwrap();
+        assert!(
+            human.children[best].len() == 3,
+            "best match has {} children",
+            human.children[best].len()
+        );
     }
 
     #[test]
@@ -135,7 +156,9 @@ mod tests {
         // Why the count is a setting: 11 and 12 steps differ measurably on skeletons.
         let human = human(crate::skeleton::Profile::KinectV1);
         let lamp = tree(&[None, Some(0), Some(1), Some(2), Some(3)]);
-        let d = (similarity(&lamp, &human, 11) - similarity(&lamp, &human, 12)).abs().max();
+        let d = (similarity(&lamp, &human, 11) - similarity(&lamp, &human, 12))
+            .abs()
+            .max();
         assert!(d > 1e-4, "{d}");
     }
 }

@@ -15,12 +15,38 @@ const PANEL_H: f64 = 600.0;
 const MARGIN: f64 = 40.0;
 const GREY: &str = "#b8b8b8";
 
-/// A palette of well-separated colours (Tableau 20 ordering, darker first).
+/// Well-separated colours (Tableau and d3 category orderings), none of them grey, which
+/// marks unmapped bones.
 const PALETTE: [&str; 20] = [
     "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf",
-    "#bcbd22", "#7f7f7f", "#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#3182bd",
-    "#e6550d", "#31a354", "#756bb1", "#636363",
+    "#bcbd22", "#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#3182bd", "#e6550d",
+    "#31a354", "#756bb1", "#ce6dbd", "#9c9ede",
 ];
+
+/// Label boxes already placed, to keep names from overlapping.
+#[derive(Default)]
+struct Placed {
+    boxes: Vec<(f64, f64, f64, f64)>,
+}
+
+impl Placed {
+    /// Approximate box of a label at (x, y) with the given anchor.
+    fn bbox(x: f64, y: f64, anchor: &str, text: &str) -> (f64, f64, f64, f64) {
+        let w = 6.3 * text.chars().count() as f64;
+        let x0 = match anchor {
+            "start" => x,
+            "end" => x - w,
+            _ => x - w / 2.0,
+        };
+        (x0, y - 10.0, x0 + w, y + 2.0)
+    }
+
+    fn free(&self, b: (f64, f64, f64, f64)) -> bool {
+        self.boxes
+            .iter()
+            .all(|o| b.2 < o.0 || b.0 > o.2 || b.3 < o.1 || b.1 > o.3)
+    }
+}
 
 struct View {
     yaw: f64,
@@ -57,17 +83,26 @@ impl View {
     /// viewer's right), turned by `yaw`.
     fn raw(&self, p: &Point3<f64>) -> (f64, f64) {
         let (s, c) = self.yaw.sin_cos();
-        (p.x * c + p.z * s, -p.y + 0.25 * (p.z * c - p.x * s) * self.yaw.signum())
+        (
+            p.x * c + p.z * s,
+            -p.y + 0.25 * (p.z * c - p.x * s) * self.yaw.signum(),
+        )
     }
 
     fn at(&self, p: &Point3<f64>) -> (f64, f64) {
         let (x, y) = self.raw(p);
-        (self.offset.0 + x * self.scale, self.offset.1 + y * self.scale)
+        (
+            self.offset.0 + x * self.scale,
+            self.offset.1 + y * self.scale,
+        )
     }
 }
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// Draws the mapping. `title` names the armature.
@@ -77,9 +112,9 @@ pub fn to_svg(m: &Mapping, title: &str) -> String {
     // A colour per driving human bone, in human order.
     let mut colour: Vec<Option<&str>> = vec![None; h.len()];
     let mut next = 0;
-    for j in 0..h.len() {
+    for (j, c) in colour.iter_mut().enumerate() {
         if m.pairs.iter().any(|p| p.human_bone == j) {
-            colour[j] = Some(PALETTE[next % PALETTE.len()]);
+            *c = Some(PALETTE[next % PALETTE.len()]);
             next += 1;
         }
     }
@@ -92,7 +127,11 @@ pub fn to_svg(m: &Mapping, title: &str) -> String {
         hi - lo
     };
     // Long front to back (a dog, a fish): three-quarters view; otherwise nearly frontal.
-    let yaw = if extent(|p| p.z) > 0.8 * extent(|p| p.x) { 0.9 } else { 0.25 };
+    let yaw = if extent(|p| p.z) > 0.8 * extent(|p| p.x) {
+        0.9
+    } else {
+        0.25
+    };
     let arm_view = View::fit(&arm_points, yaw, PANEL_W);
 
     let pairs_legend = m.pairs.len() + m.unmapped.len();
@@ -112,22 +151,59 @@ pub fn to_svg(m: &Mapping, title: &str) -> String {
         escape(title),
         m.profile.name()
     );
-    let _ = writeln!(out, r##"<text x="{}" y="{}" font-size="14" fill="#555" text-anchor="middle">performer ({})</text>"##, PANEL_W / 2.0, 40.0 + PANEL_H - 10.0, m.profile.name());
-    let _ = writeln!(out, r##"<text x="{}" y="{}" font-size="14" fill="#555" text-anchor="middle">armature ({})</text>"##, PANEL_W * 1.5, 40.0 + PANEL_H - 10.0, escape(title));
-    let _ = writeln!(out, r##"<line x1="{PANEL_W}" y1="40" x2="{PANEL_W}" y2="{}" stroke="#ddd"/>"##, 40.0 + PANEL_H);
+    let _ = writeln!(
+        out,
+        r##"<text x="{}" y="{}" font-size="14" fill="#555" text-anchor="middle">performer ({})</text>"##,
+        PANEL_W / 2.0,
+        40.0 + PANEL_H - 10.0,
+        m.profile.name()
+    );
+    let _ = writeln!(
+        out,
+        r##"<text x="{}" y="{}" font-size="14" fill="#555" text-anchor="middle">armature ({})</text>"##,
+        PANEL_W * 1.5,
+        40.0 + PANEL_H - 10.0,
+        escape(title)
+    );
+    let _ = writeln!(
+        out,
+        r##"<line x1="{PANEL_W}" y1="40" x2="{PANEL_W}" y2="{}" stroke="#ddd"/>"##,
+        40.0 + PANEL_H
+    );
 
     let mut labels = String::new();
+    let mut placed = Placed::default();
     // Human bones.
-    for j in 0..h.len() {
-        let c = colour[j].unwrap_or(GREY);
-        bone(&mut out, &mut labels, &human_view, &h.head[j], &h.tail[j], c, false, &h.names[j]);
+    for (j, c) in colour.iter().enumerate() {
+        let c = c.unwrap_or(GREY);
+        bone(
+            &mut out,
+            &mut labels,
+            &mut placed,
+            &human_view,
+            &h.head[j],
+            &h.tail[j],
+            c,
+            false,
+            &h.names[j],
+        );
     }
     // Armature bones.
     for i in 0..a.len() {
         let pair = m.pair_of(i);
         let c = pair.and_then(|p| colour[p.human_bone]).unwrap_or(GREY);
         let dashed = pair.is_some_and(|p| p.spread);
-        bone(&mut out, &mut labels, &arm_view, &a.head[i], &a.tail[i], c, dashed, &a.names[i]);
+        bone(
+            &mut out,
+            &mut labels,
+            &mut placed,
+            &arm_view,
+            &a.head[i],
+            &a.tail[i],
+            c,
+            dashed,
+            &a.names[i],
+        );
     }
     out.push_str(&labels);
 
@@ -168,6 +244,7 @@ pub fn to_svg(m: &Mapping, title: &str) -> String {
 fn bone(
     out: &mut String,
     labels: &mut String,
+    placed: &mut Placed,
     view: &View,
     head: &Point3<f64>,
     tail: &Point3<f64>,
@@ -177,19 +254,52 @@ fn bone(
 ) {
     let (x1, y1) = view.at(head);
     let (x2, y2) = view.at(tail);
-    let dash = if dashed { r#" stroke-dasharray="8 5""# } else { "" };
+    let dash = if dashed {
+        r#" stroke-dasharray="8 5""#
+    } else {
+        ""
+    };
     let _ = writeln!(
         out,
         r#"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}" stroke-width="7" stroke-linecap="round"{dash}/>"#
     );
-    let _ = writeln!(out, r##"<circle cx="{x1:.1}" cy="{y1:.1}" r="4" fill="#333"/>"##);
-    // Label at the middle, pushed off the bone sideways.
-    let (mx, my) = ((x1 + x2) / 2.0, (y1 + y2) / 2.0);
+    let _ = writeln!(
+        out,
+        r##"<circle cx="{x1:.1}" cy="{y1:.1}" r="4" fill="#333"/>"##
+    );
+    // Label beside the bone: try both sides at the middle, then nearer either end, and keep
+    // the first place no other label holds.
     let (dx, dy) = (x2 - x1, y2 - y1);
     let len = (dx * dx + dy * dy).sqrt().max(1e-6);
     let (nx, ny) = (-dy / len, dx / len);
-    let (lx, ly) = (mx + nx * 12.0, my + ny * 12.0 + 4.0);
-    let anchor = if nx.abs() < 0.3 { "middle" } else if nx > 0.0 { "start" } else { "end" };
+    let mut choice = None;
+    'search: for t in [0.5, 0.3, 0.7, 0.15, 0.85] {
+        for (side, gap) in [(1.0, 12.0), (-1.0, 12.0), (1.0, 24.0), (-1.0, 24.0)] {
+            let (px, py) = (x1 + dx * t, y1 + dy * t);
+            let (sx, sy) = (nx * side, ny * side);
+            let (lx, ly) = (px + sx * gap, py + sy * gap + 4.0);
+            let anchor = if sx.abs() < 0.3 {
+                "middle"
+            } else if sx > 0.0 {
+                "start"
+            } else {
+                "end"
+            };
+            let b = Placed::bbox(lx, ly, anchor, name);
+            if placed.free(b) {
+                choice = Some((lx, ly, anchor, b));
+                break 'search;
+            }
+        }
+    }
+    let (lx, ly, anchor, b) = choice.unwrap_or_else(|| {
+        let (lx, ly) = (
+            (x1 + x2) / 2.0 + nx * 12.0,
+            (y1 + y2) / 2.0 + ny * 12.0 + 4.0,
+        );
+        (lx, ly, "middle", Placed::bbox(lx, ly, "middle", name))
+    });
+    placed.boxes.push(b);
     let _ = writeln!(
         labels,
         r##"<text x="{lx:.1}" y="{ly:.1}" font-size="11" text-anchor="{anchor}" stroke="white" stroke-width="3" paint-order="stroke" fill="#222">{}</text>"##,

@@ -9,10 +9,12 @@ use nalgebra::DMatrix;
 use super::{BoneSet, Settings};
 
 pub fn symmetry(arm: &BoneSet, human: &BoneSet, settings: &Settings) -> DMatrix<f64> {
-    DMatrix::from_fn(arm.len(), human.len(), |i, j| match (arm.side[i], human.side[j]) {
-        (Some(a), Some(h)) if a == h => settings.symmetry_same,
-        (Some(_), Some(_)) => settings.symmetry_opposite,
-        _ => 1.0,
+    DMatrix::from_fn(arm.len(), human.len(), |i, j| {
+        match (arm.side[i], human.side[j]) {
+            (Some(a), Some(h)) if a == h => settings.symmetry_same,
+            (Some(_), Some(_)) => settings.symmetry_opposite,
+            _ => 1.0,
+        }
     })
 }
 

@@ -78,7 +78,13 @@ pub enum Group {
 }
 
 impl Group {
-    pub const ALL: [Group; 5] = [Group::Body, Group::ArmL, Group::ArmR, Group::LegL, Group::LegR];
+    pub const ALL: [Group; 5] = [
+        Group::Body,
+        Group::ArmL,
+        Group::ArmR,
+        Group::LegL,
+        Group::LegR,
+    ];
 
     /// `body`, `arm.L`, `arm.R`, `leg.L` or `leg.R`: the names `rigmap map --json` uses.
     pub fn name(self) -> &'static str {
@@ -138,9 +144,10 @@ pub struct HumanBone {
     /// (clavicle, pelvis): thigh 0, shin 1, foot 2. `None` for bones that take no chain
     /// position (girdles, fingers).
     pub root_pos: Option<u8>,
-    /// Position counted back from the chain's end effector (arms only: hand 0, forearm 1,
-    /// upper arm 2, clavicle 3). Trunk and legs are counted from the root only, because rigs
-    /// so often add bones past the human's ends (a head past the neck, toes past the foot).
+    /// Position counted back from the chain's end effector (arms of profiles with a hand
+    /// bone: hand 0, forearm 1, upper arm 2, clavicle 3). Trunk and legs are counted from the
+    /// root only, because rigs so often add bones past the human's ends (a head past the
+    /// neck, toes past the foot).
     pub tip_pos: Option<u8>,
 }
 
@@ -247,12 +254,22 @@ mod tests {
         for profile in Profile::ALL {
             let s = profile.skeleton();
             for b in &s.bones {
-                assert_eq!(s.joints[b.tail].parent, Some(b.head), "{profile} {}", b.name);
+                assert_eq!(
+                    s.joints[b.tail].parent,
+                    Some(b.head),
+                    "{profile} {}",
+                    b.name
+                );
             }
             // Every joint but the root ends exactly one bone.
             for (j, joint) in s.joints.iter().enumerate() {
                 let ending = s.bones.iter().filter(|b| b.tail == j).count();
-                assert_eq!(ending, usize::from(joint.parent.is_some()), "{}", joint.name);
+                assert_eq!(
+                    ending,
+                    usize::from(joint.parent.is_some()),
+                    "{}",
+                    joint.name
+                );
             }
         }
     }
@@ -281,7 +298,11 @@ mod tests {
     #[test]
     fn nite_arms_hang_from_the_trunk_bone_ending_at_the_neck() {
         let s = Profile::Nite.skeleton();
-        let parent = |name: &str| s.bones[s.bone_index(name).unwrap()].parent.map(|p| s.bones[p].name);
+        let parent = |name: &str| {
+            s.bones[s.bone_index(name).unwrap()]
+                .parent
+                .map(|p| s.bones[p].name)
+        };
         assert_eq!(parent("spine"), None);
         assert_eq!(parent("neck"), Some("spine"));
         assert_eq!(parent("shoulder.L"), Some("spine"));
@@ -292,7 +313,11 @@ mod tests {
     #[test]
     fn kinect_v2_thumb_hangs_from_the_forearm() {
         let s = Profile::KinectV2.skeleton();
-        let parent = |name: &str| s.bones[s.bone_index(name).unwrap()].parent.map(|p| s.bones[p].name);
+        let parent = |name: &str| {
+            s.bones[s.bone_index(name).unwrap()]
+                .parent
+                .map(|p| s.bones[p].name)
+        };
         assert_eq!(parent("thumb.L"), Some("forearm.L"));
         assert_eq!(parent("fingers.L"), Some("hand.L"));
         assert_eq!(parent("head"), Some("neck"));
@@ -305,7 +330,12 @@ mod tests {
             let s = profile.skeleton();
             for (i, b) in s.bones.iter().enumerate() {
                 assert!(s.bones[..i].iter().all(|o| o.name != b.name), "{}", b.name);
-                assert_eq!(crate::side::side_from_name(b.name), b.group.side(), "{}", b.name);
+                assert_eq!(
+                    crate::side::side_from_name(b.name),
+                    b.group.side(),
+                    "{}",
+                    b.name
+                );
             }
         }
     }

@@ -1,0 +1,292 @@
+//! `rigmap map` as a user runs it: the real binary, its table, JSON, SVG, explanations, the
+//! pinned config it writes, and its errors.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use common::*;
+
+fn rigmap(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rigmap"))
+        .args(args)
+        .output()
+        .expect("run rigmap")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rigmap-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn table_for_the_dog() {
+    let o = rigmap(&["map", s(&armature("dog.toml"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.starts_with("kinect-v1 → dog (17 bones, 15 mapped)"),
+        "{out}"
+    );
+    assert!(
+        out.lines().any(|l| l.starts_with("front_leg.L ")
+            && l.contains("upper_arm.L")
+            && l.contains("arm.L")),
+        "{out}"
+    );
+    assert!(out.contains("unmapped:"), "{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.trim_start().starts_with("head ") && l.contains("exclusive_limbs")),
+        "{out}"
+    );
+}
+
+#[test]
+fn json_document_has_the_documented_keys() {
+    let o = rigmap(&["map", "--json", s(&armature("dog.toml"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("valid JSON");
+    assert_eq!(v["settings"]["iterations"], 11);
+    assert_eq!(v["profile"], "kinect-v1");
+    let mapping = v["mapping"].as_array().unwrap();
+    assert_eq!(mapping.len(), 15);
+    for p in mapping {
+        for key in [
+            "armature_bone",
+            "human_bone",
+            "human_group",
+            "score",
+            "spread",
+        ] {
+            assert!(p.get(key).is_some(), "{key} in {p}");
+        }
+        let g = p["human_group"].as_str().unwrap();
+        assert!(
+            ["body", "arm.L", "arm.R", "leg.L", "leg.R"].contains(&g),
+            "{g}"
+        );
+    }
+    let front = mapping
+        .iter()
+        .find(|p| p["armature_bone"] == "front_leg.L")
+        .unwrap();
+    assert_eq!(front["human_bone"], "upper_arm.L");
+    assert_eq!(front["human_group"], "arm.L");
+    assert_eq!(front["spread"], false);
+    let bones = v["armature_bones"].as_array().unwrap();
+    assert_eq!(bones.len(), 17);
+    let tail = bones.iter().find(|b| b["name"] == "tail").unwrap();
+    assert_eq!(tail["parent"], "spine");
+    assert_eq!(tail["side"], serde_json::Value::Null);
+    assert_eq!(
+        bones
+            .iter()
+            .find(|b| b["name"] == "back_leg.R.001")
+            .unwrap()["side"],
+        "R"
+    );
+    let humans = v["human_bones"].as_array().unwrap();
+    assert_eq!(humans.len(), 19);
+    assert!(
+        humans
+            .iter()
+            .any(|h| h["name"] == "thigh.L" && h["parent"] == "pelvis.L" && h["group"] == "leg.L")
+    );
+    for key in [
+        "similarity",
+        "constraints",
+        "chain",
+        "symmetry",
+        "preferences",
+        "final",
+    ] {
+        let m = &v["matrices"][key];
+        assert_eq!(m["rows"].as_array().unwrap().len(), 17, "{key}");
+        assert_eq!(m["cols"].as_array().unwrap().len(), 19, "{key}");
+        let values = m["values"].as_array().unwrap();
+        assert_eq!(values.len(), 17);
+        assert!(values.iter().all(|r| r.as_array().unwrap().len() == 19));
+    }
+    // The pelvis halves are rigid: forbidden, hence null, in constraints and final.
+    let pelvis = v["matrices"]["final"]["cols"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|c| c == "pelvis.L")
+        .unwrap();
+    assert!(v["matrices"]["final"]["values"][0][pelvis].is_null());
+    assert!(v["matrices"]["symmetry"]["values"][0][pelvis].is_number());
+    let unmapped = v["unmapped"].as_array().unwrap();
+    assert!(
+        unmapped
+            .iter()
+            .any(|u| u["armature_bone"] == "head" && u["reason"] == "limb-taken")
+    );
+}
+
+#[test]
+fn explain_names_the_runner_up() {
+    let o = rigmap(&["map", "--explain", "front_leg.L", s(&armature("dog.toml"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("front_leg.L: side L"), "{out}");
+    assert!(out.contains("→ upper_arm.L (arm.L)"), "{out}");
+    assert!(out.contains("runner-up:"), "{out}");
+    assert!(out.contains("× symmetry 2"), "{out}");
+    let o = rigmap(&["map", "--explain", "tail", s(&armature("dog.toml"))]);
+    assert!(stdout(&o).contains("unmapped:"), "{}", stdout(&o));
+    let o = rigmap(&["map", "--explain", "wing", s(&armature("dog.toml"))]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--explain \"wing\": no such bone"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn svg_draws_both_skeletons_with_every_name() {
+    let dir = tmp("svg");
+    let file = dir.join("dog.svg");
+    let o = rigmap(&["map", "--svg", s(&file), s(&armature("dog.toml"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let svg = std::fs::read_to_string(&file).unwrap();
+    assert!(svg.starts_with("<svg"));
+    for name in [
+        "front_leg.L.002",
+        "back_leg.R",
+        "tail",
+        "upper_arm.L",
+        "pelvis.R",
+        "neck",
+    ] {
+        assert!(svg.contains(&format!(">{name}<")), "{name}");
+    }
+    // 17 armature bones + 19 human bones, each a line.
+    assert_eq!(svg.matches("<line x1").count(), 17 + 19 + 1);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn skeleton_option_switches_profiles() {
+    let o = rigmap(&["map", "--skeleton", "nite", s(&armature("dog.toml"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).starts_with("nite → dog"), "{}", stdout(&o));
+    let o = rigmap(&["map", "--skeleton", "kinect3", s(&armature("dog.toml"))]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("unknown skeleton profile \"kinect3\""),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn write_pins_the_mapping_and_keeps_comments() {
+    let dir = tmp("write");
+    let config = dir.join("puppet.toml");
+    std::fs::copy(armature("dog.toml"), dir.join("dog.toml")).unwrap();
+    std::fs::write(
+        &config,
+        "# My dog puppet.\n[skeleton]\nprofile = \"kinect-v1\"  # the Kinect 1\n\n[armature]\nfile = \"dog.toml\"\n\n[mapping]\n# keep it\niterations = 11\n",
+    )
+    .unwrap();
+    let o = rigmap(&["map", "--write", s(&config), s(&config)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&config).unwrap();
+    assert!(
+        text.starts_with("# My dog puppet.\n[skeleton]\nprofile = \"kinect-v1\"  # the Kinect 1\n"),
+        "{text}"
+    );
+    assert!(text.contains("# keep it\niterations = 11"), "{text}");
+    assert!(text.contains("[mapping.pin]"), "{text}");
+    assert!(text.contains("\"front_leg.L\" = \"upper_arm.L\""), "{text}");
+    assert!(text.contains("head = \"\""), "{text}");
+
+    // Pinned pairs override the scorer: edit one pin and map again.
+    let edited = text
+        .replace("head = \"\"", "head = \"shoulder.L\"")
+        .replace(
+            "\"front_leg.L.002\" = \"hand.L\"",
+            "\"front_leg.L.002\" = \"\"",
+        );
+    std::fs::write(&config, edited).unwrap();
+    let o = rigmap(&["map", "--json", s(&config)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let pair = |bone: &str| {
+        v["mapping"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["armature_bone"] == bone)
+            .cloned()
+    };
+    assert_eq!(pair("head").unwrap()["human_bone"], "shoulder.L");
+    assert_eq!(pair("head").unwrap()["pinned"], true);
+    assert!(pair("front_leg.L.002").is_none());
+    assert!(
+        v["unmapped"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|u| u["armature_bone"] == "front_leg.L.002" && u["reason"] == "pinned")
+    );
+
+    // Writing a new config from an armature file creates one that points at it.
+    let fresh = dir.join("sub/new.toml");
+    std::fs::create_dir_all(fresh.parent().unwrap()).unwrap();
+    let o = rigmap(&["map", "--write", s(&fresh), s(&dir.join("dog.toml"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&fresh).unwrap();
+    assert!(text.contains("file = \"../dog.toml\""), "{text}");
+    let o = rigmap(&["map", s(&fresh)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn errors_name_the_file_and_exit_non_zero() {
+    let o = rigmap(&["map", "/nonexistent/dog.toml"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("/nonexistent/dog.toml: cannot read"),
+        "{}",
+        stderr(&o)
+    );
+
+    let dir = tmp("errors");
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[armature]\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\n[[armature.bone]]\nname = \"b\"\nparent = \"c\"\ntail = [0, 2, 0]\n").unwrap();
+    let o = rigmap(&["map", s(&bad)]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("bad.toml:6: bone \"b\": parent \"c\" is not a bone"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = rigmap(&["map", s(&fixture("gltf/no_skin.gltf"))]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("no_skin.gltf: the glTF file has no skin"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -1,0 +1,127 @@
+//! Shared helpers for rigmap's integration tests: where the data lives, and mapping a file.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use rigmap::armature::Armature;
+use rigmap::mapping::{self, Choices, Mapping, Settings};
+use rigmap::skeleton::{Group, Profile};
+
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Third-party data beside the project (`../shared/data`, see its README for provenance).
+pub fn shared(rel: &str) -> PathBuf {
+    let p = root().join("../shared/data").join(rel);
+    assert!(
+        p.exists(),
+        "missing shared test data {} (the project expects ../shared beside it)",
+        p.display()
+    );
+    p
+}
+
+pub fn fixture(rel: &str) -> PathBuf {
+    root().join("tests/fixtures").join(rel)
+}
+
+pub fn armature(rel: &str) -> PathBuf {
+    root().join("config/armatures").join(rel)
+}
+
+pub fn load(path: &Path) -> Armature {
+    Armature::load(path, None).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn map_with(path: &Path, profile: Profile, settings: &Settings) -> Mapping {
+    mapping::map(
+        &load(path),
+        profile.skeleton(),
+        settings,
+        &Choices::default(),
+    )
+}
+
+pub fn map(path: &Path) -> Mapping {
+    map_with(path, Profile::KinectV1, &Settings::default())
+}
+
+/// The human bone driving `bone`, or None.
+pub fn human<'a>(m: &'a Mapping, bone: &str) -> Option<&'a str> {
+    assert!(
+        m.armature.names.iter().any(|n| n == bone),
+        "no armature bone {bone}"
+    );
+    m.human_of(bone)
+}
+
+pub fn group_of(m: &Mapping, bone: &str) -> Option<Group> {
+    let i = m.armature.index(bone);
+    m.pair_of(i).and_then(|p| m.human.group[p.human_bone])
+}
+
+/// Asserts that `bones` (an armature chain, root end first) are all driven from `group`, in
+/// chain order (each bone by a human bone no nearer the group's root than the previous one's).
+pub fn assert_chain_on(m: &Mapping, bones: &[&str], group: Group) {
+    let mut last = None;
+    for b in bones {
+        let i = m.armature.index(b);
+        let p = m
+            .pair_of(i)
+            .unwrap_or_else(|| panic!("{b} is unmapped; mapping: {}", table(m)));
+        assert_eq!(
+            m.human.group[p.human_bone],
+            Some(group),
+            "{b} → {}; mapping: {}",
+            m.human.names[p.human_bone],
+            table(m)
+        );
+        if let Some(l) = last {
+            assert!(
+                p.human_bone >= l,
+                "{b} breaks chain order; mapping: {}",
+                table(m)
+            );
+        }
+        last = Some(p.human_bone);
+    }
+}
+
+pub fn table(m: &Mapping) -> String {
+    rigmap::mapping::explain::table(m)
+}
+
+/// Every mapped sided bone is driven from its own side; no human bone drives two bones
+/// except through spread.
+pub fn assert_invariants(m: &Mapping) {
+    let mut used = vec![0; m.human.len()];
+    for p in &m.pairs {
+        let a_side = m.armature.side[p.armature_bone];
+        let h_side = m.human.side[p.human_bone];
+        if let (Some(a), Some(h)) = (a_side, h_side) {
+            assert_eq!(
+                a, h,
+                "{} → {}",
+                m.armature.names[p.armature_bone], m.human.names[p.human_bone]
+            );
+        }
+        assert!(p.score.is_finite() && p.score > 0.0, "{p:?}");
+        assert!(
+            !m.matrices.forbidden[(p.armature_bone, p.human_bone)],
+            "{p:?}"
+        );
+        if !p.spread && !p.pinned {
+            used[p.human_bone] += 1;
+        }
+    }
+    assert!(
+        used.iter().all(|&u| u <= 1),
+        "a human bone drives two bones: {}",
+        table(m)
+    );
+    for (i, _) in &m.unmapped {
+        assert!(m.pair_of(*i).is_none());
+    }
+    assert_eq!(m.pairs.len() + m.unmapped.len(), m.armature.len());
+}
