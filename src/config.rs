@@ -65,6 +65,7 @@ pub struct RawMapping {
     pub chain_root_bonus: Option<Spanned<f64>>,
     pub chain_tip_bonus: Option<Spanned<f64>>,
     pub attach_weight: Option<Spanned<f64>>,
+    pub chain_length_weight: Option<Spanned<f64>>,
     pub preference_weight: Option<Spanned<f64>>,
     pub symmetry_same: Option<Spanned<f64>>,
     pub symmetry_opposite: Option<Spanned<f64>>,
@@ -323,7 +324,7 @@ fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, Con
         }
         s.iterations = v as u32;
     }
-    let weights: [(&str, &Option<Spanned<f64>>, &mut f64); 8] = [
+    let weights: [(&str, &Option<Spanned<f64>>, &mut f64); 9] = [
         (
             "similarity_weight",
             &raw.similarity_weight,
@@ -341,6 +342,11 @@ fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, Con
             &mut s.chain_tip_bonus,
         ),
         ("attach_weight", &raw.attach_weight, &mut s.attach_weight),
+        (
+            "chain_length_weight",
+            &raw.chain_length_weight,
+            &mut s.chain_length_weight,
+        ),
         (
             "preference_weight",
             &raw.preference_weight,

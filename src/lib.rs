@@ -17,3 +17,4 @@ pub mod config;
 pub mod mapping;
 pub mod side;
 pub mod skeleton;
+pub mod tree;

@@ -7,8 +7,9 @@
 //!   correction) are not bones; their transforms still place the skeleton in the scene.
 //! - Rest pose: each joint node's transform in the scene (its default TRS). Inverse bind
 //!   matrices are not needed, so skins without them load, and so do files without meshes.
-//! - A bone runs from its joint to its main child joint: the only child, or the child on the
-//!   same side with the largest subtree, or else the child most along the joint's +Y axis. A
+//! - A bone runs from its joint to its main child joint: the only child, or the child that
+//!   continues its chain ([`crate::tree::continuation`]), or else the child most along the
+//!   joint's +Y axis. A
 //!   leaf bone continues along its joint's +Y when the file's joints point +Y along their
 //!   bones (as Blender's exports do), otherwise along its parent bone; its length is half its
 //!   parent's.
@@ -23,6 +24,7 @@ use nalgebra::{Matrix3, Matrix4, Point3, Rotation3, UnitQuaternion, Vector3};
 
 use super::{Armature, ArmatureError, BoneSpec, Location, Motion, align_y};
 use crate::side::side_from_name;
+use crate::tree;
 
 /// Loads the armature of a glTF file.
 pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureError> {
@@ -118,7 +120,8 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
             children[p].push(j);
         }
     }
-    let subtree = subtree_sizes(&children, &parent);
+    let subtree = tree::subtree_sizes(&parent, &children);
+    let sides: Vec<_> = names.iter().map(|n| side_from_name(n)).collect();
 
     // Main children first: they tell whether this file's joint axes point along its bones.
     let main: Vec<Option<usize>> = (0..joints.len())
@@ -128,7 +131,7 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
                 .copied()
                 .filter(|&c| (heads[c] - heads[j]).norm() > 1e-6)
                 .collect();
-            main_child(j, &away, &names, &subtree, &heads, &frames)
+            main_child(j, &away, &sides, &subtree, &heads, &frames)
         })
         .collect();
     let y_follows_bones = (0..joints.len()).all(|j| match main[j] {
@@ -265,16 +268,6 @@ fn rotation_of(m: &Matrix4<f64>) -> UnitQuaternion<f64> {
     ))
 }
 
-fn subtree_sizes(children: &[Vec<usize>], parent: &[Option<usize>]) -> Vec<usize> {
-    let mut size = vec![1; children.len()];
-    for &j in depth_order(parent).iter().rev() {
-        if let Some(p) = parent[j] {
-            size[p] += size[j];
-        }
-    }
-    size
-}
-
 /// Joints ordered so that parents come first.
 fn depth_order(parent: &[Option<usize>]) -> Vec<usize> {
     let mut depth = vec![0usize; parent.len()];
@@ -296,7 +289,7 @@ fn depth_order(parent: &[Option<usize>]) -> Vec<usize> {
 fn main_child(
     j: usize,
     away: &[usize],
-    names: &[String],
+    sides: &[Option<crate::side::Side>],
     subtree: &[usize],
     heads: &[Point3<f64>],
     frames: &[UnitQuaternion<f64>],
@@ -305,17 +298,8 @@ fn main_child(
         [] => None,
         [only] => Some(*only),
         _ => {
-            let side = side_from_name(&names[j]);
-            let mut same: Vec<usize> = away
-                .iter()
-                .copied()
-                .filter(|&c| side_from_name(&names[c]) == side)
-                .collect();
-            same.sort_by_key(|&c| std::cmp::Reverse(subtree[c]));
-            match same.as_slice() {
-                [one] => return Some(*one),
-                [a, b, ..] if subtree[*a] > subtree[*b] => return Some(*a),
-                _ => {}
+            if let Some(c) = tree::continuation(j, away, sides, subtree) {
+                return Some(c);
             }
             let y = frames[j] * Vector3::y();
             away.iter().copied().max_by(|&a, &b| {

@@ -8,8 +8,9 @@
 //! 3. Limb exclusivity (`exclusive_limbs`, the paper's "avoid the mapping of the unused parts
 //!    of a mapped arm"): each human group used in the first pass belongs to the armature
 //!    chain holding most of its bones; other bones placed in that group are unmapped, and
-//!    the group's remaining bones leave the pool. A second pass assigns the bones still free
-//!    to the bones of groups no chain uses.
+//!    the group's remaining bones are kept for the chain that owns it. A second pass assigns
+//!    the bones still free to the free bones of groups no chain uses, and of groups their own
+//!    chain owns.
 //! 4. Tidying, which never lowers the score of a chain by more than a mirror's rounding:
 //!    an unsided chain laid over both arms (or both legs) is rearranged into one run per
 //!    side, its root end on the performer's left (a lamp: bones 1–2 left, 3–5 right); and the
@@ -101,31 +102,37 @@ pub fn assign(
     // Limb exclusivity and the second pass.
     let mut limb_taken: Vec<Option<(Group, usize)>> = vec![None; n];
     if settings.exclusive_limbs {
-        let mut owned = Vec::new();
-        for group in Group::ALL {
+        // The chain that owns each human group used in the first pass.
+        let mut owner: Vec<Option<usize>> = vec![None; Group::ALL.len()];
+        for (g, group) in Group::ALL.into_iter().enumerate() {
             let members: Vec<usize> = (0..n)
                 .filter(|&i| human_of[i].is_some_and(|j| h.group[j] == Some(group)))
                 .collect();
             if members.is_empty() {
                 continue;
             }
-            owned.push(group);
-            let owner = owner_chain(a, fin, &human_of, &members);
+            let chain = owner_chain(a, fin, &human_of, &members);
+            owner[g] = Some(chain);
             for &i in &members {
-                if a.chains.chain_of[i] != owner && !pinned[i] {
+                if a.chains.chain_of[i] != chain && !pinned[i] {
                     let j = human_of[i].take().expect("member");
                     col_used[j] = false;
-                    limb_taken[i] = Some((group, a.chains.chains[owner].bones[0]));
+                    limb_taken[i] = Some((group, a.chains.chains[chain].bones[0]));
                 }
             }
         }
-        let rows: Vec<usize> = (0..n)
-            .filter(|&i| !pinned[i] && human_of[i].is_none())
-            .collect();
-        let cols: Vec<usize> = (0..m)
-            .filter(|&j| !col_used[j] && !h.group[j].is_some_and(|g| owned.contains(&g)))
-            .collect();
-        for (i, j) in hungarian(fin, &rows, &cols) {
+        // Second pass: bones still free, onto the free bones of groups no chain uses, or of
+        // groups their own chain uses (the rest of a limb stays with the chain that has it).
+        let group_owner = |j: usize| {
+            h.group[j].and_then(|g| owner[Group::ALL.iter().position(|&x| x == g).expect("a group")])
+        };
+        let masked = DMatrix::from_fn(n, m, |i, j| match group_owner(j) {
+            Some(c) if c != a.chains.chain_of[i] => f64::NEG_INFINITY,
+            _ => fin[(i, j)],
+        });
+        let rows: Vec<usize> = (0..n).filter(|&i| !pinned[i] && human_of[i].is_none()).collect();
+        let cols: Vec<usize> = (0..m).filter(|&j| !col_used[j]).collect();
+        for (i, j) in hungarian(&masked, &rows, &cols) {
             human_of[i] = Some(j);
             col_used[j] = true;
             limb_taken[i] = None;

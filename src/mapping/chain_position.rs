@@ -13,40 +13,69 @@
 //!
 //! The same step adds the *attachment* term, the topological cue that tells arms from legs:
 //! a limb chain scores `attach_weight × (1 − |Δ|)` against a human limb chain at the same
-//! depth, Δ being the difference of their trunk positions (human legs join the trunk at the
-//! hips, 0; arms near the top, 2/3). Trunk against trunk scores the full weight, except for an
+//! depth, Δ being the difference of their limb positions ([`super::chains`]: human legs 0,
+//! arms 1). Trunk against trunk scores the full weight, except for an
 //! armature that is a single chain (a lamp, a snake): it has no trunk to tell from a limb, so
 //! preferences decide.
+//!
+//! And the paper's *length of paths*, measured: a chain scores `chain_length_weight ×
+//! shorter / longer` against a human chain, their lengths being their reach relative to each
+//! skeleton's farthest-reaching chain ([`super::chains`]). So a thirteen-bone chain winding
+//! round a face does not pass for an arm.
 
 use nalgebra::DMatrix;
 
 use super::{BoneSet, Settings};
 
 pub fn chain_position(arm: &BoneSet, human: &BoneSet, settings: &Settings) -> DMatrix<f64> {
-    let (n, m) = (arm.len(), human.len());
-    let single_chain = arm.chains.chains.len() == 1;
-    DMatrix::from_fn(n, m, |i, j| {
-        let mut position: f64 = 0.0;
-        if let (Some(a), Some(h)) = (arm.root_pos[i], human.root_pos[j])
-            && a == h
-        {
-            position = position.max(settings.chain_root_bonus);
-        }
-        if let (Some(a), Some(h)) = (arm.tip_pos[i], human.tip_pos[j])
-            && a == h
-        {
-            position = position.max(settings.chain_tip_bonus);
-        }
-        let ca = arm.chains.chain(i);
-        let ch = human.chains.chain(j);
-        let attach = match (ca.trunk_pos, ch.trunk_pos) {
-            (None, None) if single_chain => 0.0,
-            (None, None) => 1.0,
-            (Some(a), Some(h)) if ca.depth == ch.depth => (1.0 - (a - h).abs()).max(0.0),
-            _ => 0.0,
-        };
-        position + settings.attach_weight * attach
+    DMatrix::from_fn(arm.len(), human.len(), |i, j| {
+        position(arm, human, settings, i, j)
+            + settings.attach_weight * attachment(arm, human, i, j)
+            + settings.chain_length_weight * length(arm, human, i, j)
     })
+}
+
+/// The position bonus: the same place counted from the chains' root ends, or back from
+/// their tips; the larger bonus where both hold.
+pub fn position(arm: &BoneSet, human: &BoneSet, settings: &Settings, i: usize, j: usize) -> f64 {
+    let same = |a: Option<u8>, h: Option<u8>| a.is_some() && a == h;
+    let mut bonus: f64 = 0.0;
+    if same(arm.root_pos[i], human.root_pos[j]) {
+        bonus = bonus.max(settings.chain_root_bonus);
+    }
+    if same(arm.tip_pos[i], human.tip_pos[j]) {
+        bonus = bonus.max(settings.chain_tip_bonus);
+    }
+    bonus
+}
+
+/// The attachment term, 0..=1: how alike the places are where the two chains join the trunk.
+pub fn attachment(arm: &BoneSet, human: &BoneSet, i: usize, j: usize) -> f64 {
+    let ca = arm.chains.chain(i);
+    let ch = human.chains.chain(j);
+    // Limb positions compare limb against limb; an armature with limbs at one place only
+    // (a fish's two fins) has no such scale, so both sides use trunk positions.
+    let (pa, ph) = if arm.chains.limbs_spread {
+        (ca.limb_pos, ch.limb_pos)
+    } else {
+        (ca.trunk_pos, ch.trunk_pos)
+    };
+    match (pa, ph) {
+        (None, None) if arm.chains.chains.len() == 1 => 0.0,
+        (None, None) => 1.0,
+        (Some(a), Some(h)) if ca.depth == ch.depth => (1.0 - (a - h).abs()).max(0.0),
+        _ => 0.0,
+    }
+}
+
+/// The length term, 0..=1: the shorter reach over the longer.
+pub fn length(arm: &BoneSet, human: &BoneSet, i: usize, j: usize) -> f64 {
+    let (a, h) = (arm.chains.chain(i).length, human.chains.chain(j).length);
+    if a > 0.0 && h > 0.0 {
+        a.min(h) / a.max(h)
+    } else {
+        0.0
+    }
 }
 
 #[cfg(test)]
@@ -60,17 +89,56 @@ mod tests {
         let s = Settings::default();
         let lamp = lamp_set(5);
         let human = human_set(Profile::KinectV1);
-        let c = chain_position(&lamp, &human, &s);
-        let j = |n: &str| human.index(n);
+        let c = |i: usize, h: &str| position(&lamp, &human, &s, i, human.index(h));
         // Counted from the root: lamp bone 1 ↔ upper arm; from the tip: lamp bone 5 ↔ hand.
-        assert_eq!(c[(0, j("upper_arm.L"))], s.chain_root_bonus);
-        assert_eq!(c[(4, j("hand.L"))], s.chain_tip_bonus);
+        assert_eq!(c(0, "upper_arm.L"), s.chain_root_bonus);
+        assert_eq!(c(4, "hand.L"), s.chain_tip_bonus);
         // Bone 3 is third from the root (hand) and third from the tip (upper arm): the tip wins.
-        assert_eq!(c[(2, j("upper_arm.R"))], s.chain_tip_bonus);
-        assert_eq!(c[(2, j("hand.R"))], s.chain_root_bonus);
-        assert_eq!(c[(3, j("shin.L"))], 0.0);
-        // A single chain gets no trunk bonus.
-        assert_eq!(c[(0, j("spine"))], s.chain_root_bonus);
+        assert_eq!(c(2, "upper_arm.R"), s.chain_tip_bonus);
+        assert_eq!(c(2, "hand.R"), s.chain_root_bonus);
+        assert_eq!(c(3, "shin.L"), 0.0);
+        assert_eq!(c(0, "spine"), s.chain_root_bonus);
+        // A single chain is no trunk: no attachment bonus against the human trunk.
+        assert_eq!(attachment(&lamp, &human, 0, human.index("spine")), 0.0);
+        // The whole matrix is the three terms, weighted.
+        let m = chain_position(&lamp, &human, &s);
+        let j = human.index("thigh.R");
+        let expected = position(&lamp, &human, &s, 1, j)
+            + s.attach_weight * attachment(&lamp, &human, 1, j)
+            + s.chain_length_weight * length(&lamp, &human, 1, j);
+        assert_eq!(m[(1, j)], expected);
+    }
+
+    #[test]
+    fn reach_tells_a_limb_from_a_winding_chain() {
+        use crate::mapping::tests::bones;
+        // From a root: five short bones winding back to where they began, and a straight
+        // two-bone limb.
+        let set = bones(&[
+            ("root", None, [0.0, 0.0, 0.0], [0.0, 0.1, 0.0]),
+            ("w.L", Some("root"), [0.0, 0.1, 0.0], [0.1, 0.1, 0.0]),
+            ("w.L.001", Some("w.L"), [0.1, 0.1, 0.0], [0.1, 0.2, 0.0]),
+            ("w.L.002", Some("w.L.001"), [0.1, 0.2, 0.0], [0.0, 0.2, 0.0]),
+            (
+                "w.L.003",
+                Some("w.L.002"),
+                [0.0, 0.2, 0.0],
+                [0.02, 0.12, 0.0],
+            ),
+            ("arm.R", Some("root"), [0.0, 0.1, 0.0], [-0.3, 0.1, 0.0]),
+            (
+                "arm.R.001",
+                Some("arm.R"),
+                [-0.3, 0.1, 0.0],
+                [-0.6, 0.1, 0.0],
+            ),
+        ]);
+        let human = human_set(Profile::KinectV1);
+        let upper_arm = human.index("upper_arm.L");
+        let winding = length(&set, &human, set.index("w.L"), upper_arm);
+        let straight = length(&set, &human, set.index("arm.R"), human.index("upper_arm.R"));
+        assert!(winding < 0.15, "{winding}");
+        assert!(straight > 0.7, "{straight}");
     }
 
     #[test]

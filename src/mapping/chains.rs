@@ -2,21 +2,35 @@
 //! trunk. Steps 4 (chain position) and 6 (limb exclusivity, spread) work on chains.
 //!
 //! A chain starts at a root, or at a bone that does not continue its parent's chain, and
-//! continues from a bone into its *continuation*: the only child on the same side, or the
-//! same-side child with the strictly largest subtree. Where no child qualifies (a hand with
-//! five equal fingers), the chain ends and every child starts a chain of its own. So a dog's
+//! continues from a bone into its *continuation* ([`tree::continuation`]): the only child on
+//! the same side, or the same-side child with at least twice the bones of any other. Where no
+//! child qualifies (a hand with five fingers), the chain ends and every child starts a chain
+//! of its own. So a dog's
 //! trunk runs spine → spine.001 → spine.002 → head while legs and tail branch off, a human
 //! arm runs clavicle → upper arm → forearm → hand, and fingers are chains of their own.
+//!
+//! A chain's *length* is its reach, from its first head to its last tail, relative to the
+//! skeleton's farthest-reaching chain: a human arm reaches about 4/5 as far as a leg, a
+//! face's brow a few hundredths, however many bones wind around the face to make it.
 //!
 //! The *trunk* of a tree is its root chain. A chain's *trunk position* is where the limb it
 //! belongs to joins the trunk, from 0 at the trunk's root end to 1 at its far end, measured
 //! in bones and refined by where along the attaching bone the limb starts. Human arms join
-//! at about 2/3 (the top of the spine), legs at 0 (the hips).
+//! at about 2/3 (the top of the spine), legs at 0 (the hips). Trunks differ (a bird's runs on
+//! through a long neck, a shark's through its jaw), so the scorer compares *limb positions*:
+//! trunk positions rescaled over the skeleton's paired limbs, 0 for the pair nearest the root
+//! end, 1 for the farthest. Human legs are at 0 and arms at 1; so are a bird's legs and wings,
+//! a dog's back and front legs.
 
 use nalgebra::Point3;
 
 use super::graph::Graph;
 use crate::side::Side;
+use crate::tree;
+
+/// A sided chain on the trunk at least this long (relative to the longest chain) is a limb
+/// for [`Chain::limb_pos`]: arms and legs, not ears or brows.
+const LIMB_LENGTH: f64 = 0.25;
 
 #[derive(Debug, Clone)]
 pub struct Chain {
@@ -28,12 +42,21 @@ pub struct Chain {
     pub depth: usize,
     /// Where the chain's limb joins the trunk (0..=1); `None` for a trunk.
     pub trunk_pos: Option<f64>,
+    /// The same, relative to the skeleton's other limbs: 0 where the limbs nearest the root
+    /// end join, 1 where the farthest join (see the module doc); `None` for a trunk.
+    pub limb_pos: Option<f64>,
+    /// The chain's reach: from its first bone's head to its last bone's tail, as a fraction
+    /// of the skeleton's farthest-reaching chain.
+    pub length: f64,
 }
 
 #[derive(Debug, Clone)]
 pub struct Chains {
     pub chain_of: Vec<usize>,
     pub chains: Vec<Chain>,
+    /// The skeleton has paired limbs at more than one place along its trunk, so limb
+    /// positions are rescaled; otherwise they equal trunk positions.
+    pub limbs_spread: bool,
 }
 
 impl Chains {
@@ -44,25 +67,8 @@ impl Chains {
         tail: &[Point3<f64>],
     ) -> Chains {
         let n = graph.len();
-        let mut subtree = vec![1usize; n];
-        for i in post_order(graph) {
-            if let Some(p) = graph.parent[i] {
-                subtree[p] += subtree[i];
-            }
-        }
-        let continuation = |i: usize| -> Option<usize> {
-            let mut same: Vec<usize> = graph.children[i]
-                .iter()
-                .copied()
-                .filter(|&c| side[c] == side[i])
-                .collect();
-            same.sort_by_key(|&c| std::cmp::Reverse(subtree[c]));
-            match same.as_slice() {
-                [] => None,
-                [only] => Some(*only),
-                [a, b, ..] => (subtree[*a] > subtree[*b]).then_some(*a),
-            }
-        };
+        let subtree = tree::subtree_sizes(&graph.parent, &graph.children);
+        let continuation = |i: usize| tree::continuation(i, &graph.children[i], side, &subtree);
         let mut chain_of = vec![usize::MAX; n];
         let mut chains: Vec<Chain> = Vec::new();
         // Chain starts, in order: roots first, then branches as found.
@@ -85,12 +91,23 @@ impl Chains {
                 }
                 cur = next;
             }
+            let length = (tail[*bones.last().expect("a chain has bones")] - head[bones[0]]).norm();
             chains.push(Chain {
                 bones,
                 attach,
                 depth: 0,
                 trunk_pos: None,
+                limb_pos: None,
+                length,
             });
+        }
+        let longest = chains.iter().map(|c| c.length).fold(0.0, f64::max);
+        for c in &mut chains {
+            c.length = if longest > 0.0 {
+                c.length / longest
+            } else {
+                1.0
+            };
         }
         // Depth and trunk position, parents' chains first (they were created first).
         for id in 0..chains.len() {
@@ -110,7 +127,30 @@ impl Chains {
             chains[id].depth = depth;
             chains[id].trunk_pos = trunk_pos;
         }
-        Chains { chain_of, chains }
+        // Limb positions: trunk positions rescaled so that the paired limbs (sided chains on
+        // the trunk, at least a quarter of the longest chain) nearest the root end sit at 0
+        // and the farthest at 1. With limbs at one place only, the trunk position stands.
+        let limbs = chains
+            .iter()
+            .filter(|c| c.depth == 1 && side[c.bones[0]].is_some() && c.length >= LIMB_LENGTH);
+        let (lo, hi) = limbs
+            .filter_map(|c| c.trunk_pos)
+            .fold((f64::MAX, f64::MIN), |(lo, hi), t| (lo.min(t), hi.max(t)));
+        let limbs_spread = hi - lo > 1e-6;
+        for c in &mut chains {
+            c.limb_pos = c.trunk_pos.map(|t| {
+                if limbs_spread {
+                    ((t - lo) / (hi - lo)).clamp(0.0, 1.0)
+                } else {
+                    t
+                }
+            });
+        }
+        Chains {
+            chain_of,
+            chains,
+            limbs_spread,
+        }
     }
 
     /// The chain holding bone `i`.
@@ -158,24 +198,6 @@ fn along(head: Point3<f64>, tail: Point3<f64>, p: Point3<f64>) -> f64 {
         return 0.0;
     }
     ((p - head).dot(&d) / len2).clamp(0.0, 1.0)
-}
-
-/// Children before parents.
-fn post_order(graph: &Graph) -> Vec<usize> {
-    let mut order = Vec::with_capacity(graph.len());
-    let mut stack: Vec<(usize, bool)> = (0..graph.len())
-        .filter(|&i| graph.parent[i].is_none())
-        .map(|i| (i, false))
-        .collect();
-    while let Some((i, expanded)) = stack.pop() {
-        if expanded {
-            order.push(i);
-        } else {
-            stack.push((i, true));
-            stack.extend(graph.children[i].iter().map(|&c| (c, false)));
-        }
-    }
-    order
 }
 
 #[cfg(test)]

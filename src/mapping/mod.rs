@@ -53,6 +53,8 @@ pub struct Settings {
     pub chain_tip_bonus: f64,
     /// Weight of the attachment term (where a limb joins the trunk).
     pub attach_weight: f64,
+    /// Weight of the chain-length term (chains of like physical length).
+    pub chain_length_weight: f64,
     /// Weight of the human bones' preferences.
     pub preference_weight: f64,
     /// Multiplier for a sided bone against its own side.
@@ -76,6 +78,7 @@ impl Default for Settings {
             chain_root_bonus: 0.4,
             chain_tip_bonus: 0.5,
             attach_weight: 1.5,
+            chain_length_weight: 1.0,
             preference_weight: 2.0,
             symmetry_same: 2.0,
             symmetry_opposite: 0.0,
@@ -353,6 +356,26 @@ pub(crate) mod tests {
                     motion,
                     line: None,
                 }
+            })
+            .collect();
+        set_of(&Armature::from_specs("t".into(), Path::new("t"), specs, vec![]).unwrap())
+    }
+
+    /// (name, parent, head, tail) in armature space.
+    pub type Row<'a> = (&'a str, Option<&'a str>, [f64; 3], [f64; 3]);
+
+    /// A bone set from rows.
+    pub fn bones(rows: &[Row<'_>]) -> BoneSet {
+        let specs = rows
+            .iter()
+            .map(|&(name, parent, head, tail)| BoneSpec {
+                name: name.into(),
+                parent: parent.map(Into::into),
+                head: Point3::from(head),
+                tail: Point3::from(tail),
+                rest: UnitQuaternion::identity(),
+                motion: Motion::free(),
+                line: None,
             })
             .collect();
         set_of(&Armature::from_specs("t".into(), Path::new("t"), specs, vec![]).unwrap())
