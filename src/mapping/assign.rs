@@ -124,13 +124,16 @@ pub fn assign(
         // Second pass: bones still free, onto the free bones of groups no chain uses, or of
         // groups their own chain uses (the rest of a limb stays with the chain that has it).
         let group_owner = |j: usize| {
-            h.group[j].and_then(|g| owner[Group::ALL.iter().position(|&x| x == g).expect("a group")])
+            h.group[j]
+                .and_then(|g| owner[Group::ALL.iter().position(|&x| x == g).expect("a group")])
         };
         let masked = DMatrix::from_fn(n, m, |i, j| match group_owner(j) {
             Some(c) if c != a.chains.chain_of[i] => f64::NEG_INFINITY,
             _ => fin[(i, j)],
         });
-        let rows: Vec<usize> = (0..n).filter(|&i| !pinned[i] && human_of[i].is_none()).collect();
+        let rows: Vec<usize> = (0..n)
+            .filter(|&i| !pinned[i] && human_of[i].is_none())
+            .collect();
         let cols: Vec<usize> = (0..m).filter(|&j| !col_used[j]).collect();
         for (i, j) in hungarian(&masked, &rows, &cols) {
             human_of[i] = Some(j);
