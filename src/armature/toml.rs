@@ -87,6 +87,29 @@ pub fn line_of(source: &str, offset: usize) -> usize {
         .count()
 }
 
+/// Line numbers for many offsets into one text: the newline positions, searched.
+pub struct Lines {
+    newlines: Vec<usize>,
+}
+
+impl Lines {
+    pub fn new(source: &str) -> Lines {
+        Lines {
+            newlines: source
+                .bytes()
+                .enumerate()
+                .filter(|&(_, b)| b == b'\n')
+                .map(|(i, _)| i)
+                .collect(),
+        }
+    }
+
+    /// 1-based line of a byte offset.
+    pub fn line(&self, offset: usize) -> usize {
+        1 + self.newlines.partition_point(|&nl| nl < offset)
+    }
+}
+
 /// A TOML syntax or schema error as an [`ArmatureError`], with its line.
 pub fn parse_error(path: &Path, source: &str, e: &toml::de::Error) -> ArmatureError {
     ArmatureError::Parse {
@@ -117,7 +140,8 @@ pub fn load_file(path: &Path) -> Result<Armature, ArmatureError> {
 /// Builds an armature from an inline `[armature]` table. `source` is the text it was parsed
 /// from (for line numbers), `path` the file that holds it.
 pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature, ArmatureError> {
-    let line = |s: &Spanned<String>| Some(line_of(source, s.span().start));
+    let lines = Lines::new(source);
+    let line = |s: &Spanned<String>| Some(lines.line(s.span().start));
     let blender_axes = match raw.up.as_ref().map(|u| u.get_ref().as_str()) {
         None | Some("z") => true,
         Some("y") => false,
@@ -142,34 +166,37 @@ pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature
     // the origin and are reported by `Armature::from_specs`.
     let n = raw.bone.len();
     let mut ends: Vec<Option<(Point3<f64>, Point3<f64>)>> = vec![None; n];
-    let index_of = |name: &str| raw.bone.iter().position(|b| b.name.get_ref() == name);
+    let mut index = std::collections::HashMap::with_capacity(n);
+    for (i, b) in raw.bone.iter().enumerate() {
+        index.entry(b.name.get_ref().as_str()).or_insert(i);
+    }
+    let parent_of = |i: usize| {
+        raw.bone[i]
+            .parent
+            .as_deref()
+            .and_then(|p| index.get(p).copied())
+    };
     let file_up = if blender_axes {
         Vector3::z()
     } else {
         Vector3::y()
     };
-    loop {
-        let mut progress = false;
-        for i in 0..n {
-            if ends[i].is_some() {
-                continue;
+    for start in 0..n {
+        // Walk up to the first resolved ancestor (or a root, a missing parent, or a cycle),
+        // then resolve back down.
+        let mut pending = Vec::new();
+        let mut cur = Some(start);
+        while let Some(i) = cur {
+            if ends[i].is_some() || pending.contains(&i) || pending.len() > n {
+                break;
             }
-            let b = &raw.bone[i];
-            let parent_end = match &b.parent {
-                None => None,
-                Some(p) => match index_of(p) {
-                    Some(j) => match ends[j] {
-                        Some(e) => Some(e),
-                        None => continue, // not yet
-                    },
-                    None => None,
-                },
-            };
-            ends[i] = Some(resolve_ends(b, parent_end, file_up, path, line(&b.name))?);
-            progress = true;
+            pending.push(i);
+            cur = parent_of(i);
         }
-        if !progress {
-            break;
+        for &i in pending.iter().rev() {
+            let b = &raw.bone[i];
+            let parent_end = parent_of(i).and_then(|j| ends[j]);
+            ends[i] = Some(resolve_ends(b, parent_end, file_up, path, line(&b.name))?);
         }
     }
 
@@ -619,8 +646,10 @@ translate = true
 
     #[test]
     fn line_numbers() {
-        assert_eq!(line_of("a\nb\nc", 0), 1);
-        assert_eq!(line_of("a\nb\nc", 2), 2);
-        assert_eq!(line_of("a\nb\nc", 99), 3);
+        let lines = Lines::new("a\nb\nc");
+        for (offset, line) in [(0, 1), (1, 1), (2, 2), (4, 3), (99, 3)] {
+            assert_eq!(line_of("a\nb\nc", offset), line);
+            assert_eq!(lines.line(offset), line);
+        }
     }
 }
