@@ -38,7 +38,12 @@ impl Breakdown {
         }
         format!(
             "(similarity {:.3} + constraints {:.3} + chain {:.3}) × symmetry {} + preference {:.3}",
-            self.similarity, self.constraints, self.chain, self.symmetry, self.preference
+            // + 0.0 prints -0.0 as 0.000
+            self.similarity + 0.0,
+            self.constraints + 0.0,
+            self.chain + 0.0,
+            self.symmetry,
+            self.preference + 0.0
         )
     }
 }

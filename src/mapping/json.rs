@@ -139,7 +139,7 @@ pub fn reason_text(mapping: &Mapping, reason: &Reason) -> (&'static str, String)
         Reason::LimbTaken { group, owner } => (
             "limb-taken",
             format!(
-                "its candidates are in {}, which drives the chain starting at {:?} (exclusive_limbs)",
+                "it was placed on {} in the first pass, but that limb drives the chain starting at {:?}, and no free limb was left (exclusive_limbs)",
                 group.name(),
                 a[*owner]
             ),
