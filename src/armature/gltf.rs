@@ -90,7 +90,9 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         .iter()
         .map(|&node| {
             let mut cur = node_parent[node];
-            while let Some(p) = cur {
+            // At most one step per node: a cyclic node tree (invalid glTF) cannot loop.
+            for _ in 0..nodes.len() {
+                let p = cur?;
                 if let Some(j) = joint_of_node(p) {
                     return Some(j);
                 }

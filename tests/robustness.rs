@@ -1,0 +1,106 @@
+//! Bad input never panics: every prefix of real armature files, and files with values
+//! corrupted, either load or fail with an error that names the file.
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use rigmap::armature::Armature;
+use rigmap::config::{Config, Overrides};
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("rigmap-robust-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Loads `bytes` as `name` and maps it when it loads; errors must name the file.
+fn try_load(dir: &Path, name: &str, bytes: &[u8]) {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    match Config::load(&path, &Overrides::default()) {
+        Ok(c) => {
+            let m =
+                rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.settings, &c.choices);
+            assert_invariants(&m);
+        }
+        Err(e) => assert!(e.to_string().contains(name), "{e}"),
+    }
+}
+
+#[test]
+fn truncated_and_corrupted_toml_armatures() {
+    let dir = scratch("toml");
+    let text = std::fs::read(armature("dog.toml")).unwrap();
+    for cut in (0..text.len()).step_by(37) {
+        try_load(&dir, "cut.toml", &text[..cut]);
+    }
+    let s = String::from_utf8(text).unwrap();
+    for (from, to) in [
+        ("0.45]", "nan]"),
+        ("0.45]", "inf]"),
+        ("0.45]", "1e308]"),
+        ("parent = \"spine\"", "parent = \"tail\""),
+        ("parent = \"front_leg.L\"", "parent = \"front_leg.L.002\""),
+        ("name = \"tail\"", "name = \"spine\""),
+        ("tail = [0.0, 0.47, 0.56]", "tail = [0.0, 0.27, 0.47]"),
+        ("up = \"z\"", "up = 3"),
+        ("[[armature.bone]]", "[[armature.bones]]"),
+    ] {
+        try_load(&dir, "changed.toml", s.replacen(from, to, 1).as_bytes());
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn truncated_and_corrupted_gltf() {
+    let dir = scratch("gltf");
+    for file in [
+        shared("gltf/CesiumMan.glb"),
+        fixture("blender/quadruped.glb"),
+    ] {
+        let bytes = std::fs::read(&file).unwrap();
+        for cut in (0..bytes.len()).step_by(bytes.len() / 60 + 1) {
+            try_load(&dir, "cut.glb", &bytes[..cut]);
+        }
+        // Flip bytes through the JSON chunk.
+        for at in (20..2000.min(bytes.len())).step_by(53) {
+            let mut b = bytes.clone();
+            b[at] ^= 0x5a;
+            try_load(&dir, "flipped.glb", &b);
+        }
+    }
+    let json = std::fs::read_to_string(fixture("gltf/no_mesh_no_ibm.gltf")).unwrap();
+    for (from, to) in [
+        ("\"children\": [2, 4]", "\"children\": [2, 4, 1]"),
+        ("\"children\": [3]", "\"children\": [2]"),
+        ("\"joints\": [1, 2, 3, 4, 5]", "\"joints\": [1, 1, 2]"),
+        ("\"joints\": [1, 2, 3, 4, 5]", "\"joints\": []"),
+        ("\"joints\": [1, 2, 3, 4, 5]", "\"joints\": [9]"),
+        ("[0.3, 0, 0]", "[0, 0, 0]"),
+        ("[0.3, 0, 0]", "[1e39, 0, 0]"),
+        (
+            "\"rotation\": [-0.7071068, 0, 0, 0.7071068]",
+            "\"rotation\": [0, 0, 0, 0]",
+        ),
+        (
+            "\"rotation\": [-0.7071068, 0, 0, 0.7071068]",
+            "\"scale\": [0, 0, 0]",
+        ),
+    ] {
+        try_load(&dir, "changed.gltf", json.replacen(from, to, 1).as_bytes());
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn every_loader_error_names_its_file() {
+    let dir = scratch("empty");
+    for name in ["empty.toml", "empty.gltf", "empty.glb"] {
+        std::fs::write(dir.join(name), b"").unwrap();
+        let err = Armature::load(&dir.join(name), None).unwrap_err();
+        assert!(err.to_string().contains(name), "{err}");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
