@@ -14,12 +14,13 @@
 //!
 //! This module holds static tables only; it keeps no state.
 
+pub mod frame;
 mod profiles;
 
 use std::fmt;
 use std::sync::OnceLock;
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 
 use crate::side::Side;
@@ -149,6 +150,28 @@ pub struct HumanBone {
     /// root only, because rigs so often add bones past the human's ends (a head past the
     /// neck, toes past the foot).
     pub tip_pos: Option<u8>,
+    /// Where the bone's twist comes from.
+    pub twist: Twist,
+}
+
+/// How the retargeter reads a bone's twist (its turn about its own axis) from the joints,
+/// when the source gives no orientation: the bone frame's Z axis follows a reference vector,
+/// projected square to the bone. Where the reference is lost (a straight limb, a missing joint)
+/// the last frame's twist is held.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Twist {
+    /// The line from joint `right` to joint `left` (hips, shoulders): trunk bones.
+    Across { left: usize, right: usize },
+    /// The normal of the plane the bone bends in with bone `child` (elbow, knee). A straight
+    /// limb has no bend plane; `rest_normal` is the normal at rest, where the limb is straight.
+    Bend {
+        child: usize,
+        rest_normal: Vector3<f64>,
+    },
+    /// The direction of another bone (a shin by its foot, a clavicle by the spine).
+    Along { bone: usize },
+    /// No reference of its own: the bone keeps its parent's twist (hands, feet, fingers).
+    Parent,
 }
 
 /// A profile's skeleton: joints, bones, and the bone tree.
@@ -190,8 +213,38 @@ impl HumanSkeleton {
                 preference: b.preference,
                 root_pos: b.root_pos,
                 tip_pos: b.tip_pos,
+                twist: Twist::Parent,
             })
             .collect();
+        let bone_index = |name: &str| {
+            bones
+                .iter()
+                .position(|b| b.name == name)
+                .unwrap_or_else(|| panic!("profile {profile}: unknown bone {name}"))
+        };
+        let twists: Vec<(usize, Twist)> = table
+            .twists
+            .iter()
+            .map(|(name, row)| {
+                let twist = match *row {
+                    profiles::TwistRow::Across(l, r) => Twist::Across {
+                        left: joint_index(l),
+                        right: joint_index(r),
+                    },
+                    profiles::TwistRow::Bend(child, n) => Twist::Bend {
+                        child: bone_index(child),
+                        rest_normal: Vector3::from(n),
+                    },
+                    profiles::TwistRow::Along(other) => Twist::Along {
+                        bone: bone_index(other),
+                    },
+                };
+                (bone_index(name), twist)
+            })
+            .collect();
+        for (i, t) in twists {
+            bones[i].twist = t;
+        }
         // The bone tree (DESIGN §2): a bone's parent is the bone that ends where it starts.
         // Bones leaving the root joint have none; the first of them (the first trunk bone)
         // becomes the root bone and the others its children.
@@ -363,6 +416,28 @@ mod tests {
                     Some(Side::Right) => assert!(x < 0.0, "{profile} {}", b.name),
                     None => assert_eq!(x, 0.0, "{profile} {}", b.name),
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn twist_references_are_usable_at_rest() {
+        for profile in Profile::ALL {
+            let s = profile.skeleton();
+            for (i, b) in s.bones.iter().enumerate() {
+                let d = (s.tail(i) - s.head(i)).normalize();
+                let v = match b.twist {
+                    Twist::Across { left, right } => s.joints[left].rest - s.joints[right].rest,
+                    Twist::Bend { child, rest_normal } => {
+                        assert_eq!(s.bones[child].parent, Some(i), "{}", b.name);
+                        rest_normal
+                    }
+                    Twist::Along { bone } => s.tail(bone) - s.head(bone),
+                    Twist::Parent => continue,
+                };
+                // A reference along the bone itself would say nothing about twist.
+                let off_axis = (v.normalize() - d * v.normalize().dot(&d)).norm();
+                assert!(off_axis > 0.5, "{profile} {}: {off_axis}", b.name);
             }
         }
     }
