@@ -15,6 +15,8 @@ pub mod armature;
 pub mod cmd;
 pub mod config;
 pub mod mapping;
+pub mod retarget;
 pub mod side;
 pub mod skeleton;
+pub mod source;
 pub mod tree;

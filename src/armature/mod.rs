@@ -267,6 +267,37 @@ impl Armature {
     }
 }
 
+impl Armature {
+    /// A tracker's own skeleton as an armature: its bones, named as the profile names them,
+    /// in its rest pose (the T-pose), each free to rotate. The character that simply is the
+    /// performer: for checking retargeting, and for tools that want a human to drive.
+    pub fn from_profile(profile: crate::skeleton::Profile) -> Armature {
+        let s = profile.skeleton();
+        let specs = (0..s.bones.len())
+            .map(|i| {
+                let (head, tail) = (s.head(i), s.tail(i));
+                let dir_blender = blender_to_armature().inverse() * (tail - head);
+                BoneSpec {
+                    name: s.bones[i].name.to_string(),
+                    parent: s.bones[i].parent.map(|p| s.bones[p].name.to_string()),
+                    head,
+                    tail,
+                    rest: blender_to_armature() * blender_bone_frame(&dir_blender, 0.0),
+                    motion: Motion::free(),
+                    line: None,
+                }
+            })
+            .collect();
+        Armature::from_specs(
+            profile.name().to_string(),
+            Path::new(profile.name()),
+            specs,
+            Vec::new(),
+        )
+        .expect("a profile is a valid armature")
+    }
+}
+
 /// Kahn's algorithm, always taking the lowest-numbered ready bone.
 fn topological_order(parent: &[Option<usize>]) -> Vec<usize> {
     let n = parent.len();

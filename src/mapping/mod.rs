@@ -110,6 +110,9 @@ pub struct Choices {
     pub preference: Vec<(usize, f64)>,
 }
 
+/// A limb's first bone shorter than this fraction of the next is a girdle.
+const GIRDLE_RATIO: f64 = 0.5;
+
 /// What the scorer needs of either skeleton, in one shape.
 #[derive(Debug, Clone)]
 pub struct BoneSet {
@@ -137,13 +140,24 @@ impl BoneSet {
         let chains = Chains::decompose(&graph, &side, &head, &tail);
         let kind: Vec<_> = arm.bones.iter().map(|b| b.motion.kind()).collect();
         let movable: Vec<bool> = kind.iter().map(|&k| k == MotionKind::Rotates).collect();
+        // Counting from the root skips girdles, as the human's count does: the first bone of
+        // a limb, if it is under half as long as the next (a clavicle, a pelvis half).
+        let mut counted = movable.clone();
+        for c in chains.chains.iter().filter(|c| c.depth > 0) {
+            if let [first, second, ..] = c.bones[..] {
+                let len = |b: usize| (tail[b] - head[b]).norm();
+                if len(first) < GIRDLE_RATIO * len(second) {
+                    counted[first] = false;
+                }
+            }
+        }
         BoneSet {
             names: arm.bones.iter().map(|b| b.name.clone()).collect(),
             side,
             head,
             tail,
             dof: arm.bones.iter().map(|b| b.motion.rotation_dof()).collect(),
-            root_pos: chains.root_positions(&movable),
+            root_pos: chains.root_positions(&counted),
             tip_pos: chains.tip_positions(&movable),
             kind,
             chains,
