@@ -34,9 +34,14 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::armature::AxisMotion;
 use crate::armature::toml::{RawArmature, line_of};
 use crate::armature::{self, Armature, ArmatureError, Location};
 use crate::mapping::{Choices, Pin, Settings};
+use crate::retarget::euler::EulerOrder;
+use crate::retarget::filter::OneEuroParams;
+use crate::retarget::options::{BoneOptions, parse_axes};
+use crate::retarget::{self, Mode};
 use crate::skeleton::Profile;
 
 /// The config file as written.
@@ -48,6 +53,55 @@ pub struct RawConfig {
     pub armature: Option<RawArmature>,
     #[serde(default)]
     pub mapping: RawMapping,
+    #[serde(default)]
+    pub retarget: RawRetarget,
+}
+
+/// `[retarget]` as written.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRetarget {
+    pub mode: Option<Spanned<String>>,
+    pub calibrate: Option<bool>,
+    pub confidence_min: Option<Spanned<f64>>,
+    pub hold_ms: Option<Spanned<f64>>,
+    pub straight_deg: Option<Spanned<f64>>,
+    pub euler: Option<Spanned<String>>,
+    #[serde(default)]
+    pub filter: RawFilter,
+    #[serde(default)]
+    pub bone: BTreeMap<String, Spanned<RawBoneOptions>>,
+}
+
+/// `[retarget.filter]` as written.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFilter {
+    pub positions: Option<bool>,
+    pub rotations: Option<bool>,
+    pub min_cutoff_hz: Option<Spanned<f64>>,
+    pub beta: Option<Spanned<f64>>,
+    pub d_cutoff_hz: Option<Spanned<f64>>,
+}
+
+/// `[retarget.bone."NAME"]` as written.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBoneOptions {
+    pub axes: Option<String>,
+    pub scale: Option<f64>,
+    pub offset_deg: Option<[f64; 3]>,
+    pub remap_deg: Option<RawRemap>,
+    pub clamp: Option<bool>,
+    pub euler: Option<String>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRemap {
+    pub x: Option<[f64; 2]>,
+    pub y: Option<[f64; 2]>,
+    pub z: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -90,6 +144,9 @@ pub struct Config {
     pub armature: Armature,
     pub settings: Settings,
     pub choices: Choices,
+    pub retarget: retarget::Settings,
+    /// Per-bone options by armature bone index.
+    pub bone_options: Vec<(usize, BoneOptions)>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -289,14 +346,181 @@ impl Config {
             }
             choices.preference.push((j, v));
         }
+        let (retarget, bone_options) = retarget_settings(&raw.retarget, &armature, &invalid)?;
         Ok(Config {
             path: path.into(),
             profile,
             armature,
             settings,
             choices,
+            retarget,
+            bone_options,
         })
     }
+}
+
+fn retarget_settings(
+    raw: &RawRetarget,
+    armature: &Armature,
+    invalid: &MakeInvalid<'_>,
+) -> Result<(retarget::Settings, Vec<(usize, BoneOptions)>), ConfigError> {
+    let mut s = retarget::Settings::default();
+    if let Some(m) = &raw.mode {
+        s.mode = Mode::from_name(m.get_ref()).ok_or_else(|| {
+            invalid(
+                m.span(),
+                "retarget.mode",
+                format!("{:?}", m.get_ref()),
+                "expected \"transfer\" or \"match\"".into(),
+            )
+        })?;
+    }
+    if let Some(c) = raw.calibrate {
+        s.calibrate = c;
+    }
+    let number = |v: &Option<Spanned<f64>>,
+                  key: &str,
+                  lo: f64,
+                  hi: f64|
+     -> Result<Option<f64>, ConfigError> {
+        match v {
+            None => Ok(None),
+            Some(v) => {
+                let x = *v.get_ref();
+                if x.is_finite() && (lo..=hi).contains(&x) {
+                    Ok(Some(x))
+                } else {
+                    Err(invalid(
+                        v.span(),
+                        key,
+                        x.to_string(),
+                        format!("must be between {lo} and {hi}"),
+                    ))
+                }
+            }
+        }
+    };
+    if let Some(c) = number(&raw.confidence_min, "retarget.confidence_min", 0.0, 1.0)? {
+        s.tracker.confidence_min = c as f32;
+    }
+    if let Some(h) = number(&raw.hold_ms, "retarget.hold_ms", 0.0, 600_000.0)? {
+        s.tracker.hold_s = h / 1000.0;
+    }
+    if let Some(d) = number(&raw.straight_deg, "retarget.straight_deg", 0.0, 90.0)? {
+        s.tracker.straight_deg = d;
+    }
+    let order = |e: &str, span: std::ops::Range<usize>, key: &str| {
+        EulerOrder::from_name(e).ok_or_else(|| {
+            invalid(
+                span,
+                key,
+                format!("{e:?}"),
+                "expected one of XYZ, XZY, YXZ, YZX, ZXY, ZYX".into(),
+            )
+        })
+    };
+    if let Some(e) = &raw.euler {
+        s.euler = order(e.get_ref(), e.span(), "retarget.euler")?;
+    }
+    let f = &raw.filter;
+    let mut params = OneEuroParams::default();
+    if let Some(v) = number(
+        &f.min_cutoff_hz,
+        "retarget.filter.min_cutoff_hz",
+        0.001,
+        1000.0,
+    )? {
+        params.min_cutoff_hz = v;
+    }
+    if let Some(v) = number(&f.beta, "retarget.filter.beta", 0.0, 1000.0)? {
+        params.beta = v;
+    }
+    if let Some(v) = number(&f.d_cutoff_hz, "retarget.filter.d_cutoff_hz", 0.001, 1000.0)? {
+        params.d_cutoff_hz = v;
+    }
+    s.tracker.filter = f.positions.unwrap_or(true).then_some(params);
+    s.rotation_filter = f.rotations.unwrap_or(false).then_some(params);
+
+    let mut options = Vec::new();
+    for (name, raw) in &raw.bone {
+        let span = raw.span();
+        let key = |k: &str| format!("retarget.bone.{name}.{k}");
+        let i = armature.bone_index(name).ok_or_else(|| {
+            invalid(
+                span.clone(),
+                &format!("retarget.bone.{name}"),
+                format!("{name:?}"),
+                format!("not a bone of the armature {:?}", armature.name),
+            )
+        })?;
+        let r = raw.get_ref();
+        let mut o = BoneOptions {
+            euler: s.euler,
+            ..BoneOptions::default()
+        };
+        if let Some(a) = &r.axes {
+            o.axes = parse_axes(a)
+                .map_err(|e| invalid(span.clone(), &key("axes"), format!("{a:?}"), e))?;
+        }
+        if let Some(x) = r.scale {
+            if !(x.is_finite() && x.abs() <= 100.0) {
+                return Err(invalid(
+                    span.clone(),
+                    &key("scale"),
+                    x.to_string(),
+                    "must be a number between -100 and 100".into(),
+                ));
+            }
+            o.scale = x;
+        }
+        if let Some(off) = r.offset_deg {
+            if !off.iter().all(|v| v.is_finite() && v.abs() <= 360.0) {
+                return Err(invalid(
+                    span.clone(),
+                    &key("offset_deg"),
+                    format!("{off:?}"),
+                    "must be three angles within ±360 degrees".into(),
+                ));
+            }
+            o.offset_deg = off;
+        }
+        if let Some(c) = r.clamp {
+            o.clamp = c;
+        }
+        if let Some(e) = &r.euler {
+            o.euler = order(e, span.clone(), &key("euler"))?;
+        }
+        if let Some(remap) = &r.remap_deg {
+            let motion = armature.bones[i].motion;
+            for (k, (axis, v)) in [("x", remap.x), ("y", remap.y), ("z", remap.z)]
+                .into_iter()
+                .enumerate()
+            {
+                let Some([a, b]) = v else { continue };
+                let key = key(&format!("remap_deg.{axis}"));
+                let value = format!("[{a}, {b}]");
+                if !(a.is_finite() && b.is_finite()) || (a - b).abs() < 1e-9 {
+                    return Err(invalid(
+                        span.clone(),
+                        &key,
+                        value,
+                        "needs two different finite angles".into(),
+                    ));
+                }
+                if !matches!(motion.rotation[k], AxisMotion::Limited { .. }) {
+                    return Err(invalid(
+                        span.clone(),
+                        &key,
+                        value,
+                        format!("bone {name:?} has no limits_deg.{axis} to map onto"),
+                    ));
+                }
+                o.remap_deg[k] = Some((a, b));
+            }
+        }
+        options.push((i, o));
+    }
+    Ok((s, options))
 }
 
 /// Builds the error for a bad value: (span, key, value, reason).

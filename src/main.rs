@@ -17,12 +17,15 @@ struct Cli {
 enum Command {
     /// Compute which human bone drives which armature bone, and show why.
     Map(rigmap::cmd::map::Args),
+    /// Drive an armature with a motion file (BVH, Kinect v2 CSV) and print the poses.
+    Retarget(rigmap::cmd::retarget::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Map(args) => rigmap::cmd::map::run(args),
+        Command::Retarget(args) => rigmap::cmd::retarget::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

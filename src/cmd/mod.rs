@@ -2,3 +2,4 @@
 //! argument structs and calls `run`; everything else happens here and below.
 
 pub mod map;
+pub mod retarget;

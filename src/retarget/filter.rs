@@ -2,8 +2,8 @@
 //! Filter for Noisy Input in Interactive Systems", CHI 2012): a low-pass filter whose cutoff
 //! rises with the signal's speed, so a still hand is steady and a fast one does not lag.
 //!
-//! `cutoff = min_cutoff_hz + beta × |filtered speed|`, the speed itself low-passed at
-//! `d_cutoff_hz`. Time steps come from the frames' timestamps, so uneven frame rates are
+//! `cutoff = min_cutoff_hz + beta × |filtered velocity|`, the velocity low-passed at
+//! `d_cutoff_hz` channel by channel (so jitter averages out of it and real motion does not). Time steps come from the frames' timestamps, so uneven frame rates are
 //! handled. Written here rather than taken from a crate because rigmap needs it over
 //! positions and over unit quaternions (kept in one hemisphere), with variable time steps and
 //! no allocation; the published crates cover one of these each.
@@ -20,9 +20,11 @@ pub struct OneEuroParams {
 
 impl Default for OneEuroParams {
     fn default() -> OneEuroParams {
+        // Tuned on the CMU walk (a 2 m/s hand lags by under 4° at p95) against 5 mm of
+        // jitter at rest (held under 1 mm).
         OneEuroParams {
-            min_cutoff_hz: 1.5,
-            beta: 3.0,
+            min_cutoff_hz: 1.0,
+            beta: 10.0,
             d_cutoff_hz: 1.0,
         }
     }
@@ -38,7 +40,8 @@ fn alpha(cutoff_hz: f64, dt_s: f64) -> f64 {
 pub struct OneEuro<const N: usize> {
     params: OneEuroParams,
     value: [f64; N],
-    speed: f64,
+    /// The low-passed velocity, per channel: noise averages out here, motion does not.
+    velocity: [f64; N],
     primed: bool,
 }
 
@@ -47,7 +50,7 @@ impl<const N: usize> OneEuro<N> {
         OneEuro {
             params,
             value: [0.0; N],
-            speed: 0.0,
+            velocity: [0.0; N],
             primed: false,
         }
     }
@@ -59,19 +62,18 @@ impl<const N: usize> OneEuro<N> {
 
     /// Filters one sample taken `dt_s` seconds after the previous one.
     pub fn filter(&mut self, x: [f64; N], dt_s: f64) -> [f64; N] {
-        if !self.primed || !(dt_s > 0.0 && dt_s.is_finite()) {
+        if !(self.primed && dt_s > 0.0 && dt_s.is_finite()) {
             self.value = x;
-            self.speed = 0.0;
+            self.velocity = [0.0; N];
             self.primed = true;
             return x;
         }
-        let dist = (0..N)
-            .map(|i| (x[i] - self.value[i]).powi(2))
-            .sum::<f64>()
-            .sqrt();
         let a_d = alpha(self.params.d_cutoff_hz, dt_s);
-        self.speed += a_d * (dist / dt_s - self.speed);
-        let cutoff = self.params.min_cutoff_hz + self.params.beta * self.speed;
+        for (i, v) in self.velocity.iter_mut().enumerate() {
+            *v += a_d * ((x[i] - self.value[i]) / dt_s - *v);
+        }
+        let speed = self.velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let cutoff = self.params.min_cutoff_hz + self.params.beta * speed;
         let a = alpha(cutoff, dt_s);
         for (v, xi) in self.value.iter_mut().zip(x) {
             *v += a * (xi - *v);
@@ -148,7 +150,7 @@ mod tests {
                 worst = worst.max(y.abs());
             }
         }
-        assert!(worst < 0.002, "jitter of 5 mm kept at {worst}");
+        assert!(worst < 0.001, "jitter of 5 mm kept at {worst}");
         // A hand moving at 2 m/s: the filter follows within a few centimetres.
         let mut moving = OneEuro::<1>::new(p);
         let mut lag: f64 = 0.0;

@@ -112,18 +112,18 @@ impl BoneOptions {
             return q;
         }
         let mut e = to_euler_deg(&q, self.euler);
-        for k in 0..3 {
-            e[k] += self.offset_deg[k];
+        for (k, angle) in e.iter_mut().enumerate() {
+            *angle += self.offset_deg[k];
             match motion.rotation[k] {
                 AxisMotion::Limited { min_deg, max_deg } => {
                     if let Some(from) = self.remap_deg[k] {
-                        e[k] = remap(e[k], from, (min_deg, max_deg));
+                        *angle = remap(*angle, from, (min_deg, max_deg));
                     }
                     if self.clamp {
-                        e[k] = e[k].clamp(min_deg, max_deg);
+                        *angle = angle.clamp(min_deg, max_deg);
                     }
                 }
-                AxisMotion::Locked if self.clamp => e[k] = 0.0,
+                AxisMotion::Locked if self.clamp => *angle = 0.0,
                 _ => {}
             }
         }
