@@ -78,6 +78,16 @@ impl<const N: usize> OneEuro<N> {
         for (v, xi) in self.value.iter_mut().zip(x) {
             *v += a * (xi - *v);
         }
+        if self
+            .value
+            .iter()
+            .chain(&self.velocity)
+            .any(|v| !v.is_finite())
+        {
+            // Overflow from an absurd input: start again from this sample.
+            self.value = x;
+            self.velocity = [0.0; N];
+        }
         self.value
     }
 }

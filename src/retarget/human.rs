@@ -193,7 +193,12 @@ impl HumanTracker {
         }
         for (k, sample) in frame.joints.iter().enumerate().take(MAX_JOINTS) {
             let j = &mut self.joints[k];
-            let finite = sample.position.coords.iter().all(|v| v.is_finite());
+            // Finite, and within a kilometre: anything else is a broken sample.
+            let finite = sample
+                .position
+                .coords
+                .iter()
+                .all(|v| v.is_finite() && v.abs() < 1e3);
             if finite && sample.confidence >= self.settings.confidence_min {
                 j.position = match self.settings.filter {
                     Some(_) => self.filters[k].filter_point(sample.position, dt),
@@ -228,10 +233,18 @@ impl HumanTracker {
             }
             let b = &s.bones[i];
             let d = self.dir[i];
-            let from_source = frame.joints.get(b.head).and_then(|j| {
-                j.orientation
-                    .filter(|_| j.confidence >= self.settings.confidence_min)
-            });
+            let from_source = frame
+                .joints
+                .get(b.head)
+                .filter(|j| j.confidence >= self.settings.confidence_min)
+                .and_then(|j| j.orientation)
+                .and_then(|q| {
+                    // Only finite, roughly unit quaternions are orientations.
+                    let c = q.into_inner();
+                    let n = c.norm();
+                    (c.coords.iter().all(|v| v.is_finite()) && (0.5..2.0).contains(&n))
+                        .then(|| UnitQuaternion::from_quaternion(c))
+                });
             let parent_delta = b
                 .parent
                 .map_or_else(UnitQuaternion::identity, |p| self.world_delta(p));
