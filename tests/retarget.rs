@@ -367,8 +367,10 @@ fn remap_spreads_the_performers_range_over_the_bones() {
 fn bad_joints_never_reach_the_output() {
     let motion = &clips()[1];
     let arm = load(&armature("dog.toml"));
-    let mut s = Settings::default();
-    s.rotation_filter = Some(Default::default());
+    let s = Settings {
+        rotation_filter: Some(Default::default()),
+        ..Settings::default()
+    };
     let mut r = retargeter(&arm, Profile::KinectV1, &s, &Choices::default());
     let mut rng = 12345u64;
     let mut next = move |k: usize| {
