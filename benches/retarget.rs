@@ -12,7 +12,8 @@ use rigmap::source::bvh;
 
 fn bench(c: &mut Criterion) {
     let walk = bvh::read(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bvh/cmu_131_01_start_walk_stop.bvh"),
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/data/bvh/cmu_131_01_start_walk_stop.bvh"),
         bvh::Units::Auto,
     )
     .expect("the CMU walk in ../shared/data");
@@ -24,7 +25,12 @@ fn bench(c: &mut Criterion) {
     for mode in [Mode::Transfer, Mode::Match] {
         for bones in [20, 50, 200] {
             let arm = creature(bones, 2);
-            let m = map(&arm, walk.profile.skeleton(), &map_settings, &Choices::default());
+            let m = map(
+                &arm,
+                walk.profile.skeleton(),
+                &map_settings,
+                &Choices::default(),
+            );
             let settings = Settings {
                 mode,
                 ..Settings::default()

@@ -715,6 +715,55 @@ length = 1.0
     }
 
     #[test]
+    fn retarget_settings_and_bone_options() {
+        let c = load(&format!(
+            "{LAMP}\n[retarget]\nmode = \"match\"\ncalibrate = true\nhold_ms = 250\neuler = \"ZXY\"\n[retarget.filter]\npositions = false\nrotations = true\nbeta = 4.0\n[retarget.bone.b]\naxes = \"x,-z,y\"\nscale = 0.5\noffset_deg = [10.0, 0.0, 0.0]\n"
+        ))
+        .unwrap();
+        assert_eq!(c.retarget.mode, Mode::Match);
+        assert!(c.retarget.calibrate);
+        assert_eq!(c.retarget.tracker.hold_s, 0.25);
+        assert_eq!(c.retarget.tracker.filter, None);
+        assert_eq!(c.retarget.rotation_filter.map(|f| f.beta), Some(4.0));
+        let (i, o) = &c.bone_options[0];
+        assert_eq!(*i, 1);
+        assert_eq!(o.scale, 0.5);
+        assert_eq!(o.euler, EulerOrder::Zxy);
+        assert_eq!(o.offset_deg, [10.0, 0.0, 0.0]);
+
+        let err = load(&format!("{LAMP}\n[retarget.bone.b]\naxes = \"x,x,y\"\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("retarget.bone.b.axes = \"x,x,y\": axis x is used twice"),
+            "{err}"
+        );
+        let err = load(&format!(
+            "{LAMP}\n[retarget.bone.b]\nremap_deg = {{ x = [0.0, 90.0] }}\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("retarget.bone.b.remap_deg.x = [0, 90]: bone \"b\" has no limits_deg.x"),
+            "{err}"
+        );
+        let err = load(&format!("{LAMP}\n[retarget.bone.nope]\nscale = 2.0\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("retarget.bone.nope = \"nope\": not a bone"),
+            "{err}"
+        );
+        let err = load(&format!("{LAMP}\n[retarget]\nconfidence_min = 2\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("retarget.confidence_min = 2: must be between 0 and 1"),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn armature_file_and_inline_bones_conflict() {
         let err = load(
             "[armature]\nfile = \"x.toml\"\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\n",

@@ -50,7 +50,12 @@ fn allocations() -> usize {
 }
 
 fn config(text: &str) -> Config {
-    Config::from_str(text, std::path::Path::new("alloc.toml"), &Overrides::default()).unwrap()
+    Config::from_str(
+        text,
+        std::path::Path::new("alloc.toml"),
+        &Overrides::default(),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -60,11 +65,23 @@ fn stepping_the_retargeter_allocates_nothing() {
         "[armature]\nfile = \"{}\"\n[mapping]\nspread = true\n[retarget]\nmode = \"transfer\"\n[retarget.filter]\nrotations = true\n[retarget.bone.\"front_leg.L\"]\naxes = \"x,-z,y\"\nscale = 0.8\noffset_deg = [5.0, 0.0, 0.0]\n",
         dog.display()
     ));
-    let human = config(&format!("[armature]\nfile = \"{}\"\n[retarget]\nmode = \"match\"\n", shared("gltf/CesiumMan.glb").display()));
-    let walk = bvh::read(&shared("bvh/cmu_131_01_start_walk_stop.bvh"), bvh::Units::Auto).unwrap();
+    let human = config(&format!(
+        "[armature]\nfile = \"{}\"\n[retarget]\nmode = \"match\"\n",
+        shared("gltf/CesiumMan.glb").display()
+    ));
+    let walk = bvh::read(
+        &shared("bvh/cmu_131_01_start_walk_stop.bvh"),
+        bvh::Units::Auto,
+    )
+    .unwrap();
     let wave = kinect_csv::read(&shared("kinect-v2/Ges01_wavehand.csv")).unwrap();
     for (c, motion) in [(&puppet, &walk), (&human, &walk), (&puppet, &wave)] {
-        let m = mapping::map(&c.armature, motion.profile.skeleton(), &c.settings, &c.choices);
+        let m = mapping::map(
+            &c.armature,
+            motion.profile.skeleton(),
+            &c.settings,
+            &c.choices,
+        );
         let mut r = Retargeter::new(Plan::new(&c.armature, &m, &c.retarget, &c.bone_options));
         assert!(matches!(c.retarget.mode, Mode::Transfer | Mode::Match));
         for frame in motion.frames.iter().take(10) {
@@ -78,11 +95,22 @@ fn stepping_the_retargeter_allocates_nothing() {
         }
         let after = allocations();
         assert!(checksum.is_finite());
-        assert_eq!(after - before, 0, "{} frames of {} allocated", motion.frames.len() - 10, motion.path.display());
+        assert_eq!(
+            after - before,
+            0,
+            "{} frames of {} allocated",
+            motion.frames.len() - 10,
+            motion.path.display()
+        );
     }
     // The counter does count: building a plan allocates.
     let before = allocations();
-    let m = mapping::map(&puppet.armature, walk.profile.skeleton(), &puppet.settings, &puppet.choices);
+    let m = mapping::map(
+        &puppet.armature,
+        walk.profile.skeleton(),
+        &puppet.settings,
+        &puppet.choices,
+    );
     let _plan = Plan::new(&puppet.armature, &m, &puppet.retarget, &puppet.bone_options);
     assert!(allocations() > before);
 }

@@ -290,3 +290,136 @@ fn errors_name_the_file_and_exit_non_zero() {
     );
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn retarget_prints_one_json_line_per_frame() {
+    let o = rigmap(&[
+        "retarget",
+        "--motion",
+        s(&shared("bvh/cmu_131_01_start_walk_stop.bvh")),
+        "--armature",
+        s(&armature("dog.toml")),
+        "--jsonl",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 994);
+    let mut last_t = -1.0;
+    for l in [lines[0], lines[500], lines[993]] {
+        let v: serde_json::Value = serde_json::from_str(l).unwrap();
+        let t = v["t"].as_f64().unwrap();
+        assert!(t > last_t);
+        last_t = t;
+        let bones = v["bones"].as_object().unwrap();
+        assert_eq!(bones.len(), 17, "every armature bone, driven or not");
+        for (name, b) in bones {
+            let q: Vec<f64> = b["rotation"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            assert_eq!(q.len(), 4, "{name}");
+            assert!(
+                (q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-5,
+                "{name}: {q:?}"
+            );
+            for key in ["euler_deg", "head", "tail"] {
+                assert_eq!(b[key].as_array().unwrap().len(), 3, "{name} {key}");
+            }
+        }
+        // Undriven bones stay at rest.
+        assert_eq!(
+            bones["tail"]["rotation"],
+            serde_json::json!([1.0, 0.0, 0.0, 0.0])
+        );
+    }
+    // The lines agree with the library.
+    let v: serde_json::Value = serde_json::from_str(lines[500]).unwrap();
+    assert!((v["t"].as_f64().unwrap() - 500.0 * 0.0083333).abs() < 1e-3);
+}
+
+#[test]
+fn retarget_summary_and_errors() {
+    let o = rigmap(&[
+        "retarget",
+        "--motion",
+        s(&shared("kinect-v2/Ges01_wavehand.csv")),
+        "--armature",
+        s(&shared("gltf/CesiumMan.glb")),
+        "--mode",
+        "match",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.starts_with("154 frames of"), "{out}");
+    assert!(
+        out.contains("(kinect-v2) → CesiumMan in match mode"),
+        "{out}"
+    );
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("Skeleton_arm_joint_R ") && l.contains("upper_arm.R")),
+        "{out}"
+    );
+    assert!(
+        out.contains("all driven bones: direction vs performer median"),
+        "{out}"
+    );
+
+    let o = rigmap(&[
+        "retarget",
+        "--motion",
+        s(&shared("bvh/cmu_131_01_start_walk_stop.bvh")),
+        "--armature",
+        s(&armature("dog.toml")),
+        "--skeleton",
+        "nite",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--skeleton nite:") && stderr(&o).contains("holds kinect-v1 frames"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = rigmap(&[
+        "retarget",
+        "--motion",
+        "/nonexistent.bvh",
+        "--armature",
+        s(&armature("dog.toml")),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("/nonexistent.bvh: cannot read the motion"),
+        "{}",
+        stderr(&o)
+    );
+
+    let dir = tmp("retarget-config");
+    let cfg = dir.join("r.toml");
+    std::fs::write(
+        &cfg,
+        "[armature]\nfile = \"x.toml\"\n[retarget]\nmode = \"mirror\"\n",
+    )
+    .unwrap();
+    let o = rigmap(&[
+        "retarget",
+        "--motion",
+        s(&shared("bvh/cmu_131_01_start_walk_stop.bvh")),
+        "--armature",
+        s(&armature("dog.toml")),
+        "--config",
+        s(&cfg),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o)
+            .contains("r.toml:4: retarget.mode = \"mirror\": expected \"transfer\" or \"match\""),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -30,6 +30,11 @@ fn the_default_config_maps_the_lamp() {
         rigmap::mapping::Settings::default(),
         "the file spells out the defaults"
     );
+    assert_eq!(
+        c.retarget,
+        rigmap::retarget::Settings::default(),
+        "the file spells out the defaults"
+    );
     let m = rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.settings, &c.choices);
     assert_eq!(m.pairs.len(), 5);
 }

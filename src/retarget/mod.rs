@@ -398,3 +398,77 @@ impl Retargeter {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mapping::{Choices, Settings as MapSettings, map};
+    use crate::skeleton::Profile;
+
+    fn lamp() -> Armature {
+        crate::mapping::tests::load("lamp.toml")
+    }
+
+    fn plan(arm: &Armature, settings: &Settings) -> Plan {
+        let m = map(
+            arm,
+            Profile::KinectV1.skeleton(),
+            &MapSettings::default(),
+            &Choices::default(),
+        );
+        Plan::new(arm, &m, settings, &[])
+    }
+
+    #[test]
+    fn references_follow_the_human_skeleton() {
+        let arm = lamp();
+        let p = plan(&arm, &Settings::default());
+        let s = Profile::KinectV1.skeleton();
+        let name = |h: Option<usize>| h.map(|h| s.bones[h].name);
+        // The lamp's third bone hangs from the second (left forearm) but is driven by the
+        // right upper arm: it is measured against the right clavicle, not the left forearm.
+        let upper = arm.bone_index("upper_arm").unwrap();
+        assert_eq!(name(p.bones[upper].human), Some("upper_arm.R"));
+        assert_eq!(name(p.bones[upper].reference), Some("shoulder.R"));
+        // The second bone hangs from the first, driven by the human parent of its own human
+        // bone: measured against it.
+        let lower = arm.bone_index("lower_arm").unwrap();
+        assert_eq!(name(p.bones[lower].reference), Some("upper_arm.L"));
+    }
+
+    #[test]
+    fn the_rest_pose_is_the_rest_pose_and_calibration_moves_it() {
+        let arm = lamp();
+        let settings = Settings {
+            tracker: TrackerSettings {
+                filter: None,
+                ..TrackerSettings::default()
+            },
+            ..Settings::default()
+        };
+        let mut r = Retargeter::new(plan(&arm, &settings));
+        let rest = SkeletonFrame::rest(Profile::KinectV1);
+        for b in &r.step(&rest).bones {
+            assert!(b.rotation.angle() < 1e-9);
+        }
+        // Arms down: the lamp bends. Calibrated there, the same pose is the rest.
+        let mut down = rest.clone();
+        let s = Profile::KinectV1.skeleton();
+        for side in ["Left", "Right"] {
+            let shoulder = down.joint(&format!("Shoulder{side}")).unwrap().position;
+            for (k, j) in ["Elbow", "Wrist", "Hand"].iter().enumerate() {
+                let i = s
+                    .joints
+                    .iter()
+                    .position(|x| x.name == format!("{j}{side}"))
+                    .unwrap();
+                down.joints[i].position = shoulder - Vector3::new(0.0, [0.28, 0.53, 0.61][k], 0.0);
+            }
+        }
+        assert!(r.step(&down).bones.iter().any(|b| b.rotation.angle() > 0.5));
+        assert!(r.calibrate(&down));
+        for b in &r.step(&down).bones {
+            assert!(b.rotation.angle() < 1e-9, "{b:?}");
+        }
+    }
+}
