@@ -358,6 +358,27 @@ mod tests {
     }
 
     #[test]
+    fn source_orientations_give_the_twist() {
+        let p = Profile::KinectV1;
+        let s = p.skeleton();
+        let mut t = HumanTracker::new(s, no_filter());
+        let mut f = SkeletonFrame::rest(p);
+        let elbow = s.joints.iter().position(|x| x.name == "ElbowLeft").unwrap();
+        // The forearm turned 40° about its own axis (+X for the left arm at rest): joint
+        // positions cannot show it, the orientation does.
+        let twist = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 40f64.to_radians());
+        f.joints[elbow].orientation = Some(twist);
+        t.update(&f);
+        let fa = s.bone_index("forearm.L").unwrap();
+        assert!(t.world_delta(fa).angle_to(&twist) < 1e-9);
+        // Without it, the forearm keeps its parent's (untwisted) frame.
+        f.joints[elbow].orientation = None;
+        let mut u = HumanTracker::new(s, no_filter());
+        u.update(&f);
+        assert!(u.world_delta(fa).angle() < 1e-9);
+    }
+
+    #[test]
     fn lost_joints_are_held_then_dropped_and_never_nan() {
         let p = Profile::KinectV1;
         let s = p.skeleton();
