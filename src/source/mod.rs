@@ -1,11 +1,23 @@
-//! Where performers come from. For now, motion files read whole into frames: BVH motion
-//! capture ([`bvh`]) and Kinect v2 captures ([`kinect_csv`]); the live sources (demo, replay,
-//! OSC, Kinect) build on the same [`SkeletonFrame`](crate::skeleton::frame::SkeletonFrame).
+//! Where performers come from: every source hands out [`SkeletonFrame`]s of one profile, in
+//! performer space, and events about its users and its device, behind one [`Source`] trait.
+//!
+//! - [`demo`]: a built-in performer, so rigmap runs anywhere;
+//! - [`replay`]: recordings ([`recording`], rigmap's own format), BVH motion capture
+//!   ([`bvh`]) and Kinect v2 captures ([`kinect_csv`]), at their own rate;
+//! - [`osc_in`]: OSCeleton, NI mate and KinectV2-OSC over the network;
+//! - `kinect` (cargo feature `kinect`): a sensor through OpenNI2 and NiTE2.
+//!
+//! Motion files can also be read whole ([`read_motion`]), for tests and `rigmap retarget`.
 
 pub mod bvh;
+pub mod demo;
 pub mod kinect_csv;
+pub mod osc_in;
+pub mod recording;
+pub mod replay;
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use crate::skeleton::Profile;
 use crate::skeleton::frame::SkeletonFrame;
@@ -38,8 +50,8 @@ pub enum MotionError {
     UnsupportedFormat { path: PathBuf },
 }
 
-/// Reads a motion file, choosing the reader by extension: `.bvh` (as kinect-v1 frames) or
-/// `.csv` (a Kinect v2 capture, kinect-v2 frames).
+/// Reads a motion file, choosing the reader by extension: `.bvh` (as kinect-v1 frames),
+/// `.csv` (a Kinect v2 capture, kinect-v2 frames) or `.jsonl` (a rigmap recording).
 pub fn read_motion(path: &Path) -> Result<Motion, MotionError> {
     match path
         .extension()
@@ -49,6 +61,44 @@ pub fn read_motion(path: &Path) -> Result<Motion, MotionError> {
     {
         Some("bvh") => bvh::read(path, bvh::Units::Auto),
         Some("csv") => kinect_csv::read(path),
+        Some("jsonl") => recording::read(path).map(|r| r.motion()),
         _ => Err(MotionError::UnsupportedFormat { path: path.into() }),
     }
+}
+
+/// What a source says.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// The followed performer's skeleton.
+    Frame(SkeletonFrame),
+    /// A performer is now followed.
+    UserFound(u32),
+    /// The followed performer is gone.
+    UserLost(u32),
+    /// The device went away (unplugged); the source will not deliver until reopened.
+    DeviceLost(String),
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    #[error("{source_name}: {message}")]
+    Open {
+        source_name: String,
+        message: String,
+    },
+    #[error(transparent)]
+    Motion(#[from] MotionError),
+    /// The source has nothing more to give (a replay played to its end).
+    #[error("{0}: finished")]
+    Finished(String),
+}
+
+/// A performer source. `next` waits up to `timeout` for something to say and returns `None`
+/// when nothing came; sources keep only the newest frame, so a slow reader is never behind.
+pub trait Source: Send {
+    /// The skeleton profile of its frames.
+    fn profile(&self) -> Profile;
+    /// For logs and status lines: `demo`, `osc 127.0.0.1:7110`, ...
+    fn name(&self) -> String;
+    fn next(&mut self, timeout: Duration) -> Result<Option<Event>, SourceError>;
 }
