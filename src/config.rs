@@ -43,6 +43,9 @@ use crate::retarget::filter::OneEuroParams;
 use crate::retarget::options::{BoneOptions, parse_axes};
 use crate::retarget::{self, Mode};
 use crate::skeleton::Profile;
+use crate::source::osc_in::{Follow, Format, OscSettings};
+use crate::source::replay::ReplaySettings;
+use crate::source::{KinectSettings, SourceSettings};
 
 /// The config file as written.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -55,6 +58,32 @@ pub struct RawConfig {
     pub mapping: RawMapping,
     #[serde(default)]
     pub retarget: RawRetarget,
+    pub source: Option<RawSource>,
+}
+
+/// `[source]` as written: `kind` and the keys of that kind.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSource {
+    pub kind: Spanned<String>,
+    // replay
+    pub file: Option<Spanned<String>>,
+    pub speed: Option<Spanned<f64>>,
+    #[serde(rename = "loop")]
+    pub looping: Option<Spanned<bool>>,
+    // osc
+    pub bind: Option<Spanned<String>>,
+    pub format: Option<Spanned<String>>,
+    pub coordinates: Option<Spanned<String>>,
+    pub scale: Option<Spanned<f64>>,
+    pub lost_after_ms: Option<Spanned<f64>>,
+    // osc and kinect
+    pub follow: Option<Spanned<toml::Value>>,
+    pub mirror: Option<Spanned<bool>>,
+    // kinect
+    pub nite: Option<Spanned<String>>,
+    pub device: Option<Spanned<String>>,
+    pub tilt_deg: Option<Spanned<f64>>,
 }
 
 /// `[retarget]` as written.
@@ -147,6 +176,7 @@ pub struct Config {
     pub retarget: retarget::Settings,
     /// Per-bone options by armature bone index.
     pub bone_options: Vec<(usize, BoneOptions)>,
+    pub source: SourceSettings,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -182,6 +212,36 @@ pub struct Overrides {
     pub profile: Option<Profile>,
     /// An armature file replacing the config's `[armature]`.
     pub armature: Option<PathBuf>,
+    /// A source replacing the config's `[source]`.
+    pub source: Option<SourceSettings>,
+}
+
+/// Parses `--source demo|osc[:PORT]|replay:FILE|kinect`.
+pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
+    let (kind, rest) = s.split_once(':').map_or((s, None), |(k, r)| (k, Some(r)));
+    match (kind, rest) {
+        ("demo", None) => Ok(SourceSettings::Demo),
+        ("kinect", None) => Ok(SourceSettings::Kinect(KinectSettings::default())),
+        // From the command line a replay plays once at its own rate (`--speed`, `--loop`).
+        ("replay", Some(file)) if !file.is_empty() => Ok(SourceSettings::Replay(ReplaySettings {
+            file: file.into(),
+            speed: 1.0,
+            looping: false,
+        })),
+        ("osc", port) => {
+            let mut o = OscSettings::default();
+            if let Some(port) = port {
+                let port: u16 = port
+                    .parse()
+                    .map_err(|_| format!("osc:{port}: not a port number"))?;
+                o.bind.set_port(port);
+            }
+            Ok(SourceSettings::Osc(o))
+        }
+        _ => Err(format!(
+            "{s:?}: expected demo, osc, osc:PORT, replay:FILE or kinect"
+        )),
+    }
 }
 
 impl Config {
@@ -347,6 +407,30 @@ impl Config {
             choices.preference.push((j, v));
         }
         let (retarget, bone_options) = retarget_settings(&raw.retarget, &armature, &invalid)?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let source = match (&overrides.source, &raw.source) {
+            (Some(s), _) => s.clone(),
+            (None, None) => SourceSettings::Demo,
+            (None, Some(raw)) => source_settings(raw, base, &invalid)?,
+        };
+        // A source fixes its profile; a [skeleton] that says otherwise is a mistake.
+        if let (Some(sp), Some(name), None, Some(raw_source)) = (
+            source.profile(),
+            &raw.skeleton.profile,
+            overrides.profile,
+            &raw.source,
+        ) && sp != profile
+        {
+            return Err(invalid(
+                name.span(),
+                "skeleton.profile",
+                format!("{:?}", name.get_ref()),
+                format!(
+                    "the source ({}) delivers {sp} frames",
+                    raw_source.kind.get_ref()
+                ),
+            ));
+        }
         Ok(Config {
             path: path.into(),
             profile,
@@ -355,6 +439,7 @@ impl Config {
             choices,
             retarget,
             bone_options,
+            source,
         })
     }
 }
@@ -521,6 +606,188 @@ fn retarget_settings(
         options.push((i, o));
     }
     Ok((s, options))
+}
+
+fn source_settings(
+    raw: &RawSource,
+    base: &Path,
+    invalid: &MakeInvalid<'_>,
+) -> Result<SourceSettings, ConfigError> {
+    let kind = raw.kind.get_ref().as_str();
+    // Keys of other kinds are mistakes worth naming.
+    let allowed: &[&str] = match kind {
+        "demo" => &[],
+        "replay" => &["file", "speed", "loop"],
+        "osc" => &[
+            "bind",
+            "format",
+            "coordinates",
+            "scale",
+            "lost_after_ms",
+            "follow",
+            "mirror",
+        ],
+        "kinect" => &["nite", "device", "follow", "mirror", "tilt_deg"],
+        other => {
+            return Err(invalid(
+                raw.kind.span(),
+                "source.kind",
+                format!("{other:?}"),
+                "expected \"demo\", \"replay\", \"osc\" or \"kinect\"".into(),
+            ));
+        }
+    };
+    let given: [(&str, Option<std::ops::Range<usize>>); 13] = [
+        ("file", raw.file.as_ref().map(|v| v.span())),
+        ("speed", raw.speed.as_ref().map(|v| v.span())),
+        ("loop", raw.looping.as_ref().map(|v| v.span())),
+        ("bind", raw.bind.as_ref().map(|v| v.span())),
+        ("format", raw.format.as_ref().map(|v| v.span())),
+        ("coordinates", raw.coordinates.as_ref().map(|v| v.span())),
+        ("scale", raw.scale.as_ref().map(|v| v.span())),
+        (
+            "lost_after_ms",
+            raw.lost_after_ms.as_ref().map(|v| v.span()),
+        ),
+        ("follow", raw.follow.as_ref().map(|v| v.span())),
+        ("mirror", raw.mirror.as_ref().map(|v| v.span())),
+        ("nite", raw.nite.as_ref().map(|v| v.span())),
+        ("device", raw.device.as_ref().map(|v| v.span())),
+        ("tilt_deg", raw.tilt_deg.as_ref().map(|v| v.span())),
+    ];
+    for (key, span) in given {
+        if let Some(span) = span
+            && !allowed.contains(&key)
+        {
+            return Err(invalid(
+                span,
+                &format!("source.{key}"),
+                "…".into(),
+                format!("is not a setting of a {kind} source"),
+            ));
+        }
+    }
+    let follow = |v: &Option<Spanned<toml::Value>>| -> Result<Follow, ConfigError> {
+        match v {
+            None => Ok(Follow::First),
+            Some(v) => match v.get_ref() {
+                toml::Value::String(s) if s == "first" => Ok(Follow::First),
+                toml::Value::String(s) if s == "nearest" => Ok(Follow::Nearest),
+                toml::Value::Integer(i) if (0..=i64::from(u32::MAX)).contains(i) => {
+                    Ok(Follow::User(*i as u32))
+                }
+                other => Err(invalid(
+                    v.span(),
+                    "source.follow",
+                    other.to_string(),
+                    "expected \"first\", \"nearest\" or a user id".into(),
+                )),
+            },
+        }
+    };
+    let positive = |v: &Option<Spanned<f64>>,
+                    key: &str,
+                    lo: f64,
+                    hi: f64|
+     -> Result<Option<f64>, ConfigError> {
+        match v {
+            None => Ok(None),
+            Some(v) if v.get_ref().is_finite() && (lo..=hi).contains(v.get_ref()) => {
+                Ok(Some(*v.get_ref()))
+            }
+            Some(v) => Err(invalid(
+                v.span(),
+                key,
+                v.get_ref().to_string(),
+                format!("must be between {lo} and {hi}"),
+            )),
+        }
+    };
+    Ok(match kind {
+        "demo" => SourceSettings::Demo,
+        "replay" => {
+            let file = raw.file.as_ref().ok_or_else(|| {
+                invalid(
+                    raw.kind.span(),
+                    "source.file",
+                    "(missing)".into(),
+                    "a replay needs the file to play".into(),
+                )
+            })?;
+            SourceSettings::Replay(ReplaySettings {
+                file: base.join(file.get_ref()),
+                speed: positive(&raw.speed, "source.speed", 0.0, 100.0)?.unwrap_or(1.0),
+                looping: raw.looping.as_ref().is_none_or(|l| *l.get_ref()),
+            })
+        }
+        "osc" => {
+            let mut o = OscSettings::default();
+            if let Some(b) = &raw.bind {
+                o.bind = b.get_ref().parse().map_err(|_| {
+                    invalid(
+                        b.span(),
+                        "source.bind",
+                        format!("{:?}", b.get_ref()),
+                        "expected an address and port such as \"0.0.0.0:7110\"".into(),
+                    )
+                })?;
+            }
+            let millimetres = match raw
+                .coordinates
+                .as_ref()
+                .map(|c| (c.get_ref().as_str(), c.span()))
+            {
+                None | Some(("normalized" | "normalised", _)) => false,
+                Some(("millimetres" | "millimeters", _)) => true,
+                Some((other, span)) => {
+                    return Err(invalid(
+                        span,
+                        "source.coordinates",
+                        format!("{other:?}"),
+                        "expected \"normalized\" or \"millimetres\"".into(),
+                    ));
+                }
+            };
+            let scale = positive(&raw.scale, "source.scale", 1e-6, 1e6)?.unwrap_or(1.0);
+            o.format = match raw
+                .format
+                .as_ref()
+                .map(|f| (f.get_ref().as_str(), f.span()))
+            {
+                None | Some(("osceleton", _)) => Format::OsCeleton { millimetres },
+                Some(("nimate", _)) => Format::NiMate {
+                    metres_per_unit: scale,
+                },
+                Some(("kinectv2", _)) => Format::KinectV2,
+                Some((other, span)) => {
+                    return Err(invalid(
+                        span,
+                        "source.format",
+                        format!("{other:?}"),
+                        "expected \"osceleton\", \"nimate\" or \"kinectv2\"".into(),
+                    ));
+                }
+            };
+            o.follow = follow(&raw.follow)?;
+            o.mirror = raw.mirror.as_ref().is_some_and(|m| *m.get_ref());
+            if let Some(ms) = positive(&raw.lost_after_ms, "source.lost_after_ms", 1.0, 600_000.0)?
+            {
+                o.lost_after_s = ms / 1000.0;
+            }
+            SourceSettings::Osc(o)
+        }
+        _ => {
+            let mut k = KinectSettings::default();
+            if let Some(n) = &raw.nite {
+                k.nite = base.join(n.get_ref());
+            }
+            k.device = raw.device.as_ref().map(|d| d.get_ref().clone());
+            k.follow = follow(&raw.follow)?;
+            k.mirror = raw.mirror.as_ref().is_some_and(|m| *m.get_ref());
+            k.tilt_deg = positive(&raw.tilt_deg, "source.tilt_deg", -31.0, 31.0)?;
+            SourceSettings::Kinect(k)
+        }
+    })
 }
 
 /// Builds the error for a bad value: (span, key, value, reason).

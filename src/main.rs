@@ -19,6 +19,8 @@ enum Command {
     Map(rigmap::cmd::map::Args),
     /// Drive an armature with a motion file (BVH, Kinect v2 CSV) and print the poses.
     Retarget(rigmap::cmd::retarget::Args),
+    /// Record what a source sees, for replay.
+    Record(rigmap::cmd::record::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -26,6 +28,7 @@ fn main() -> std::process::ExitCode {
     let result = match &cli.command {
         Command::Map(args) => rigmap::cmd::map::run(args),
         Command::Retarget(args) => rigmap::cmd::retarget::run(args),
+        Command::Record(args) => rigmap::cmd::record::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -8,26 +8,9 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::process::Command;
 
 use common::*;
-
-fn peer(tool: &str, install: &str) -> Option<PathBuf> {
-    let found = std::env::var_os("PATH").and_then(|paths| {
-        std::env::split_paths(&paths)
-            .map(|d| d.join(tool))
-            .find(|p| p.is_file())
-    });
-    if found.is_none() {
-        let msg = format!("{tool} is not installed ({install}); skipping the tests that need it");
-        if std::env::var("RIGMAP_REQUIRE_PEERS").is_ok_and(|v| v == "1") {
-            panic!("{msg}, but RIGMAP_REQUIRE_PEERS=1");
-        }
-        eprintln!("{msg}");
-    }
-    found
-}
 
 #[test]
 fn blender_rebuilds_the_committed_rigs() {

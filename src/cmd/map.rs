@@ -56,7 +56,7 @@ pub fn run(args: &Args) -> Result<()> {
         &args.input,
         &Overrides {
             profile: args.skeleton,
-            armature: None,
+            ..Overrides::default()
         },
     )?;
     for note in &config.armature.notes {

@@ -2,4 +2,5 @@
 //! argument structs and calls `run`; everything else happens here and below.
 
 pub mod map;
+pub mod record;
 pub mod retarget;

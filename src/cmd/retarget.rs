@@ -112,6 +112,7 @@ pub fn run(args: &Args) -> Result<()> {
     let overrides = Overrides {
         profile: Some(motion.profile),
         armature: Some(args.armature.clone()),
+        ..Overrides::default()
     };
     let config = match &args.config {
         Some(c) => Config::load(c, &overrides)?,

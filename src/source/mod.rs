@@ -19,6 +19,9 @@ pub mod replay;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use osc_in::{Follow, OscSettings};
+use replay::ReplaySettings;
+
 use crate::skeleton::Profile;
 use crate::skeleton::frame::SkeletonFrame;
 
@@ -66,7 +69,82 @@ pub fn read_motion(path: &Path) -> Result<Motion, MotionError> {
     }
 }
 
-/// What a source says.
+/// `[source]`, validated. Without a `[source]` table, the demo performer.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum SourceSettings {
+    #[default]
+    Demo,
+    Replay(ReplaySettings),
+    Osc(OscSettings),
+    Kinect(KinectSettings),
+}
+
+impl SourceSettings {
+    /// The profile its frames have. A replay's comes from its file.
+    pub fn profile(&self) -> Option<Profile> {
+        match self {
+            SourceSettings::Demo => Some(Profile::KinectV1),
+            SourceSettings::Replay(_) => None,
+            SourceSettings::Osc(o) => Some(o.format.profile()),
+            SourceSettings::Kinect(_) => Some(Profile::Nite),
+        }
+    }
+}
+
+/// `[source] kind = "kinect"`: OpenNI2 for the sensor, NiTE2 for the skeleton.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KinectSettings {
+    /// Where `libNiTE2.so` is; NiTE also needs its `NiTE2/` data folder beside the working
+    /// directory.
+    pub nite: PathBuf,
+    /// An OpenNI2 device URI; `None` for the first device found.
+    pub device: Option<String>,
+    pub follow: Follow,
+    pub mirror: bool,
+    /// Kinect v1 motor tilt, −31..31 degrees; `None` leaves it.
+    pub tilt_deg: Option<f64>,
+}
+
+impl Default for KinectSettings {
+    fn default() -> KinectSettings {
+        KinectSettings {
+            nite: PathBuf::from("libNiTE2.so"),
+            device: None,
+            follow: Follow::First,
+            mirror: false,
+            tilt_deg: None,
+        }
+    }
+}
+
+/// Opens the source the settings name.
+pub fn open(settings: &SourceSettings) -> Result<Box<dyn Source>, SourceError> {
+    Ok(match settings {
+        SourceSettings::Demo => Box::new(demo::DemoSource::new()),
+        SourceSettings::Replay(r) => Box::new(replay::ReplaySource::open(r)?),
+        SourceSettings::Osc(o) => Box::new(osc_in::OscSource::open(o.clone())?),
+        SourceSettings::Kinect(k) => open_kinect(k)?,
+    })
+}
+
+#[cfg(feature = "kinect")]
+fn open_kinect(k: &KinectSettings) -> Result<Box<dyn Source>, SourceError> {
+    Ok(Box::new(kinect::KinectSource::open(k)?))
+}
+
+#[cfg(not(feature = "kinect"))]
+fn open_kinect(_: &KinectSettings) -> Result<Box<dyn Source>, SourceError> {
+    Err(SourceError::Open {
+        source_name: "kinect".into(),
+        message: "this rigmap was built without the `kinect` feature: install libopenni2-dev and \
+                  build with `OPENNI2_REDIST=/usr/lib/$(uname -m)-linux-gnu cargo build --release --features kinect`"
+            .into(),
+    })
+}
+
+/// What a source says. Frames travel by value, not boxed, so that handing one on never
+/// allocates.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
     /// The followed performer's skeleton.

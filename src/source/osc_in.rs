@@ -539,10 +539,8 @@ impl Assembler {
         };
         u.seen |= 1 << joint;
         match assembly {
-            Assembly::Bundle => {
-                if !touched.contains(&uid) {
-                    let _ = touched.push(uid);
-                }
+            Assembly::Bundle if !touched.contains(&uid) => {
+                let _ = touched.push(uid);
             }
             Assembly::Loose
                 if u.seen.count_ones() as usize == self.profile.skeleton().joints.len() =>

@@ -7,6 +7,42 @@ use rigmap::armature::Armature;
 use rigmap::mapping::{self, Choices, Mapping, Settings};
 use rigmap::skeleton::{Group, Profile};
 
+/// A program the tests talk to (oscsend, blender, ...), found on PATH. Where it is missing the
+/// test says so and passes, unless `RIGMAP_REQUIRE_PEERS=1` (set by `.ci/run`), which makes a
+/// missing peer a failure.
+pub fn peer(tool: &str, install: &str) -> Option<PathBuf> {
+    let found = std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|d| d.join(tool))
+            .find(|p| p.is_file())
+    });
+    if found.is_none() {
+        missing(&format!("{tool} is not installed ({install})"));
+    }
+    found
+}
+
+/// python3 with a module, or None (see [`peer`]).
+pub fn python_with(module: &str, install: &str) -> Option<PathBuf> {
+    let python = peer("python3", "apt-get install python3")?;
+    let ok = std::process::Command::new(&python)
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        missing(&format!("python3 cannot import {module} ({install})"));
+        return None;
+    }
+    Some(python)
+}
+
+fn missing(what: &str) {
+    if std::env::var("RIGMAP_REQUIRE_PEERS").is_ok_and(|v| v == "1") {
+        panic!("{what}, and RIGMAP_REQUIRE_PEERS=1");
+    }
+    eprintln!("{what}; skipping the tests that need it");
+}
+
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
