@@ -11,6 +11,7 @@
 
 pub mod bvh;
 pub mod demo;
+pub mod follow;
 pub mod kinect_csv;
 pub mod osc_in;
 pub mod recording;
@@ -19,7 +20,8 @@ pub mod replay;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use osc_in::{Follow, OscSettings};
+use follow::Follow;
+use osc_in::OscSettings;
 use replay::ReplaySettings;
 
 use crate::skeleton::Profile;

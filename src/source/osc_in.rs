@@ -41,12 +41,11 @@ use std::time::{Duration, Instant};
 use nalgebra::Point3;
 use rosc::{OscMessage, OscPacket, OscType};
 
+use super::follow::Follower;
+pub use super::follow::{Follow, MAX_USERS};
 use super::{Event, Source, SourceError};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{INFERRED, JointSample, NOT_TRACKED, SkeletonFrame, TRACKED};
-
-/// Users kept at once.
-pub const MAX_USERS: usize = 16;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Format {
@@ -62,13 +61,6 @@ impl Format {
             Format::KinectV2 => Profile::KinectV2,
         }
     }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Follow {
-    First,
-    Nearest,
-    User(u32),
 }
 
 /// `[source]` for OSC input, validated.
@@ -141,16 +133,13 @@ impl Assembly {
     }
 }
 
+/// A user's frame in the making.
 #[derive(Debug, Clone)]
 struct User {
     id: u32,
     partial: SkeletonFrame,
     /// Bit per joint set in `partial`.
     seen: u32,
-    first_s: f64,
-    last_frame_s: f64,
-    /// Distance from the sensor's centre line, from the last frame.
-    off_axis_m: f64,
 }
 
 /// Decoding and frame assembly, with no socket: fed packets, it hands out events. The UDP
@@ -159,7 +148,7 @@ pub struct Assembler {
     settings: OscSettings,
     profile: Profile,
     users: Vec<User>,
-    followed: Option<u32>,
+    follower: Follower,
     stats: Arc<OscStats>,
     /// Joints of the profile by the format's names.
     names: &'static [(&'static str, &'static str)],
@@ -266,11 +255,12 @@ impl Assembler {
             Format::NiMate { .. } => &NIMATE_NAMES,
             Format::KinectV2 => &[],
         };
+        let follower = Follower::new(settings.follow, settings.lost_after_s);
         Assembler {
             profile: settings.format.profile(),
             settings,
             users: Vec::with_capacity(MAX_USERS),
-            followed: None,
+            follower,
             stats,
             names,
         }
@@ -281,7 +271,7 @@ impl Assembler {
     }
 
     pub fn followed(&self) -> Option<u32> {
-        self.followed
+        self.follower.followed()
     }
 
     /// Users currently known.
@@ -482,7 +472,7 @@ impl Assembler {
         if let Some(k) = self.users.iter().position(|u| u.id == id) {
             return Some(k);
         }
-        if self.users.len() >= MAX_USERS {
+        if !self.follower.seen(id, now_s, None, out) {
             OscStats::add(&self.stats.too_many_users);
             return None;
         }
@@ -490,11 +480,7 @@ impl Assembler {
             id,
             partial: SkeletonFrame::empty(self.profile, now_s, id),
             seen: 0,
-            first_s: now_s,
-            last_frame_s: now_s,
-            off_axis_m: f64::INFINITY,
         });
-        self.choose(out);
         Some(self.users.len() - 1)
     }
 
@@ -559,22 +545,20 @@ impl Assembler {
         if self.users[k].seen == 0 {
             return;
         }
-        let u = &mut self.users[k];
-        u.partial.time_s = now_s;
-        u.last_frame_s = now_s;
-        if let Some(torso) = self
+        let torso = self
             .profile
             .skeleton()
             .joints
             .iter()
-            .position(|j| j.name == "torso" || j.name == "SpineMid")
-            && u.seen & (1 << torso) != 0
-        {
-            u.off_axis_m = u.partial.joints[torso].position.x.abs();
-        }
-        self.choose(out);
+            .position(|j| j.name == "torso" || j.name == "SpineMid");
+        let u = &self.users[k];
+        let off_axis = torso
+            .filter(|&t| u.seen & (1 << t) != 0)
+            .map(|t| u.partial.joints[t].position.x.abs());
+        self.follower.seen(id, now_s, off_axis, out);
         let u = &mut self.users[k];
-        if self.followed == Some(id) {
+        u.partial.time_s = now_s;
+        if self.follower.followed() == Some(id) {
             OscStats::add(&self.stats.frames);
             out(Event::Frame(u.partial.clone()));
         }
@@ -587,66 +571,15 @@ impl Assembler {
 
     fn lose(&mut self, id: i64, out: &mut dyn FnMut(Event)) {
         let Ok(id) = u32::try_from(id) else { return };
-        if let Some(k) = self.users.iter().position(|u| u.id == id) {
-            self.users.swap_remove(k);
-            if self.followed == Some(id) {
-                self.followed = None;
-                out(Event::UserLost(id));
-            }
-            self.choose(out);
-        }
+        self.users.retain(|u| u.id != id);
+        self.follower.lost(id, out);
     }
 
     /// Users silent for `lost_after` are lost.
     pub fn tick(&mut self, now_s: f64, out: &mut dyn FnMut(Event)) {
-        while let Some(u) = self
-            .users
-            .iter()
-            .find(|u| now_s - u.last_frame_s > self.settings.lost_after_s)
-        {
-            let id = u.id;
-            self.lose(i64::from(id), out);
-        }
-    }
-
-    /// Picks the user to follow.
-    fn choose(&mut self, out: &mut dyn FnMut(Event)) {
-        let pick = match self.settings.follow {
-            Follow::User(id) => self.users.iter().find(|u| u.id == id).map(|u| u.id),
-            Follow::First => match self.followed {
-                Some(f) if self.users.iter().any(|u| u.id == f) => Some(f),
-                _ => self
-                    .users
-                    .iter()
-                    .min_by(|a, b| a.first_s.total_cmp(&b.first_s))
-                    .map(|u| u.id),
-            },
-            Follow::Nearest => {
-                let best = self
-                    .users
-                    .iter()
-                    .min_by(|a, b| a.off_axis_m.total_cmp(&b.off_axis_m));
-                let current = self
-                    .followed
-                    .and_then(|f| self.users.iter().find(|u| u.id == f));
-                match (current, best) {
-                    (Some(c), Some(b)) if b.off_axis_m + 0.25 < c.off_axis_m => Some(b.id),
-                    (Some(c), _) => Some(c.id),
-                    (None, b) => b.map(|b| b.id),
-                }
-            }
-        };
-        if pick != self.followed {
-            if let Some(old) = self.followed
-                && self.users.iter().any(|u| u.id == old)
-            {
-                out(Event::UserLost(old));
-            }
-            self.followed = pick;
-            if let Some(id) = pick {
-                out(Event::UserFound(id));
-            }
-        }
+        self.follower.tick(now_s, out);
+        let follower = &self.follower;
+        self.users.retain(|u| follower.knows(u.id));
     }
 }
 
