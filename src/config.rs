@@ -84,6 +84,7 @@ pub struct RawSource {
     pub nite: Option<Spanned<String>>,
     pub device: Option<Spanned<String>>,
     pub tilt_deg: Option<Spanned<f64>>,
+    pub orientations: Option<Spanned<bool>>,
 }
 
 /// `[retarget]` as written.
@@ -627,7 +628,14 @@ fn source_settings(
             "follow",
             "mirror",
         ],
-        "kinect" => &["nite", "device", "follow", "mirror", "tilt_deg"],
+        "kinect" => &[
+            "nite",
+            "device",
+            "follow",
+            "mirror",
+            "tilt_deg",
+            "orientations",
+        ],
         other => {
             return Err(invalid(
                 raw.kind.span(),
@@ -637,7 +645,7 @@ fn source_settings(
             ));
         }
     };
-    let given: [(&str, Option<std::ops::Range<usize>>); 13] = [
+    let given: [(&str, Option<std::ops::Range<usize>>); 14] = [
         ("file", raw.file.as_ref().map(|v| v.span())),
         ("speed", raw.speed.as_ref().map(|v| v.span())),
         ("loop", raw.looping.as_ref().map(|v| v.span())),
@@ -654,6 +662,7 @@ fn source_settings(
         ("nite", raw.nite.as_ref().map(|v| v.span())),
         ("device", raw.device.as_ref().map(|v| v.span())),
         ("tilt_deg", raw.tilt_deg.as_ref().map(|v| v.span())),
+        ("orientations", raw.orientations.as_ref().map(|v| v.span())),
     ];
     for (key, span) in given {
         if let Some(span) = span
@@ -785,6 +794,7 @@ fn source_settings(
             k.follow = follow(&raw.follow)?;
             k.mirror = raw.mirror.as_ref().is_some_and(|m| *m.get_ref());
             k.tilt_deg = positive(&raw.tilt_deg, "source.tilt_deg", -31.0, 31.0)?;
+            k.orientations = raw.orientations.as_ref().is_some_and(|o| *o.get_ref());
             SourceSettings::Kinect(k)
         }
     })

@@ -20,3 +20,4 @@ pub mod side;
 pub mod skeleton;
 pub mod source;
 pub mod tree;
+pub mod usb;

@@ -21,6 +21,8 @@ enum Command {
     Retarget(rigmap::cmd::retarget::Args),
     /// Record what a source sees, for replay.
     Record(rigmap::cmd::record::Args),
+    /// Check the Kinect: USB, NiTE2, OpenNI2's devices, depth frames; tilt it, set its LED.
+    Sensor(rigmap::cmd::sensor::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -29,6 +31,7 @@ fn main() -> std::process::ExitCode {
         Command::Map(args) => rigmap::cmd::map::run(args),
         Command::Retarget(args) => rigmap::cmd::retarget::run(args),
         Command::Record(args) => rigmap::cmd::record::run(args),
+        Command::Sensor(args) => rigmap::cmd::sensor::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -4,3 +4,4 @@
 pub mod map;
 pub mod record;
 pub mod retarget;
+pub mod sensor;

@@ -12,6 +12,8 @@
 pub mod bvh;
 pub mod demo;
 pub mod follow;
+#[cfg(feature = "kinect")]
+pub mod kinect;
 pub mod kinect_csv;
 pub mod osc_in;
 pub mod recording;
@@ -105,6 +107,8 @@ pub struct KinectSettings {
     pub mirror: bool,
     /// Kinect v1 motor tilt, −31..31 degrees; `None` leaves it.
     pub tilt_deg: Option<f64>,
+    /// Pass NiTE's joint orientations on (positions only, by default).
+    pub orientations: bool,
 }
 
 impl Default for KinectSettings {
@@ -115,6 +119,7 @@ impl Default for KinectSettings {
             follow: Follow::First,
             mirror: false,
             tilt_deg: None,
+            orientations: false,
         }
     }
 }
