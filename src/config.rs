@@ -195,6 +195,9 @@ pub enum ConfigError {
     NoArmature { path: PathBuf },
     #[error(transparent)]
     Armature(#[from] ArmatureError),
+    /// A replay's file, read for its profile.
+    #[error(transparent)]
+    Motion(#[from] crate::source::MotionError),
 }
 
 /// A key whose value is wrong: where, which key, the value, and why.
@@ -301,17 +304,41 @@ impl Config {
             }))
         };
 
+        let base = path.parent().unwrap_or(Path::new("."));
+        let performer = match (&overrides.source, &raw.source) {
+            (Some(s), _) => s.clone(),
+            (None, None) => SourceSettings::Demo,
+            (None, Some(raw)) => source_settings(raw, base, &invalid)?,
+        };
+        // A source fixes its profile (a replay's is its file's); [skeleton] may only agree.
+        let source_profile = match &performer {
+            SourceSettings::Replay(r) => Some(crate::source::motion_profile(&r.file)?),
+            s => s.profile(),
+        };
         let profile = match (&overrides.profile, &raw.skeleton.profile) {
             (Some(p), _) => *p,
-            (None, None) => Profile::KinectV1,
-            (None, Some(name)) => Profile::from_name(name.get_ref()).ok_or_else(|| {
-                invalid(
-                    name.span(),
-                    "skeleton.profile",
-                    format!("{:?}", name.get_ref()),
-                    format!("expected one of {}", profile_names()),
-                )
-            })?,
+            (None, None) => source_profile.unwrap_or(Profile::KinectV1),
+            (None, Some(name)) => {
+                let named = Profile::from_name(name.get_ref()).ok_or_else(|| {
+                    invalid(
+                        name.span(),
+                        "skeleton.profile",
+                        format!("{:?}", name.get_ref()),
+                        format!("expected one of {}", profile_names()),
+                    )
+                })?;
+                if let Some(sp) = source_profile
+                    && sp != named
+                {
+                    return Err(invalid(
+                        name.span(),
+                        "skeleton.profile",
+                        format!("{:?}", name.get_ref()),
+                        format!("the source ({}) delivers {sp} frames", performer.kind()),
+                    ));
+                }
+                named
+            }
         };
 
         let armature = match (&overrides.armature, &raw.armature) {
@@ -408,30 +435,6 @@ impl Config {
             choices.preference.push((j, v));
         }
         let (retarget, bone_options) = retarget_settings(&raw.retarget, &armature, &invalid)?;
-        let base = path.parent().unwrap_or(Path::new("."));
-        let source = match (&overrides.source, &raw.source) {
-            (Some(s), _) => s.clone(),
-            (None, None) => SourceSettings::Demo,
-            (None, Some(raw)) => source_settings(raw, base, &invalid)?,
-        };
-        // A source fixes its profile; a [skeleton] that says otherwise is a mistake.
-        if let (Some(sp), Some(name), None, Some(raw_source)) = (
-            source.profile(),
-            &raw.skeleton.profile,
-            overrides.profile,
-            &raw.source,
-        ) && sp != profile
-        {
-            return Err(invalid(
-                name.span(),
-                "skeleton.profile",
-                format!("{:?}", name.get_ref()),
-                format!(
-                    "the source ({}) delivers {sp} frames",
-                    raw_source.kind.get_ref()
-                ),
-            ));
-        }
         Ok(Config {
             path: path.into(),
             profile,
@@ -440,7 +443,7 @@ impl Config {
             choices,
             retarget,
             bone_options,
-            source,
+            source: performer,
         })
     }
 }
@@ -1036,6 +1039,117 @@ length = 1.0
             .to_string();
         assert!(
             err.contains("retarget.confidence_min = 2: must be between 0 and 1"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn sources_of_every_kind() {
+        assert_eq!(load(LAMP).unwrap().source, SourceSettings::Demo);
+        let c = load(&format!(
+            "{LAMP}\n[source]\nkind = \"replay\"\nfile = \"show.csv\"\nspeed = 0.5\nloop = false\n"
+        ))
+        .unwrap();
+        assert_eq!(
+            c.profile,
+            Profile::KinectV2,
+            "a replay has its file's profile"
+        );
+        let SourceSettings::Replay(r) = c.source else {
+            panic!("{:?}", c.source)
+        };
+        assert_eq!(
+            (r.file, r.speed, r.looping),
+            (PathBuf::from("show.csv"), 0.5, false)
+        );
+        let c = load(&format!(
+            "{LAMP}\n[source]\nkind = \"osc\"\nbind = \"0.0.0.0:9001\"\nformat = \"nimate\"\nscale = 0.01\nfollow = 2\nmirror = true\nlost_after_ms = 500\n"
+        ))
+        .unwrap();
+        let SourceSettings::Osc(o) = c.source else {
+            panic!("{:?}", c.source)
+        };
+        assert_eq!(o.bind, "0.0.0.0:9001".parse().unwrap());
+        assert_eq!(
+            o.format,
+            Format::NiMate {
+                metres_per_unit: 0.01
+            }
+        );
+        assert_eq!(
+            (o.follow, o.mirror, o.lost_after_s),
+            (Follow::User(2), true, 0.5)
+        );
+        let c = load(&format!(
+            "{LAMP}\n[source]\nkind = \"kinect\"\nnite = \"NiTE2/libNiTE2.so\"\ndevice = \"Dummy\"\nfollow = \"nearest\"\ntilt_deg = -10\norientations = true\n"
+        ))
+        .unwrap();
+        assert_eq!(
+            c.profile,
+            Profile::Nite,
+            "a kinect source implies the nite profile"
+        );
+        let SourceSettings::Kinect(k) = c.source else {
+            panic!("{:?}", c.source)
+        };
+        assert_eq!(k.nite, PathBuf::from("NiTE2/libNiTE2.so"));
+        assert_eq!(k.device.as_deref(), Some("Dummy"));
+        assert_eq!(
+            (k.follow, k.tilt_deg, k.orientations, k.mirror),
+            (Follow::Nearest, Some(-10.0), true, false)
+        );
+
+        for (source, expect) in [
+            (
+                "kind = \"kinekt\"",
+                "c.toml:13: source.kind = \"kinekt\": expected \"demo\"",
+            ),
+            ("kind = \"demo\"\nfile = \"x\"", "c.toml:14: source.file"),
+            (
+                "kind = \"replay\"",
+                "source.file = (missing): a replay needs the file",
+            ),
+            (
+                "kind = \"osc\"\nnite = \"x\"",
+                "source.nite = …: is not a setting of a osc source",
+            ),
+            (
+                "kind = \"osc\"\nbind = \"7110\"",
+                "source.bind = \"7110\": expected an address and port",
+            ),
+            (
+                "kind = \"osc\"\nformat = \"tuio\"",
+                "source.format = \"tuio\"",
+            ),
+            (
+                "kind = \"osc\"\nfollow = \"last\"",
+                "source.follow = \"last\"",
+            ),
+            (
+                "kind = \"kinect\"\ntilt_deg = 45.0",
+                "source.tilt_deg = 45: must be between -31 and 31",
+            ),
+            (
+                "kind = \"replay\"\nfile = \"gone.jsonl\"",
+                "gone.jsonl: cannot read the motion",
+            ),
+            (
+                "kind = \"replay\"\nfile = \"x.mp4\"",
+                "x.mp4: unknown motion format",
+            ),
+        ] {
+            let err = load(&format!("{LAMP}\n[source]\n{source}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains(expect), "{source}: {err}");
+        }
+        let err = load(&format!(
+            "[skeleton]\nprofile = \"kinect-v1\"\n{LAMP}\n[source]\nkind = \"kinect\"\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.starts_with("c.toml:2: skeleton.profile = \"kinect-v1\": the source (kinect) delivers nite frames"),
             "{err}"
         );
     }

@@ -73,6 +73,22 @@ pub fn read_motion(path: &Path) -> Result<Motion, MotionError> {
     }
 }
 
+/// The profile of a motion file's frames, without reading the frames: BVH is kinect-v1, a
+/// Kinect v2 CSV kinect-v2, a recording what its header says.
+pub fn motion_profile(path: &Path) -> Result<Profile, MotionError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("bvh") => Ok(Profile::KinectV1),
+        Some("csv") => Ok(Profile::KinectV2),
+        Some("jsonl") => recording::profile_of(path),
+        _ => Err(MotionError::UnsupportedFormat { path: path.into() }),
+    }
+}
+
 /// `[source]`, validated. Without a `[source]` table, the demo performer.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub enum SourceSettings {
@@ -84,6 +100,16 @@ pub enum SourceSettings {
 }
 
 impl SourceSettings {
+    /// `demo`, `replay`, `osc` or `kinect`, as `[source] kind` says.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            SourceSettings::Demo => "demo",
+            SourceSettings::Replay(_) => "replay",
+            SourceSettings::Osc(_) => "osc",
+            SourceSettings::Kinect(_) => "kinect",
+        }
+    }
+
     /// The profile its frames have. A replay's comes from its file.
     pub fn profile(&self) -> Option<Profile> {
         match self {

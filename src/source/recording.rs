@@ -192,20 +192,13 @@ pub fn read(path: &Path) -> Result<Recording, MotionError> {
     parse(&text, path)
 }
 
-pub fn parse(text: &str, path: &Path) -> Result<Recording, MotionError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
+/// The profile a recording's header line (line `n`, from 0) names, the header checked.
+fn check_header(first: &str, n: usize, path: &Path) -> Result<(Profile, Header), MotionError> {
     let err = |line: usize, message: String| MotionError::Parse {
         path: path.into(),
         line: line + 1,
         message,
     };
-    let (n, first) = lines.next().ok_or_else(|| MotionError::Invalid {
-        path: path.into(),
-        message: "empty: no header".into(),
-    })?;
     let header: Header = serde_json::from_str(first)
         .map_err(|e| err(n, format!("not a rigmap recording header: {e}")))?;
     if header.format != FORMAT {
@@ -235,6 +228,47 @@ pub fn parse(text: &str, path: &Path) -> Result<Recording, MotionError> {
             ),
         ));
     }
+    Ok((profile, header))
+}
+
+/// The profile of the recording at `path`, from its header alone.
+pub fn profile_of(path: &Path) -> Result<Profile, MotionError> {
+    use std::io::BufRead;
+    let file = std::fs::File::open(path).map_err(|source| MotionError::Io {
+        path: path.into(),
+        source,
+    })?;
+    for (n, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(|source| MotionError::Io {
+            path: path.into(),
+            source,
+        })?;
+        if !line.trim().is_empty() {
+            return check_header(&line, n, path).map(|(p, _)| p);
+        }
+    }
+    Err(MotionError::Invalid {
+        path: path.into(),
+        message: "empty: no header".into(),
+    })
+}
+
+pub fn parse(text: &str, path: &Path) -> Result<Recording, MotionError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let err = |line: usize, message: String| MotionError::Parse {
+        path: path.into(),
+        line: line + 1,
+        message,
+    };
+    let (n, first) = lines.next().ok_or_else(|| MotionError::Invalid {
+        path: path.into(),
+        message: "empty: no header".into(),
+    })?;
+    let (profile, header) = check_header(first, n, path)?;
+    let expected = &profile.skeleton().joints;
     let mut entries = Vec::new();
     for (n, text) in lines {
         let line: Line = serde_json::from_str(text).map_err(|e| err(n, e.to_string()))?;
