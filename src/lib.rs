@@ -15,6 +15,8 @@ pub mod armature;
 pub mod cmd;
 pub mod config;
 pub mod mapping;
+pub mod output;
+pub mod report;
 pub mod retarget;
 pub mod side;
 pub mod skeleton;

@@ -80,6 +80,50 @@ pub fn kinect_parts(devices: &[UsbDevice]) -> Vec<(&UsbDevice, &'static str)> {
         .collect()
 }
 
+/// The sysfs directory Linux lists serial ports in.
+pub const SYSFS_TTY: &str = "/sys/class/tty";
+
+/// A serial port on a USB device, found by the device's ids: the `/dev` path of the tty in
+/// `class_root` (normally [`SYSFS_TTY`]) whose USB device has `vendor:product` (and `serial`,
+/// when given). A device with several ports (a Maestro has a command port and a TTL port) gives
+/// the one on the lowest interface, or on `interface` when given.
+pub fn find_tty(
+    class_root: &Path,
+    vendor: u16,
+    product: u16,
+    serial: Option<&str>,
+    interface: Option<u8>,
+) -> Option<PathBuf> {
+    let mut found: Vec<(u8, String)> = Vec::new();
+    for e in std::fs::read_dir(class_root).ok()?.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Ok(mut dir) = std::fs::canonicalize(e.path().join("device")) else {
+            continue;
+        };
+        let mut iface = None;
+        loop {
+            if iface.is_none() {
+                iface = attribute(&dir, "bInterfaceNumber")
+                    .and_then(|s| u8::from_str_radix(&s, 16).ok());
+            }
+            if let (Some(v), Some(p)) = (hex(&dir, "idVendor"), hex(&dir, "idProduct")) {
+                let serial_ok =
+                    serial.is_none_or(|s| attribute(&dir, "serial").as_deref() == Some(s));
+                let iface_ok = interface.is_none_or(|i| iface == Some(i));
+                if v == vendor && p == product && serial_ok && iface_ok {
+                    found.push((iface.unwrap_or(0), name.clone()));
+                }
+                break;
+            }
+            if !dir.pop() {
+                break;
+            }
+        }
+    }
+    found.sort();
+    found.first().map(|(_, name)| Path::new("/dev").join(name))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -110,6 +154,56 @@ mod tests {
         let parts: Vec<&str> = kinect_parts(&all).into_iter().map(|(_, w)| w).collect();
         assert_eq!(parts, ["Kinect v1 camera", "Kinect v1 motor (model 1414)"]);
         assert!(list(&root.join("missing")).is_empty());
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn serial_ports_are_found_by_their_usb_device() {
+        // The layout Linux gives a Maestro (two CDC ACM ports on interfaces 00 and 02) and an
+        // FTDI adapter (a usb-serial port below its interface).
+        let root = std::env::temp_dir().join(format!("rigmap-tty-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dev = root.join("devices/usb1");
+        device(&dev, "1-1", "1ffb", "008a");
+        std::fs::write(dev.join("1-1/serial"), "00123456\n").unwrap();
+        device(&dev, "1-2", "0403", "6001");
+        for (iface, n) in [("1-1:1.0", "00"), ("1-1:1.2", "02"), ("1-2:1.0", "00")] {
+            let d = dev.join(&iface[..3]).join(iface);
+            std::fs::create_dir_all(&d).unwrap();
+            std::fs::write(d.join("bInterfaceNumber"), format!("{n}\n")).unwrap();
+        }
+        std::fs::create_dir_all(dev.join("1-2/1-2:1.0/ttyUSB0")).unwrap();
+        let class = root.join("class/tty");
+        std::fs::create_dir_all(class.join("ttyACM1")).unwrap();
+        std::fs::create_dir_all(class.join("ttyACM0")).unwrap();
+        std::fs::create_dir_all(class.join("ttyUSB0")).unwrap();
+        std::fs::create_dir_all(class.join("ttyS0")).unwrap();
+        let link = |tty: &str, to: &Path| {
+            std::os::unix::fs::symlink(to, class.join(tty).join("device")).unwrap()
+        };
+        link("ttyACM0", &dev.join("1-1/1-1:1.2"));
+        link("ttyACM1", &dev.join("1-1/1-1:1.0"));
+        link("ttyUSB0", &dev.join("1-2/1-2:1.0/ttyUSB0"));
+        let find = |v, p, s, i| find_tty(&class, v, p, s, i);
+        assert_eq!(
+            find(0x1ffb, 0x008a, None, None),
+            Some(PathBuf::from("/dev/ttyACM1")),
+            "the command port"
+        );
+        assert_eq!(
+            find(0x1ffb, 0x008a, None, Some(2)),
+            Some(PathBuf::from("/dev/ttyACM0"))
+        );
+        assert_eq!(
+            find(0x1ffb, 0x008a, Some("00123456"), None),
+            Some(PathBuf::from("/dev/ttyACM1"))
+        );
+        assert_eq!(find(0x1ffb, 0x008a, Some("99999999"), None), None);
+        assert_eq!(
+            find(0x0403, 0x6001, None, None),
+            Some(PathBuf::from("/dev/ttyUSB0"))
+        );
+        assert_eq!(find(0x2341, 0x0043, None, None), None);
         std::fs::remove_dir_all(&root).unwrap();
     }
 }

@@ -1,0 +1,660 @@
+//! OSC out: bone rotations, parameters for VJ software, and the human joints in OSCeleton's
+//! format, as bundles over UDP.
+//!
+//! # Format
+//!
+//! Per frame, one bundle (time-tagged with the wall clock) holding, for each selected bone,
+//! its rotation under the `address` template: `{armature}` and `{bone}` are replaced by the
+//! names (characters OSC reserves, `space # * , / ? [ ] { }`, become `_`) and `{kind}` by
+//! `quat` or `euler`. A quaternion is `w x y z` (four floats, Blender's order), Euler angles
+//! `x y z` in degrees in the bone's Euler order. Then each parameter, one float: a bone's angle
+//! about an axis (`x`, `y`, `z` or `twist`, as for servo channels) mapped linearly from
+//! `angle_deg` onto `range` and clamped (0..1 for Resolume, anything for TouchDesigner). A
+//! bundle larger than `max_packet_bytes` is split into several, so no datagram fragments.
+//!
+//! With `passthrough`, the tracked human joints follow in a second bundle exactly as OSCeleton
+//! sends them: `/joint s i f f f` (joint, user, x, y, z) for each joint tracked this frame, in
+//! OSCeleton's normalised coordinates (or millimetres), and `/new_user i`, `/new_skel i`,
+//! `/lost_user i` as users come and go; a kinect-v1 or kinect-v2 performer is sent as the
+//! NiTE joints OSCeleton has (torso the spine's middle, feet the ankles). rigmap can so stand in
+//! for OSCeleton, or feed another rigmap.
+//!
+//! Each destination has its own connected socket, so a send error (no listener, host
+//! unreachable) is reported by the system, counted and logged once, never fatal; the socket does
+//! not block (a full buffer drops the frame); `rate_hz` limits each destination. Messages are
+//! built once; a frame rewrites their numbers in place and encodes into a reused buffer: no
+//! allocation per frame.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::time::{Duration, Instant, SystemTime};
+
+use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
+
+use super::{Output, OutputFrame};
+use crate::armature::Armature;
+use crate::output::servo::channel::Axis;
+use crate::report;
+use crate::skeleton::Profile;
+use crate::skeleton::frame::SkeletonFrame;
+use crate::source::Event;
+
+/// OSCeleton's joint names (NiTE's fifteen).
+pub const OSCELETON_JOINTS: [&str; 15] = [
+    "head",
+    "neck",
+    "torso",
+    "l_shoulder",
+    "l_elbow",
+    "l_hand",
+    "r_shoulder",
+    "r_elbow",
+    "r_hand",
+    "l_hip",
+    "l_knee",
+    "l_foot",
+    "r_hip",
+    "r_knee",
+    "r_foot",
+];
+
+/// For each OSCeleton joint, the profile's joint standing for it.
+fn osceleton_sources(profile: Profile) -> [&'static str; 15] {
+    match profile {
+        Profile::Nite => [
+            "head",
+            "neck",
+            "torso",
+            "left_shoulder",
+            "left_elbow",
+            "left_hand",
+            "right_shoulder",
+            "right_elbow",
+            "right_hand",
+            "left_hip",
+            "left_knee",
+            "left_foot",
+            "right_hip",
+            "right_knee",
+            "right_foot",
+        ],
+        Profile::KinectV1 => [
+            "Head",
+            "ShoulderCenter",
+            "Spine",
+            "ShoulderLeft",
+            "ElbowLeft",
+            "HandLeft",
+            "ShoulderRight",
+            "ElbowRight",
+            "HandRight",
+            "HipLeft",
+            "KneeLeft",
+            "AnkleLeft",
+            "HipRight",
+            "KneeRight",
+            "AnkleRight",
+        ],
+        Profile::KinectV2 => [
+            "Head",
+            "SpineShoulder",
+            "SpineMid",
+            "ShoulderLeft",
+            "ElbowLeft",
+            "HandLeft",
+            "ShoulderRight",
+            "ElbowRight",
+            "HandRight",
+            "HipLeft",
+            "KneeLeft",
+            "AnkleLeft",
+            "HipRight",
+            "KneeRight",
+            "AnkleRight",
+        ],
+    }
+}
+
+/// Which rotations to send.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rotations {
+    pub quaternion: bool,
+    pub euler: bool,
+}
+
+/// A parameter: one float from one bone's angle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Param {
+    pub address: String,
+    pub bone: usize,
+    pub axis: Axis,
+    pub angle_deg: [f64; 2],
+    pub range: [f64; 2],
+}
+
+impl Param {
+    pub fn value(&self, angle_deg: f64) -> f64 {
+        let t = (angle_deg - self.angle_deg[0]) / (self.angle_deg[1] - self.angle_deg[0]);
+        let t = if t.is_finite() {
+            t.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        self.range[0] + t * (self.range[1] - self.range[0])
+    }
+}
+
+/// `[[output.osc]]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OscOutputSettings {
+    pub destinations: Vec<SocketAddr>,
+    pub rate_hz: Option<f64>,
+    pub address: String,
+    pub rotations: Rotations,
+    /// Armature bone indices; `None`: every driven bone.
+    pub bones: Option<Vec<usize>>,
+    pub params: Vec<Param>,
+    /// OSCeleton passthrough: `Some(millimetres)`.
+    pub passthrough: Option<bool>,
+    pub max_packet_bytes: usize,
+}
+
+impl Default for OscOutputSettings {
+    fn default() -> OscOutputSettings {
+        OscOutputSettings {
+            destinations: vec!["127.0.0.1:9000".parse().expect("address")],
+            rate_hz: None,
+            address: "/rigmap/{armature}/{bone}/{kind}".into(),
+            rotations: Rotations {
+                quaternion: true,
+                euler: false,
+            },
+            bones: None,
+            params: Vec::new(),
+            passthrough: None,
+            max_packet_bytes: 1472,
+        }
+    }
+}
+
+/// An OSC address part: OSC's reserved characters become `_`.
+pub fn address_part(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if matches!(c, ' ' | '#' | '*' | ',' | '/' | '?' | '[' | ']' | '{' | '}')
+                || c.is_control()
+            {
+                '_'
+            } else {
+                c
+            }
+        })
+        .collect()
+}
+
+/// What one message carries.
+#[derive(Debug, Clone, Copy)]
+enum Fill {
+    Quaternion(usize),
+    Euler(usize),
+    Param(usize),
+}
+
+struct Destination {
+    addr: SocketAddr,
+    socket: UdpSocket,
+    min_interval: Duration,
+    last: Option<Instant>,
+    sent: u64,
+    failed: u64,
+    failing: bool,
+}
+
+pub struct OscOutput {
+    name: String,
+    destinations: Vec<Destination>,
+    /// Bundles of rotation and parameter messages, each within the packet limit, and what
+    /// fills each message.
+    bundles: Vec<OscPacket>,
+    fills: Vec<Vec<Fill>>,
+    params: Vec<Param>,
+    passthrough: Option<Passthrough>,
+    buf: Vec<u8>,
+}
+
+struct Passthrough {
+    millimetres: bool,
+    /// `/joint` messages, one per OSCeleton joint, and the profile each was set up for.
+    joints: Vec<OscPacket>,
+    profile: Option<Profile>,
+    sources: [usize; 15],
+    /// `/new_user`, `/new_skel`, `/lost_user`.
+    events: [OscPacket; 3],
+}
+
+fn floats(n: usize) -> Vec<OscType> {
+    vec![OscType::Float(0.0); n]
+}
+
+fn message_bytes(m: &OscPacket) -> usize {
+    let mut v = Vec::new();
+    let _ = rosc::encoder::encode_into(m, &mut v);
+    v.len()
+}
+
+impl OscOutput {
+    /// `driven[i]`: armature bone `i` has a human bone (for the default bone selection).
+    pub fn open(
+        settings: &OscOutputSettings,
+        armature: &Armature,
+        driven: &[bool],
+    ) -> Result<OscOutput, String> {
+        let mut destinations = Vec::new();
+        for &addr in &settings.destinations {
+            let local: SocketAddr = if addr.is_ipv4() {
+                "0.0.0.0:0"
+            } else {
+                "[::]:0"
+            }
+            .parse()
+            .expect("address");
+            let socket = UdpSocket::bind(local)
+                .map_err(|e| format!("{addr}: cannot open a UDP socket: {e}"))?;
+            if addr.is_ipv4() {
+                // Harmless for unicast, needed for a subnet's broadcast address.
+                let _ = socket.set_broadcast(true);
+            }
+            socket.connect(addr).map_err(|e| format!("{addr}: {e}"))?;
+            socket
+                .set_nonblocking(true)
+                .map_err(|e| format!("{addr}: {e}"))?;
+            destinations.push(Destination {
+                addr,
+                socket,
+                min_interval: settings
+                    .rate_hz
+                    .map_or(Duration::ZERO, |r| Duration::from_secs_f64(1.0 / r)),
+                last: None,
+                sent: 0,
+                failed: 0,
+                failing: false,
+            });
+        }
+        let bones: Vec<usize> = match &settings.bones {
+            Some(b) => b.clone(),
+            None => (0..armature.bones.len())
+                .filter(|&i| driven.get(i).copied().unwrap_or(false))
+                .collect(),
+        };
+        let armature_name = address_part(&armature.name);
+        let mut messages: Vec<(OscPacket, Fill)> = Vec::new();
+        for &i in &bones {
+            let bone = address_part(&armature.bones[i].name);
+            let addr = |kind: &str| {
+                settings
+                    .address
+                    .replace("{armature}", &armature_name)
+                    .replace("{bone}", &bone)
+                    .replace("{kind}", kind)
+            };
+            if settings.rotations.quaternion {
+                messages.push((
+                    OscPacket::Message(OscMessage {
+                        addr: addr("quat"),
+                        args: floats(4),
+                    }),
+                    Fill::Quaternion(i),
+                ));
+            }
+            if settings.rotations.euler {
+                messages.push((
+                    OscPacket::Message(OscMessage {
+                        addr: addr("euler"),
+                        args: floats(3),
+                    }),
+                    Fill::Euler(i),
+                ));
+            }
+        }
+        for (k, p) in settings.params.iter().enumerate() {
+            messages.push((
+                OscPacket::Message(OscMessage {
+                    addr: p.address.clone(),
+                    args: floats(1),
+                }),
+                Fill::Param(k),
+            ));
+        }
+        // Split into bundles of at most max_packet_bytes: "#bundle\0", the time tag, then a
+        // length and the message for each.
+        let mut bundles = Vec::new();
+        let mut fills = Vec::new();
+        let mut size = 16;
+        let mut content = Vec::new();
+        let mut fill = Vec::new();
+        for (m, f) in messages {
+            let n = 4 + message_bytes(&m);
+            if !content.is_empty() && size + n > settings.max_packet_bytes {
+                bundles.push(OscPacket::Bundle(OscBundle {
+                    timetag: OscTime {
+                        seconds: 0,
+                        fractional: 1,
+                    },
+                    content: std::mem::take(&mut content),
+                }));
+                fills.push(std::mem::take(&mut fill));
+                size = 16;
+            }
+            size += n;
+            content.push(m);
+            fill.push(f);
+        }
+        if !content.is_empty() {
+            bundles.push(OscPacket::Bundle(OscBundle {
+                timetag: OscTime {
+                    seconds: 0,
+                    fractional: 1,
+                },
+                content,
+            }));
+            fills.push(fill);
+        }
+        let passthrough = settings.passthrough.map(|millimetres| Passthrough {
+            millimetres,
+            joints: OSCELETON_JOINTS
+                .iter()
+                .map(|j| {
+                    OscPacket::Message(OscMessage {
+                        addr: "/joint".into(),
+                        args: vec![
+                            OscType::String((*j).into()),
+                            OscType::Int(0),
+                            OscType::Float(0.0),
+                            OscType::Float(0.0),
+                            OscType::Float(0.0),
+                        ],
+                    })
+                })
+                .collect(),
+            profile: None,
+            sources: [usize::MAX; 15],
+            events: ["/new_user", "/new_skel", "/lost_user"].map(|a| {
+                OscPacket::Message(OscMessage {
+                    addr: a.into(),
+                    args: vec![OscType::Int(0)],
+                })
+            }),
+        });
+        let names: Vec<String> = settings
+            .destinations
+            .iter()
+            .map(ToString::to_string)
+            .collect();
+        Ok(OscOutput {
+            name: format!("osc {}", names.join(", ")),
+            destinations,
+            bundles,
+            fills,
+            params: settings.params.clone(),
+            passthrough,
+            buf: Vec::with_capacity(settings.max_packet_bytes.max(2048)),
+        })
+    }
+
+    /// Sends `buf` to every destination that is due (or to all, for events).
+    fn send_buf(buf: &[u8], destinations: &mut [Destination], now: Instant, due: &[bool]) {
+        for (d, &due) in destinations.iter_mut().zip(due) {
+            if !due {
+                continue;
+            }
+            match d.socket.send(buf) {
+                Ok(_) => {
+                    d.sent += 1;
+                    if d.failing {
+                        d.failing = false;
+                        report::info(format_args!("osc {}: sending again", d.addr));
+                    }
+                }
+                Err(e) => {
+                    d.failed += 1;
+                    if !d.failing {
+                        d.failing = true;
+                        report::warn(format_args!(
+                            "osc {}: {e} (counting, and carrying on)",
+                            d.addr
+                        ));
+                    }
+                }
+            }
+            d.last = Some(now);
+        }
+    }
+
+    /// Per destination: due by its rate limit. At most 16 destinations are rate-checked
+    /// without allocating; more are always due.
+    fn due(&self, now: Instant) -> heapless::Vec<bool, 16> {
+        let mut due = heapless::Vec::new();
+        for d in &self.destinations {
+            let ok = d.last.is_none_or(|l| {
+                now.duration_since(l) + Duration::from_micros(500) >= d.min_interval
+            });
+            let _ = due.push(ok);
+        }
+        due
+    }
+
+    /// Sent and failed datagrams per destination.
+    pub fn counts(&self) -> Vec<(SocketAddr, u64, u64)> {
+        self.destinations
+            .iter()
+            .map(|d| (d.addr, d.sent, d.failed))
+            .collect()
+    }
+}
+
+fn timetag() -> OscTime {
+    OscTime::try_from(SystemTime::now()).unwrap_or(OscTime {
+        seconds: 0,
+        fractional: 1,
+    })
+}
+
+fn set_floats(args: &mut [OscType], values: &[f64]) {
+    for (a, v) in args.iter_mut().zip(values) {
+        *a = OscType::Float(if v.is_finite() { *v as f32 } else { 0.0 });
+    }
+}
+
+/// OSCeleton's normalised coordinates from performer space (the inverse of what rigmap reads).
+fn osceleton_coordinates(p: &nalgebra::Point3<f64>, millimetres: bool) -> [f64; 3] {
+    // Performer space to the sensor's millimetres: (x, y, z) → (−x, y, −z) · 1000.
+    let (x, y, z) = (-p.x * 1000.0, p.y * 1000.0, -p.z * 1000.0);
+    if millimetres {
+        [x, y, z]
+    } else {
+        [(1280.0 - x) / 2560.0, (1280.0 - y) / 2560.0, z / 1280.0]
+    }
+}
+
+impl Output for OscOutput {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn send(&mut self, frame: &OutputFrame<'_>) {
+        let now = Instant::now();
+        let due = self.due(now);
+        if !due.iter().any(|&d| d) {
+            return;
+        }
+        let tag = timetag();
+        for (bundle, fills) in self.bundles.iter_mut().zip(&self.fills) {
+            let OscPacket::Bundle(b) = bundle else {
+                continue;
+            };
+            b.timetag = tag;
+            for (packet, fill) in b.content.iter_mut().zip(fills) {
+                let OscPacket::Message(m) = packet else {
+                    continue;
+                };
+                match *fill {
+                    Fill::Quaternion(i) => {
+                        if let Some(bone) = frame.pose.bones.get(i) {
+                            let q = bone.rotation.quaternion();
+                            set_floats(&mut m.args, &[q.w, q.i, q.j, q.k]);
+                        }
+                    }
+                    Fill::Euler(i) => {
+                        if let Some(bone) = frame.pose.bones.get(i) {
+                            set_floats(&mut m.args, &bone.euler_deg);
+                        }
+                    }
+                    Fill::Param(k) => {
+                        let p = &self.params[k];
+                        if let Some(bone) = frame.pose.bones.get(p.bone) {
+                            set_floats(&mut m.args, &[p.value(p.axis.angle_deg(bone))]);
+                        }
+                    }
+                }
+            }
+            self.buf.clear();
+            let _ = rosc::encoder::encode_into(bundle, &mut self.buf);
+            Self::send_buf(&self.buf, &mut self.destinations, now, &due);
+        }
+        if let (Some(pt), Some(human)) = (self.passthrough.as_mut(), frame.human) {
+            encode_passthrough(pt, human, tag, &mut self.buf);
+            if !self.buf.is_empty() {
+                Self::send_buf(&self.buf, &mut self.destinations, now, &due);
+            }
+        }
+    }
+
+    fn event(&mut self, event: &Event) {
+        let Some(pt) = self.passthrough.as_mut() else {
+            return;
+        };
+        let (first, last) = match event {
+            Event::UserFound(_) => (0, 2),
+            Event::UserLost(_) => (2, 3),
+            _ => return,
+        };
+        let user = match event {
+            Event::UserFound(u) | Event::UserLost(u) => *u,
+            _ => return,
+        };
+        let now = Instant::now();
+        let all = [true; 16];
+        let n = self.destinations.len().min(16);
+        for m in &mut pt.events[first..last] {
+            if let OscPacket::Message(msg) = m {
+                msg.args[0] = OscType::Int(user as i32);
+            }
+            self.buf.clear();
+            let _ = rosc::encoder::encode_into(m, &mut self.buf);
+            Self::send_buf(&self.buf, &mut self.destinations[..n], now, &all[..n]);
+        }
+    }
+
+    fn status(&self) -> String {
+        let parts: Vec<String> = self
+            .destinations
+            .iter()
+            .map(|d| format!("{} {} sent {} failed", d.addr, d.sent, d.failed))
+            .collect();
+        format!("osc: {}", parts.join("; "))
+    }
+}
+
+/// One OSCeleton bundle for `human`: a `/joint` for every tracked joint. rosc encodes each
+/// message; the bundle's framing (`#bundle`, the time tag, a length before each element) is
+/// written here because the set of joints changes from frame to frame.
+fn encode_passthrough(
+    pt: &mut Passthrough,
+    human: &SkeletonFrame,
+    tag: OscTime,
+    buf: &mut Vec<u8>,
+) {
+    if pt.profile != Some(human.profile) {
+        let joints = &human.profile.skeleton().joints;
+        for (k, name) in osceleton_sources(human.profile).iter().enumerate() {
+            pt.sources[k] = joints
+                .iter()
+                .position(|j| j.name == *name)
+                .unwrap_or(usize::MAX);
+        }
+        pt.profile = Some(human.profile);
+    }
+    buf.clear();
+    let header = OscPacket::Bundle(OscBundle {
+        timetag: tag,
+        content: Vec::new(),
+    });
+    let _ = rosc::encoder::encode_into(&header, buf);
+    let mut any = false;
+    for (k, m) in pt.joints.iter_mut().enumerate() {
+        let Some(j) = human.joints.get(pt.sources[k]) else {
+            continue;
+        };
+        if j.confidence < 0.5 || !j.position.coords.iter().all(|v| v.is_finite()) {
+            continue;
+        }
+        if let OscPacket::Message(msg) = m {
+            msg.args[1] = OscType::Int(human.user as i32);
+            let c = osceleton_coordinates(&j.position, pt.millimetres);
+            set_floats(&mut msg.args[2..], &c);
+        }
+        let at = buf.len();
+        buf.extend_from_slice(&[0; 4]);
+        let n = rosc::encoder::encode_into(m, buf).unwrap_or(0);
+        buf[at..at + 4].copy_from_slice(&(n as u32).to_be_bytes());
+        any = true;
+    }
+    if !any {
+        buf.clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameters_map_and_clamp() {
+        let p = Param {
+            address: "/x".into(),
+            bone: 0,
+            axis: Axis::X,
+            angle_deg: [-90.0, 90.0],
+            range: [0.0, 1.0],
+        };
+        assert_eq!(p.value(0.0), 0.5);
+        assert_eq!(p.value(45.0), 0.75);
+        assert_eq!(p.value(400.0), 1.0);
+        assert_eq!(p.value(f64::NAN), 0.0);
+        let td = Param {
+            range: [100.0, -100.0],
+            ..p
+        };
+        assert_eq!(td.value(-90.0), 100.0);
+    }
+
+    #[test]
+    fn names_become_address_parts() {
+        assert_eq!(address_part("front leg/L#1"), "front_leg_L_1");
+        assert_eq!(address_part("shin.L"), "shin.L");
+    }
+
+    #[test]
+    fn osceleton_coordinates_invert_what_rigmap_reads() {
+        // The sensor's (300, 500, 2000) mm is performer space (−0.3, 0.5, −2.0).
+        let c = osceleton_coordinates(&nalgebra::Point3::new(-0.3, 0.5, -2.0), false);
+        assert!((c[0] - (1280.0 - 300.0) / 2560.0).abs() < 1e-12);
+        assert!((c[1] - (1280.0 - 500.0) / 2560.0).abs() < 1e-12);
+        assert!((c[2] - 2000.0 / 1280.0).abs() < 1e-12);
+        for p in Profile::ALL {
+            let joints = &p.skeleton().joints;
+            for name in osceleton_sources(p) {
+                assert!(joints.iter().any(|j| j.name == name), "{p}: {name}");
+            }
+        }
+    }
+}

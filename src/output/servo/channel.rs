@@ -1,0 +1,565 @@
+//! One servo channel: an armature bone's angle about one axis turned into a pulse width, moved
+//! no faster than the channel allows, and held inside its hard limits.
+//!
+//! The angle ([`Axis`]) is one of the bone's Euler angles `x`, `y`, `z` (in the bone's Euler
+//! order, as `rigmap retarget` prints them), or its `twist`: the turn about the bone's own
+//! axis from a swing–twist split, which stays meaningful when the bone also swings far (where
+//! an Euler angle may flip). Then, in this order: `invert` negates the angle; the angle is held
+//! to `angle_deg` and mapped linearly onto `pulse_us`; `trim_us` is added; the slew limiter
+//! moves the commanded pulse toward that target at no more than `speed_deg_s` and
+//! `accel_deg_s2` (turned into µs by the channel's own scale); the hard limits `limits_us` clamp
+//! the result. The clamp is the last step and the only way to make a [`Pulse`]: whatever comes
+//! in (NaN, infinities, a filter's overshoot, a config whose ranges exceed the limits), no pulse
+//! outside the limits can reach a controller.
+
+use crate::retarget::BonePose;
+
+/// The angle a channel follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+    Twist,
+}
+
+impl Axis {
+    pub fn from_name(s: &str) -> Option<Axis> {
+        Some(match s {
+            "x" => Axis::X,
+            "y" => Axis::Y,
+            "z" => Axis::Z,
+            "twist" => Axis::Twist,
+            _ => return None,
+        })
+    }
+
+    /// The bone's angle about this axis, degrees.
+    pub fn angle_deg(self, bone: &BonePose) -> f64 {
+        match self {
+            Axis::X => bone.euler_deg[0],
+            Axis::Y => bone.euler_deg[1],
+            Axis::Z => bone.euler_deg[2],
+            Axis::Twist => {
+                // The twist part of q about the bone's axis (+Y): (w, 0, y, 0) normalised.
+                let q = bone.rotation.quaternion();
+                let (w, y) = (q.w, q.j);
+                if w.abs() + y.abs() < 1e-12 {
+                    0.0
+                } else {
+                    let t = 2.0 * y.atan2(w).to_degrees();
+                    // Into (−180, 180].
+                    if t > 180.0 {
+                        t - 360.0
+                    } else if t <= -180.0 {
+                        t + 360.0
+                    } else {
+                        t
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The widest pulse any supported controller takes, µs (the Maestro's 14-bit target in
+/// quarter-microseconds).
+pub const MAX_PULSE_US: f64 = 4095.75;
+
+/// A pulse width in quarter-microseconds, inside its channel's hard limits: made only by
+/// [`Limits::clamp`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
+pub struct Pulse(u16);
+
+impl Pulse {
+    pub fn quarter_us(self) -> u16 {
+        self.0
+    }
+
+    /// Whole microseconds, rounded.
+    pub fn us(self) -> u16 {
+        (self.0 + 2) / 4
+    }
+}
+
+/// A channel's hard pulse limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    min_qus: u16,
+    max_qus: u16,
+}
+
+impl Limits {
+    /// `[min_us, max_us]`: finite, min below max, within 1..=4095.75 µs.
+    pub fn new(min_us: f64, max_us: f64) -> Result<Limits, String> {
+        if !(min_us.is_finite() && max_us.is_finite()) {
+            return Err(format!("[{min_us}, {max_us}]: limits must be numbers"));
+        }
+        if min_us >= max_us {
+            return Err(format!("[{min_us}, {max_us}]: min must be below max"));
+        }
+        if min_us < 1.0 || max_us > MAX_PULSE_US {
+            return Err(format!(
+                "[{min_us}, {max_us}]: pulses are 1 to {MAX_PULSE_US} µs"
+            ));
+        }
+        Ok(Limits {
+            min_qus: (min_us * 4.0).ceil() as u16,
+            max_qus: (max_us * 4.0).floor() as u16,
+        })
+    }
+
+    pub fn min_us(&self) -> f64 {
+        f64::from(self.min_qus) / 4.0
+    }
+
+    pub fn max_us(&self) -> f64 {
+        f64::from(self.max_qus) / 4.0
+    }
+
+    /// The pulse nearest `us` inside the limits; NaN (which nothing upstream should let
+    /// through) becomes the middle of the limits.
+    pub fn clamp(&self, us: f64) -> Pulse {
+        let q = us * 4.0;
+        let q = if q.is_nan() {
+            (f64::from(self.min_qus) + f64::from(self.max_qus)) / 2.0
+        } else {
+            q.round()
+                .clamp(f64::from(self.min_qus), f64::from(self.max_qus))
+        };
+        Pulse(q as u16)
+    }
+}
+
+/// A channel as configured and validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelSpec {
+    /// The controller's channel (Firmata: the pin).
+    pub channel: u8,
+    /// The armature bone, by index, and its name.
+    pub bone: usize,
+    pub bone_name: String,
+    pub axis: Axis,
+    /// `angle_deg[k]` maps onto `pulse_us[k]`.
+    pub angle_deg: [f64; 2],
+    pub pulse_us: [f64; 2],
+    pub invert: bool,
+    pub trim_us: f64,
+    /// Where the channel rests: at start, on tracking loss, at shutdown.
+    pub neutral_us: f64,
+    pub limits: Limits,
+    pub speed_deg_s: Option<f64>,
+    pub accel_deg_s2: Option<f64>,
+}
+
+impl ChannelSpec {
+    /// µs of pulse per degree of angle (negative when the ranges run opposite ways).
+    /// 0 for ranges that make no scale (the loader refuses them).
+    pub fn us_per_deg(&self) -> f64 {
+        let s = (self.pulse_us[1] - self.pulse_us[0]) / (self.angle_deg[1] - self.angle_deg[0]);
+        if s.is_finite() { s } else { 0.0 }
+    }
+
+    /// The pulse (before limits) for an angle; neutral where the ranges make no sense (the
+    /// loader refuses them, but nothing here may panic or pass NaN on).
+    pub fn target_us(&self, angle_deg: f64) -> f64 {
+        let a = if self.invert { -angle_deg } else { angle_deg };
+        let (lo, hi) = (
+            self.angle_deg[0].min(self.angle_deg[1]),
+            self.angle_deg[0].max(self.angle_deg[1]),
+        );
+        let us = if lo.is_finite() && hi.is_finite() && lo < hi && a.is_finite() {
+            self.pulse_us[0]
+                + (a.clamp(lo, hi) - self.angle_deg[0]) * self.us_per_deg()
+                + self.trim_us
+        } else {
+            f64::NAN
+        };
+        if us.is_finite() { us } else { self.neutral_us }
+    }
+
+    /// The pulse at angle 0, the default neutral.
+    pub fn rest_us(&self) -> f64 {
+        self.target_us(0.0)
+    }
+}
+
+/// What the channels should do this frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Intent {
+    /// Follow the pose.
+    Follow,
+    /// Ease to neutral at the safe speed.
+    Neutral,
+    /// Stay where they are.
+    Hold,
+}
+
+/// A channel's moving state.
+#[derive(Debug, Clone)]
+pub struct Channel {
+    pub spec: ChannelSpec,
+    /// Commanded position and velocity, µs and µs/s.
+    pos_us: f64,
+    vel_us_s: f64,
+    /// Easing from neutral after a (re)start: at the safe speed until the target is reached.
+    soft: bool,
+    pulse: Pulse,
+}
+
+impl Channel {
+    /// At neutral, easing softly toward the first target.
+    pub fn new(spec: ChannelSpec) -> Channel {
+        let pulse = spec.limits.clamp(spec.neutral_us);
+        let mut c = Channel {
+            pos_us: f64::from(pulse.quarter_us()) / 4.0,
+            vel_us_s: 0.0,
+            soft: true,
+            pulse,
+            spec,
+        };
+        c.restart();
+        c
+    }
+
+    /// Back at neutral (a controller that has just been (re)opened is assumed to have its
+    /// servos parked there), easing softly toward the next target.
+    pub fn restart(&mut self) {
+        self.pulse = self.spec.limits.clamp(self.spec.neutral_us);
+        self.pos_us = f64::from(self.pulse.quarter_us()) / 4.0;
+        self.vel_us_s = 0.0;
+        self.soft = true;
+    }
+
+    /// Resumes from the pulse last commanded (after pulses were off), easing softly.
+    pub fn restart_here(&mut self) {
+        self.pos_us = f64::from(self.pulse.quarter_us()) / 4.0;
+        self.vel_us_s = 0.0;
+        self.soft = true;
+    }
+
+    pub fn pulse(&self) -> Pulse {
+        self.pulse
+    }
+
+    /// One frame: `bone` (None when the bone is not driven), `dt_s` since the last step, at
+    /// most `safe_speed_deg_s` when easing. Returns the pulse to command.
+    pub fn step(
+        &mut self,
+        bone: Option<&BonePose>,
+        intent: Intent,
+        dt_s: f64,
+        safe_speed_deg_s: f64,
+    ) -> Pulse {
+        let dt = if dt_s.is_finite() {
+            dt_s.clamp(0.0, 0.25)
+        } else {
+            0.0
+        };
+        let neutral = self.spec.neutral_us;
+        let target = match (intent, bone) {
+            (Intent::Hold, _) => {
+                self.vel_us_s = 0.0;
+                return self.pulse;
+            }
+            (Intent::Neutral, _) => neutral,
+            (Intent::Follow, Some(b)) => {
+                let a = self.spec.axis.angle_deg(b);
+                if a.is_finite() {
+                    self.spec.target_us(a)
+                } else {
+                    self.pos_us
+                }
+            }
+            (Intent::Follow, None) => neutral,
+        };
+        // The target inside the limits, so that the commanded position never leaves them.
+        let (lo, hi) = (self.spec.limits.min_us(), self.spec.limits.max_us());
+        let target = if target.is_finite() {
+            target.clamp(lo, hi)
+        } else {
+            self.pos_us
+        };
+        let scale = self.spec.us_per_deg().abs();
+        let mut speed = self.spec.speed_deg_s.map_or(f64::INFINITY, |s| s * scale);
+        if self.soft || intent == Intent::Neutral {
+            speed = speed.min(safe_speed_deg_s * scale);
+        }
+        let accel = self.spec.accel_deg_s2.map_or(f64::INFINITY, |a| a * scale);
+        self.slew(target, dt, speed, accel);
+        if self.soft && (self.pos_us - target).abs() < 0.5 {
+            self.soft = false;
+        }
+        self.pulse = self.spec.limits.clamp(self.pos_us);
+        self.pulse
+    }
+
+    /// Moves toward `target` at no more than `speed` (µs/s), changing speed by no more than
+    /// `accel` (µs/s²), and stopping on the target rather than past it.
+    fn slew(&mut self, target: f64, dt: f64, speed: f64, accel: f64) {
+        let err = target - self.pos_us;
+        if speed.is_infinite() && accel.is_infinite() {
+            self.pos_us = target;
+            self.vel_us_s = 0.0;
+            return;
+        }
+        if dt <= 0.0 {
+            return;
+        }
+        // The fastest velocity that can still stop on the target, capped at `speed`.
+        let mut want = (err / dt).clamp(-speed, speed);
+        if accel.is_finite() {
+            let stop = (2.0 * accel * err.abs()).sqrt();
+            want = want.clamp(-stop, stop);
+            let dv = (want - self.vel_us_s).clamp(-accel * dt, accel * dt);
+            self.vel_us_s += dv;
+        } else {
+            self.vel_us_s = want;
+        }
+        let step = self.vel_us_s * dt;
+        if (err >= 0.0 && step >= err) || (err <= 0.0 && step <= err) {
+            self.pos_us = target;
+            self.vel_us_s = 0.0;
+        } else {
+            self.pos_us += step;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Point3, UnitQuaternion, Vector3};
+    use proptest::prelude::*;
+
+    fn bone(euler_deg: [f64; 3], rotation: UnitQuaternion<f64>) -> BonePose {
+        BonePose {
+            rotation,
+            euler_deg,
+            head: Point3::origin(),
+            tail: Point3::origin(),
+            driven: true,
+            tracked: true,
+        }
+    }
+
+    fn spec() -> ChannelSpec {
+        ChannelSpec {
+            channel: 0,
+            bone: 0,
+            bone_name: "shade".into(),
+            axis: Axis::X,
+            angle_deg: [-90.0, 90.0],
+            pulse_us: [1000.0, 2000.0],
+            invert: false,
+            trim_us: 0.0,
+            neutral_us: 1500.0,
+            limits: Limits::new(1100.0, 1900.0).unwrap(),
+            speed_deg_s: None,
+            accel_deg_s2: None,
+        }
+    }
+
+    #[test]
+    fn angles_map_onto_pulses_inside_the_limits() {
+        let s = spec();
+        assert_eq!(s.target_us(0.0), 1500.0);
+        assert_eq!(s.target_us(45.0), 1750.0);
+        assert_eq!(s.target_us(500.0), 2000.0, "held to the angle range");
+        let mut c = Channel::new(s.clone());
+        c.soft = false;
+        let p = c.step(
+            Some(&bone([45.0, 0.0, 0.0], UnitQuaternion::identity())),
+            Intent::Follow,
+            0.02,
+            30.0,
+        );
+        assert_eq!(p.quarter_us(), 7000);
+        let p = c.step(
+            Some(&bone([89.0, 0.0, 0.0], UnitQuaternion::identity())),
+            Intent::Follow,
+            0.02,
+            30.0,
+        );
+        assert_eq!(p.us(), 1900, "the hard limit");
+        let inverted = ChannelSpec {
+            invert: true,
+            trim_us: 20.0,
+            ..s
+        };
+        assert_eq!(inverted.target_us(45.0), 1270.0);
+    }
+
+    #[test]
+    fn twist_is_the_turn_about_the_bone() {
+        let twist = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 40f64.to_radians());
+        let swing = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 70f64.to_radians());
+        let b = bone([0.0; 3], swing * twist);
+        assert!((Axis::Twist.angle_deg(&b) - 40.0).abs() < 1e-9);
+        let b = bone(
+            [0.0; 3],
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -170f64.to_radians()),
+        );
+        assert!((Axis::Twist.angle_deg(&b) + 170.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_restart_eases_from_neutral_at_the_safe_speed() {
+        let s = ChannelSpec {
+            speed_deg_s: Some(360.0),
+            ..spec()
+        };
+        let mut c = Channel::new(s);
+        let b = bone([90.0, 0.0, 0.0], UnitQuaternion::identity());
+        // 30 °/s at 1000/180 µs per degree: 166.7 µs/s, 3.33 µs per 20 ms frame.
+        let p = c.step(Some(&b), Intent::Follow, 0.02, 30.0);
+        assert!(
+            (f64::from(p.quarter_us()) / 4.0 - 1503.33).abs() < 0.3,
+            "{p:?}"
+        );
+        for _ in 0..200 {
+            c.step(Some(&b), Intent::Follow, 0.02, 30.0);
+        }
+        assert_eq!(c.pulse().us(), 1900);
+        // Target reached: the channel's own speed now, 2000 µs/s, 40 µs a frame.
+        let down = bone([-90.0, 0.0, 0.0], UnitQuaternion::identity());
+        let p = c.step(Some(&down), Intent::Follow, 0.02, 30.0);
+        assert_eq!(p.us(), 1860);
+        // Neutral: at the safe speed again.
+        let p = c.step(Some(&down), Intent::Neutral, 0.02, 30.0);
+        assert!(
+            (f64::from(p.quarter_us()) / 4.0 - 1856.67).abs() < 0.3,
+            "{p:?}"
+        );
+        let held = c.step(Some(&down), Intent::Hold, 0.02, 30.0);
+        assert_eq!(held, p);
+    }
+
+    #[test]
+    fn acceleration_ramps_the_speed() {
+        let s = ChannelSpec {
+            speed_deg_s: Some(1000.0),
+            accel_deg_s2: Some(900.0),
+            ..spec()
+        };
+        let mut c = Channel::new(s);
+        c.soft = false;
+        let b = bone([90.0, 0.0, 0.0], UnitQuaternion::identity());
+        // 900 °/s² = 5000 µs/s²: after one 10 ms step, 50 µs/s, so 0.5 µs of travel.
+        let p1 = c.step(Some(&b), Intent::Follow, 0.01, 30.0);
+        let p2 = c.step(Some(&b), Intent::Follow, 0.01, 30.0);
+        assert_eq!(p1.quarter_us(), 6002);
+        assert_eq!(p2.quarter_us(), 6006);
+    }
+
+    #[test]
+    fn limits_are_validated() {
+        assert!(
+            Limits::new(2000.0, 1000.0)
+                .unwrap_err()
+                .contains("min must be below max")
+        );
+        assert!(Limits::new(0.0, 1000.0).is_err());
+        assert!(Limits::new(500.0, 5000.0).is_err());
+        assert!(Limits::new(f64::NAN, 1000.0).is_err());
+        let l = Limits::new(999.9, 2000.1).unwrap();
+        assert_eq!((l.min_us(), l.max_us()), (1000.0, 2000.0));
+        assert_eq!(l.clamp(f64::NAN).us(), 1500);
+        assert_eq!(l.clamp(f64::INFINITY).us(), 2000);
+        assert_eq!(l.clamp(f64::NEG_INFINITY).us(), 1000);
+    }
+
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -1e6f64..1e6,
+            -400.0f64..400.0,
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(f64::MAX),
+        ]
+    }
+
+    fn any_spec() -> impl Strategy<Value = ChannelSpec> {
+        (
+            (1.0f64..4000.0, 1.0f64..4000.0),
+            (any_f64(), any_f64(), any_f64(), any_f64()),
+            (any_f64(), any_f64(), any::<bool>()),
+            (
+                proptest::option::of(0.1f64..5000.0),
+                proptest::option::of(0.1f64..1e5),
+            ),
+            0usize..4,
+        )
+            .prop_filter_map(
+                "limits",
+                |((a, b), (a0, a1, p0, p1), (trim, neutral, invert), (speed, accel), axis)| {
+                    let limits = Limits::new(a.min(b), a.max(b).max(a.min(b) + 1.0)).ok()?;
+                    Some(ChannelSpec {
+                        channel: 0,
+                        bone: 0,
+                        bone_name: "b".into(),
+                        axis: [Axis::X, Axis::Y, Axis::Z, Axis::Twist][axis],
+                        angle_deg: [a0, a1],
+                        pulse_us: [p0, p1],
+                        invert,
+                        trim_us: trim,
+                        neutral_us: neutral,
+                        limits,
+                        speed_deg_s: speed,
+                        accel_deg_s2: accel,
+                    })
+                },
+            )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 1000, ..ProptestConfig::default() })]
+
+        /// Whatever the config, the input and the timing, every pulse is inside the limits.
+        #[test]
+        fn no_pulse_leaves_the_limits(
+            spec in any_spec(),
+            frames in proptest::collection::vec(
+                ((any_f64(), any_f64(), any_f64()), (any_f64(), any_f64()), any_f64(), 0usize..3, any::<bool>()),
+                1..40,
+            ),
+        ) {
+            let limits = spec.limits;
+            let mut c = Channel::new(spec);
+            prop_assert!(c.pulse() >= limits.clamp(0.0) && c.pulse() <= limits.clamp(f64::MAX));
+            for ((x, y, z), (w, j), dt, intent, driven) in frames {
+                let q = nalgebra::Quaternion::new(w, 0.0, j, 0.0);
+                let rotation = if q.norm().is_finite() && q.norm() > 1e-9 {
+                    UnitQuaternion::from_quaternion(q)
+                } else {
+                    UnitQuaternion::identity()
+                };
+                let b = bone([x, y, z], rotation);
+                let intent = [Intent::Follow, Intent::Neutral, Intent::Hold][intent];
+                let p = c.step(driven.then_some(&b), intent, dt, 30.0);
+                prop_assert!(p.quarter_us() >= limits.clamp(0.0).quarter_us(), "{p:?} below {limits:?}");
+                prop_assert!(p.quarter_us() <= limits.clamp(f64::MAX).quarter_us(), "{p:?} above {limits:?}");
+            }
+        }
+
+        /// With a speed limit, no step moves further than the speed allows.
+        #[test]
+        fn speed_is_respected(
+            speed in 1.0f64..720.0,
+            angles in proptest::collection::vec(-180.0f64..180.0, 1..60),
+            dt in 0.001f64..0.1,
+        ) {
+            let s = ChannelSpec { speed_deg_s: Some(speed), limits: Limits::new(500.0, 2500.0).unwrap(), ..spec() };
+            let per_step_us = speed * s.us_per_deg().abs() * dt;
+            let mut c = Channel::new(s);
+            let mut last = f64::from(c.pulse().quarter_us()) / 4.0;
+            for a in angles {
+                let p = c.step(Some(&bone([a, 0.0, 0.0], UnitQuaternion::identity())), Intent::Follow, dt, 30.0);
+                let now = f64::from(p.quarter_us()) / 4.0;
+                prop_assert!((now - last).abs() <= per_step_us + 0.25, "{last} → {now}, at most {per_step_us}");
+                last = now;
+            }
+        }
+    }
+}

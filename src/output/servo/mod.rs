@@ -1,0 +1,150 @@
+//! Serial servo controllers: Pololu Maestro, Lynxmotion SSC-32, Firmata boards.
+//!
+//! Per frame (in the frame loop, allocating nothing): each channel ([`channel`]) turns its
+//! bone's angle into a pulse, slew-limited and clamped to its hard limits, and the pulses go to
+//! the port's writer thread ([`port`]) through a single slot. The writer encodes them
+//! ([`protocol`]) and owns the port: reopening it when it vanishes, never holding up the frame
+//! loop or the other outputs.
+
+pub mod channel;
+pub mod port;
+pub mod protocol;
+
+use std::sync::atomic::Ordering;
+
+use channel::{Channel, Pulse};
+use port::{PortSettings, Writer};
+
+use super::{Output, OutputFrame};
+use crate::report;
+
+/// The speed channels ease at on start, after a reopening, and to neutral, at most.
+pub const SAFE_SPEED_DEG_S: f64 = 30.0;
+
+/// `[[output.servo]]`, validated.
+#[derive(Debug, Clone)]
+pub struct ServoSettings {
+    pub port: PortSettings,
+    /// Easing speed (start, reopening, to neutral), degrees a second.
+    pub safe_speed_deg_s: f64,
+}
+
+pub struct ServoOutput {
+    name: String,
+    channels: Vec<Channel>,
+    pulses: Vec<Pulse>,
+    writer: Writer,
+    epoch: u64,
+    safe_speed_deg_s: f64,
+    off: bool,
+}
+
+impl ServoOutput {
+    pub fn open(settings: &ServoSettings) -> Result<ServoOutput, String> {
+        let p = &settings.port;
+        let interval_ms = (1000.0 / p.rate_hz).round() as u32;
+        let bytes = p.controller.frame_bytes(&p.channels, interval_ms);
+        let wire_ms = bytes as f64 * 10.0 * 1000.0 / f64::from(p.baud);
+        let usb_command_port = matches!(p.controller, protocol::Controller::Maestro { .. })
+            && p.port.to_string().contains("ttyACM");
+        if wire_ms > 1000.0 / p.rate_hz && !usb_command_port {
+            report::warn(format_args!(
+                "servo {}: a frame of {} channels is {bytes} bytes, {wire_ms:.1} ms at {} baud, longer than the {:.1} ms between frames at {} Hz: \
+                 raise baud, lower rate_hz or use fewer channels (only changed channels are sent, so most frames are shorter)",
+                p.name,
+                p.channels.len(),
+                p.baud,
+                1000.0 / p.rate_hz,
+                p.rate_hz
+            ));
+        }
+        let channels: Vec<Channel> = p.channels.iter().cloned().map(Channel::new).collect();
+        let pulses = channels.iter().map(Channel::pulse).collect();
+        let writer = Writer::start(p.clone())
+            .map_err(|e| format!("servo {}: cannot start its writer: {e}", p.name))?;
+        Ok(ServoOutput {
+            name: format!("servo {} ({} on {})", p.name, p.controller.name(), p.port),
+            channels,
+            pulses,
+            writer,
+            epoch: 0,
+            safe_speed_deg_s: settings.safe_speed_deg_s,
+            off: false,
+        })
+    }
+
+    pub fn writer(&self) -> &Writer {
+        &self.writer
+    }
+
+    /// The pulses last commanded.
+    pub fn pulses(&self) -> &[Pulse] {
+        &self.pulses
+    }
+}
+
+impl Output for ServoOutput {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn send(&mut self, frame: &OutputFrame<'_>) {
+        let epoch = self.writer.status().epoch.load(Ordering::Relaxed);
+        if epoch != self.epoch {
+            // The controller was (re)opened and set to neutral: ease from there.
+            for c in &mut self.channels {
+                c.restart();
+            }
+            self.epoch = epoch;
+        }
+        if frame.pulses_off {
+            if !self.off {
+                self.writer.off();
+                self.off = true;
+            }
+            return;
+        }
+        if self.off {
+            // Pulses resume where they stopped, then ease.
+            for c in &mut self.channels {
+                c.restart_here();
+            }
+            self.off = false;
+        }
+        for (c, p) in self.channels.iter_mut().zip(self.pulses.iter_mut()) {
+            let bone = frame.pose.bones.get(c.spec.bone).filter(|b| b.driven);
+            *p = c.step(bone, frame.intent, frame.dt_s, self.safe_speed_deg_s);
+        }
+        self.writer.offer(&self.pulses, epoch);
+    }
+
+    fn status(&self) -> String {
+        let s = self.writer.status();
+        let last = s.last_error.lock().map(|l| l.clone()).unwrap_or_default();
+        format!(
+            "{}: {}, {} frames, {} bytes, {} failures{}{}",
+            self.name,
+            if s.connected.load(Ordering::Relaxed) {
+                "connected"
+            } else {
+                "not connected"
+            },
+            s.frames.load(Ordering::Relaxed),
+            s.bytes.load(Ordering::Relaxed),
+            s.failures.load(Ordering::Relaxed),
+            match s.controller_errors.load(Ordering::Relaxed) {
+                0 => String::new(),
+                n => format!(", {n} controller errors"),
+            },
+            if last.is_empty() {
+                String::new()
+            } else {
+                format!(" (last: {last})")
+            }
+        )
+    }
+
+    fn finish(&mut self) {
+        self.writer.finish();
+    }
+}
