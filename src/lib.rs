@@ -16,6 +16,7 @@ pub mod cmd;
 pub mod config;
 pub mod mapping;
 pub mod output;
+pub mod pipeline;
 pub mod report;
 pub mod retarget;
 pub mod side;

@@ -203,11 +203,18 @@ struct Destination {
     addr: SocketAddr,
     socket: UdpSocket,
     min_interval: Duration,
-    last: Option<Instant>,
+    /// When its next frame is due (rate limit): a fixed schedule, so frames that arrive
+    /// between ticks still give the configured rate on average.
+    next: Option<Instant>,
     sent: u64,
     failed: u64,
-    failing: bool,
+    /// When a failure was last reported, and failures since.
+    reported: Option<Instant>,
+    unreported: u64,
 }
+
+/// A destination's failures are reported at most this often.
+const REPORT_EVERY: Duration = Duration::from_secs(10);
 
 pub struct OscOutput {
     name: String,
@@ -273,10 +280,11 @@ impl OscOutput {
                 min_interval: settings
                     .rate_hz
                     .map_or(Duration::ZERO, |r| Duration::from_secs_f64(1.0 / r)),
-                last: None,
+                next: None,
                 sent: 0,
                 failed: 0,
-                failing: false,
+                reported: None,
+                unreported: 0,
             });
         }
         let bones: Vec<usize> = match &settings.bones {
@@ -407,25 +415,22 @@ impl OscOutput {
                 continue;
             }
             match d.socket.send(buf) {
-                Ok(_) => {
-                    d.sent += 1;
-                    if d.failing {
-                        d.failing = false;
-                        report::info(format_args!("osc {}: sending again", d.addr));
-                    }
-                }
+                Ok(_) => d.sent += 1,
                 Err(e) => {
                     d.failed += 1;
-                    if !d.failing {
-                        d.failing = true;
+                    d.unreported += 1;
+                    if d.reported
+                        .is_none_or(|r| now.duration_since(r) >= REPORT_EVERY)
+                    {
                         report::warn(format_args!(
-                            "osc {}: {e} (counting, and carrying on)",
-                            d.addr
+                            "osc {}: {e} ({} failed sends since the last report; carrying on)",
+                            d.addr, d.unreported
                         ));
+                        d.reported = Some(now);
+                        d.unreported = 0;
                     }
                 }
             }
-            d.last = Some(now);
         }
     }
 
@@ -434,10 +439,7 @@ impl OscOutput {
     fn due(&self, now: Instant) -> heapless::Vec<bool, 16> {
         let mut due = heapless::Vec::new();
         for d in &self.destinations {
-            let ok = d.last.is_none_or(|l| {
-                now.duration_since(l) + Duration::from_micros(500) >= d.min_interval
-            });
-            let _ = due.push(ok);
+            let _ = due.push(d.next.is_none_or(|n| now >= n));
         }
         due
     }
@@ -485,6 +487,20 @@ impl Output for OscOutput {
         let due = self.due(now);
         if !due.iter().any(|&d| d) {
             return;
+        }
+        for (d, _) in self
+            .destinations
+            .iter_mut()
+            .zip(&due)
+            .filter(|(_, due)| **due)
+        {
+            let base = d.next.unwrap_or(now);
+            // Late by more than a tick (a stall): start the schedule again from now.
+            d.next = Some(if now.duration_since(base) > d.min_interval {
+                now + d.min_interval
+            } else {
+                base + d.min_interval
+            });
         }
         let tag = timetag();
         for (bundle, fills) in self.bundles.iter_mut().zip(&self.fills) {

@@ -28,6 +28,8 @@
 //! Errors name the file, the line and the offending value:
 //! `dog.toml:12: mapping.pin.tail = "nek": not a bone of the kinect-v1 skeleton (...)`.
 
+pub mod output;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -59,6 +61,8 @@ pub struct RawConfig {
     #[serde(default)]
     pub retarget: RawRetarget,
     pub source: Option<RawSource>,
+    #[serde(default)]
+    pub output: output::RawOutput,
 }
 
 /// `[source]` as written: `kind` and the keys of that kind.
@@ -178,6 +182,8 @@ pub struct Config {
     /// Per-bone options by armature bone index.
     pub bone_options: Vec<(usize, BoneOptions)>,
     pub source: SourceSettings,
+    /// Every `[[output.osc]]`, then every `[[output.servo]]`.
+    pub outputs: Vec<crate::output::OutputSettings>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -435,6 +441,7 @@ impl Config {
             choices.preference.push((j, v));
         }
         let (retarget, bone_options) = retarget_settings(&raw.retarget, &armature, &invalid)?;
+        let outputs = output::outputs(&raw.output, &armature, &invalid)?;
         Ok(Config {
             path: path.into(),
             profile,
@@ -444,6 +451,7 @@ impl Config {
             retarget,
             bone_options,
             source: performer,
+            outputs,
         })
     }
 }

@@ -1,0 +1,39 @@
+//! The pipeline a config describes, built: the mapping, the retargeter that applies it, and
+//! which armature bones it drives. `rigmap run`, `rigmap check` and the tests build it the
+//! same way.
+
+use crate::config::Config;
+use crate::mapping::{self, Mapping};
+use crate::retarget::{Plan, Retargeter};
+
+pub struct Pipeline {
+    pub mapping: Mapping,
+    pub retargeter: Retargeter,
+    /// `driven[i]`: armature bone `i` has a human bone.
+    pub driven: Vec<bool>,
+}
+
+impl Pipeline {
+    pub fn new(config: &Config) -> Pipeline {
+        let mapping = mapping::map(
+            &config.armature,
+            config.profile.skeleton(),
+            &config.settings,
+            &config.choices,
+        );
+        let plan = Plan::new(
+            &config.armature,
+            &mapping,
+            &config.retarget,
+            &config.bone_options,
+        );
+        let driven = (0..config.armature.bones.len())
+            .map(|i| mapping.pair_of(i).is_some())
+            .collect();
+        Pipeline {
+            mapping,
+            retargeter: Retargeter::new(plan),
+            driven,
+        }
+    }
+}
