@@ -29,6 +29,33 @@ pub struct ServoSettings {
     pub safe_speed_deg_s: f64,
 }
 
+/// A frame on the wire: its bytes when every channel changes, their time at the port's baud
+/// rate, and the time between frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Budget {
+    pub bytes: usize,
+    pub wire_ms: f64,
+    pub interval_ms: f64,
+}
+
+impl Budget {
+    pub fn of(p: &PortSettings) -> Budget {
+        let interval_ms = 1000.0 / p.rate_hz;
+        let bytes = p
+            .controller
+            .frame_bytes(&p.channels, interval_ms.round() as u32);
+        Budget {
+            bytes,
+            wire_ms: bytes as f64 * 10.0 * 1000.0 / f64::from(p.baud),
+            interval_ms,
+        }
+    }
+
+    pub fn fits(&self) -> bool {
+        self.wire_ms <= self.interval_ms
+    }
+}
+
 pub struct ServoOutput {
     name: String,
     channels: Vec<Channel>,
@@ -42,19 +69,20 @@ pub struct ServoOutput {
 impl ServoOutput {
     pub fn open(settings: &ServoSettings) -> Result<ServoOutput, String> {
         let p = &settings.port;
-        let interval_ms = (1000.0 / p.rate_hz).round() as u32;
-        let bytes = p.controller.frame_bytes(&p.channels, interval_ms);
-        let wire_ms = bytes as f64 * 10.0 * 1000.0 / f64::from(p.baud);
+        let budget = Budget::of(p);
+        // A Maestro's USB command port is not limited by the baud rate.
         let usb_command_port = matches!(p.controller, protocol::Controller::Maestro { .. })
             && p.port.to_string().contains("ttyACM");
-        if wire_ms > 1000.0 / p.rate_hz && !usb_command_port {
+        if !budget.fits() && !usb_command_port {
             report::warn(format_args!(
-                "servo {}: a frame of {} channels is {bytes} bytes, {wire_ms:.1} ms at {} baud, longer than the {:.1} ms between frames at {} Hz: \
+                "servo {}: a frame of {} channels is {} bytes, {:.1} ms at {} baud, longer than the {:.1} ms between frames at {} Hz: \
                  raise baud, lower rate_hz or use fewer channels (only changed channels are sent, so most frames are shorter)",
                 p.name,
                 p.channels.len(),
+                budget.bytes,
+                budget.wire_ms,
                 p.baud,
-                1000.0 / p.rate_hz,
+                budget.interval_ms,
                 p.rate_hz
             ));
         }

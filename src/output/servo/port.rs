@@ -236,6 +236,9 @@ impl Drop for Writer {
 
 type Port = Box<dyn serialport::SerialPort>;
 
+/// How often an idle port is checked for having gone.
+const HEALTH_EVERY: Duration = Duration::from_millis(250);
+
 fn open(settings: &PortSettings) -> Result<(Port, PathBuf), String> {
     let path = settings.port.resolve()?;
     let port = serialport::new(path.to_string_lossy(), settings.baud)
@@ -324,7 +327,7 @@ fn run(settings: PortSettings, shared: &Shared) {
     let mut last_sent = Instant::now();
     let mut last_full = Instant::now();
     let mut last_poll = Instant::now();
-    let mut first_move = true;
+    let mut last_check = Instant::now();
     let mut was_off = false;
     loop {
         // Take the newest slot, or wait for one (or for a keep-alive, a poll, a retry).
@@ -333,11 +336,15 @@ fn run(settings: PortSettings, shared: &Shared) {
             let wait = if port.is_none() {
                 retry_at.saturating_duration_since(Instant::now())
             } else {
-                settings.keepalive.saturating_sub(last_full.elapsed()).min(
-                    settings
-                        .errors_every
-                        .map_or(Duration::MAX, |e| e.saturating_sub(last_poll.elapsed())),
-                )
+                settings
+                    .keepalive
+                    .saturating_sub(last_full.elapsed())
+                    .min(
+                        settings
+                            .errors_every
+                            .map_or(Duration::MAX, |e| e.saturating_sub(last_poll.elapsed())),
+                    )
+                    .min(HEALTH_EVERY.saturating_sub(last_check.elapsed()))
             };
             if s.seq == seen_seq && !s.exit && !wait.is_zero() {
                 s = shared
@@ -370,7 +377,6 @@ fn run(settings: PortSettings, shared: &Shared) {
                     ));
                     port = Some(p);
                     backoff = Duration::from_millis(250);
-                    first_move = true;
                     for (s, c) in sent.iter_mut().zip(&settings.channels) {
                         *s = c.limits.clamp(c.neutral_us);
                     }
@@ -423,12 +429,8 @@ fn run(settings: PortSettings, shared: &Shared) {
                     any |= changed[k];
                 }
                 if any {
-                    let move_ms = (!first_move)
-                        .then(|| last_sent.elapsed().as_millis().clamp(10, 100) as u32);
-                    if was_off {
-                        // Pulses were off: the servos may have drifted; start over from the pose.
-                        pulses.copy_from_slice(&sent);
-                    }
+                    // The first move (to neutral, in `connect`) went without a move time.
+                    let move_ms = Some(last_sent.elapsed().as_millis().clamp(10, 100) as u32);
                     settings.controller.targets(
                         &settings.channels,
                         &pulses,
@@ -436,7 +438,6 @@ fn run(settings: PortSettings, shared: &Shared) {
                         move_ms,
                         &mut out,
                     );
-                    first_move = false;
                     sent.copy_from_slice(&pulses);
                     status.frames.fetch_add(1, Ordering::Relaxed);
                 }
@@ -453,10 +454,18 @@ fn run(settings: PortSettings, shared: &Shared) {
             settings.controller.get_errors(&mut out);
             last_poll = Instant::now();
         }
-        if out.is_empty() {
+        if out.is_empty() && last_check.elapsed() < HEALTH_EVERY {
             continue;
         }
-        let written = p.write_all(&out).and_then(|_| p.flush());
+        // With nothing to send, an empty write still tells a port that has gone (a hung-up
+        // tty, a USB adapter unplugged, answers every write with EIO).
+        last_check = Instant::now();
+        let written = if out.is_empty() {
+            // write_all would not call write at all.
+            p.write(&[]).map(|_| ())
+        } else {
+            p.write_all(&out).and_then(|_| p.flush())
+        };
         let result = written
             .map_err(|e| format!("write failed: {e}"))
             .and_then(|_| {
