@@ -23,6 +23,8 @@ enum Command {
     Record(rigmap::cmd::record::Args),
     /// Check the Kinect: USB, NiTE2, OpenNI2's devices, depth frames; tilt it, set its LED.
     Sensor(rigmap::cmd::sensor::Args),
+    /// Move one servo channel slowly, inside its limits, to calibrate a puppet.
+    Servo(rigmap::cmd::servo::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -32,6 +34,7 @@ fn main() -> std::process::ExitCode {
         Command::Retarget(args) => rigmap::cmd::retarget::run(args),
         Command::Record(args) => rigmap::cmd::record::run(args),
         Command::Sensor(args) => rigmap::cmd::sensor::run(args),
+        Command::Servo(args) => rigmap::cmd::servo::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

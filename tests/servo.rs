@@ -564,3 +564,94 @@ fn servo_config_errors_name_the_channel_key_and_value() {
     let e = err("[[output.osc]]\nrotation = \"both\"\naddress = \"/lamp/{bone}\"\n");
     assert!(e.contains("needs {kind} in the address"), "{e}");
 }
+
+/// Maestro compact Set Target commands in a byte stream: (channel, quarter-µs).
+fn set_targets(bytes: &[u8]) -> Vec<(u8, u16)> {
+    bytes
+        .chunks(4)
+        .map(|c| {
+            assert_eq!(c[0], 0x84, "{bytes:02x?}");
+            (c[1], u16::from(c[2]) | u16::from(c[3]) << 7)
+        })
+        .collect()
+}
+
+#[test]
+fn rigmap_servo_moves_one_channel_slowly_and_stops_at_its_limit() {
+    let (mut board, _slave, path) = pty();
+    let dir = std::env::temp_dir().join(format!("rigmap-servo-cmd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("rigmap.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[armature]\nfile = {:?}\n\n[[output.servo]]\nname = \"lamp\"\ncontroller = \"maestro\"\nport = {:?}\nerrors_every_ms = 0\nat_exit = \"off\"\n\
+             [[output.servo.channel]]\nchannel = 0\nbone = \"base\"\n[[output.servo.channel]]\nchannel = 1\nbone = \"neck\"\nlimits_us = [1100.0, 1900.0]\n",
+            root().join("config/armatures/lamp.toml").display().to_string(),
+            path.display().to_string()
+        ),
+    )
+    .unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_rigmap"))
+        .args([
+            "servo",
+            "--config",
+            config.to_str().unwrap(),
+            "--output",
+            "lamp",
+            "--channel",
+            "1",
+            "--pulse",
+            "2500",
+        ])
+        .args(["--speed-deg-s", "90", "--hold", "0.2"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let bytes = read_all(&mut board, Duration::from_millis(1500));
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("2500.0 µs is beyond the limits; stopping at 1900 µs"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("at 1900 µs"), "{stdout}");
+    let t = set_targets(&bytes);
+    // Both channels at neutral first, then only channel 1 moves, never past 1900 µs, by at
+    // most 90 °/s · 1000/180 µs per ° = 500 µs/s, at the default 50 Hz (10 µs a step, with
+    // some slack for scheduling), then pulses off. (The keep-alive repeats both channels once a
+    // second.)
+    assert_eq!(&t[..2], [(0, 6000), (1, 6000)]);
+    let running: Vec<(u8, u16)> = t[2..]
+        .iter()
+        .copied()
+        .take_while(|(_, q)| *q != 0)
+        .collect();
+    assert!(
+        running
+            .iter()
+            .filter(|(ch, _)| *ch == 0)
+            .all(|(_, q)| *q == 6000),
+        "{running:?}"
+    );
+    let moves: Vec<u16> = running
+        .iter()
+        .filter(|(ch, _)| *ch == 1)
+        .map(|(_, q)| *q)
+        .collect();
+    assert_eq!(*moves.last().unwrap(), 7600);
+    assert!(moves.len() >= 20, "{moves:?}");
+    let mut last = 6000;
+    for q in &moves {
+        assert!(*q >= last && *q <= 7600 && *q - last <= 4 * 40, "{moves:?}");
+        last = *q;
+    }
+    assert_eq!(&t[t.len() - 2..], [(0, 0), (1, 0)]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

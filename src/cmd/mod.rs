@@ -5,3 +5,4 @@ pub mod map;
 pub mod record;
 pub mod retarget;
 pub mod sensor;
+pub mod servo;
