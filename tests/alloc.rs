@@ -114,3 +114,91 @@ fn stepping_the_retargeter_allocates_nothing() {
     let _plan = Plan::new(&puppet.armature, &m, &puppet.retarget, &puppet.bone_options);
     assert!(allocations() > before);
 }
+
+#[test]
+fn the_frame_loop_with_its_outputs_allocates_nothing() {
+    use rigmap::output::{self, Intent, OutputFrame};
+    use rigmap::pipeline::Pipeline;
+    use serialport::SerialPort;
+
+    // An OSC sink (never read: the datagrams just queue or drop) and a Maestro on a pty.
+    let sink = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = sink.local_addr().unwrap().port();
+    let (mut board, _slave) = serialport::TTYPort::pair().unwrap();
+    board
+        .set_timeout(std::time::Duration::from_millis(10))
+        .unwrap();
+    let reader = std::thread::spawn(move || {
+        // Drain the controller's side so writes never block.
+        let mut buf = [0u8; 1024];
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        while std::time::Instant::now() < deadline {
+            match std::io::Read::read(&mut board, &mut buf) {
+                Ok(0) => break,
+                Ok(_) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+                Err(_) => break,
+            }
+        }
+    });
+    let c = config(&format!(
+        "[armature]\nfile = \"{}\"\n[[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrotation = \"both\"\npassthrough = true\n\
+         [[output.osc.param]]\naddress = \"/opacity\"\nbone = \"head\"\naxis = \"twist\"\n\
+         [[output.servo]]\ncontroller = \"maestro\"\nmodel = \"mini-maestro-12\"\nport = {:?}\n\
+         [[output.servo.channel]]\nchannel = 0\nbone = \"head\"\nspeed_deg_s = 120.0\n\
+         [[output.servo.channel]]\nchannel = 1\nbone = \"front_leg.L\"\naxis = \"twist\"\n\
+         [[output.servo.channel]]\nchannel = 2\nbone = \"tail\"\n",
+        armature("dog.toml").display(),
+        _slave.name().unwrap()
+    ));
+    let walk = bvh::read(
+        &shared("bvh/cmu_131_01_start_walk_stop.bvh"),
+        bvh::Units::Auto,
+    )
+    .unwrap();
+    let mut p = Pipeline::new(&c);
+    let mut outputs = output::open(&c.outputs, &c.armature, &p.driven).unwrap();
+    let mut step = |frame, outputs: &mut Vec<Box<dyn output::Output>>| {
+        let pose = p.retargeter.step(frame);
+        for o in outputs.iter_mut() {
+            o.send(&OutputFrame {
+                pose,
+                human: Some(frame),
+                dt_s: 1.0 / 120.0,
+                intent: Intent::Follow,
+                pulses_off: false,
+            });
+        }
+    };
+    for frame in walk.frames.iter().take(30) {
+        step(frame, &mut outputs);
+    }
+    let before = allocations();
+    for frame in &walk.frames[30..600] {
+        step(frame, &mut outputs);
+    }
+    let after = allocations();
+    assert_eq!(
+        after - before,
+        0,
+        "570 frames through OSC and servo outputs allocated"
+    );
+    // And they did their work.
+    let osc = outputs[0].status();
+    // 600 frames, each two rotation bundles (split at 1472 bytes) and a passthrough bundle.
+    assert!(
+        osc.contains(&format!("127.0.0.1:{port} 1800 sent 0 failed")),
+        "{osc}"
+    );
+    let servo = outputs[1].status();
+    assert!(
+        servo.contains(": connected,") && !servo.contains(" 0 frames"),
+        "{servo}"
+    );
+    for o in &mut outputs {
+        o.finish();
+    }
+    drop(outputs);
+    drop(_slave);
+    let _ = reader.join();
+}
