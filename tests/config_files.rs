@@ -9,7 +9,7 @@ use rigmap::config::{Config, Overrides};
 #[test]
 fn shipped_configs_load() {
     let mut seen = 0;
-    for dir in ["config", "config/armatures"] {
+    for dir in ["config", "config/armatures", "config/examples"] {
         for entry in std::fs::read_dir(root().join(dir)).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "toml") {
@@ -18,7 +18,7 @@ fn shipped_configs_load() {
             }
         }
     }
-    assert!(seen >= 4, "{seen}");
+    assert!(seen >= 10, "{seen}");
 }
 
 #[test]
