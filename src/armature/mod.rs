@@ -91,7 +91,7 @@ impl Motion {
 }
 
 /// One bone, in armature space.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Bone {
     pub name: String,
     pub parent: Option<usize>,
@@ -113,7 +113,7 @@ impl Bone {
 }
 
 /// A character armature.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Armature {
     pub name: String,
     /// The file it came from (or the config that holds it inline).

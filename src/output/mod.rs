@@ -42,7 +42,7 @@ pub trait Output: Send {
 }
 
 /// An output as configured.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum OutputSettings {
     Osc(osc::OscOutputSettings),
     Servo(servo::ServoSettings),

@@ -184,6 +184,12 @@ impl ChannelSpec {
     }
 }
 
+/// `x` held to `lo..=hi`, never panicking: NaN bounds are ignored, a NaN `x` becomes 0.
+fn bound(x: f64, lo: f64, hi: f64) -> f64 {
+    let x = if x.is_nan() { 0.0 } else { x };
+    x.max(lo).min(hi)
+}
+
 /// What the channels should do this frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Intent {
@@ -205,6 +211,8 @@ pub struct Channel {
     /// Easing from neutral after a (re)start: at the safe speed until the target is reached.
     soft: bool,
     pulse: Pulse,
+    /// The last step's intent: following again after resting or holding eases in softly too.
+    last_intent: Intent,
 }
 
 impl Channel {
@@ -217,6 +225,7 @@ impl Channel {
             soft: true,
             pulse,
             spec,
+            last_intent: Intent::Follow,
         };
         c.restart();
         c
@@ -256,6 +265,10 @@ impl Channel {
         } else {
             0.0
         };
+        if intent == Intent::Follow && self.last_intent != Intent::Follow {
+            self.soft = true;
+        }
+        self.last_intent = intent;
         let neutral = self.spec.neutral_us;
         let target = match (intent, bone) {
             (Intent::Hold, _) => {
@@ -287,6 +300,9 @@ impl Channel {
         }
         let accel = self.spec.accel_deg_s2.map_or(f64::INFINITY, |a| a * scale);
         self.slew(target, dt, speed, accel);
+        if !self.pos_us.is_finite() {
+            self.pos_us = target;
+        }
         if self.soft && (self.pos_us - target).abs() < 0.5 {
             self.soft = false;
         }
@@ -306,15 +322,18 @@ impl Channel {
         if dt <= 0.0 {
             return;
         }
-        // The fastest velocity that can still stop on the target, capped at `speed`.
-        let mut want = (err / dt).clamp(-speed, speed);
+        // The fastest velocity that can still stop on the target, capped at `speed`. (`bound`,
+        // not `clamp`: absurd configs may make these bounds NaN, which must not panic.)
+        let mut want = bound(err / dt, -speed, speed);
         if accel.is_finite() {
-            let stop = (2.0 * accel * err.abs()).sqrt();
-            want = want.clamp(-stop, stop);
-            let dv = (want - self.vel_us_s).clamp(-accel * dt, accel * dt);
-            self.vel_us_s += dv;
+            let stop = (2.0 * accel).sqrt() * err.abs().sqrt();
+            want = bound(want, -stop, stop);
+            self.vel_us_s += bound(want - self.vel_us_s, -accel * dt, accel * dt);
         } else {
             self.vel_us_s = want;
+        }
+        if !self.vel_us_s.is_finite() {
+            self.vel_us_s = 0.0;
         }
         let step = self.vel_us_s * dt;
         if (err >= 0.0 && step >= err) || (err <= 0.0 && step <= err) {

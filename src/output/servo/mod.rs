@@ -22,7 +22,7 @@ use crate::report;
 pub const SAFE_SPEED_DEG_S: f64 = 30.0;
 
 /// `[[output.servo]]`, validated.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ServoSettings {
     pub port: PortSettings,
     /// Easing speed (start, reopening, to neutral), degrees a second.

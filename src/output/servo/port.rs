@@ -97,7 +97,7 @@ pub enum AtExit {
 }
 
 /// A writer's settings, validated.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PortSettings {
     pub name: String,
     pub controller: Controller,
