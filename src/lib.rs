@@ -19,6 +19,7 @@ pub mod output;
 pub mod pipeline;
 pub mod report;
 pub mod retarget;
+pub mod service;
 pub mod side;
 pub mod skeleton;
 pub mod source;

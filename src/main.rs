@@ -9,12 +9,19 @@ use clap::{Parser, Subcommand};
     about = "Maps a tracked human skeleton onto any character armature and drives it"
 )]
 struct Cli {
+    /// Without a subcommand: `run`.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the service: source → mapping → outputs, until stopped (the default).
+    Run(rigmap::cmd::run::Args),
+    /// Load the config as `run` would, and show what it makes.
+    Check(rigmap::cmd::run::Args),
+    /// Check what the box needs (libraries, devices, permissions, ports), with fixes.
+    Doctor(rigmap::cmd::run::Args),
     /// Compute which human bone drives which armature bone, and show why.
     Map(rigmap::cmd::map::Args),
     /// Drive an armature with a motion file (BVH, Kinect v2 CSV) and print the poses.
@@ -30,11 +37,15 @@ enum Command {
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::Map(args) => rigmap::cmd::map::run(args),
-        Command::Retarget(args) => rigmap::cmd::retarget::run(args),
-        Command::Record(args) => rigmap::cmd::record::run(args),
-        Command::Sensor(args) => rigmap::cmd::sensor::run(args),
-        Command::Servo(args) => rigmap::cmd::servo::run(args),
+        None => rigmap::cmd::run::run(&rigmap::cmd::run::Args::default()),
+        Some(Command::Run(args)) => rigmap::cmd::run::run(args),
+        Some(Command::Check(args)) => rigmap::cmd::check::run(args),
+        Some(Command::Doctor(args)) => rigmap::cmd::doctor::run(args),
+        Some(Command::Map(args)) => rigmap::cmd::map::run(args),
+        Some(Command::Retarget(args)) => rigmap::cmd::retarget::run(args),
+        Some(Command::Record(args)) => rigmap::cmd::record::run(args),
+        Some(Command::Sensor(args)) => rigmap::cmd::sensor::run(args),
+        Some(Command::Servo(args)) => rigmap::cmd::servo::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

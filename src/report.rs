@@ -6,6 +6,14 @@
 use std::fmt;
 use std::io::Write;
 use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A live status line is on the terminal: messages clear it first (the next status redraws it).
+static STATUS_LINE: AtomicBool = AtomicBool::new(false);
+
+pub fn status_line_shown(shown: bool) {
+    STATUS_LINE.store(shown, Ordering::Relaxed);
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Level {
@@ -21,6 +29,9 @@ fn journal() -> bool {
 
 pub fn emit(level: Level, args: fmt::Arguments<'_>) {
     let mut err = std::io::stderr().lock();
+    if STATUS_LINE.load(Ordering::Relaxed) {
+        let _ = write!(err, "\r\x1b[K");
+    }
     let _ = if journal() {
         writeln!(err, "<{}>rigmap: {args}", level as u8)
     } else {

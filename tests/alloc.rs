@@ -184,13 +184,13 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
         "570 frames through OSC and servo outputs allocated"
     );
     // And they did their work.
-    let osc = outputs[0].status();
+    let osc = outputs[0].status_line();
     // 600 frames, each two rotation bundles (split at 1472 bytes) and a passthrough bundle.
     assert!(
         osc.contains(&format!("127.0.0.1:{port} 1800 sent 0 failed")),
         "{osc}"
     );
-    let servo = outputs[1].status();
+    let servo = outputs[1].status_line();
     assert!(
         servo.contains(": connected,") && !servo.contains(" 0 frames"),
         "{servo}"

@@ -354,7 +354,7 @@ fn a_destination_without_a_listener_is_counted_and_the_others_still_get_every_fr
     let p = Pipeline::new(&c);
     let mut outputs = output::open(&c.outputs, &c.armature, &p.driven).unwrap();
     drive(&c, &mut outputs, 30, Duration::from_millis(5));
-    let status = outputs[0].status();
+    let status = outputs[0].status_line();
     let lines = rx.collect(Duration::from_millis(300));
     assert_eq!(lines.len(), 30, "{lines:?}");
     // Linux reports the ICMP "port unreachable" on the next send to that destination.

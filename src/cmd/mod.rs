@@ -1,8 +1,11 @@
 //! The `rigmap` subcommands, one module each. `main.rs` parses the command line into these
 //! argument structs and calls `run`; everything else happens here and below.
 
+pub mod check;
+pub mod doctor;
 pub mod map;
 pub mod record;
 pub mod retarget;
+pub mod run;
 pub mod sensor;
 pub mod servo;

@@ -29,6 +29,7 @@
 //! `dog.toml:12: mapping.pin.tail = "nek": not a bone of the kinect-v1 skeleton (...)`.
 
 pub mod output;
+pub mod service;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -63,6 +64,10 @@ pub struct RawConfig {
     pub source: Option<RawSource>,
     #[serde(default)]
     pub output: output::RawOutput,
+    #[serde(default)]
+    pub service: service::RawService,
+    #[serde(default)]
+    pub safety: service::RawSafety,
 }
 
 /// `[source]` as written: `kind` and the keys of that kind.
@@ -184,6 +189,8 @@ pub struct Config {
     pub source: SourceSettings,
     /// Every `[[output.osc]]`, then every `[[output.servo]]`.
     pub outputs: Vec<crate::output::OutputSettings>,
+    pub service: crate::service::ServiceSettings,
+    pub safety: crate::service::safety::SafetySettings,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -224,6 +231,10 @@ pub struct Overrides {
     pub armature: Option<PathBuf>,
     /// A source replacing the config's `[source]`.
     pub source: Option<SourceSettings>,
+    /// `--set KEY=VALUE`: any dotted key, applied to the TOML before it is read.
+    pub sets: Vec<(String, String)>,
+    /// `--osc-out HOST:PORT`: an `[[output.osc]]` more for each.
+    pub osc_out: Vec<String>,
 }
 
 /// Parses `--source demo|osc[:PORT]|replay:FILE|kinect`.
@@ -280,12 +291,32 @@ impl Config {
         Config::from_str(&source, path, overrides)
     }
 
+    /// The built-in default: `config/rigmap.toml` with the lamp of `config/armatures/lamp.toml`
+    /// inline (its `[armature] file` replaced by the armature itself), so that a binary with no
+    /// files beside it runs the demo performer, the lamp and OSC to 127.0.0.1:9000.
+    pub fn builtin(overrides: &Overrides) -> Result<Config, ConfigError> {
+        Config::from_str(&builtin_text(), Path::new(BUILTIN_PATH), overrides)
+    }
+
     /// Parses and validates config text; `path` names it in errors and anchors relative paths.
     pub fn from_str(
         source: &str,
         path: &Path,
         overrides: &Overrides,
     ) -> Result<Config, ConfigError> {
+        let edited;
+        let source = if overrides.sets.is_empty() && overrides.osc_out.is_empty() {
+            source
+        } else {
+            edited =
+                service::apply(source, &overrides.sets, &overrides.osc_out).map_err(|message| {
+                    ConfigError::Parse {
+                        at: Location::new(path, None),
+                        message,
+                    }
+                })?;
+            edited.as_str()
+        };
         let raw: RawConfig = toml::from_str(source).map_err(|e| ConfigError::Parse {
             at: Location::new(path, e.span().map(|s| line_of(source, s.start))),
             message: e.message().trim().to_string(),
@@ -442,6 +473,8 @@ impl Config {
         }
         let (retarget, bone_options) = retarget_settings(&raw.retarget, &armature, &invalid)?;
         let outputs = output::outputs(&raw.output, &armature, &invalid)?;
+        let service_settings = service::service(&raw.service, &invalid)?;
+        let safety = service::safety(&raw.safety, &invalid)?;
         Ok(Config {
             path: path.into(),
             profile,
@@ -452,6 +485,8 @@ impl Config {
             bone_options,
             source: performer,
             outputs,
+            service: service_settings,
+            safety,
         })
     }
 }
@@ -809,6 +844,20 @@ fn source_settings(
             SourceSettings::Kinect(k)
         }
     })
+}
+
+/// What the built-in config is called in messages.
+pub const BUILTIN_PATH: &str = "rigmap.toml (built in)";
+
+/// The built-in config's text.
+pub fn builtin_text() -> String {
+    const CONFIG: &str = include_str!("../../config/rigmap.toml");
+    const LAMP: &str = include_str!("../../config/armatures/lamp.toml");
+    let text =
+        CONFIG
+            .replacen("[armature]\n", "", 1)
+            .replacen("file = \"armatures/lamp.toml\"\n", "", 1);
+    format!("{text}\n{LAMP}")
 }
 
 /// Builds the error for a bad value: (span, key, value, reason).

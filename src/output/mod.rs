@@ -35,8 +35,25 @@ pub trait Output: Send {
     fn send(&mut self, frame: &OutputFrame<'_>);
     /// A source event (user found or lost).
     fn event(&mut self, _event: &Event) {}
-    /// A line for the status report.
-    fn status(&self) -> String;
+    /// Its state and counters, for the status line, appended to `out` (which, reused, spares
+    /// an allocation).
+    fn status(&self, out: &mut String);
+    /// [`Output::status`] as a new string.
+    fn status_line(&self) -> String {
+        let mut s = String::new();
+        self.status(&mut s);
+        s
+    }
+    /// At neutral, for a stop that eases there first.
+    fn settled(&self) -> bool {
+        true
+    }
+    /// The service's state, once a second (OSC: `/rigmap/status` where asked for).
+    fn service_status(&mut self, _phase: &str, _user: Option<u32>, _fps: f64) {}
+    /// Let go for a reload: stop without the at-exit action (servos keep their pulses).
+    fn close(&mut self) {
+        self.finish();
+    }
     /// Leave things as configured for exit (servos: pulses off, home or hold) and stop.
     fn finish(&mut self) {}
 }

@@ -570,13 +570,41 @@ impl Output for OscOutput {
         }
     }
 
-    fn status(&self) -> String {
-        let parts: Vec<String> = self
-            .destinations
-            .iter()
-            .map(|d| format!("{} {} sent {} failed", d.addr, d.sent, d.failed))
-            .collect();
-        format!("osc: {}", parts.join("; "))
+    /// `/rigmap/status s i f`: the service's phase (`waiting`, `following`, `holding`,
+    /// `resting`, `stopping`, `estop`), the user (0 for none) and the frame rate.
+    fn service_status(&mut self, phase: &str, user: Option<u32>, fps: f64) {
+        let m = OscPacket::Message(OscMessage {
+            addr: "/rigmap/status".into(),
+            args: vec![
+                OscType::String(phase.into()),
+                OscType::Int(user.map_or(0, |u| u as i32)),
+                OscType::Float(fps as f32),
+            ],
+        });
+        self.buf.clear();
+        let _ = rosc::encoder::encode_into(&m, &mut self.buf);
+        let n = self.destinations.len().min(16);
+        Self::send_buf(
+            &self.buf,
+            &mut self.destinations[..n],
+            Instant::now(),
+            &[true; 16][..n],
+        );
+    }
+
+    fn status(&self, out: &mut String) {
+        use std::fmt::Write as _;
+        out.push_str("osc:");
+        for (k, d) in self.destinations.iter().enumerate() {
+            let _ = write!(
+                out,
+                "{} {} {} sent {} failed",
+                if k == 0 { "" } else { ";" },
+                d.addr,
+                d.sent,
+                d.failed
+            );
+        }
     }
 }
 

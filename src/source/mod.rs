@@ -150,6 +150,11 @@ impl Default for KinectSettings {
     }
 }
 
+/// NiTE2 finds its data in a `NiTE2/` folder in the working directory.
+pub fn kinect_data_folder_present() -> bool {
+    Path::new("NiTE2").is_dir()
+}
+
 /// Opens the source the settings name.
 pub fn open(settings: &SourceSettings) -> Result<Box<dyn Source>, SourceError> {
     Ok(match settings {
@@ -212,4 +217,16 @@ pub trait Source: Send {
     /// For logs and status lines: `demo`, `osc 127.0.0.1:7110`, ...
     fn name(&self) -> String;
     fn next(&mut self, timeout: Duration) -> Result<Option<Event>, SourceError>;
+    /// Show the service's state on the device, where it has a display (the Kinect's LED).
+    fn indicate(&mut self, _state: Indicator) {}
+}
+
+/// What a device's indicator shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Indicator {
+    /// Running, no performer tracked.
+    Searching,
+    Tracking,
+    /// The source failed.
+    Error,
 }

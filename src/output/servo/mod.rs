@@ -146,11 +146,12 @@ impl Output for ServoOutput {
         self.writer.offer(&self.pulses, epoch);
     }
 
-    fn status(&self) -> String {
+    fn status(&self, out: &mut String) {
+        use std::fmt::Write as _;
         let s = self.writer.status();
-        let last = s.last_error.lock().map(|l| l.clone()).unwrap_or_default();
-        format!(
-            "{}: {}, {} frames, {} bytes, {} failures{}{}",
+        let _ = write!(
+            out,
+            "{}: {}, {} frames, {} bytes, {} failures",
             self.name,
             if s.connected.load(Ordering::Relaxed) {
                 "connected"
@@ -160,16 +161,28 @@ impl Output for ServoOutput {
             s.frames.load(Ordering::Relaxed),
             s.bytes.load(Ordering::Relaxed),
             s.failures.load(Ordering::Relaxed),
-            match s.controller_errors.load(Ordering::Relaxed) {
-                0 => String::new(),
-                n => format!(", {n} controller errors"),
-            },
-            if last.is_empty() {
-                String::new()
-            } else {
-                format!(" (last: {last})")
+        );
+        match s.controller_errors.load(Ordering::Relaxed) {
+            0 => {}
+            n => {
+                let _ = write!(out, ", {n} controller errors");
             }
-        )
+        }
+        if let Ok(last) = s.last_error.lock()
+            && !last.is_empty()
+        {
+            let _ = write!(out, " (last: {last})");
+        }
+    }
+
+    fn settled(&self) -> bool {
+        self.channels
+            .iter()
+            .all(|c| c.pulse() == c.spec.limits.clamp(c.spec.neutral_us))
+    }
+
+    fn close(&mut self) {
+        self.writer.finish_with(port::AtExit::Hold);
     }
 
     fn finish(&mut self) {

@@ -152,7 +152,8 @@ struct Slot {
     epoch: u64,
     seq: u64,
     off: bool,
-    exit: bool,
+    /// Stop, leaving the servos so.
+    exit: Option<AtExit>,
 }
 
 struct Shared {
@@ -164,11 +165,13 @@ struct Shared {
 /// The writer thread's handle.
 pub struct Writer {
     shared: Arc<Shared>,
+    at_exit: AtExit,
     thread: Option<std::thread::JoinHandle<()>>,
 }
 
 impl Writer {
     pub fn start(settings: PortSettings) -> std::io::Result<Writer> {
+        let at_exit = settings.at_exit;
         let n = settings.channels.len();
         let shared = Arc::new(Shared {
             slot: Mutex::new(Slot {
@@ -176,7 +179,7 @@ impl Writer {
                 epoch: 0,
                 seq: 0,
                 off: false,
-                exit: false,
+                exit: None,
             }),
             wake: Condvar::new(),
             status: PortStatus::default(),
@@ -188,6 +191,7 @@ impl Writer {
                 .spawn(move || run(settings, &shared))?
         };
         Ok(Writer {
+            at_exit,
             shared,
             thread: Some(thread),
         })
@@ -217,9 +221,14 @@ impl Writer {
 
     /// Sends the at-exit command and stops the thread.
     pub fn finish(&mut self) {
+        self.finish_with(self.at_exit);
+    }
+
+    /// Stops the thread, leaving the servos as `at_exit` says.
+    pub fn finish_with(&mut self, at_exit: AtExit) {
         {
             let mut s = self.shared.slot.lock().unwrap_or_else(|p| p.into_inner());
-            s.exit = true;
+            s.exit.get_or_insert(at_exit);
             self.shared.wake.notify_one();
         }
         if let Some(t) = self.thread.take() {
@@ -346,7 +355,7 @@ fn run(settings: PortSettings, shared: &Shared) {
                     )
                     .min(HEALTH_EVERY.saturating_sub(last_check.elapsed()))
             };
-            if s.seq == seen_seq && !s.exit && !wait.is_zero() {
+            if s.seq == seen_seq && s.exit.is_none() && !wait.is_zero() {
                 s = shared
                     .wake
                     .wait_timeout(s, wait)
@@ -360,7 +369,7 @@ fn run(settings: PortSettings, shared: &Shared) {
             }
             (s.exit, s.off, fresh)
         };
-        if port.is_none() && !exit {
+        if port.is_none() && exit.is_none() {
             if Instant::now() < retry_at {
                 continue;
             }
@@ -398,8 +407,8 @@ fn run(settings: PortSettings, shared: &Shared) {
             break;
         };
         out.clear();
-        if exit {
-            match settings.at_exit {
+        if let Some(at_exit) = exit {
+            match at_exit {
                 AtExit::Off => settings.controller.off(&settings.channels, &mut out),
                 AtExit::Home => {
                     settings.controller.home(&mut out);

@@ -52,6 +52,7 @@ struct Shared {
 
 pub struct KinectSource {
     name: String,
+    motor: Option<usb::Motor>,
     shared: Arc<(Mutex<Shared>, Condvar)>,
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
@@ -166,6 +167,7 @@ impl KinectSource {
         };
         Ok(KinectSource {
             name,
+            motor: None,
             shared,
             stop,
             thread: Some(thread),
@@ -264,6 +266,25 @@ fn track(
 }
 
 impl Source for KinectSource {
+    /// The LED: blinking green while searching, green while tracking, blinking red and yellow
+    /// on an error. A Kinect without a motor device (not a model 1414) shows nothing.
+    fn indicate(&mut self, state: crate::source::Indicator) {
+        use crate::source::Indicator;
+        let led = match state {
+            Indicator::Searching => usb::Led::BlinkGreen,
+            Indicator::Tracking => usb::Led::Green,
+            Indicator::Error => usb::Led::BlinkRedYellow,
+        };
+        if self.motor.is_none() {
+            self.motor = usb::Motor::open().ok();
+        }
+        if let Some(m) = &self.motor
+            && m.set_led(led).is_err()
+        {
+            self.motor = None;
+        }
+    }
+
     fn profile(&self) -> Profile {
         Profile::Nite
     }

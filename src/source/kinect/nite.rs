@@ -210,7 +210,7 @@ impl Nite {
 
 /// NiTE's data folder, which it looks for relative to the working directory.
 pub fn data_folder_present() -> bool {
-    Path::new("NiTE2").is_dir()
+    crate::source::kinect_data_folder_present()
 }
 
 #[cfg(test)]

@@ -1,0 +1,313 @@
+//! `[service]` and `[safety]`: as written, then validated; and the command line's `--set` and
+//! `--osc-out`, applied to the TOML document before it is read.
+
+use std::net::{IpAddr, SocketAddr, ToSocketAddrs};
+use std::time::Duration;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use super::{ConfigError, MakeInvalid};
+use crate::service::ServiceSettings;
+use crate::service::safety::{EstopMode, SafetySettings};
+
+/// `[service]` as written.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawService {
+    pub control: Option<Spanned<String>>,
+    pub allow: Option<Spanned<Vec<String>>>,
+    pub idle_hz: Option<Spanned<f64>>,
+    pub status_every_s: Option<Spanned<f64>>,
+    pub status_osc: Option<bool>,
+    pub led: Option<bool>,
+}
+
+/// `[safety]` as written.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSafety {
+    pub lost_after_ms: Option<Spanned<f64>>,
+    pub hold_ms: Option<Spanned<f64>>,
+    pub stop_ms: Option<Spanned<f64>>,
+    pub estop: Option<Spanned<String>>,
+}
+
+fn ms(
+    v: &Option<Spanned<f64>>,
+    key: &str,
+    lo: f64,
+    hi: f64,
+    default_ms: f64,
+    invalid: &MakeInvalid<'_>,
+) -> Result<Duration, ConfigError> {
+    match v {
+        None => Ok(Duration::from_secs_f64(default_ms / 1000.0)),
+        Some(v) if v.get_ref().is_finite() && (lo..=hi).contains(v.get_ref()) => {
+            Ok(Duration::from_secs_f64(v.get_ref() / 1000.0))
+        }
+        Some(v) => Err(invalid(
+            v.span(),
+            key,
+            v.get_ref().to_string(),
+            format!("must be between {lo} and {hi}"),
+        )),
+    }
+}
+
+pub fn service(
+    raw: &RawService,
+    invalid: &MakeInvalid<'_>,
+) -> Result<ServiceSettings, ConfigError> {
+    let mut s = ServiceSettings::default();
+    if let Some(c) = &raw.control {
+        let addr: Option<SocketAddr> = c
+            .get_ref()
+            .to_socket_addrs()
+            .ok()
+            .and_then(|mut a| a.next());
+        s.control = Some(addr.ok_or_else(|| {
+            invalid(
+                c.span(),
+                "service.control",
+                format!("{:?}", c.get_ref()),
+                "expected an address and port to listen on, such as \"127.0.0.1:7200\"".into(),
+            )
+        })?);
+    }
+    if let Some(a) = &raw.allow {
+        s.allow = a
+            .get_ref()
+            .iter()
+            .map(|ip| {
+                ip.parse::<IpAddr>().map_err(|_| {
+                    invalid(
+                        a.span(),
+                        "service.allow",
+                        format!("{ip:?}"),
+                        "expected IP addresses, such as [\"127.0.0.1\", \"192.168.1.10\"]".into(),
+                    )
+                })
+            })
+            .collect::<Result<_, _>>()?;
+    }
+    if let Some(h) = &raw.idle_hz {
+        let v = *h.get_ref();
+        if !(v.is_finite() && (1.0..=240.0).contains(&v)) {
+            return Err(invalid(
+                h.span(),
+                "service.idle_hz",
+                v.to_string(),
+                "must be between 1 and 240".into(),
+            ));
+        }
+        s.idle_hz = v;
+    }
+    if let Some(e) = &raw.status_every_s {
+        let v = *e.get_ref();
+        if !(v.is_finite() && (0.0..=3600.0).contains(&v)) {
+            return Err(invalid(
+                e.span(),
+                "service.status_every_s",
+                v.to_string(),
+                "must be between 0 (never) and 3600".into(),
+            ));
+        }
+        s.status_every = Duration::from_secs_f64(v);
+    }
+    s.status_osc = raw.status_osc.unwrap_or(false);
+    s.led = raw.led.unwrap_or(true);
+    Ok(s)
+}
+
+pub fn safety(raw: &RawSafety, invalid: &MakeInvalid<'_>) -> Result<SafetySettings, ConfigError> {
+    let d = SafetySettings::default();
+    Ok(SafetySettings {
+        lost_after: ms(
+            &raw.lost_after_ms,
+            "safety.lost_after_ms",
+            50.0,
+            60_000.0,
+            d.lost_after.as_secs_f64() * 1000.0,
+            invalid,
+        )?,
+        hold: ms(
+            &raw.hold_ms,
+            "safety.hold_ms",
+            0.0,
+            600_000.0,
+            d.hold.as_secs_f64() * 1000.0,
+            invalid,
+        )?,
+        stop_within: ms(
+            &raw.stop_ms,
+            "safety.stop_ms",
+            0.0,
+            60_000.0,
+            d.stop_within.as_secs_f64() * 1000.0,
+            invalid,
+        )?,
+        estop: match &raw.estop {
+            None => d.estop,
+            Some(e) => match e.get_ref().as_str() {
+                "hold" => EstopMode::Hold,
+                "off" => EstopMode::Off,
+                other => {
+                    return Err(invalid(
+                        e.span(),
+                        "safety.estop",
+                        format!("{other:?}"),
+                        "expected \"hold\" (servos keep their pulse) or \"off\" (pulses stop)"
+                            .into(),
+                    ));
+                }
+            },
+        },
+    })
+}
+
+/// `--set KEY=VALUE` and `--osc-out HOST:PORT`, applied to the config's TOML: `KEY` is dotted,
+/// numbers index arrays of tables (`output.servo.0.port`); `VALUE` is a TOML value, or else a
+/// string. Missing tables are made. The rest of the document, comments and line numbers
+/// included, is left as it was.
+pub fn apply(text: &str, sets: &[(String, String)], osc_out: &[String]) -> Result<String, String> {
+    if sets.is_empty() && osc_out.is_empty() {
+        return Ok(text.to_string());
+    }
+    let mut doc: toml_edit::DocumentMut = text
+        .parse()
+        .map_err(|e: toml_edit::TomlError| e.message().to_string())?;
+    for (key, value) in sets {
+        let v: toml_edit::Value = value
+            .parse()
+            .unwrap_or_else(|_| toml_edit::Value::from(value.as_str()));
+        set(doc.as_item_mut(), key, v).map_err(|why| format!("--set {key}={value}: {why}"))?;
+    }
+    for dest in osc_out {
+        let mut t = toml_edit::Table::new();
+        let mut a = toml_edit::Array::new();
+        a.push(dest.as_str());
+        t.insert("destinations", toml_edit::value(a));
+        let output = doc.entry("output").or_insert(toml_edit::table());
+        let Some(output) = output.as_table_mut() else {
+            return Err("--osc-out: output is not a table".into());
+        };
+        let osc = output
+            .entry("osc")
+            .or_insert(toml_edit::Item::ArrayOfTables(
+                toml_edit::ArrayOfTables::new(),
+            ));
+        let Some(osc) = osc.as_array_of_tables_mut() else {
+            return Err("--osc-out: output.osc is not an array of tables".into());
+        };
+        osc.push(t);
+    }
+    Ok(doc.to_string())
+}
+
+fn set(root: &mut toml_edit::Item, key: &str, value: toml_edit::Value) -> Result<(), String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err("an empty key part".into());
+    }
+    set_item(root, &parts, 0, value)
+}
+
+/// Sets `parts[k..]` below `item`, whose own key is `parts[..k]`.
+fn set_item(
+    item: &mut toml_edit::Item,
+    parts: &[&str],
+    k: usize,
+    value: toml_edit::Value,
+) -> Result<(), String> {
+    let here = if k == 0 {
+        "the config".to_string()
+    } else {
+        parts[..k].join(".")
+    };
+    let last = k + 1 == parts.len();
+    if let Ok(i) = parts[k].parse::<usize>() {
+        return match item {
+            toml_edit::Item::ArrayOfTables(a) => {
+                let n = a.len();
+                let t = a
+                    .get_mut(i)
+                    .ok_or_else(|| format!("{here} has {n} tables"))?;
+                if last {
+                    return Err(format!("{here}.{i} is a table, not a value"));
+                }
+                set_table(t, parts, k + 1, value)
+            }
+            toml_edit::Item::Value(toml_edit::Value::Array(a)) => {
+                let n = a.len();
+                let slot = a
+                    .get_mut(i)
+                    .ok_or_else(|| format!("{here} has {n} values"))?;
+                if !last {
+                    return Err(format!("{here}.{i} is a value, not a table"));
+                }
+                *slot = value;
+                Ok(())
+            }
+            _ => Err(format!("{here} is not an array")),
+        };
+    }
+    let table = item
+        .as_table_like_mut()
+        .ok_or_else(|| format!("{here} is not a table"))?;
+    set_table(table, parts, k, value)
+}
+
+/// Sets `parts[k..]` in `table`.
+fn set_table(
+    table: &mut dyn toml_edit::TableLike,
+    parts: &[&str],
+    k: usize,
+    value: toml_edit::Value,
+) -> Result<(), String> {
+    if k + 1 == parts.len() {
+        table.insert(parts[k], toml_edit::Item::Value(value));
+        return Ok(());
+    }
+    if table.get(parts[k]).is_none() {
+        table.insert(parts[k], toml_edit::table());
+    }
+    let item = table.get_mut(parts[k]).expect("just inserted");
+    set_item(item, parts, k + 1, value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sets_reach_nested_tables_and_arrays_of_tables() {
+        let text = "# keep me\n[source]\nkind = \"demo\"\n\n[[output.servo]]\nport = \"/dev/ttyACM0\" # the Maestro\n";
+        let out = apply(
+            text,
+            &[
+                ("output.servo.0.port".into(), "/dev/ttyACM1".into()),
+                ("source.kind".into(), "\"osc\"".into()),
+                ("source.bind".into(), "0.0.0.0:7110".into()),
+                ("safety.hold_ms".into(), "250".into()),
+            ],
+            &["127.0.0.1:9001".into()],
+        )
+        .unwrap();
+        assert!(
+            out.starts_with("# keep me\n[source]\nkind = \"osc\"\n"),
+            "{out}"
+        );
+        assert!(out.contains("port = \"/dev/ttyACM1\""), "{out}");
+        assert!(out.contains("bind = \"0.0.0.0:7110\""), "{out}");
+        assert!(out.contains("[safety]\nhold_ms = 250"), "{out}");
+        assert!(
+            out.contains("[[output.osc]]\ndestinations = [\"127.0.0.1:9001\"]"),
+            "{out}"
+        );
+        let e = apply(text, &[("output.servo.3.port".into(), "x".into())], &[]).unwrap_err();
+        assert_eq!(e, "--set output.servo.3.port=x: output.servo has 1 tables");
+        let e = apply(text, &[("source.kind.x".into(), "1".into())], &[]).unwrap_err();
+        assert_eq!(e, "--set source.kind.x=1: source.kind is not a table");
+    }
+}

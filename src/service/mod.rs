@@ -1,0 +1,590 @@
+//! `rigmap run`: the appliance's service.
+//!
+//! # Boot
+//!
+//! Logging first (so a config error is logged), then the config (`--config`, else
+//! `$RIGMAP_CONFIG`, else `/etc/rigmap/rigmap.toml`, else the built-in default), the armature,
+//! the mapping (pinned pairs win), the plan, the source, the outputs, the control socket. Any
+//! error there ends the boot with the message that names what is wrong.
+//!
+//! # The frame loop
+//!
+//! Waits on the source for the next event, at most until the next idle tick (`idle_hz`): a
+//! frame is retargeted; user and device events go to the safety layer ([`safety`]) and the
+//! outputs. On a frame, or at an idle tick when none came, the safety layer decides the intent
+//! and every output gets the pose. It never waits on an output. Every tick also reads the
+//! signals and the control socket, pings the systemd watchdog ([`notify`]), and updates the
+//! status. A source that fails is reopened with backoff (0.5 s doubling to 10 s) while the
+//! outputs carry on: holding, then easing to neutral.
+//!
+//! # Reload (SIGHUP)
+//!
+//! The new config is read and validated off to the side. Any error is logged and the running
+//! configuration stays. Otherwise, at a frame boundary: the mapping is computed again only if
+//! the skeleton, armature or mapping settings changed (else, if only `[retarget]` changed, just
+//! the plan); the source is reopened only if `[source]` changed; each output is kept if its
+//! settings (and the armature) are unchanged, otherwise the new one is opened and then the old
+//! one closed, leaving its servos where they are (a reopened servo port starts again from
+//! neutral, easing in).
+//!
+//! # Stop (SIGTERM, SIGINT)
+//!
+//! `STOPPING=1`; the servos ease to neutral, for at most `[safety] stop_ms` (at once under
+//! e-stop); then each output's `at_exit` (pulses off, by default); exit 0.
+
+pub mod control;
+pub mod notify;
+pub mod safety;
+pub mod status;
+
+use std::fmt::Write as _;
+use std::net::{IpAddr, SocketAddr};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use crate::config::{Config, ConfigError, Overrides};
+use crate::output::{self, Output, OutputFrame};
+use crate::pipeline::Pipeline;
+use crate::report;
+use crate::retarget::{Plan, Retargeter};
+use crate::skeleton::frame::SkeletonFrame;
+use crate::source::{self, Event, Indicator, Source, SourceError, SourceSettings};
+use control::{Command, Control};
+use notify::Notifier;
+use safety::{Phase, Safety};
+
+/// `[service]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServiceSettings {
+    /// Where to listen for control messages (e-stop); nowhere by default.
+    pub control: Option<SocketAddr>,
+    /// Who may send them.
+    pub allow: Vec<IpAddr>,
+    /// Outputs are sent at least this often, frames or not.
+    pub idle_hz: f64,
+    /// Without a terminal: a status line in the log this often (zero: never).
+    pub status_every: Duration,
+    /// `/rigmap/status` to the OSC outputs once a second.
+    pub status_osc: bool,
+    /// The Kinect's LED shows the state.
+    pub led: bool,
+}
+
+impl Default for ServiceSettings {
+    fn default() -> ServiceSettings {
+        ServiceSettings {
+            control: None,
+            allow: vec![
+                IpAddr::from([127, 0, 0, 1]),
+                IpAddr::from(std::net::Ipv6Addr::LOCALHOST),
+            ],
+            idle_hz: 30.0,
+            status_every: Duration::from_secs(10),
+            status_osc: false,
+            led: true,
+        }
+    }
+}
+
+/// Where the config comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConfigFrom {
+    File(PathBuf),
+    /// `config/rigmap.toml` as built into the binary: the demo performer, the lamp, OSC to
+    /// 127.0.0.1:9000.
+    Builtin,
+}
+
+impl ConfigFrom {
+    /// `--config`, else `$RIGMAP_CONFIG`, else `/etc/rigmap/rigmap.toml` if it exists, else
+    /// the built-in default.
+    pub fn find(given: Option<PathBuf>) -> ConfigFrom {
+        if let Some(p) = given {
+            return ConfigFrom::File(p);
+        }
+        if let Some(p) = std::env::var_os("RIGMAP_CONFIG").filter(|p| !p.is_empty()) {
+            return ConfigFrom::File(p.into());
+        }
+        let etc = PathBuf::from("/etc/rigmap/rigmap.toml");
+        if etc.is_file() {
+            ConfigFrom::File(etc)
+        } else {
+            ConfigFrom::Builtin
+        }
+    }
+
+    pub fn load(&self, overrides: &Overrides) -> Result<Config, ConfigError> {
+        match self {
+            ConfigFrom::File(p) => Config::load(p, overrides),
+            ConfigFrom::Builtin => Config::builtin(overrides),
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            ConfigFrom::File(p) => p.display().to_string(),
+            ConfigFrom::Builtin => "the built-in default config".into(),
+        }
+    }
+}
+
+/// The signals the service obeys, as flags the frame loop reads.
+#[derive(Debug, Clone, Default)]
+pub struct Signals {
+    pub stop: Arc<AtomicBool>,
+    pub reload: Arc<AtomicBool>,
+    pub estop: Arc<AtomicBool>,
+    pub release: Arc<AtomicBool>,
+}
+
+impl Signals {
+    /// SIGTERM and SIGINT stop, SIGHUP reloads, SIGUSR1 engages the e-stop, SIGUSR2 releases it.
+    pub fn register() -> std::io::Result<Signals> {
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGUSR1, SIGUSR2};
+        let s = Signals::default();
+        signal_hook::flag::register(SIGTERM, s.stop.clone())?;
+        signal_hook::flag::register(SIGINT, s.stop.clone())?;
+        signal_hook::flag::register(SIGHUP, s.reload.clone())?;
+        signal_hook::flag::register(SIGUSR1, s.estop.clone())?;
+        signal_hook::flag::register(SIGUSR2, s.release.clone())?;
+        Ok(s)
+    }
+}
+
+/// The source, reopened with backoff when it fails.
+struct SourceSlot {
+    settings: SourceSettings,
+    source: Option<Box<dyn Source>>,
+    name: String,
+    retry_at: Instant,
+    backoff: Duration,
+    /// A replay without loop that came to its end: not reopened.
+    finished: bool,
+}
+
+impl SourceSlot {
+    fn open(settings: SourceSettings) -> Result<SourceSlot, SourceError> {
+        let source = source::open(&settings)?;
+        Ok(SourceSlot {
+            name: source.name(),
+            settings,
+            source: Some(source),
+            retry_at: Instant::now(),
+            backoff: Duration::from_millis(500),
+            finished: false,
+        })
+    }
+
+    fn fail(&mut self, now: Instant) {
+        self.source = None;
+        self.retry_at = now + self.backoff;
+        self.backoff = (self.backoff * 2).min(Duration::from_secs(10));
+    }
+
+    fn retry(&mut self, now: Instant) {
+        if self.source.is_some() || self.finished || now < self.retry_at {
+            return;
+        }
+        match source::open(&self.settings) {
+            Ok(s) => {
+                report::info(format_args!("source: {} open again", s.name()));
+                self.name = s.name();
+                self.source = Some(s);
+                self.backoff = Duration::from_millis(500);
+            }
+            Err(e) => {
+                report::warn(format_args!(
+                    "source: {e}; trying again in {:.1} s",
+                    self.backoff.as_secs_f64()
+                ));
+                self.fail(now);
+            }
+        }
+    }
+}
+
+/// Everything a configuration makes.
+struct Running {
+    config: Config,
+    pipeline: Pipeline,
+    source: SourceSlot,
+    outputs: Vec<Box<dyn Output>>,
+    control: Option<Control>,
+}
+
+fn open_control(s: &ServiceSettings) -> Result<Option<Control>, String> {
+    s.control
+        .map(|addr| Control::bind(addr, s.allow.clone()))
+        .transpose()
+}
+
+impl Running {
+    fn boot(config: Config) -> Result<Running, String> {
+        let pipeline = Pipeline::new(&config);
+        let mapped = pipeline.mapping.pairs.len();
+        report::info(format_args!(
+            "{} → {} ({} bones, {mapped} driven, {} mode)",
+            config.profile,
+            config.armature.name,
+            config.armature.bones.len(),
+            config.retarget.mode.name()
+        ));
+        let source = SourceSlot::open(config.source.clone()).map_err(|e| e.to_string())?;
+        report::info(format_args!("source: {}", source.name));
+        let outputs = output::open(&config.outputs, &config.armature, &pipeline.driven)?;
+        if outputs.is_empty() {
+            report::warn(format_args!(
+                "no outputs configured: poses go nowhere ([[output.osc]], [[output.servo]])"
+            ));
+        }
+        for o in &outputs {
+            report::info(format_args!("output: {}", o.name()));
+        }
+        let control = open_control(&config.service)?;
+        if let Some(c) = &control {
+            report::info(format_args!(
+                "control: e-stop on {}",
+                c.local_addr().map(|a| a.to_string()).unwrap_or_default()
+            ));
+        }
+        Ok(Running {
+            config,
+            pipeline,
+            source,
+            outputs,
+            control,
+        })
+    }
+
+    /// Applies a new, valid config (see the module's Reload section). On an error nothing has
+    /// changed.
+    fn reload(&mut self, new: Config) -> Result<(), String> {
+        let old = &self.config;
+        let remap = new.profile != old.profile
+            || new.armature != old.armature
+            || new.settings != old.settings
+            || new.choices != old.choices;
+        let replan = new.retarget != old.retarget || new.bone_options != old.bone_options;
+        let pipeline = if remap {
+            Some(Pipeline::new(&new))
+        } else {
+            None
+        };
+        let driven = pipeline
+            .as_ref()
+            .map_or(&self.pipeline.driven, |p| &p.driven);
+        // Open what is new before letting go of the old, so a failure changes nothing.
+        let mut opened: Vec<Option<Box<dyn Output>>> = Vec::new();
+        for (k, s) in new.outputs.iter().enumerate() {
+            let same = !remap && old.outputs.get(k) == Some(s);
+            opened.push(if same {
+                None
+            } else {
+                Some(output::open(std::slice::from_ref(s), &new.armature, driven)?.remove(0))
+            });
+        }
+        let control = if new.service.control != old.service.control
+            || new.service.allow != old.service.allow
+        {
+            Some(open_control(&new.service)?)
+        } else {
+            None
+        };
+        let source = if new.source != old.source {
+            Some(SourceSlot::open(new.source.clone()).map_err(|e| e.to_string())?)
+        } else {
+            None
+        };
+        // Now swap.
+        if let Some(p) = pipeline {
+            report::info(format_args!(
+                "reload: mapped again ({} bones driven)",
+                p.mapping.pairs.len()
+            ));
+            self.pipeline = p;
+        } else if replan {
+            report::info(format_args!("reload: new retargeting settings"));
+            self.pipeline.retargeter = Retargeter::new(Plan::new(
+                &new.armature,
+                &self.pipeline.mapping,
+                &new.retarget,
+                &new.bone_options,
+            ));
+        }
+        let mut old_outputs: Vec<Option<Box<dyn Output>>> = std::mem::take(&mut self.outputs)
+            .into_iter()
+            .map(Some)
+            .collect();
+        for (k, o) in opened.into_iter().enumerate() {
+            match o {
+                Some(o) => {
+                    report::info(format_args!("reload: output {}", o.name()));
+                    if let Some(mut gone) = old_outputs.get_mut(k).and_then(Option::take) {
+                        gone.close();
+                    }
+                    self.outputs.push(o);
+                }
+                None => self
+                    .outputs
+                    .push(old_outputs[k].take().expect("kept output")),
+            }
+        }
+        for mut gone in old_outputs.into_iter().flatten() {
+            report::info(format_args!("reload: output {} removed", gone.name()));
+            gone.close();
+        }
+        if let Some(c) = control {
+            self.control = c;
+        }
+        if let Some(s) = source {
+            report::info(format_args!("reload: source {}", s.name));
+            self.source = s;
+        }
+        self.config = new;
+        Ok(())
+    }
+}
+
+/// Runs until stopped. Returns an error only at boot.
+pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Result<(), String> {
+    report::info(format_args!(
+        "rigmap {} starting with {}",
+        env!("CARGO_PKG_VERSION"),
+        from.describe()
+    ));
+    let config = from.load(overrides).map_err(|e| e.to_string())?;
+    let mut r = Running::boot(config)?;
+    let mut notifier = Notifier::from_env();
+    let mut safety = Safety::new(r.config.safety.clone(), Instant::now());
+    let mut status = status::Status::new(r.config.service.status_every);
+    let mut status_buf = String::with_capacity(512);
+    let mut frame: Option<SkeletonFrame> = None;
+    let mut user: Option<u32> = None;
+    let mut ready = false;
+    let mut stopping = false;
+    let mut last_send = Instant::now();
+    let mut next_tick = Instant::now();
+    let mut next_watchdog = Instant::now();
+    let mut next_systemd_status = Instant::now();
+    let mut next_osc_status = Instant::now();
+    let mut phase = safety.phase();
+    let mut indicated = None;
+    loop {
+        let now = Instant::now();
+        // Signals and control.
+        if signals.stop.swap(false, Ordering::Relaxed) && !stopping {
+            stopping = true;
+            notifier.stopping();
+            report::info(format_args!(
+                "stopping: easing to neutral (at most {:.1} s)",
+                safety.settings.stop_within.as_secs_f64()
+            ));
+            safety.stop(now);
+        }
+        if signals.reload.swap(false, Ordering::Relaxed) && !stopping {
+            notifier.reloading();
+            match from
+                .load(overrides)
+                .map_err(|e| e.to_string())
+                .and_then(|new| r.reload(new))
+            {
+                Ok(()) => {
+                    safety.settings = r.config.safety.clone();
+                    status.every = r.config.service.status_every;
+                    report::info(format_args!("reload: {} applied", from.describe()));
+                }
+                Err(e) => report::error(format_args!(
+                    "reload: {e}; still running the configuration loaded before"
+                )),
+            }
+            notifier.ready();
+        }
+        let mut estop = None;
+        if signals.estop.swap(false, Ordering::Relaxed) {
+            estop = Some(true);
+        }
+        if signals.release.swap(false, Ordering::Relaxed) {
+            estop = Some(false);
+        }
+        if let Some(c) = r.control.as_mut() {
+            while let Some(cmd) = c.poll() {
+                estop = Some(cmd == Command::Estop);
+            }
+        }
+        if let Some(on) = estop
+            && on != safety.estopped()
+        {
+            safety.set_estop(on);
+            if on {
+                report::warn(format_args!("e-stop: motion stopped until released"));
+            } else {
+                report::info(format_args!("e-stop released"));
+            }
+        }
+
+        // The source.
+        r.source.retry(now);
+        let wait = next_tick.saturating_duration_since(now);
+        let mut fresh = false;
+        let event = match r.source.source.as_mut() {
+            Some(s) => s.next(wait),
+            None => {
+                std::thread::sleep(wait.min(Duration::from_millis(50)));
+                Ok(None)
+            }
+        };
+        let received = Instant::now();
+        match event {
+            Ok(Some(Event::Frame(f))) => {
+                if f.joints.iter().any(|j| j.confidence > 0.0) {
+                    safety.frame(received);
+                }
+                r.pipeline.retargeter.step(&f);
+                frame = Some(f);
+                fresh = true;
+            }
+            Ok(Some(e @ (Event::UserFound(_) | Event::UserLost(_)))) => {
+                match e {
+                    Event::UserFound(u) => {
+                        user = Some(u);
+                        report::info(format_args!("user {u} found"));
+                    }
+                    Event::UserLost(u) => {
+                        user = None;
+                        safety.lost(received);
+                        report::info(format_args!("user {u} lost"));
+                    }
+                    _ => {}
+                }
+                for o in &mut r.outputs {
+                    o.event(&e);
+                }
+            }
+            Ok(Some(Event::DeviceLost(why))) => {
+                report::warn(format_args!("source: {why}; reopening"));
+                safety.lost(received);
+                user = None;
+                r.source.fail(received);
+            }
+            Ok(None) => {}
+            Err(SourceError::Finished { .. }) => {
+                report::info(format_args!("source: {} came to its end", r.source.name));
+                safety.lost(received);
+                r.source.source = None;
+                r.source.finished = true;
+            }
+            Err(e) => {
+                report::warn(format_args!("source: {e}; reopening"));
+                safety.lost(received);
+                r.source.fail(received);
+            }
+        }
+
+        // The outputs: on a frame, or at the idle tick.
+        let now = Instant::now();
+        if fresh || now >= next_tick {
+            let (intent, pulses_off) = safety.tick(now);
+            let dt_s = now.duration_since(last_send).as_secs_f64();
+            last_send = now;
+            let out = OutputFrame {
+                pose: r.pipeline.retargeter.pose(),
+                human: if fresh { frame.as_ref() } else { None },
+                dt_s,
+                intent,
+                pulses_off,
+            };
+            for o in &mut r.outputs {
+                o.send(&out);
+            }
+            next_tick = now + Duration::from_secs_f64(1.0 / r.config.service.idle_hz);
+            if fresh {
+                status.frame(Instant::now().duration_since(received));
+            }
+            if !ready {
+                ready = true;
+                notifier.ready();
+                report::info(format_args!("running"));
+            }
+        }
+        if stopping && safety.stop_done(now, r.outputs.iter().all(|o| o.settled())) {
+            break;
+        }
+
+        // The state, for people and for systemd.
+        if safety.phase() != phase {
+            phase = safety.phase();
+            if phase != Phase::Stopping {
+                report::info(format_args!("{}", phase.name()));
+            }
+        }
+        if r.config.service.led {
+            let want = match (r.source.source.is_some(), phase) {
+                (false, _) => Indicator::Error,
+                (true, Phase::Following) => Indicator::Tracking,
+                (true, _) => Indicator::Searching,
+            };
+            if indicated != Some(want) {
+                indicated = Some(want);
+                if let Some(s) = r.source.source.as_mut() {
+                    s.indicate(want);
+                }
+            }
+        }
+        if let Some(every) = notifier.watchdog_every()
+            && now >= next_watchdog
+        {
+            notifier.watchdog();
+            next_watchdog = now + every;
+        }
+        let fps = status.fps(now);
+        if notifier.enabled() && now >= next_systemd_status {
+            next_systemd_status = now + Duration::from_secs(1);
+            notifier.status(format_args!(
+                "{} | {} | {} | {fps:.1} fps{}",
+                r.source.name,
+                user.map_or(0, |u| u),
+                phase.name(),
+                if safety.estopped() { " | E-STOP" } else { "" }
+            ));
+        }
+        if r.config.service.status_osc && now >= next_osc_status {
+            next_osc_status = now + Duration::from_secs(1);
+            for o in &mut r.outputs {
+                o.service_status(
+                    if safety.estopped() {
+                        "estop"
+                    } else {
+                        phase.name()
+                    },
+                    user,
+                    fps,
+                );
+            }
+        }
+        if status.due(now) {
+            status_buf.clear();
+            let _ = write!(
+                status_buf,
+                "{} | user {} | {}{} | {fps:.1} fps | {:.2} ms",
+                r.source.name,
+                user.map_or_else(|| "-".into(), |u| u.to_string()),
+                phase.name(),
+                if safety.estopped() { " E-STOP" } else { "" },
+                status.latency_ms()
+            );
+            for o in &r.outputs {
+                status_buf.push_str(" | ");
+                o.status(&mut status_buf);
+            }
+            status.show(&status_buf, now);
+        }
+    }
+    status.clear();
+    for o in &mut r.outputs {
+        o.finish();
+    }
+    report::info(format_args!("stopped"));
+    Ok(())
+}
