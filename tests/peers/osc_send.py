@@ -7,8 +7,11 @@ Scenarios:
   users      OSCeleton bundles for users 1 and 2, then user 1 lost mid-stream
   nimate     NI mate basic messages ending in /NI_mate_sync
   flood N S  N OSCeleton bundles a second for S seconds; the torso's x carries a counter
+  arm S A... OSCeleton bundles in millimetres (-xr), 30 a second, user 1 standing in a T-pose
+             with the left arm raised by A degrees, for S seconds per angle given
 """
 
+import math
 import sys
 import time
 
@@ -34,6 +37,29 @@ def frame(user, x, y=0.4, z=1.5):
     return b.build()
 
 
+# NiTE's T-pose in performer space (metres: +x the performer's left, +y up, +z facing).
+T_POSE = {"head": (0, 1.65, 0), "neck": (0, 1.45, 0), "torso": (0, 1.15, 0),
+          "l_shoulder": (0.18, 1.42, 0), "l_elbow": (0.46, 1.42, 0), "l_hand": (0.74, 1.42, 0),
+          "r_shoulder": (-0.18, 1.42, 0), "r_elbow": (-0.46, 1.42, 0), "r_hand": (-0.74, 1.42, 0),
+          "l_hip": (0.10, 0.92, 0), "l_knee": (0.10, 0.50, 0), "l_foot": (0.10, 0.08, 0),
+          "r_hip": (-0.10, 0.92, 0), "r_knee": (-0.10, 0.50, 0), "r_foot": (-0.10, 0.08, 0)}
+
+
+def arm_frame(user, angle_deg):
+    """The T-pose, the left arm raised by angle_deg, as OSCeleton's real-world millimetres:
+    the sensor looks at the performer from 2.5 m, so its X is the performer's right."""
+    joints = dict(T_POSE)
+    a = math.radians(angle_deg)
+    sx, sy, sz = joints["l_shoulder"]
+    joints["l_elbow"] = (sx + 0.28 * math.cos(a), sy + 0.28 * math.sin(a), sz)
+    joints["l_hand"] = (sx + 0.56 * math.cos(a), sy + 0.56 * math.sin(a), sz)
+    b = OscBundleBuilder(IMMEDIATELY)
+    for j in JOINTS:
+        x, y, z = joints[j]
+        b.add_content(message("/joint", j, user, -1000.0 * x, 1000.0 * y - 1000.0, 2500.0 - 1000.0 * z))
+    return b.build()
+
+
 def main():
     port, scenario = int(sys.argv[1]), sys.argv[2]
     c = UDPClient("127.0.0.1", port)
@@ -55,6 +81,16 @@ def main():
             c.send(message("/Head", 0.0, 1.7, 2.0))
             c.send(message("/NI_mate_sync"))
             time.sleep(0.01)
+    elif scenario == "arm":
+        seconds = float(sys.argv[3])
+        c.send(message("/new_user", 1))
+        c.send(message("/new_skel", 1))
+        for angle in sys.argv[4:]:
+            end = time.time() + seconds
+            while time.time() < end:
+                c.send(arm_frame(1, float(angle)))
+                time.sleep(1 / 30)
+            print(f"sent {angle}", flush=True)
     elif scenario == "flood":
         rate, seconds = int(sys.argv[3]), float(sys.argv[4])
         # Bundles for 1000 counter values are built once, then sent round.

@@ -1,0 +1,609 @@
+//! `rigmap run` end to end, the real binary: OSC skeletons from python-osc in, servo bytes on a
+//! pseudo-terminal and OSC bundles at a python-osc or oscdump receiver out; tracking loss;
+//! SIGTERM; SIGHUP with a broken and a good config; e-stop from strangers and from allowed
+//! addresses; systemd's notify protocol on a socket the test listens on; the built-in default.
+
+mod common;
+
+use std::io::{BufRead, BufReader, Read};
+use std::net::UdpSocket;
+use std::os::unix::net::UnixDatagram;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+use common::*;
+use serialport::{SerialPort, TTYPort};
+
+fn free_port() -> u16 {
+    UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rigmap-service-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn lamp() -> String {
+    root()
+        .join("config/armatures/lamp.toml")
+        .display()
+        .to_string()
+}
+
+/// Lines as they come, from a child's pipe.
+fn lines(pipe: impl Read + Send + 'static) -> Receiver<String> {
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        for l in BufReader::new(pipe).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+struct Rigmap {
+    child: Child,
+    log: Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl Rigmap {
+    fn start(args: &[&str], env: &[(&str, &str)]) -> Rigmap {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_rigmap"));
+        cmd.args(args)
+            .env_remove("RIGMAP_CONFIG")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
+        let mut child = cmd.spawn().unwrap();
+        let log = lines(child.stderr.take().unwrap());
+        Rigmap {
+            child,
+            log,
+            seen: Vec::new(),
+        }
+    }
+
+    /// Waits for a log line containing `text`.
+    fn wait_log(&mut self, text: &str, timeout: Duration) -> String {
+        let deadline = Instant::now() + timeout;
+        if let Some(l) = self.seen.iter().find(|l| l.contains(text)) {
+            return l.clone();
+        }
+        while Instant::now() < deadline {
+            if let Ok(l) = self.log.recv_timeout(Duration::from_millis(50)) {
+                self.seen.push(l.clone());
+                if l.contains(text) {
+                    return l;
+                }
+            }
+            if let Ok(Some(status)) = self.child.try_wait() {
+                while let Ok(l) = self.log.try_recv() {
+                    self.seen.push(l);
+                }
+                panic!(
+                    "rigmap exited ({status}) before logging {text:?}:\n{}",
+                    self.seen.join("\n")
+                );
+            }
+        }
+        panic!("no {text:?} in rigmap's log:\n{}", self.seen.join("\n"));
+    }
+
+    fn signal(&self, sig: &str) {
+        let ok = Command::new("kill")
+            .arg(format!("-{sig}"))
+            .arg(self.child.id().to_string())
+            .status()
+            .unwrap();
+        assert!(ok.success());
+    }
+
+    fn wait_exit(&mut self, timeout: Duration) -> std::process::ExitStatus {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                while let Ok(l) = self.log.recv_timeout(Duration::from_millis(50)) {
+                    self.seen.push(l);
+                }
+                return s;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "rigmap did not exit:\n{}",
+                self.seen.join("\n")
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Rigmap {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// python-osc's receiver (tests/peers/osc_recv.py), ready once it printed "ready".
+fn python_receiver(port: u16, seconds: f64) -> Option<(Child, Receiver<String>)> {
+    let python = python_with("pythonosc", "pip install python-osc")?;
+    let mut child = Command::new(python)
+        .arg(root().join("tests/peers/osc_recv.py"))
+        .args([port.to_string(), seconds.to_string()])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rx = lines(child.stdout.take().unwrap());
+    assert_eq!(rx.recv_timeout(Duration::from_secs(10)).unwrap(), "ready");
+    Some((child, rx))
+}
+
+/// (address, args) of every message received so far.
+fn messages(rx: &Receiver<String>) -> Vec<(String, Vec<serde_json::Value>)> {
+    rx.try_iter()
+        .flat_map(|l| {
+            let v: serde_json::Value = serde_json::from_str(&l).unwrap();
+            v["messages"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|m| {
+                    (
+                        m["address"].as_str().unwrap().to_string(),
+                        m["args"].as_array().unwrap().clone(),
+                    )
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+fn pty() -> (TTYPort, TTYPort, String) {
+    let (mut master, slave) = TTYPort::pair().unwrap();
+    master.set_timeout(Duration::from_millis(20)).unwrap();
+    let name = slave.name().unwrap();
+    (master, slave, name)
+}
+
+/// Reads the controller's side for `d`; decodes Maestro compact Set Targets (84 ch lo hi),
+/// skipping Set Speed (87 ch lo hi) and Set Acceleration (89 ch lo hi).
+fn targets_for(board: &mut TTYPort, d: Duration) -> Vec<(u8, u16)> {
+    let deadline = Instant::now() + d;
+    let mut bytes = Vec::new();
+    let mut buf = [0u8; 512];
+    while Instant::now() < deadline {
+        if let Ok(n) = board.read(&mut buf) {
+            bytes.extend_from_slice(&buf[..n]);
+        }
+    }
+    assert_eq!(bytes.len() % 4, 0, "{bytes:02x?}");
+    bytes
+        .chunks(4)
+        .filter(|c| c[0] != 0x87 && c[0] != 0x89)
+        .map(|c| {
+            assert_eq!(c[0], 0x84, "{bytes:02x?}");
+            (c[1], u16::from(c[2]) | u16::from(c[3]) << 7)
+        })
+        .collect()
+}
+
+fn sender(port: u16, args: &[&str]) -> Option<Child> {
+    let python = python_with("pythonosc", "pip install python-osc")?;
+    Some(
+        Command::new(python)
+            .arg(root().join("tests/peers/osc_send.py"))
+            .arg(port.to_string())
+            .args(args)
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+/// A quaternion's angle, degrees.
+fn angle_deg(q: &[serde_json::Value]) -> f64 {
+    2.0 * q[0].as_f64().unwrap().abs().min(1.0).acos().to_degrees()
+}
+
+#[test]
+fn osc_in_drives_servos_and_osc_out_then_holds_eases_to_neutral_and_stops_cleanly() {
+    let (input, out) = (free_port(), free_port());
+    let Some((mut recv, osc)) = python_receiver(out, 60.0) else {
+        return;
+    };
+    let (mut board, _slave, pts) = pty();
+    let dir = tmp("follow");
+    let config = dir.join("rigmap.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[armature]\nfile = {:?}\n\n[source]\nkind = \"osc\"\nbind = \"127.0.0.1:{input}\"\ncoordinates = \"millimetres\"\n\n\
+             [retarget.filter]\npositions = false\n\n\
+             [[output.osc]]\ndestinations = [\"127.0.0.1:{out}\"]\naddress = \"/lamp/{{bone}}\"\n\n\
+             [[output.servo]]\ncontroller = \"maestro\"\nport = {pts:?}\nerrors_every_ms = 0\nkeepalive_ms = 60000\nsafe_speed_deg_s = 90\n\
+             [[output.servo.channel]]\nchannel = 0\nbone = \"base\"\naxis = \"z\"\nangle_deg = [-90.0, 90.0]\npulse_us = [1000.0, 2000.0]\n\n\
+             [safety]\nlost_after_ms = 300\nhold_ms = 800\nstop_ms = 3000\n",
+            lamp()
+        ),
+    )
+    .unwrap();
+    let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
+    r.wait_log("running", Duration::from_secs(10));
+    // Neutral at once: 1500 µs = 6000 quarter-µs.
+    assert_eq!(
+        targets_for(&mut board, Duration::from_millis(300)),
+        [(0, 6000)]
+    );
+    // The performer in a T-pose for a second, then the left arm (which drives the base) up 60°.
+    let Some(mut s) = sender(input, &["arm", "1.0", "0", "60"]) else {
+        return;
+    };
+    let moving = targets_for(&mut board, Duration::from_millis(2300));
+    assert!(s.wait().unwrap().success());
+    r.wait_log("following", Duration::from_secs(1));
+    let sent: Vec<u16> = moving.iter().map(|(_, q)| *q).collect();
+    // T-pose: the base at rest. Arm up 60°: the base turns by 60° about its z: 1500 ± 333 µs.
+    let last = *sent.last().unwrap();
+    assert!((f64::from(last) / 4.0 - 1500.0).abs() > 300.0, "{sent:?}");
+    assert!((f64::from(last) / 4.0 - 1500.0).abs() < 370.0, "{sent:?}");
+    // It eased there at the safe speed (90 °/s: 500 µs/s, 2000 quarter-µs/s), never jumping.
+    for w in sent.windows(2) {
+        assert!(w[0].abs_diff(w[1]) <= 160, "a jump: {sent:?}");
+    }
+    let m = messages(&osc);
+    let base: Vec<f64> = m
+        .iter()
+        .filter(|(a, _)| a == "/lamp/base")
+        .map(|(_, q)| angle_deg(q))
+        .collect();
+    assert!(base.len() > 30, "{} base messages", base.len());
+    assert!(base.iter().take(10).all(|a| *a < 5.0), "{base:?}");
+    assert!((base.last().unwrap() - 60.0).abs() < 5.0, "{base:?}");
+
+    // The performer is gone: hold for 0.3 + 0.8 s, then ease to neutral.
+    let t = Instant::now();
+    let after = targets_for(&mut board, Duration::from_millis(2500));
+    r.wait_log("holding", Duration::from_secs(1));
+    r.wait_log("resting", Duration::from_secs(1));
+    assert!(!after.is_empty(), "it eased to neutral");
+    assert_eq!(after.last().unwrap().1, 6000, "{after:?}");
+    for w in after.windows(2) {
+        assert!(w[0].1.abs_diff(w[1].1) <= 160, "a jump: {after:?}");
+    }
+    assert!(t.elapsed() >= Duration::from_millis(1100));
+
+    // SIGTERM: already at neutral, so pulses off at once, then exit 0.
+    r.signal("TERM");
+    let status = r.wait_exit(Duration::from_secs(5));
+    assert!(status.success(), "{status}");
+    assert_eq!(
+        targets_for(&mut board, Duration::from_millis(200)),
+        [(0, 0)]
+    );
+    r.wait_log("stopped", Duration::from_secs(1));
+    let _ = recv.kill();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn demo_config(dir: &Path, out: u16, address: &str, extra: &str) -> PathBuf {
+    let config = dir.join("rigmap.toml");
+    std::fs::write(
+        &config,
+        format!("[armature]\nfile = {:?}\n\n[[output.osc]]\ndestinations = [\"127.0.0.1:{out}\"]\naddress = \"{address}\"\n{extra}", lamp()),
+    )
+    .unwrap();
+    config
+}
+
+#[test]
+fn sighup_keeps_the_running_config_when_the_new_one_is_broken_and_applies_a_good_one() {
+    let out = free_port();
+    let Some((mut recv, osc)) = python_receiver(out, 60.0) else {
+        return;
+    };
+    let dir = tmp("reload");
+    let config = demo_config(&dir, out, "/a/{bone}", "");
+    let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
+    r.wait_log("running", Duration::from_secs(10));
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(messages(&osc).iter().any(|(a, _)| a == "/a/base"));
+
+    // A broken config: the error is logged with its line, the old one keeps running.
+    std::fs::write(&config, format!("[armature]\nfile = {:?}\n\n[[output.osc]]\ndestinations = [\"127.0.0.1:{out}\"]\nrotation = \"sideways\"\n", lamp())).unwrap();
+    r.signal("HUP");
+    let e = r.wait_log("reload:", Duration::from_secs(5));
+    assert!(
+        e.contains("rigmap.toml:6: output.osc[0].rotation = \"sideways\"")
+            && e.contains("still running"),
+        "{e}"
+    );
+    let _ = messages(&osc);
+    std::thread::sleep(Duration::from_millis(400));
+    let m = messages(&osc);
+    assert!(
+        m.iter().any(|(a, _)| a == "/a/base"),
+        "still sending after the broken reload"
+    );
+
+    // A good one: applied at a frame boundary, without remapping (same armature and mapping).
+    demo_config(&dir, out, "/b/{bone}", "");
+    r.signal("HUP");
+    r.wait_log("applied", Duration::from_secs(5));
+    assert!(
+        !r.seen.iter().any(|l| l.contains("mapped again")),
+        "{:?}",
+        r.seen
+    );
+    std::thread::sleep(Duration::from_millis(200));
+    let _ = messages(&osc);
+    std::thread::sleep(Duration::from_millis(400));
+    let m = messages(&osc);
+    assert!(
+        m.iter().any(|(a, _)| a == "/b/base") && !m.iter().any(|(a, _)| a == "/a/base"),
+        "{:?}",
+        &m[..m.len().min(5)]
+    );
+    r.signal("TERM");
+    assert!(r.wait_exit(Duration::from_secs(10)).success());
+    let _ = recv.kill();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn estop(from: &str, to: u16, on: i32) {
+    let s = UdpSocket::bind((from, 0)).unwrap();
+    let m = rosc::encoder::encode(&rosc::OscPacket::Message(rosc::OscMessage {
+        addr: "/rigmap/estop".into(),
+        args: vec![rosc::OscType::Int(on)],
+    }))
+    .unwrap();
+    s.send_to(&m, ("127.0.0.1", to)).unwrap();
+}
+
+#[test]
+fn estop_from_a_stranger_is_ignored_and_from_an_allowed_address_stops_motion_until_released() {
+    let control = free_port();
+    let (mut board, _slave, pts) = pty();
+    let dir = tmp("estop");
+    let config = demo_config(
+        &dir,
+        free_port(),
+        "/x/{bone}",
+        &format!(
+            "[service]\ncontrol = \"127.0.0.1:{control}\"\nallow = [\"127.0.0.1\"]\n\n\
+             [[output.servo]]\ncontroller = \"maestro\"\nport = {pts:?}\nerrors_every_ms = 0\nkeepalive_ms = 60000\n\
+             [[output.servo.channel]]\nchannel = 0\nbone = \"shade\"\naxis = \"x\"\nspeed_deg_s = 360\n\
+             [[output.servo.channel]]\nchannel = 1\nbone = \"shade\"\naxis = \"y\"\nspeed_deg_s = 360\n\
+             [[output.servo.channel]]\nchannel = 2\nbone = \"shade\"\naxis = \"z\"\nspeed_deg_s = 360\n"
+        ),
+    );
+    let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
+    r.wait_log("following", Duration::from_secs(10));
+    // The demo performer waves: the servo moves.
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(targets_for(&mut board, Duration::from_millis(500)).len() > 5);
+    // From 127.0.0.2, not allowed: ignored.
+    estop("127.0.0.2", control, 1);
+    r.wait_log(
+        "control: ignored a message from 127.0.0.2",
+        Duration::from_secs(2),
+    );
+    assert!(
+        targets_for(&mut board, Duration::from_millis(500)).len() > 5,
+        "still moving"
+    );
+    // From 127.0.0.1: motion stops (servos hold their pulse).
+    estop("127.0.0.1", control, 1);
+    r.wait_log("e-stop: motion stopped", Duration::from_secs(2));
+    let _ = targets_for(&mut board, Duration::from_millis(100));
+    assert_eq!(
+        targets_for(&mut board, Duration::from_millis(800)),
+        [],
+        "no motion under e-stop"
+    );
+    // Released with 0: moving again, easing in.
+    estop("127.0.0.1", control, 0);
+    r.wait_log("e-stop released", Duration::from_secs(2));
+    assert!(
+        !targets_for(&mut board, Duration::from_millis(800)).is_empty(),
+        "moving again"
+    );
+    // The same by signal: SIGUSR1 engages, SIGUSR2 releases.
+    r.signal("USR1");
+    std::thread::sleep(Duration::from_millis(300));
+    let _ = targets_for(&mut board, Duration::from_millis(100));
+    assert_eq!(targets_for(&mut board, Duration::from_millis(600)), []);
+    r.signal("USR2");
+    assert!(!targets_for(&mut board, Duration::from_millis(800)).is_empty());
+    // SIGTERM eases to neutral, then pulses off.
+    r.signal("TERM");
+    assert!(r.wait_exit(Duration::from_secs(10)).success());
+    let t = targets_for(&mut board, Duration::from_millis(300));
+    assert_eq!(
+        t[t.len() - 3..],
+        [(0, 0), (1, 0), (2, 0)],
+        "pulses off last: {t:?}"
+    );
+    for ch in 0..3 {
+        // Each channel's last pulse before off is neutral (unless it was there already).
+        if let Some(last) = t[..t.len() - 3].iter().rev().find(|(c, _)| *c == ch) {
+            assert_eq!(
+                last.1, 6000,
+                "channel {ch} at neutral before pulses off: {t:?}"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn systemd_hears_ready_watchdog_status_and_stopping() {
+    let dir = tmp("notify");
+    let socket_path = dir.join("notify.sock");
+    let socket = UnixDatagram::bind(&socket_path).unwrap();
+    socket
+        .set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let config = demo_config(&dir, free_port(), "/x/{bone}", "");
+    let mut r = Rigmap::start(
+        &["run", "--config", config.to_str().unwrap()],
+        &[
+            ("NOTIFY_SOCKET", socket_path.to_str().unwrap()),
+            ("WATCHDOG_USEC", "400000"),
+        ],
+    );
+    let mut got: Vec<String> = Vec::new();
+    let mut buf = [0u8; 1024];
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let following = |got: &[String]| {
+        got.iter()
+            .any(|m| m.starts_with("STATUS=") && m.contains("following"))
+    };
+    while Instant::now() < deadline
+        && !(got.iter().filter(|m| *m == "WATCHDOG=1").count() >= 3 && following(&got))
+    {
+        if let Ok(n) = socket.recv(&mut buf) {
+            got.push(String::from_utf8_lossy(&buf[..n]).into_owned());
+        }
+    }
+    assert_eq!(
+        got.iter()
+            .find(|m| !m.starts_with("STATUS="))
+            .map(String::as_str),
+        Some("READY=1"),
+        "READY first: {got:?}"
+    );
+    assert!(
+        got.iter().filter(|m| *m == "WATCHDOG=1").count() >= 3,
+        "{got:?}"
+    );
+    let status = got
+        .iter()
+        .find(|m| m.starts_with("STATUS=") && m.contains("following"))
+        .unwrap_or_else(|| panic!("{got:?}"));
+    assert!(
+        status.starts_with("STATUS=demo | 1 | following |") && status.contains("fps"),
+        "{status}"
+    );
+    r.signal("TERM");
+    let mut stopping = false;
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < deadline && !stopping {
+        if let Ok(n) = socket.recv(&mut buf) {
+            stopping = &buf[..n] == b"STOPPING=1";
+        }
+    }
+    assert!(stopping);
+    assert!(r.wait_exit(Duration::from_secs(10)).success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_built_in_default_runs_the_demo_to_osc_and_set_changes_any_key() {
+    let port = free_port();
+    let Some((mut recv, osc)) = python_receiver(port, 60.0) else {
+        return;
+    };
+    // No --config, no $RIGMAP_CONFIG, no /etc/rigmap: the built-in default, its OSC destination
+    // changed with --set.
+    if Path::new("/etc/rigmap/rigmap.toml").exists() {
+        eprintln!("/etc/rigmap/rigmap.toml exists here; testing with --config instead");
+        return;
+    }
+    let dest = format!("output.osc.0.destinations=[\"127.0.0.1:{port}\"]");
+    let mut r = Rigmap::start(
+        &["run", "--set", &dest, "--set", "retarget.mode=match"],
+        &[],
+    );
+    r.wait_log(
+        "starting with the built-in default config",
+        Duration::from_secs(5),
+    );
+    r.wait_log(
+        "lamp (5 bones, 5 driven, match mode)",
+        Duration::from_secs(5),
+    );
+    r.wait_log("following", Duration::from_secs(10));
+    std::thread::sleep(Duration::from_millis(700));
+    let m = messages(&osc);
+    for bone in ["base", "lower_arm", "upper_arm", "neck", "shade"] {
+        let address = format!("/rigmap/lamp/{bone}/quat");
+        assert!(
+            m.iter().any(|(a, q)| *a == address && q.len() == 4),
+            "{address}"
+        );
+    }
+    r.signal("INT");
+    assert!(r.wait_exit(Duration::from_secs(10)).success());
+    // A bad --set is an error naming it.
+    let mut bad = Rigmap::start(&["run", "--set", "output.osc.7.rate_hz=10"], &[]);
+    assert!(!bad.wait_exit(Duration::from_secs(5)).success());
+    assert!(
+        bad.seen
+            .iter()
+            .any(|l| l.contains("--set output.osc.7.rate_hz=10: output.osc has 1 tables")),
+        "{:?}",
+        bad.seen
+    );
+    let _ = recv.kill();
+}
+
+#[test]
+fn check_prints_the_mapping_channels_and_budget_and_names_errors() {
+    let o = Command::new(env!("CARGO_BIN_EXE_rigmap"))
+        .args([
+            "check",
+            "--config",
+            root()
+                .join("config/examples/lamp-maestro.toml")
+                .to_str()
+                .unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("lamp-maestro.toml: valid"), "{out}");
+    assert!(
+        out.contains(
+            "output servo lamp (maestro on usb 1ffb:008a, 115200 baud, 50 Hz, at exit Off): frame"
+        ),
+        "{out}"
+    );
+    assert!(out.contains("channel   0: base Twist -90..90° → 1000..2000 µs, trim 0, neutral 1500 µs, limits 1050..1950 µs, ≤ 120 °/s, ≤ 600 °/s²"), "{out}");
+    assert!(out.contains("channel   2: upper_arm X inverted"), "{out}");
+    let dir = tmp("check");
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        format!("[armature]\nfile = {:?}\n[safety]\nhold_ms = -5\n", lamp()),
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_rigmap"))
+        .args(["check", "--config", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("bad.toml:4: safety.hold_ms = -5: must be between 0 and 600000"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
