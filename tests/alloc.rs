@@ -17,11 +17,19 @@ struct Counting;
 
 thread_local! {
     static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+    /// This thread's allocations are also counted in WATCHED_ALLOCATIONS, which other threads
+    /// can read.
+    static WATCHED: Cell<bool> = const { Cell::new(false) };
 }
+
+static WATCHED_ALLOCATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 fn count() {
     // `try_with`: the thread's own counter may be gone while the thread shuts down.
     let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+    if WATCHED.try_with(Cell::get).unwrap_or(false) {
+        WATCHED_ALLOCATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
 }
 
 unsafe impl GlobalAlloc for Counting {
@@ -201,4 +209,73 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
     drop(outputs);
     drop(_slave);
     let _ = reader.join();
+}
+
+#[test]
+fn the_service_loop_allocates_nothing_in_steady_state() {
+    use rigmap::service::{self, ConfigFrom, Signals};
+    use serialport::SerialPort;
+    use std::sync::atomic::Ordering;
+    use std::time::Duration;
+
+    let sink = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = sink.local_addr().unwrap().port();
+    let control = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let (mut board, slave) = serialport::TTYPort::pair().unwrap();
+    board.set_timeout(Duration::from_millis(10)).unwrap();
+    let drain = std::thread::spawn(move || {
+        // Drain the controller's side until the port closes.
+        let mut buf = [0u8; 1024];
+        loop {
+            match std::io::Read::read(&mut board, &mut buf) {
+                Ok(0) => break,
+                Ok(_) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+                Err(_) => break,
+            }
+        }
+    });
+    let dir = std::env::temp_dir().join(format!("rigmap-alloc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("rigmap.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[armature]\nfile = {:?}\n[service]\nstatus_every_s = 0\ncontrol = \"127.0.0.1:{control}\"\n\
+             [[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrotation = \"both\"\npassthrough = true\n\
+             [[output.servo]]\ncontroller = \"ssc32\"\nport = {:?}\n\
+             [[output.servo.channel]]\nchannel = 0\nbone = \"shade\"\n[[output.servo.channel]]\nchannel = 1\nbone = \"base\"\naxis = \"twist\"\n",
+            root().join("config/armatures/lamp.toml").display().to_string(),
+            slave.name().unwrap()
+        ),
+    )
+    .unwrap();
+    let signals = Signals::default();
+    let service = {
+        let signals = signals.clone();
+        std::thread::spawn(move || {
+            WATCHED.with(|w| w.set(true));
+            service::run(&ConfigFrom::File(config), &Default::default(), &signals)
+        })
+    };
+    // Boot, the first user, the first frames: then steady state, over 3 s of the demo.
+    std::thread::sleep(Duration::from_secs(3));
+    let before = WATCHED_ALLOCATIONS.load(Ordering::Relaxed);
+    std::thread::sleep(Duration::from_secs(3));
+    let after = WATCHED_ALLOCATIONS.load(Ordering::Relaxed);
+    signals.stop.store(true, Ordering::Relaxed);
+    service.join().unwrap().unwrap();
+    assert!(before > 0, "the counter counts (boot allocates)");
+    assert_eq!(
+        after - before,
+        0,
+        "the service loop allocated in 3 s of steady state"
+    );
+    drop(slave);
+    let _ = drain.join();
+    std::fs::remove_dir_all(&dir).unwrap();
 }

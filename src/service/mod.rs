@@ -565,11 +565,13 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
         }
         if status.due(now) {
             status_buf.clear();
+            let _ = match user {
+                Some(u) => write!(status_buf, "{} | user {u}", r.source.name),
+                None => write!(status_buf, "{} | no user", r.source.name),
+            };
             let _ = write!(
                 status_buf,
-                "{} | user {} | {}{} | {fps:.1} fps | {:.2} ms",
-                r.source.name,
-                user.map_or_else(|| "-".into(), |u| u.to_string()),
+                " | {}{} | {fps:.1} fps | {:.2} ms",
                 phase.name(),
                 if safety.estopped() { " E-STOP" } else { "" },
                 status.latency_ms()

@@ -14,7 +14,7 @@ use nalgebra::{Rotation3, Unit, Vector3};
 
 use super::{Event, Source, SourceError};
 use crate::skeleton::Profile;
-use crate::skeleton::frame::{JointSample, SkeletonFrame};
+use crate::skeleton::frame::{JointSample, MAX_JOINTS, SkeletonFrame};
 
 /// Length of the routine.
 pub const LOOP_S: f64 = 24.0;
@@ -55,7 +55,8 @@ pub fn pose_at(t: f64) -> SkeletonFrame {
     let breathe = (2.0 * PI * 0.25 * t).sin();
 
     // A rotation per joint, turning everything below it, in performer axes at rest.
-    let mut local = vec![Rotation3::identity(); s.joints.len()];
+    // Fixed arrays: a frame allocates nothing.
+    let mut local = [Rotation3::identity(); MAX_JOINTS];
     // Arms hang at rest (75° down from the T-pose), rise to wave, and come forward to reach.
     local[j("ShoulderRight")] =
         rot(x, -80.0 * reach) * rot(z, 75.0 - 135.0 * wave_r + 10.0 * stride * step);
@@ -78,7 +79,7 @@ pub fn pose_at(t: f64) -> SkeletonFrame {
     local[j("AnkleRight")] = rot(x, -10.0 * (-stride).max(0.0) * step);
 
     // Forward kinematics over the joint tree (parents come first in the profile).
-    let mut world = vec![Rotation3::identity(); s.joints.len()];
+    let mut world = [Rotation3::identity(); MAX_JOINTS];
     let mut frame = SkeletonFrame::empty(profile, t, 1);
     let sway = Vector3::new(
         0.02 * (2.0 * PI * 0.1 * t).sin(),
