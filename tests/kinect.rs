@@ -182,6 +182,15 @@ fn a_kinect_config_without_nite_fails_at_start_saying_what_is_missing() {
         ),
     )
     .unwrap();
+    // `rigmap run` fails at boot, before any output opens, saying what is missing.
+    let o = rigmap_with(&lib, &["run", "--config", config.to_str().unwrap()]);
+    let (_, err) = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("kinect: cannot load NiTE2 from /opt/NiTE-2.2/Redist/libNiTE2.so"),
+        "{err}"
+    );
+    assert!(!err.contains("running"), "{err}");
     let out = lib.join("rec.jsonl");
     let o = rigmap_with(
         &lib,
