@@ -524,7 +524,15 @@ fn the_built_in_default_runs_the_demo_to_osc_and_set_changes_any_key() {
     }
     let dest = format!("output.osc.0.destinations=[\"127.0.0.1:{port}\"]");
     let mut r = Rigmap::start(
-        &["run", "--set", &dest, "--set", "retarget.mode=match"],
+        &[
+            "run",
+            "--set",
+            &dest,
+            "--set",
+            "retarget.mode=match",
+            "--set",
+            "service.status_osc=true",
+        ],
         &[],
     );
     r.wait_log(
@@ -545,6 +553,15 @@ fn the_built_in_default_runs_the_demo_to_osc_and_set_changes_any_key() {
             "{address}"
         );
     }
+    std::thread::sleep(Duration::from_millis(1200));
+    let m = messages(&osc);
+    let status = m
+        .iter()
+        .find(|(a, _)| a == "/rigmap/status")
+        .unwrap_or_else(|| panic!("no /rigmap/status"));
+    assert_eq!(status.1[0], "following");
+    assert_eq!(status.1[1], 1);
+    assert!(status.1[2].as_f64().unwrap() > 20.0, "{:?}", status.1);
     r.signal("INT");
     assert!(r.wait_exit(Duration::from_secs(10)).success());
     // A bad --set is an error naming it.
@@ -604,6 +621,69 @@ fn check_prints_the_mapping_channels_and_budget_and_names_errors() {
     assert!(
         err.contains("bad.toml:4: safety.hold_ms = -5: must be between 0 and 600000"),
         "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn doctor_says_what_is_wrong_and_how_to_fix_it() {
+    let doctor = |config: &Path| {
+        let o = Command::new(env!("CARGO_BIN_EXE_rigmap"))
+            .args(["doctor", "--config", config.to_str().unwrap()])
+            .output()
+            .unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        )
+    };
+    // A Maestro by USB id that is not plugged in, an OSC port already taken.
+    let taken = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let dir = tmp("doctor");
+    let config = dir.join("rigmap.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[armature]\nfile = {:?}\n[source]\nkind = \"osc\"\nbind = \"{}\"\n\
+             [[output.servo]]\nname = \"lamp\"\ncontroller = \"maestro\"\nusb = \"1ffb:008a\"\nserial = \"NOSUCH\"\n",
+            lamp(),
+            taken.local_addr().unwrap()
+        ),
+    )
+    .unwrap();
+    let (ok, out) = doctor(&config);
+    assert!(!ok, "{out}");
+    assert!(out.contains("ok       config"), "{out}");
+    assert!(
+        out.contains("PROBLEM  servo lamp: no serial port on USB 1ffb:008a with serial NOSUCH"),
+        "{out}"
+    );
+    assert!(
+        out.contains(&format!(
+            "PROBLEM  OSC input port {}",
+            taken.local_addr().unwrap()
+        )),
+        "{out}"
+    );
+    assert!(out.contains("fix: another program holds it"), "{out}");
+    // A controller on a pseudo-terminal this user may open, a free port: all good.
+    let (_board, _slave, pts) = pty();
+    std::fs::write(
+        &config,
+        format!(
+            "[armature]\nfile = {:?}\n[source]\nkind = \"osc\"\nbind = \"127.0.0.1:{}\"\n\
+             [[output.servo]]\nname = \"lamp\"\ncontroller = \"maestro\"\nport = {pts:?}\n",
+            lamp(),
+            free_port()
+        ),
+    )
+    .unwrap();
+    let (ok, out) = doctor(&config);
+    assert!(ok, "{out}");
+    assert!(
+        out.contains(&format!("ok       servo lamp: may open {pts}"))
+            && out.ends_with("all good\n"),
+        "{out}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
