@@ -687,3 +687,49 @@ fn doctor_says_what_is_wrong_and_how_to_fix_it() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_reload_that_changes_a_servo_output_takes_over_its_pulses_instead_of_jumping_to_neutral() {
+    let (mut board, _slave, pts) = pty();
+    let dir = tmp("reload-servo");
+    let servo = |speed: u32| {
+        format!(
+            "[[output.servo]]\ncontroller = \"maestro\"\nport = {pts:?}\nerrors_every_ms = 0\nkeepalive_ms = 60000\nsafe_speed_deg_s = 360\n\
+             [[output.servo.channel]]\nchannel = 0\nbone = \"shade\"\naxis = \"x\"\nspeed_deg_s = {speed}\n\
+             [[output.servo.channel]]\nchannel = 1\nbone = \"shade\"\naxis = \"z\"\nspeed_deg_s = {speed}\n"
+        )
+    };
+    let config = demo_config(&dir, free_port(), "/x/{bone}", &servo(300));
+    let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
+    r.wait_log("following", Duration::from_secs(10));
+    std::thread::sleep(Duration::from_millis(1500));
+    let before = targets_for(&mut board, Duration::from_millis(300));
+    let last = |t: &[(u8, u16)], ch: u8| t.iter().rev().find(|(c, _)| *c == ch).map(|(_, q)| *q);
+    let (a0, a1) = (last(&before, 0).unwrap(), last(&before, 1));
+    assert!(
+        a0 != 6000 || a1 != Some(6000),
+        "the demo moves the shade: {before:?}"
+    );
+    // Another speed: the servo output is replaced, its port reopened.
+    demo_config(&dir, free_port(), "/x/{bone}", &servo(200));
+    r.signal("HUP");
+    r.wait_log("applied", Duration::from_secs(5));
+    let after = targets_for(&mut board, Duration::from_millis(800));
+    // The new output's first targets are the pulses the old one left, not neutral.
+    let first0 = after
+        .iter()
+        .find(|(c, _)| *c == 0)
+        .map(|(_, q)| *q)
+        .unwrap();
+    assert!(
+        first0.abs_diff(a0) < 1000,
+        "took over at {first0} from {a0}: {after:?}"
+    );
+    r.wait_log(
+        "2 channels at the pulses taken over",
+        Duration::from_secs(2),
+    );
+    r.signal("TERM");
+    assert!(r.wait_exit(Duration::from_secs(10)).success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

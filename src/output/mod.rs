@@ -50,6 +50,11 @@ pub trait Output: Send {
     }
     /// The service's state, once a second (OSC: `/rigmap/status` where asked for).
     fn service_status(&mut self, _phase: &str, _user: Option<u32>, _fps: f64) {}
+    /// Servo outputs: each channel's number and the pulse last commanded (for a reload to
+    /// start from).
+    fn pulses(&self) -> Vec<(u8, servo::channel::Pulse)> {
+        Vec::new()
+    }
     /// Let go for a reload: stop without the at-exit action (servos keep their pulses).
     fn close(&mut self) {
         self.finish();

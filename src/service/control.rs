@@ -46,6 +46,10 @@ impl Control {
         })
     }
 
+    pub fn set_allow(&mut self, allow: Vec<IpAddr>) {
+        self.allow = allow;
+    }
+
     pub fn local_addr(&self) -> Option<SocketAddr> {
         self.socket.local_addr().ok()
     }

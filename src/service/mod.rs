@@ -22,10 +22,10 @@
 //! The new config is read and validated off to the side. Any error is logged and the running
 //! configuration stays. Otherwise, at a frame boundary: the mapping is computed again only if
 //! the skeleton, armature or mapping settings changed (else, if only `[retarget]` changed, just
-//! the plan); the source is reopened only if `[source]` changed; each output is kept if its
-//! settings (and the armature) are unchanged, otherwise the new one is opened and then the old
-//! one closed, leaving its servos where they are (a reopened servo port starts again from
-//! neutral, easing in).
+//! the plan); the source is reopened only if `[source]` changed (taken back if the new one
+//! will not open); each output is kept if its settings are unchanged (an OSC output also needs
+//! the same mapping, a servo output the same armature). A changed servo output hands its pulses
+//! to its replacement, which starts from them rather than from neutral.
 //!
 //! # Stop (SIGTERM, SIGINT)
 //!
@@ -45,7 +45,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::config::{Config, ConfigError, Overrides};
-use crate::output::{self, Output, OutputFrame};
+use crate::output::{self, Output, OutputFrame, OutputSettings};
 use crate::pipeline::Pipeline;
 use crate::report;
 use crate::retarget::{Plan, Retargeter};
@@ -258,8 +258,9 @@ impl Running {
         })
     }
 
-    /// Applies a new, valid config (see the module's Reload section). On an error nothing has
-    /// changed.
+    /// Applies a new, valid config (see the module's Reload section). What can fail (opening
+    /// OSC outputs, binding a new control address, opening a changed source) is done first; on
+    /// a failure the running configuration is left as it was.
     fn reload(&mut self, new: Config) -> Result<(), String> {
         let old = &self.config;
         let remap = new.profile != old.profile
@@ -275,28 +276,49 @@ impl Running {
         let driven = pipeline
             .as_ref()
             .map_or(&self.pipeline.driven, |p| &p.driven);
-        // Open what is new before letting go of the old, so a failure changes nothing.
-        let mut opened: Vec<Option<Box<dyn Output>>> = Vec::new();
-        for (k, s) in new.outputs.iter().enumerate() {
-            let same = !remap && old.outputs.get(k) == Some(s);
-            opened.push(if same {
-                None
-            } else {
-                Some(output::open(std::slice::from_ref(s), &new.armature, driven)?.remove(0))
+        // An OSC output's bones follow the mapping; a servo output's follow the armature.
+        let keep: Vec<bool> = new
+            .outputs
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                old.outputs.get(k) == Some(s)
+                    && match s {
+                        OutputSettings::Osc(_) => !remap,
+                        OutputSettings::Servo(_) => new.armature == old.armature,
+                    }
+            })
+            .collect();
+        let mut opened_osc: Vec<Option<Box<dyn Output>>> = Vec::new();
+        for (s, keep) in new.outputs.iter().zip(&keep) {
+            opened_osc.push(match s {
+                OutputSettings::Osc(o) if !keep => Some(Box::new(
+                    crate::output::osc::OscOutput::open(o, &new.armature, driven)?,
+                )),
+                _ => None,
             });
         }
-        let control = if new.service.control != old.service.control
-            || new.service.allow != old.service.allow
-        {
+        let control = if new.service.control != old.service.control {
             Some(open_control(&new.service)?)
         } else {
             None
         };
-        let source = if new.source != old.source {
-            Some(SourceSlot::open(new.source.clone()).map_err(|e| e.to_string())?)
-        } else {
-            None
-        };
+        if new.source != old.source {
+            // The old source may hold what the new one needs (a port, the device): let it go,
+            // and take it back if the new one will not open.
+            self.source.source = None;
+            match SourceSlot::open(new.source.clone()) {
+                Ok(s) => {
+                    report::info(format_args!("reload: source {}", s.name));
+                    self.source = s;
+                }
+                Err(e) => {
+                    self.source.retry_at = Instant::now();
+                    self.source.retry(Instant::now());
+                    return Err(e.to_string());
+                }
+            }
+        }
         // Now swap.
         if let Some(p) = pipeline {
             report::info(format_args!(
@@ -317,30 +339,49 @@ impl Running {
             .into_iter()
             .map(Some)
             .collect();
-        for (k, o) in opened.into_iter().enumerate() {
-            match o {
-                Some(o) => {
-                    report::info(format_args!("reload: output {}", o.name()));
-                    if let Some(mut gone) = old_outputs.get_mut(k).and_then(Option::take) {
-                        gone.close();
-                    }
-                    self.outputs.push(o);
-                }
-                None => self
-                    .outputs
-                    .push(old_outputs[k].take().expect("kept output")),
+        for (k, (s, osc)) in new.outputs.iter().zip(opened_osc).enumerate() {
+            if keep[k] {
+                self.outputs
+                    .push(old_outputs[k].take().expect("kept output"));
+                continue;
             }
+            // A servo output lets go of its port first (the new one opens the same port) and
+            // hands on its pulses, so the new one starts where the servos are, not at neutral.
+            let resume = match old_outputs.get_mut(k).and_then(Option::take) {
+                Some(mut gone) => {
+                    let pulses = gone.pulses();
+                    gone.close();
+                    pulses
+                }
+                None => Vec::new(),
+            };
+            let o: Box<dyn Output> = match (s, osc) {
+                (_, Some(o)) => o,
+                (OutputSettings::Servo(servo), None) => {
+                    match crate::output::servo::ServoOutput::open_resuming(servo, &resume) {
+                        Ok(o) => Box::new(o),
+                        Err(e) => {
+                            report::error(format_args!("reload: {e}"));
+                            continue;
+                        }
+                    }
+                }
+                (OutputSettings::Osc(_), None) => unreachable!("opened above"),
+            };
+            report::info(format_args!("reload: output {}", o.name()));
+            self.outputs.push(o);
         }
         for mut gone in old_outputs.into_iter().flatten() {
             report::info(format_args!("reload: output {} removed", gone.name()));
             gone.close();
         }
-        if let Some(c) = control {
-            self.control = c;
-        }
-        if let Some(s) = source {
-            report::info(format_args!("reload: source {}", s.name));
-            self.source = s;
+        match control {
+            Some(c) => self.control = c,
+            None => {
+                if let Some(c) = self.control.as_mut() {
+                    c.set_allow(new.service.allow.clone());
+                }
+            }
         }
         self.config = new;
         Ok(())

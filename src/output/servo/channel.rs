@@ -231,6 +231,14 @@ impl Channel {
         c
     }
 
+    /// At `pulse` (clamped to the limits), easing softly toward the first target.
+    pub fn starting_at(spec: ChannelSpec, pulse: Pulse) -> Channel {
+        let mut c = Channel::new(spec);
+        c.pulse = c.spec.limits.clamp(f64::from(pulse.quarter_us()) / 4.0);
+        c.restart_here();
+        c
+    }
+
     /// Back at neutral (a controller that has just been (re)opened is assumed to have its
     /// servos parked there), easing softly toward the next target.
     pub fn restart(&mut self) {

@@ -64,10 +64,21 @@ pub struct ServoOutput {
     epoch: u64,
     safe_speed_deg_s: f64,
     off: bool,
+    /// Started from a reload's pulses: the first opening keeps them.
+    resumed: bool,
 }
 
 impl ServoOutput {
     pub fn open(settings: &ServoSettings) -> Result<ServoOutput, String> {
+        ServoOutput::open_resuming(settings, &[])
+    }
+
+    /// Opens with the channels in `resume` (channel number, pulse) starting at that pulse
+    /// instead of neutral: a reload's replacement takes over where the servos are.
+    pub fn open_resuming(
+        settings: &ServoSettings,
+        resume: &[(u8, Pulse)],
+    ) -> Result<ServoOutput, String> {
         let p = &settings.port;
         let budget = Budget::of(p);
         // A Maestro's USB command port is not limited by the baud rate.
@@ -86,9 +97,19 @@ impl ServoOutput {
                 p.rate_hz
             ));
         }
-        let channels: Vec<Channel> = p.channels.iter().cloned().map(Channel::new).collect();
-        let pulses = channels.iter().map(Channel::pulse).collect();
-        let writer = Writer::start(p.clone())
+        let channels: Vec<Channel> = p
+            .channels
+            .iter()
+            .map(
+                |spec| match resume.iter().find(|(ch, _)| *ch == spec.channel) {
+                    Some((_, pulse)) => Channel::starting_at(spec.clone(), *pulse),
+                    None => Channel::new(spec.clone()),
+                },
+            )
+            .collect();
+        let pulses: Vec<Pulse> = channels.iter().map(Channel::pulse).collect();
+        let first = (!resume.is_empty()).then(|| pulses.clone());
+        let writer = Writer::start_at(p.clone(), first)
             .map_err(|e| format!("servo {}: cannot start its writer: {e}", p.name))?;
         Ok(ServoOutput {
             name: format!("servo {} ({} on {})", p.name, p.controller.name(), p.port),
@@ -98,6 +119,7 @@ impl ServoOutput {
             epoch: 0,
             safe_speed_deg_s: settings.safe_speed_deg_s,
             off: false,
+            resumed: !resume.is_empty(),
         })
     }
 
@@ -119,9 +141,15 @@ impl Output for ServoOutput {
     fn send(&mut self, frame: &OutputFrame<'_>) {
         let epoch = self.writer.status().epoch.load(Ordering::Relaxed);
         if epoch != self.epoch {
-            // The controller was (re)opened and set to neutral: ease from there.
+            // The controller was (re)opened and set to neutral (or, first after a reload, to
+            // the pulses taken over): ease from there.
+            let resumed = std::mem::take(&mut self.resumed) && self.epoch == 0;
             for c in &mut self.channels {
-                c.restart();
+                if resumed {
+                    c.restart_here()
+                } else {
+                    c.restart()
+                }
             }
             self.epoch = epoch;
         }
@@ -173,6 +201,13 @@ impl Output for ServoOutput {
         {
             let _ = write!(out, " (last: {last})");
         }
+    }
+
+    fn pulses(&self) -> Vec<(u8, Pulse)> {
+        self.channels
+            .iter()
+            .map(|c| (c.spec.channel, c.pulse()))
+            .collect()
     }
 
     fn settled(&self) -> bool {

@@ -171,6 +171,12 @@ pub struct Writer {
 
 impl Writer {
     pub fn start(settings: PortSettings) -> std::io::Result<Writer> {
+        Writer::start_at(settings, None)
+    }
+
+    /// As [`Writer::start`]; the first opening commands `first` (one pulse per channel)
+    /// instead of neutral.
+    pub fn start_at(settings: PortSettings, first: Option<Vec<Pulse>>) -> std::io::Result<Writer> {
         let at_exit = settings.at_exit;
         let n = settings.channels.len();
         let shared = Arc::new(Shared {
@@ -188,7 +194,7 @@ impl Writer {
             let shared = shared.clone();
             std::thread::Builder::new()
                 .name(format!("rigmap-servo-{}", settings.name))
-                .spawn(move || run(settings, &shared))?
+                .spawn(move || run(settings, first, &shared))?
         };
         Ok(Writer {
             at_exit,
@@ -290,8 +296,12 @@ fn firmata_handshake(port: &mut Port, timeout: Duration) -> Result<(u8, u8), Str
     ))
 }
 
-/// Opens, starts the controller, and puts every channel at neutral.
-fn connect(settings: &PortSettings, out: &mut Vec<u8>) -> Result<(Port, PathBuf), String> {
+/// Opens, starts the controller, and puts every channel at neutral (or at `first`).
+fn connect(
+    settings: &PortSettings,
+    first: Option<&[Pulse]>,
+    out: &mut Vec<u8>,
+) -> Result<(Port, PathBuf), String> {
     let (mut port, path) = open(settings)?;
     if settings.controller == Controller::Firmata {
         let (major, minor) = firmata_handshake(&mut port, settings.handshake_timeout)
@@ -304,11 +314,14 @@ fn connect(settings: &PortSettings, out: &mut Vec<u8>) -> Result<(Port, PathBuf)
     }
     out.clear();
     settings.controller.start(&settings.channels, out);
-    let neutral: Vec<Pulse> = settings
-        .channels
-        .iter()
-        .map(|c| c.limits.clamp(c.neutral_us))
-        .collect();
+    let neutral: Vec<Pulse> = match first {
+        Some(f) => f.to_vec(),
+        None => settings
+            .channels
+            .iter()
+            .map(|c| c.limits.clamp(c.neutral_us))
+            .collect(),
+    };
     settings.controller.targets(
         &settings.channels,
         &neutral,
@@ -321,7 +334,7 @@ fn connect(settings: &PortSettings, out: &mut Vec<u8>) -> Result<(Port, PathBuf)
     Ok((port, path))
 }
 
-fn run(settings: PortSettings, shared: &Shared) {
+fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
     let status = &shared.status;
     let n = settings.channels.len();
     let interval = Duration::from_secs_f64(1.0 / settings.rate_hz.max(0.1));
@@ -373,21 +386,31 @@ fn run(settings: PortSettings, shared: &Shared) {
             if Instant::now() < retry_at {
                 continue;
             }
-            match connect(&settings, &mut out) {
+            match connect(&settings, first.as_deref(), &mut out) {
                 Ok((p, path)) => {
                     status.bytes.fetch_add(out.len() as u64, Ordering::Relaxed);
                     status.epoch.fetch_add(1, Ordering::Relaxed);
                     status.connected.store(true, Ordering::Relaxed);
                     report::info(format_args!(
-                        "servo {}: {} open, {} channels at neutral",
+                        "servo {}: {} open, {} channels at {}",
                         settings.name,
                         path.display(),
-                        n
+                        n,
+                        if first.is_some() {
+                            "the pulses taken over"
+                        } else {
+                            "neutral"
+                        }
                     ));
                     port = Some(p);
                     backoff = Duration::from_millis(250);
-                    for (s, c) in sent.iter_mut().zip(&settings.channels) {
-                        *s = c.limits.clamp(c.neutral_us);
+                    match first.take() {
+                        Some(f) => sent.copy_from_slice(&f),
+                        None => {
+                            for (s, c) in sent.iter_mut().zip(&settings.channels) {
+                                *s = c.limits.clamp(c.neutral_us);
+                            }
+                        }
                     }
                     last_full = Instant::now();
                     last_sent = Instant::now();
