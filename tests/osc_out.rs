@@ -18,14 +18,6 @@ use rigmap::retarget::Pose;
 use rigmap::source::Event;
 use rigmap::source::demo::pose_at;
 
-fn free_port() -> u16 {
-    UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 fn config(outputs: &str) -> Config {
     let text = format!("[armature]\nfile = \"armatures/lamp.toml\"\n\n{outputs}");
     Config::from_str(

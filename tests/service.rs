@@ -16,14 +16,6 @@ use std::time::{Duration, Instant};
 use common::*;
 use serialport::{SerialPort, TTYPort};
 
-fn free_port() -> u16 {
-    UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("rigmap-service-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

@@ -37,46 +37,12 @@ use crate::report;
 use crate::skeleton::Profile;
 use crate::skeleton::frame::SkeletonFrame;
 use crate::source::Event;
-
-/// OSCeleton's joint names (NiTE's fifteen).
-pub const OSCELETON_JOINTS: [&str; 15] = [
-    "head",
-    "neck",
-    "torso",
-    "l_shoulder",
-    "l_elbow",
-    "l_hand",
-    "r_shoulder",
-    "r_elbow",
-    "r_hand",
-    "l_hip",
-    "l_knee",
-    "l_foot",
-    "r_hip",
-    "r_knee",
-    "r_foot",
-];
+use crate::source::osc_in::OSCELETON_NAMES;
 
 /// For each OSCeleton joint, the profile's joint standing for it.
 fn osceleton_sources(profile: Profile) -> [&'static str; 15] {
     match profile {
-        Profile::Nite => [
-            "head",
-            "neck",
-            "torso",
-            "left_shoulder",
-            "left_elbow",
-            "left_hand",
-            "right_shoulder",
-            "right_elbow",
-            "right_hand",
-            "left_hip",
-            "left_knee",
-            "left_foot",
-            "right_hip",
-            "right_knee",
-            "right_foot",
-        ],
+        Profile::Nite => OSCELETON_NAMES.map(|(_, nite)| nite),
         Profile::KinectV1 => [
             "Head",
             "ShoulderCenter",
@@ -368,9 +334,9 @@ impl OscOutput {
         }
         let passthrough = settings.passthrough.map(|millimetres| Passthrough {
             millimetres,
-            joints: OSCELETON_JOINTS
+            joints: OSCELETON_NAMES
                 .iter()
-                .map(|j| {
+                .map(|(j, _)| {
                     OscPacket::Message(OscMessage {
                         addr: "/joint".into(),
                         args: vec![

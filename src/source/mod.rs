@@ -15,6 +15,7 @@ pub mod follow;
 #[cfg(feature = "kinect")]
 pub mod kinect;
 pub mod kinect_csv;
+pub mod mailbox;
 pub mod osc_in;
 pub mod recording;
 pub mod replay;

@@ -34,8 +34,8 @@
 //! a consumer that reads slowly gets the latest pose, never a backlog.
 
 use std::net::{SocketAddr, UdpSocket};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use nalgebra::Point3;
@@ -43,6 +43,7 @@ use rosc::{OscMessage, OscPacket, OscType};
 
 use super::follow::Follower;
 pub use super::follow::{Follow, MAX_USERS};
+use super::mailbox::Mailbox;
 use super::{Event, Source, SourceError};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{INFERRED, JointSample, NOT_TRACKED, SkeletonFrame, TRACKED};
@@ -154,7 +155,8 @@ pub struct Assembler {
     names: &'static [(&'static str, &'static str)],
 }
 
-const OSCELETON_NAMES: [(&str, &str); 15] = [
+/// OSCeleton's joint names and the nite profile's joints they are, in OSCeleton's order.
+pub const OSCELETON_NAMES: [(&str, &str); 15] = [
     ("head", "head"),
     ("neck", "neck"),
     ("torso", "torso"),
@@ -583,25 +585,15 @@ impl Assembler {
     }
 }
 
-#[derive(Default)]
-struct Shared {
-    latest: Option<SkeletonFrame>,
-    events: std::collections::VecDeque<Event>,
-}
-
 /// The OSC source: a UDP socket and a thread running an [`Assembler`].
 pub struct OscSource {
     profile: Profile,
     local: SocketAddr,
-    shared: Arc<(Mutex<Shared>, Condvar)>,
+    mailbox: Arc<Mailbox>,
     stats: Arc<OscStats>,
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
-
-/// Events kept for a slow reader; beyond this the oldest are dropped (frames are never
-/// queued: only the newest is kept).
-const EVENT_QUEUE: usize = 64;
 
 impl OscSource {
     /// Binds and starts receiving.
@@ -621,14 +613,14 @@ impl OscSource {
             message: e.to_string(),
         })?;
         let stats = Arc::new(OscStats::default());
-        let shared = Arc::new((Mutex::new(Shared::default()), Condvar::new()));
+        let mailbox = Arc::new(Mailbox::new());
         let stop = Arc::new(AtomicBool::new(false));
         let profile = settings.format.profile();
         let thread = {
-            let (stats, shared, stop) = (stats.clone(), shared.clone(), stop.clone());
+            let (stats, mailbox, stop) = (stats.clone(), mailbox.clone(), stop.clone());
             std::thread::Builder::new()
                 .name("rigmap-osc-in".into())
-                .spawn(move || receive(socket, settings, stats, shared, stop))
+                .spawn(move || receive(socket, settings, stats, &mailbox, stop))
                 .map_err(|e| SourceError::Open {
                     source_name: "osc".into(),
                     message: e.to_string(),
@@ -637,7 +629,7 @@ impl OscSource {
         Ok(OscSource {
             profile,
             local,
-            shared,
+            mailbox,
             stats,
             stop,
             thread: Some(thread),
@@ -658,29 +650,16 @@ fn receive(
     socket: UdpSocket,
     settings: OscSettings,
     stats: Arc<OscStats>,
-    shared: Arc<(Mutex<Shared>, Condvar)>,
+    mailbox: &Mailbox,
     stop: Arc<AtomicBool>,
 ) {
     let mut assembler = Assembler::new(settings, stats);
     // The largest UDP payload: nothing larger can arrive, so nothing is cut short.
     let mut buf = vec![0u8; 65_536];
     let start = Instant::now();
-    let (lock, cond) = &*shared;
     while !stop.load(Ordering::Relaxed) {
         let now = start.elapsed().as_secs_f64();
-        let mut deliver = |e: Event| {
-            let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
-            match e {
-                Event::Frame(f) => s.latest = Some(f),
-                other => {
-                    if s.events.len() >= EVENT_QUEUE {
-                        s.events.pop_front();
-                    }
-                    s.events.push_back(other);
-                }
-            }
-            cond.notify_one();
-        };
+        let mut deliver = |e: Event| mailbox.deliver(e);
         match socket.recv_from(&mut buf) {
             Ok((n, _from)) => assembler.packet(&buf[..n], now, &mut deliver),
             Err(e)
@@ -707,25 +686,13 @@ impl Source for OscSource {
     }
 
     fn next(&mut self, timeout: Duration) -> Result<Option<Event>, SourceError> {
-        let (lock, cond) = &*self.shared;
-        let deadline = Instant::now() + timeout;
-        let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
-        loop {
-            if let Some(e) = s.events.pop_front() {
-                return Ok(Some(e));
-            }
-            if let Some(f) = s.latest.take() {
-                return Ok(Some(Event::Frame(f)));
-            }
-            let now = Instant::now();
-            if now >= deadline {
-                return Ok(None);
-            }
-            s = cond
-                .wait_timeout(s, deadline - now)
-                .unwrap_or_else(|p| p.into_inner())
-                .0;
-        }
+        // The receiving thread never fails: a socket error is not fatal for a listener.
+        self.mailbox
+            .next(timeout)
+            .map_err(|message| SourceError::Open {
+                source_name: "osc".into(),
+                message,
+            })
     }
 }
 

@@ -16,13 +16,14 @@ pub mod nite;
 pub mod probe;
 pub mod usb;
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
 
 use super::follow::Follower;
+use super::mailbox::Mailbox;
 use super::{Event, KinectSettings, Source, SourceError};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{JointSample, SkeletonFrame};
@@ -43,17 +44,10 @@ pub fn drivers_hint() -> String {
         .into()
 }
 
-#[derive(Default)]
-struct Shared {
-    latest: Option<SkeletonFrame>,
-    events: std::collections::VecDeque<Event>,
-    failed: Option<String>,
-}
-
 pub struct KinectSource {
     name: String,
     motor: Option<usb::Motor>,
-    shared: Arc<(Mutex<Shared>, Condvar)>,
+    mailbox: Arc<Mailbox>,
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
@@ -154,21 +148,21 @@ impl KinectSource {
             }
         }
         let name = format!("kinect {} ({})", dev.name(), dev.uri());
-        let shared = Arc::new((Mutex::new(Shared::default()), Condvar::new()));
+        let mailbox = Arc::new(Mailbox::new());
         let stop = Arc::new(AtomicBool::new(false));
         let settings = settings.clone();
         let thread = {
-            let (shared, stop) = (shared.clone(), stop.clone());
+            let (mailbox, stop) = (mailbox.clone(), stop.clone());
             let tracker = TrackerPtr(tracker);
             std::thread::Builder::new()
                 .name("rigmap-kinect".into())
-                .spawn(move || track(nite, dev, tracker, settings, shared, stop))
+                .spawn(move || track(nite, dev, tracker, settings, &mailbox, stop))
                 .map_err(|e| open_error(e.to_string()))?
         };
         Ok(KinectSource {
             name,
             motor: None,
-            shared,
+            mailbox,
             stop,
             thread: Some(thread),
         })
@@ -184,38 +178,22 @@ fn track(
     dev: device::Device,
     tracker: TrackerPtr,
     settings: KinectSettings,
-    shared: Arc<(Mutex<Shared>, Condvar)>,
+    mailbox: &Mailbox,
     stop: Arc<AtomicBool>,
 ) {
-    let (lock, cond) = &*shared;
     let start = Instant::now();
     let mut follower = Follower::new(settings.follow, 1.0);
-    let deliver = |e: Event| {
-        let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
-        match e {
-            Event::Frame(f) => s.latest = Some(f),
-            other => {
-                if s.events.len() >= 64 {
-                    s.events.pop_front();
-                }
-                s.events.push_back(other);
-            }
-        }
-        cond.notify_one();
-    };
-    let mut deliver_event = deliver;
+    let mut deliver_event = |e: Event| mailbox.deliver(e);
     while !stop.load(Ordering::Relaxed) {
         let mut frame: *mut nite::NiteUserTrackerFrame = std::ptr::null_mut();
         // SAFETY: the tracker is live; NiTE fills `frame` and we release it below.
         let status = unsafe { (nite.read_frame)(tracker.0, &mut frame) };
         if status != nite::NITE_STATUS_OK || frame.is_null() {
-            let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
-            s.events.push_back(Event::DeviceLost(format!(
+            mailbox.deliver(Event::DeviceLost(format!(
                 "{}: NiTE stopped delivering frames (status {status})",
                 dev.uri()
             )));
-            s.failed = Some(format!("{} is gone", dev.uri()));
-            cond.notify_one();
+            mailbox.fail(format!("{} is gone", dev.uri()));
             break;
         }
         let now = start.elapsed().as_secs_f64();
@@ -294,28 +272,7 @@ impl Source for KinectSource {
     }
 
     fn next(&mut self, timeout: Duration) -> Result<Option<Event>, SourceError> {
-        let (lock, cond) = &*self.shared;
-        let deadline = Instant::now() + timeout;
-        let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
-        loop {
-            if let Some(e) = s.events.pop_front() {
-                return Ok(Some(e));
-            }
-            if let Some(f) = s.latest.take() {
-                return Ok(Some(Event::Frame(f)));
-            }
-            if let Some(why) = s.failed.clone() {
-                return Err(open_error(why));
-            }
-            let now = Instant::now();
-            if now >= deadline {
-                return Ok(None);
-            }
-            s = cond
-                .wait_timeout(s, deadline - now)
-                .unwrap_or_else(|p| p.into_inner())
-                .0;
-        }
+        self.mailbox.next(timeout).map_err(open_error)
     }
 }
 

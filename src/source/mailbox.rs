@@ -1,0 +1,130 @@
+//! The hand-over between a source's receiving thread and its reader: only the newest frame
+//! (a reader that falls behind gets the latest pose, never a backlog), events in order (the
+//! oldest dropped beyond [`EVENT_QUEUE`]), and a failure to report once they are read.
+
+use std::collections::VecDeque;
+use std::sync::{Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use super::Event;
+use crate::skeleton::frame::SkeletonFrame;
+
+/// Events kept for a slow reader.
+pub const EVENT_QUEUE: usize = 64;
+
+#[derive(Default)]
+struct State {
+    latest: Option<SkeletonFrame>,
+    events: VecDeque<Event>,
+    failed: Option<String>,
+}
+
+pub struct Mailbox {
+    state: Mutex<State>,
+    cond: Condvar,
+}
+
+impl Default for Mailbox {
+    fn default() -> Mailbox {
+        Mailbox::new()
+    }
+}
+
+impl Mailbox {
+    pub fn new() -> Mailbox {
+        Mailbox {
+            // Room for every event kept: delivering never allocates.
+            state: Mutex::new(State {
+                events: VecDeque::with_capacity(EVENT_QUEUE + 1),
+                ..State::default()
+            }),
+            cond: Condvar::new(),
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// From the receiving thread: a frame replaces the one not yet read; other events queue.
+    pub fn deliver(&self, e: Event) {
+        let mut s = self.lock();
+        match e {
+            Event::Frame(f) => s.latest = Some(f),
+            other => {
+                if s.events.len() >= EVENT_QUEUE {
+                    s.events.pop_front();
+                }
+                s.events.push_back(other);
+            }
+        }
+        self.cond.notify_one();
+    }
+
+    /// From the receiving thread: it has stopped, for this reason (reported after the events).
+    pub fn fail(&self, why: String) {
+        self.lock().failed = Some(why);
+        self.cond.notify_one();
+    }
+
+    /// Events first, then the newest frame, then the failure; `Ok(None)` after `timeout`.
+    pub fn next(&self, timeout: Duration) -> Result<Option<Event>, String> {
+        let deadline = Instant::now() + timeout;
+        let mut s = self.lock();
+        loop {
+            if let Some(e) = s.events.pop_front() {
+                return Ok(Some(e));
+            }
+            if let Some(f) = s.latest.take() {
+                return Ok(Some(Event::Frame(f)));
+            }
+            if let Some(why) = &s.failed {
+                return Err(why.clone());
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(None);
+            }
+            s = self
+                .cond
+                .wait_timeout(s, deadline - now)
+                .unwrap_or_else(|p| p.into_inner())
+                .0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::Profile;
+
+    #[test]
+    fn events_in_order_then_the_newest_frame_then_the_failure() {
+        let m = Mailbox::new();
+        m.deliver(Event::Frame(SkeletonFrame::empty(Profile::Nite, 1.0, 1)));
+        m.deliver(Event::UserFound(1));
+        m.deliver(Event::Frame(SkeletonFrame::empty(Profile::Nite, 2.0, 1)));
+        for k in 0..100 {
+            m.deliver(Event::UserLost(k));
+        }
+        m.fail("gone".into());
+        // The oldest events beyond the queue's length are gone: UserFound and UserLost 0..36.
+        assert!(matches!(
+            m.next(Duration::ZERO),
+            Ok(Some(Event::UserLost(36)))
+        ));
+        for _ in 37..100 {
+            m.next(Duration::ZERO).unwrap();
+        }
+        match m.next(Duration::ZERO) {
+            Ok(Some(Event::Frame(f))) => assert_eq!(f.time_s, 2.0),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(m.next(Duration::ZERO).unwrap_err(), "gone");
+        let quiet = Mailbox::new();
+        let t = Instant::now();
+        assert!(quiet.next(Duration::from_millis(30)).unwrap().is_none());
+        assert!(t.elapsed() >= Duration::from_millis(30));
+    }
+}
