@@ -189,6 +189,7 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
                 tail,
                 rest: align_y(&frames[j], &(tail - heads[j])),
                 motion,
+                euler: None,
                 line: None,
             }
         })

@@ -25,6 +25,7 @@ use serde::Serialize;
 
 pub use error::{ArmatureError, InvalidBone, Location};
 
+use crate::retarget::euler::EulerOrder;
 use crate::side::{Side, side_from_name};
 
 /// What a bone's joint may do about one local axis.
@@ -102,6 +103,9 @@ pub struct Bone {
     pub rest: UnitQuaternion<f64>,
     pub motion: Motion,
     pub side: Option<Side>,
+    /// Its rotation mode's Euler order (a Blender rig's, from the add-on's export); `None`:
+    /// quaternion, or not said. Output angles use it unless `[retarget.bone]` says otherwise.
+    pub euler: Option<EulerOrder>,
     /// Where the bone was defined, for error messages.
     pub line: Option<usize>,
 }
@@ -135,6 +139,8 @@ pub struct BoneSpec {
     pub tail: Point3<f64>,
     pub rest: UnitQuaternion<f64>,
     pub motion: Motion,
+    /// The rig's Euler order for this bone (Blender's rotation mode), where it has one.
+    pub euler: Option<EulerOrder>,
     pub line: Option<usize>,
 }
 
@@ -228,6 +234,7 @@ impl Armature {
                     tail: s.tail,
                     rest: s.rest,
                     motion: s.motion,
+                    euler: s.euler,
                     line: s.line,
                 }
             })
@@ -284,6 +291,7 @@ impl Armature {
                     tail,
                     rest: blender_to_armature() * blender_bone_frame(&dir_blender, 0.0),
                     motion: Motion::free(),
+                    euler: None,
                     line: None,
                 }
             })
@@ -370,6 +378,7 @@ mod tests {
             tail: Point3::from(tail),
             rest: UnitQuaternion::identity(),
             motion: Motion::free(),
+            euler: None,
             line: Some(7),
         }
     }

@@ -32,6 +32,7 @@ pub fn creature(bones: usize, seed: u64) -> Armature {
                 tail,
                 rest: to_arm * blender_bone_frame(&dir, 0.0) * UnitQuaternion::identity(),
                 motion: Motion::free(),
+                euler: None,
                 line: None,
             });
             specs.len() - 1

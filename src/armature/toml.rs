@@ -15,6 +15,7 @@
 //! rotate = "z"               # free rotation axes (default "xyz"); or lock = "xy"; or dof = 1
 //! limits_deg = { z = [-90.0, 90.0] }
 //! translate = false
+//! rotation_mode = "XYZ"      # Blender's: an Euler order for the output angles, or QUATERNION
 //! ```
 //!
 //! Degrees of freedom: a bone with none of `rotate`, `lock`, `dof`, `limits_deg`, `translate`
@@ -63,6 +64,8 @@ pub struct RawBone {
     pub dof: Option<u8>,
     pub limits_deg: Option<RawLimits>,
     pub translate: Option<bool>,
+    /// Blender's rotation mode: `XYZ` ... `ZYX`, `QUATERNION`, `AXIS_ANGLE`.
+    pub rotation_mode: Option<String>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -229,10 +232,26 @@ pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature
             tail: to_armature * tail,
             rest: frame,
             motion: motion(b, path, at)?,
+            euler: rotation_mode(b, path, at)?,
             line: at,
         });
     }
     Armature::from_specs(name, path, specs, Vec::new())
+}
+
+/// `rotation_mode`: Blender's name for it. An Euler order, or a quaternion or axis-angle mode
+/// (no Euler order of its own).
+fn rotation_mode(
+    b: &RawBone,
+    path: &Path,
+    at: Option<usize>,
+) -> Result<Option<crate::retarget::euler::EulerOrder>, ArmatureError> {
+    match b.rotation_mode.as_deref() {
+        None | Some("QUATERNION" | "AXIS_ANGLE") => Ok(None),
+        Some(m) => crate::retarget::euler::EulerOrder::from_name(m).map(Some).ok_or_else(|| {
+            invalid(b, path, at, "rotation_mode", format!("{m:?}"), "expected QUATERNION, AXIS_ANGLE or an Euler order (XYZ, XZY, YXZ, YZX, ZXY, ZYX)")
+        }),
+    }
 }
 
 fn invalid(

@@ -587,7 +587,7 @@ fn retarget_settings(
         })?;
         let r = raw.get_ref();
         let mut o = BoneOptions {
-            euler: s.euler,
+            euler: armature.bones[i].euler.unwrap_or(s.euler),
             ..BoneOptions::default()
         };
         if let Some(a) = &r.axes {

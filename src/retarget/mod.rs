@@ -170,7 +170,7 @@ impl Plan {
                 None => (b.rest, b.head.coords),
             };
             let mut opts = BoneOptions {
-                euler: settings.euler,
+                euler: b.euler.unwrap_or(settings.euler),
                 ..BoneOptions::default()
             };
             if let Some((_, o)) = options.iter().find(|(k, _)| *k == i) {
