@@ -368,6 +368,7 @@ pub(crate) mod tests {
                     tail: Point3::new(0.0, i as f64 + 1.0, 0.0),
                     rest: UnitQuaternion::identity(),
                     motion,
+                    euler: None,
                     line: None,
                 }
             })
@@ -389,6 +390,7 @@ pub(crate) mod tests {
                 tail: Point3::from(tail),
                 rest: UnitQuaternion::identity(),
                 motion: Motion::free(),
+                euler: None,
                 line: None,
             })
             .collect();
