@@ -568,6 +568,26 @@ tail = [1.0, 0.0, 0.0]
     }
 
     #[test]
+    fn rotation_modes_are_blenders() {
+        let text = "[armature]\n[[armature.bone]]\nname = \"a\"\ntail = [0, 0, 1]\nrotation_mode = \"YZX\"\n[[armature.bone]]\nname = \"b\"\nparent = \"a\"\nlength = 1.0\nrotation_mode = \"QUATERNION\"\n";
+        let a = parse(text).unwrap();
+        assert_eq!(
+            a.bones[0].euler,
+            Some(crate::retarget::euler::EulerOrder::Yzx)
+        );
+        assert_eq!(a.bones[1].euler, None);
+        let err = parse(&text.replace("\"YZX\"", "\"ZZZ\""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains(
+                "rotation_mode = \"ZZZ\": expected QUATERNION, AXIS_ANGLE or an Euler order"
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn motion_from_rotate_lock_dof_and_limits() {
         let a = parse(
             r#"
