@@ -162,6 +162,8 @@ struct SourceSlot {
     backoff: Duration,
     /// A replay without loop that came to its end: not reopened.
     finished: bool,
+    /// Counts openings, so that a reopened device is told the state again (its LED).
+    generation: u64,
 }
 
 impl SourceSlot {
@@ -174,6 +176,7 @@ impl SourceSlot {
             retry_at: Instant::now(),
             backoff: Duration::from_millis(500),
             finished: false,
+            generation: 1,
         })
     }
 
@@ -193,6 +196,7 @@ impl SourceSlot {
                 self.name = s.name();
                 self.source = Some(s);
                 self.backoff = Duration::from_millis(500);
+                self.generation += 1;
             }
             Err(e) => {
                 report::warn(format_args!(
@@ -310,7 +314,9 @@ impl Running {
             match SourceSlot::open(new.source.clone()) {
                 Ok(s) => {
                     report::info(format_args!("reload: source {}", s.name));
+                    let generation = self.source.generation;
                     self.source = s;
+                    self.source.generation = generation + 1;
                 }
                 Err(e) => {
                     self.source.retry_at = Instant::now();
@@ -566,8 +572,8 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
                 (true, Phase::Following) => Indicator::Tracking,
                 (true, _) => Indicator::Searching,
             };
-            if indicated != Some(want) {
-                indicated = Some(want);
+            if indicated != Some((r.source.generation, want)) {
+                indicated = Some((r.source.generation, want));
                 if let Some(s) = r.source.source.as_mut() {
                     s.indicate(want);
                 }
