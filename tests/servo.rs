@@ -655,3 +655,45 @@ fn rigmap_servo_moves_one_channel_slowly_and_stops_at_its_limit() {
     assert_eq!(&t[t.len() - 2..], [(0, 0), (1, 0)]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_keepalive_after_reopening_repeats_neutral_not_the_pose_from_before() {
+    let dir = std::env::temp_dir().join(format!("rigmap-servo-keepalive-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let at = dir.join("maestro");
+    let (mut board, slave, path) = pty();
+    link(&path, &at);
+    let (c, s) = settings(&format!(
+        "[[output.servo]]\ncontroller = \"maestro\"\nport = {:?}\nerrors_every_ms = 0\nkeepalive_ms = 300\nsafe_speed_deg_s = 360\n\
+         [[output.servo.channel]]\nchannel = 0\nbone = \"base\"\n",
+        at.display().to_string()
+    ));
+    let mut out = ServoOutput::open(&s).unwrap();
+    assert_eq!(
+        read_n(&mut board, 4, Duration::from_secs(5)),
+        [0x84, 0x00, 0x70, 0x2E]
+    );
+    wait_for("open", Duration::from_secs(2), || {
+        out.writer().status().connected.load(Ordering::Relaxed)
+    });
+    let up = pose(&c.armature, &[("base", 90.0)]);
+    for _ in 0..10 {
+        send(&mut out, &up, 0.25);
+    }
+    wait_for("2000 µs", Duration::from_secs(2), || {
+        out.pulses()[0].us() == 2000
+    });
+    std::thread::sleep(Duration::from_millis(100));
+    drop(board);
+    drop(slave);
+    wait_for("the writer to notice", Duration::from_secs(3), || {
+        !out.writer().status().connected.load(Ordering::Relaxed)
+    });
+    let (mut board, _slave, path) = pty();
+    link(&path, &at);
+    // Reopened at neutral; no frame comes; the keep-alives repeat neutral.
+    let got = read_n(&mut board, 12, Duration::from_secs(8));
+    assert_eq!(got, [0x84, 0x00, 0x70, 0x2E].repeat(3), "{got:02x?}");
+    out.finish();
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -412,6 +412,9 @@ fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
                             }
                         }
                     }
+                    // What the controller now has: a keep-alive before the next fresh frame
+                    // repeats this, never a pose from before the port went.
+                    pulses.copy_from_slice(&sent);
                     last_full = Instant::now();
                     last_sent = Instant::now();
                 }
