@@ -17,10 +17,10 @@ use rigmap::source::bvh;
 fn bench(c: &mut Criterion) {
     let walk = bvh::read(
         &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/data/bvh/cmu_131_01_start_walk_stop.bvh"),
+            .join("tests/data/bvh/cmu_131_01_start_walk_stop.bvh"),
         bvh::Units::Auto,
     )
-    .expect("the CMU walk in ../shared/data");
+    .expect("the CMU walk in tests/data");
     let arm = creature(50, 2);
     let m = map(
         &arm,

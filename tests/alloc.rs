@@ -75,14 +75,14 @@ fn stepping_the_retargeter_allocates_nothing() {
     ));
     let human = config(&format!(
         "[armature]\nfile = \"{}\"\n[retarget]\nmode = \"match\"\n",
-        shared("gltf/CesiumMan.glb").display()
+        third_party("gltf/CesiumMan.glb").display()
     ));
     let walk = bvh::read(
-        &shared("bvh/cmu_131_01_start_walk_stop.bvh"),
+        &third_party("bvh/cmu_131_01_start_walk_stop.bvh"),
         bvh::Units::Auto,
     )
     .unwrap();
-    let wave = kinect_csv::read(&shared("kinect-v2/Ges01_wavehand.csv")).unwrap();
+    let wave = kinect_csv::read(&third_party("kinect-v2/Ges01_wavehand.csv")).unwrap();
     for (c, motion) in [(&puppet, &walk), (&human, &walk), (&puppet, &wave)] {
         let m = mapping::map(
             &c.armature,
@@ -160,7 +160,7 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
         _slave.name().unwrap()
     ));
     let walk = bvh::read(
-        &shared("bvh/cmu_131_01_start_walk_stop.bvh"),
+        &third_party("bvh/cmu_131_01_start_walk_stop.bvh"),
         bvh::Units::Auto,
     )
     .unwrap();

@@ -136,7 +136,7 @@ fn the_add_on_exports_what_rigmap_needs_and_previews_what_rigmap_sends() {
     .unwrap();
     let mut p = Pipeline::new(&c);
     let walk = bvh::read(
-        &shared("bvh/cmu_131_01_start_walk_stop.bvh"),
+        &third_party("bvh/cmu_131_01_start_walk_stop.bvh"),
         bvh::Units::Auto,
     )
     .unwrap();
@@ -184,7 +184,7 @@ fn the_add_on_exports_what_rigmap_needs_and_previews_what_rigmap_sends() {
         config_text(
             &format!(
                 "[source]\nkind = \"replay\"\nfile = {:?}\n",
-                shared("bvh/cmu_131_01_start_walk_stop.bvh")
+                third_party("bvh/cmu_131_01_start_walk_stop.bvh")
                     .display()
                     .to_string()
             ),

@@ -296,7 +296,7 @@ fn retarget_prints_one_json_line_per_frame() {
     let o = rigmap(&[
         "retarget",
         "--motion",
-        s(&shared("bvh/cmu_131_01_start_walk_stop.bvh")),
+        s(&third_party("bvh/cmu_131_01_start_walk_stop.bvh")),
         "--armature",
         s(&armature("dog.toml")),
         "--jsonl",
@@ -345,9 +345,9 @@ fn retarget_summary_and_errors() {
     let o = rigmap(&[
         "retarget",
         "--motion",
-        s(&shared("kinect-v2/Ges01_wavehand.csv")),
+        s(&third_party("kinect-v2/Ges01_wavehand.csv")),
         "--armature",
-        s(&shared("gltf/CesiumMan.glb")),
+        s(&third_party("gltf/CesiumMan.glb")),
         "--mode",
         "match",
     ]);
@@ -371,7 +371,7 @@ fn retarget_summary_and_errors() {
     let o = rigmap(&[
         "retarget",
         "--motion",
-        s(&shared("bvh/cmu_131_01_start_walk_stop.bvh")),
+        s(&third_party("bvh/cmu_131_01_start_walk_stop.bvh")),
         "--armature",
         s(&armature("dog.toml")),
         "--skeleton",
@@ -408,7 +408,7 @@ fn retarget_summary_and_errors() {
     let o = rigmap(&[
         "retarget",
         "--motion",
-        s(&shared("bvh/cmu_131_01_start_walk_stop.bvh")),
+        s(&third_party("bvh/cmu_131_01_start_walk_stop.bvh")),
         "--armature",
         s(&armature("dog.toml")),
         "--config",

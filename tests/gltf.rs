@@ -9,7 +9,7 @@ use rigmap::armature::{Armature, ArmatureError};
 
 #[test]
 fn cesium_man_bones_follow_the_node_tree() {
-    let a = load(&shared("gltf/CesiumMan.glb"));
+    let a = load(&third_party("gltf/CesiumMan.glb"));
     assert_eq!(a.bones.len(), 19);
     let parent = |n: &str| {
         a.bones[a.bone_index(n).unwrap()]

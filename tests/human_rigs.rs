@@ -17,7 +17,7 @@ fn assert_exact(m: &rigmap::mapping::Mapping, pairs: &[(&str, &str)]) {
 
 #[test]
 fn cesium_man() {
-    let m = map(&shared("gltf/CesiumMan.glb"));
+    let m = map(&third_party("gltf/CesiumMan.glb"));
     assert_invariants(&m);
     assert_exact(
         &m,
@@ -41,7 +41,7 @@ fn cesium_man() {
 
 #[test]
 fn rigged_figure() {
-    let m = map(&shared("gltf/RiggedFigure.glb"));
+    let m = map(&third_party("gltf/RiggedFigure.glb"));
     assert_invariants(&m);
     assert_exact(
         &m,

@@ -104,7 +104,7 @@ fn record_then_replay_reproduces_every_frame() {
 
 #[test]
 fn replays_keep_their_own_rate_and_speed() {
-    let file = shared("kinect-v2/Ges01_wavehand.csv");
+    let file = third_party("kinect-v2/Ges01_wavehand.csv");
     for speed in [1.0, 4.0] {
         let mut r = ReplaySource::open(&ReplaySettings {
             file: file.clone(),
@@ -136,8 +136,8 @@ fn replays_keep_their_own_rate_and_speed() {
 #[test]
 fn bvh_and_kinect_captures_replay_their_frames() {
     for file in [
-        shared("bvh/cmu_131_03_start_hop_stop.bvh"),
-        shared("kinect-v2/Ges04_comehere.csv"),
+        third_party("bvh/cmu_131_03_start_hop_stop.bvh"),
+        third_party("kinect-v2/Ges04_comehere.csv"),
     ] {
         let motion = read_motion(&file).unwrap();
         let mut r = ReplaySource::open(&ReplaySettings {
@@ -165,7 +165,7 @@ fn bvh_and_kinect_captures_replay_their_frames() {
 #[test]
 fn a_looping_replay_keeps_time_running_forward() {
     let mut r = ReplaySource::open(&ReplaySettings {
-        file: shared("kinect-v2/Ges01_wavehand.csv"),
+        file: third_party("kinect-v2/Ges01_wavehand.csv"),
         speed: 0.0,
         looping: true,
     })

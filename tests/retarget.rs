@@ -47,7 +47,7 @@ fn clips() -> Vec<Motion> {
         "bvh/cmu_131_03_start_hop_stop.bvh",
     ]
     .iter()
-    .map(|c| bvh::read(&shared(c), bvh::Units::Auto).unwrap())
+    .map(|c| bvh::read(&third_party(c), bvh::Units::Auto).unwrap())
     .collect()
 }
 
@@ -60,7 +60,7 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 fn human_gltf_rigs_follow_the_performer_in_match_mode() {
     let s = Profile::KinectV1.skeleton();
     for rig in ["gltf/CesiumMan.glb", "gltf/RiggedFigure.glb"] {
-        let arm = load(&shared(rig));
+        let arm = load(&third_party(rig));
         for motion in clips() {
             for filtered in [false, true] {
                 let mut r = retargeter(
@@ -282,7 +282,7 @@ fn limits_are_never_exceeded_on_real_motion() {
     let c = limited_dog();
     let mut checked = 0;
     let mut motions = clips();
-    motions.push(kinect_csv::read(&shared("kinect-v2/Ges01_wavehand.csv")).unwrap());
+    motions.push(kinect_csv::read(&third_party("kinect-v2/Ges01_wavehand.csv")).unwrap());
     for motion in motions {
         let m = mapping::map(
             &c.armature,
@@ -446,7 +446,7 @@ fn kinect_v2_captures_drive_a_human_rig() {
         "kinect-v2/Ges01_wavehand.csv",
         "kinect-v2/Ges04_comehere.csv",
     ] {
-        let motion = kinect_csv::read(&shared(clip)).unwrap();
+        let motion = kinect_csv::read(&third_party(clip)).unwrap();
         let mut r = retargeter(
             &arm,
             Profile::KinectV2,

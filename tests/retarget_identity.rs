@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::shared;
+use common::third_party;
 use rigmap::armature::Armature;
 use rigmap::mapping::{self, Choices, Pin, Settings as MapSettings};
 use rigmap::retarget::{Mode, Plan, Retargeter, Settings};
@@ -58,7 +58,7 @@ fn identity_armature_reproduces_every_bone_direction_within_one_degree() {
         "bvh/cmu_131_01_start_walk_stop.bvh",
         "bvh/cmu_131_03_start_hop_stop.bvh",
     ] {
-        let motion = bvh::read(&shared(clip), bvh::Units::Auto).unwrap();
+        let motion = bvh::read(&third_party(clip), bvh::Units::Auto).unwrap();
         assert!(motion.frames.len() > 900);
         for mode in [Mode::Transfer, Mode::Match] {
             let (arm, mut r) = identity(mode);

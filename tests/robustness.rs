@@ -57,7 +57,7 @@ fn truncated_and_corrupted_toml_armatures() {
 fn truncated_and_corrupted_gltf() {
     let dir = scratch("gltf");
     for file in [
-        shared("gltf/CesiumMan.glb"),
+        third_party("gltf/CesiumMan.glb"),
         fixture("blender/quadruped.glb"),
     ] {
         let bytes = std::fs::read(&file).unwrap();

@@ -29,7 +29,7 @@
 //! looked for first.) BVH is right-handed with +Y up, like performer space, and is taken as it
 //! is. Units: BVH has none; [`Units::Auto`] reads the skeleton's height at rest and takes
 //! metres, centimetres or inches where one of them gives a person 1–2.5 m tall, or else scales
-//! the skeleton to 1.75 m (the CMU files in `../shared/data/bvh` are in such a unit).
+//! the skeleton to 1.75 m (the CMU files in `tests/data/bvh` are in such a unit).
 
 use std::path::Path;
 

@@ -56,14 +56,10 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// Third-party data beside the project (`../shared/data`, see its README for provenance).
-pub fn shared(rel: &str) -> PathBuf {
-    let p = root().join("../shared/data").join(rel);
-    assert!(
-        p.exists(),
-        "missing shared test data {} (the project expects ../shared beside it)",
-        p.display()
-    );
+/// Third-party data the project carries (`tests/data`, see its README for provenance).
+pub fn third_party(rel: &str) -> PathBuf {
+    let p = root().join("tests/data").join(rel);
+    assert!(p.exists(), "missing test data {}", p.display());
     p
 }
 
