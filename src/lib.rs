@@ -15,6 +15,7 @@ pub mod armature;
 pub mod cmd;
 pub mod config;
 pub mod mapping;
+pub mod osc_wire;
 pub mod output;
 pub mod pipeline;
 pub mod report;

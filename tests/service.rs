@@ -5,16 +5,15 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader, Read};
 use std::net::UdpSocket;
 use std::os::unix::net::UnixDatagram;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{Receiver, channel};
+use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
+use common::run::*;
 use common::*;
-use serialport::{SerialPort, TTYPort};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("rigmap-service-{}-{name}", std::process::id()));
@@ -28,105 +27,6 @@ fn lamp() -> String {
         .join("config/armatures/lamp.toml")
         .display()
         .to_string()
-}
-
-/// Lines as they come, from a child's pipe.
-fn lines(pipe: impl Read + Send + 'static) -> Receiver<String> {
-    let (tx, rx) = channel();
-    std::thread::spawn(move || {
-        for l in BufReader::new(pipe).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                break;
-            }
-        }
-    });
-    rx
-}
-
-struct Rigmap {
-    child: Child,
-    log: Receiver<String>,
-    seen: Vec<String>,
-}
-
-impl Rigmap {
-    fn start(args: &[&str], env: &[(&str, &str)]) -> Rigmap {
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_rigmap"));
-        cmd.args(args)
-            .env_remove("RIGMAP_CONFIG")
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped());
-        for (k, v) in env {
-            cmd.env(k, v);
-        }
-        let mut child = cmd.spawn().unwrap();
-        let log = lines(child.stderr.take().unwrap());
-        Rigmap {
-            child,
-            log,
-            seen: Vec::new(),
-        }
-    }
-
-    /// Waits for a log line containing `text`.
-    fn wait_log(&mut self, text: &str, timeout: Duration) -> String {
-        let deadline = Instant::now() + timeout;
-        if let Some(l) = self.seen.iter().find(|l| l.contains(text)) {
-            return l.clone();
-        }
-        while Instant::now() < deadline {
-            if let Ok(l) = self.log.recv_timeout(Duration::from_millis(50)) {
-                self.seen.push(l.clone());
-                if l.contains(text) {
-                    return l;
-                }
-            }
-            if let Ok(Some(status)) = self.child.try_wait() {
-                while let Ok(l) = self.log.try_recv() {
-                    self.seen.push(l);
-                }
-                panic!(
-                    "rigmap exited ({status}) before logging {text:?}:\n{}",
-                    self.seen.join("\n")
-                );
-            }
-        }
-        panic!("no {text:?} in rigmap's log:\n{}", self.seen.join("\n"));
-    }
-
-    fn signal(&self, sig: &str) {
-        let ok = Command::new("kill")
-            .arg(format!("-{sig}"))
-            .arg(self.child.id().to_string())
-            .status()
-            .unwrap();
-        assert!(ok.success());
-    }
-
-    fn wait_exit(&mut self, timeout: Duration) -> std::process::ExitStatus {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(s) = self.child.try_wait().unwrap() {
-                while let Ok(l) = self.log.recv_timeout(Duration::from_millis(50)) {
-                    self.seen.push(l);
-                }
-                return s;
-            }
-            assert!(
-                Instant::now() < deadline,
-                "rigmap did not exit:\n{}",
-                self.seen.join("\n")
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-}
-
-impl Drop for Rigmap {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
 }
 
 /// python-osc's receiver (tests/peers/osc_recv.py), ready once it printed "ready".
@@ -159,35 +59,6 @@ fn messages(rx: &Receiver<String>) -> Vec<(String, Vec<serde_json::Value>)> {
                     )
                 })
                 .collect::<Vec<_>>()
-        })
-        .collect()
-}
-
-fn pty() -> (TTYPort, TTYPort, String) {
-    let (mut master, slave) = TTYPort::pair().unwrap();
-    master.set_timeout(Duration::from_millis(20)).unwrap();
-    let name = slave.name().unwrap();
-    (master, slave, name)
-}
-
-/// Reads the controller's side for `d`; decodes Maestro compact Set Targets (84 ch lo hi),
-/// skipping Set Speed (87 ch lo hi) and Set Acceleration (89 ch lo hi).
-fn targets_for(board: &mut TTYPort, d: Duration) -> Vec<(u8, u16)> {
-    let deadline = Instant::now() + d;
-    let mut bytes = Vec::new();
-    let mut buf = [0u8; 512];
-    while Instant::now() < deadline {
-        if let Ok(n) = board.read(&mut buf) {
-            bytes.extend_from_slice(&buf[..n]);
-        }
-    }
-    assert_eq!(bytes.len() % 4, 0, "{bytes:02x?}");
-    bytes
-        .chunks(4)
-        .filter(|c| c[0] != 0x87 && c[0] != 0x89)
-        .map(|c| {
-            assert_eq!(c[0], 0x84, "{bytes:02x?}");
-            (c[1], u16::from(c[2]) | u16::from(c[3]) << 7)
         })
         .collect()
 }

@@ -73,7 +73,7 @@ impl Control {
                 }
                 continue;
             }
-            let Ok((_, packet)) = rosc::decoder::decode_udp(&self.buf[..n]) else {
+            let Ok(packet) = crate::osc_wire::decode(&self.buf[..n]) else {
                 continue;
             };
             if let Some(c) = command(&packet) {

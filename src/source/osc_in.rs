@@ -284,8 +284,8 @@ impl Assembler {
     /// One UDP datagram.
     pub fn packet(&mut self, bytes: &[u8], now_s: f64, out: &mut dyn FnMut(Event)) {
         OscStats::add(&self.stats.packets);
-        match rosc::decoder::decode_udp(bytes) {
-            Ok((_, packet)) => {
+        match crate::osc_wire::decode(bytes) {
+            Ok(packet) => {
                 let mut touched: heapless::Vec<u32, MAX_USERS> = heapless::Vec::new();
                 let in_bundle = matches!(packet, OscPacket::Bundle(_));
                 self.walk(&packet, now_s, in_bundle, &mut touched, out, 0);
@@ -310,8 +310,8 @@ impl Assembler {
     ) {
         match p {
             OscPacket::Message(m) => self.message(m, now_s, in_bundle, touched, out),
-            // Bundles nest; a deep nest is malice, not a tracker.
-            OscPacket::Bundle(b) if depth < 8 => {
+            // osc_wire refused deeper nests before decoding; this bound is the second line.
+            OscPacket::Bundle(b) if depth < crate::osc_wire::MAX_DEPTH => {
                 for c in &b.content {
                     self.walk(c, now_s, in_bundle, touched, out, depth + 1);
                 }

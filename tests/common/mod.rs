@@ -3,6 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod run;
+
 use rigmap::armature::Armature;
 use rigmap::mapping::{self, Choices, Mapping, Settings};
 use rigmap::skeleton::{Group, Profile};
