@@ -27,9 +27,7 @@ impl Pipeline {
             &config.retarget,
             &config.bone_options,
         );
-        let driven = (0..config.armature.bones.len())
-            .map(|i| mapping.pair_of(i).is_some())
-            .collect();
+        let driven = mapping.human_bones().iter().map(Option::is_some).collect();
         Pipeline {
             mapping,
             retargeter: Retargeter::new(plan),

@@ -19,7 +19,9 @@
 
 use std::path::Path;
 
-use gltf::animation::Property;
+use gltf::json;
+use gltf::json::animation::Property;
+use gltf::json::validation::Checked;
 use nalgebra::{Matrix3, Matrix4, Point3, Rotation3, UnitQuaternion, Vector3};
 
 use super::{Armature, ArmatureError, BoneSpec, Location, Motion, align_y};
@@ -32,78 +34,89 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         path: path.into(),
         source,
     })?;
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| ArmatureError::Parse {
+    let invalid = |message: String| ArmatureError::Parse {
         at: Location::new(path, None),
-        message: format!("not a valid glTF 2.0 file: {e}"),
-    })?;
-    let doc = &gltf.document;
-    let skins: Vec<gltf::Skin<'_>> = doc.skins().collect();
+        message,
+    };
+    let root = parse(&bytes).map_err(|e| invalid(format!("not a valid glTF 2.0 file: {e}")))?;
+    let node_tree = NodeTree::of(&root).map_err(invalid)?;
     let mut notes = Vec::new();
-    let skin = match skin_name {
-        Some(name) => skins
+    if !root.meshes.is_empty() {
+        // Meshes are never read: Draco, meshopt or unknown extensions cannot stop a skeleton.
+        let compressed: Vec<&str> = root
+            .extensions_required
             .iter()
-            .find(|s| s.name() == Some(name))
-            .cloned()
+            .chain(&root.extensions_used)
+            .map(String::as_str)
+            .filter(|e| MESH_EXTENSIONS.contains(e))
+            .collect();
+        if let Some(e) = compressed.first() {
+            notes.push(format!(
+                "{}: meshes use {e}; rigmap reads only the skeleton, so they were not decoded",
+                path.display()
+            ));
+        }
+    }
+    let skins = &root.skins;
+    let label = |i: usize| skin_label(&root.skins[i], i);
+    let skin = match skin_name {
+        Some(name) => (0..skins.len())
+            .find(|&i| skins[i].name.as_deref() == Some(name))
             .ok_or_else(|| ArmatureError::SkinNotFound {
                 path: path.into(),
                 name: name.into(),
-                available: skins.iter().map(skin_label).collect(),
+                available: (0..skins.len()).map(label).collect(),
             })?,
         None => {
-            let first = skins
-                .first()
-                .cloned()
-                .ok_or_else(|| ArmatureError::NoSkin { path: path.into() })?;
+            if skins.is_empty() {
+                return Err(ArmatureError::NoSkin { path: path.into() });
+            }
             if skins.len() > 1 {
                 notes.push(format!(
                     "{}: the file has {} skins ({}); using {:?} (choose with armature.skin)",
                     path.display(),
                     skins.len(),
-                    skins
-                        .iter()
-                        .map(|s| format!("{:?}", skin_label(s)))
+                    (0..skins.len())
+                        .map(|i| format!("{:?}", label(i)))
                         .collect::<Vec<_>>()
                         .join(", "),
-                    skin_label(&first)
+                    label(0)
                 ));
             }
-            first
+            0
         }
     };
-
-    let nodes: Vec<gltf::Node<'_>> = doc.nodes().collect();
-    let mut node_parent = vec![None; nodes.len()];
-    for n in &nodes {
-        for c in n.children() {
-            node_parent[c.index()] = Some(n.index());
+    let node_count = root.nodes.len();
+    let mut joint_of = vec![None; node_count];
+    let mut joints: Vec<usize> = Vec::with_capacity(root.skins[skin].joints.len());
+    for (k, j) in root.skins[skin].joints.iter().enumerate() {
+        let node = j.value();
+        if node >= node_count {
+            return Err(invalid(format!(
+                "skins[{skin}].joints[{k}] = {node}: there are only {node_count} nodes"
+            )));
         }
+        if joint_of[node].is_some() {
+            return Err(invalid(format!(
+                "skins[{skin}].joints[{k}] = {node}: the node is listed twice"
+            )));
+        }
+        joint_of[node] = Some(joints.len());
+        joints.push(node);
     }
-    let world = world_matrices(&nodes, &node_parent);
-
-    let joints: Vec<usize> = skin.joints().map(|n| n.index()).collect();
     if joints.is_empty() {
         return Err(ArmatureError::Empty { path: path.into() });
     }
-    let joint_of_node = |node: usize| joints.iter().position(|&j| j == node);
-    // Parent bone: nearest ancestor that is a joint.
-    let parent: Vec<Option<usize>> = joints
-        .iter()
-        .map(|&node| {
-            let mut cur = node_parent[node];
-            // At most one step per node: a cyclic node tree (invalid glTF) cannot loop.
-            for _ in 0..nodes.len() {
-                let p = cur?;
-                if let Some(j) = joint_of_node(p) {
-                    return Some(j);
-                }
-                cur = node_parent[p];
-            }
-            None
-        })
-        .collect();
+    let world = node_tree.world_matrices(&root);
+    // Parent bone: the nearest ancestor node that is a joint, found parents first in one pass.
+    let mut nearest_joint: Vec<Option<usize>> = vec![None; node_count];
+    for &n in &node_tree.order {
+        nearest_joint[n] = node_tree.parent[n].and_then(|p| joint_of[p].or(nearest_joint[p]));
+    }
+    let parent: Vec<Option<usize>> = joints.iter().map(|&node| nearest_joint[node]).collect();
     let names: Vec<String> = joints
         .iter()
-        .map(|&node| match nodes[node].name() {
+        .map(|&node| match root.nodes[node].name.as_deref() {
             Some(name) if !name.is_empty() => name.to_string(),
             _ => format!("joint{node}"),
         })
@@ -142,7 +155,7 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
     });
     // Tails, parents before children (a leaf continues from its parent bone).
     let mut tails: Vec<Option<Point3<f64>>> = vec![None; joints.len()];
-    for &j in &depth_order(&parent) {
+    for &j in tree::post_order(&parent, &children).iter().rev() {
         let head = heads[j];
         let tail = match main[j] {
             Some(c) => heads[c],
@@ -165,17 +178,14 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         tails[j] = Some(tail);
     }
 
-    let translated: Vec<bool> = joints
-        .iter()
-        .map(|&node| {
-            doc.animations().any(|a| {
-                a.channels().any(|c| {
-                    c.target().node().index() == node
-                        && c.target().property() == Property::Translation
-                })
-            })
-        })
-        .collect();
+    let mut translated = vec![false; joints.len()];
+    for c in root.animations.iter().flat_map(|a| &a.channels) {
+        if c.target.path == Checked::Valid(Property::Translation)
+            && let Some(Some(j)) = joint_of.get(c.target.node.value())
+        {
+            translated[*j] = true;
+        }
+    }
 
     let specs = (0..joints.len())
         .map(|j| {
@@ -198,8 +208,9 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         "{}: glTF gives no degrees of freedom; every bone is assumed to rotate about all three axes",
         path.display()
     ));
-    let name = skin
-        .name()
+    let name = root.skins[skin]
+        .name
+        .as_deref()
         .filter(|n| !n.is_empty() && *n != "Armature")
         .map(str::to_string)
         .or_else(|| {
@@ -212,44 +223,117 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
 }
 
 /// A skin's name, or `#index` for an unnamed one.
-fn skin_label(skin: &gltf::Skin<'_>) -> String {
-    match skin.name() {
-        Some(n) => n.to_string(),
-        None => format!("#{}", skin.index()),
+fn skin_label(skin: &json::Skin, index: usize) -> String {
+    match &skin.name {
+        Some(n) => n.clone(),
+        None => format!("#{index}"),
     }
 }
 
-fn world_matrices(nodes: &[gltf::Node<'_>], parent: &[Option<usize>]) -> Vec<Matrix4<f64>> {
-    let local: Vec<Matrix4<f64>> = nodes
-        .iter()
-        .map(|n| {
-            let m = n.transform().matrix();
-            Matrix4::from_fn(|r, c| f64::from(m[c][r]))
-        })
-        .collect();
-    let mut world: Vec<Option<Matrix4<f64>>> = vec![None; nodes.len()];
-    fn get(
-        i: usize,
-        local: &[Matrix4<f64>],
-        parent: &[Option<usize>],
-        world: &mut Vec<Option<Matrix4<f64>>>,
-        depth: usize,
-    ) -> Matrix4<f64> {
-        if let Some(m) = world[i] {
-            return m;
-        }
-        // The glTF validator rejects cyclic node trees; a depth bound keeps a broken file
-        // from recursing forever.
-        let m = match parent[i] {
-            Some(p) if depth < local.len() => get(p, local, parent, world, depth + 1) * local[i],
-            _ => local[i],
-        };
-        world[i] = Some(m);
-        m
+/// Mesh extensions a skeleton does not need (and rigmap does not decode).
+const MESH_EXTENSIONS: [&str; 3] = [
+    "KHR_draco_mesh_compression",
+    "EXT_meshopt_compression",
+    "KHR_meshopt_compression",
+];
+
+/// The JSON of a `.gltf` or `.glb`, deserialised without the `gltf` crate's validation: that
+/// validation indexes accessors before checking them (a primitive naming a missing accessor
+/// panics inside it), and it checks meshes that rigmap never reads. rigmap checks the indices
+/// it follows itself, in [`NodeTree::of`] and the skin's joints. serde_json bounds the
+/// nesting of the JSON (128 levels).
+fn parse(bytes: &[u8]) -> Result<json::Root, String> {
+    if bytes.starts_with(b"glTF") {
+        let glb = gltf::binary::Glb::from_slice(bytes).map_err(|e| e.to_string())?;
+        json::deserialize::from_slice(&glb.json).map_err(|e| e.to_string())
+    } else {
+        json::deserialize::from_slice(bytes).map_err(|e| e.to_string())
     }
-    (0..nodes.len())
-        .map(|i| get(i, &local, parent, &mut world, 0))
-        .collect()
+}
+
+/// The node hierarchy, checked: every child index names a node, no node has two parents, and
+/// there is no cycle. `order` lists every node parents first.
+struct NodeTree {
+    parent: Vec<Option<usize>>,
+    order: Vec<usize>,
+}
+
+impl NodeTree {
+    fn of(root: &json::Root) -> Result<NodeTree, String> {
+        let n = root.nodes.len();
+        let mut parent: Vec<Option<usize>> = vec![None; n];
+        for (i, node) in root.nodes.iter().enumerate() {
+            for (k, c) in node.children.iter().flatten().enumerate() {
+                let c = c.value();
+                if c >= n {
+                    return Err(format!(
+                        "nodes[{i}].children[{k}] = {c}: there are only {n} nodes"
+                    ));
+                }
+                if let Some(first) = parent[c] {
+                    return Err(format!(
+                        "nodes[{i}].children[{k}] = {c}: node {c} is already a child of node {first}"
+                    ));
+                }
+                parent[c] = Some(i);
+            }
+        }
+        // Breadth first from the roots, with an explicit queue: a node never reached sits on a
+        // cycle (or under one).
+        let mut order: Vec<usize> = (0..n).filter(|&i| parent[i].is_none()).collect();
+        let mut next = 0;
+        while next < order.len() {
+            let i = order[next];
+            next += 1;
+            order.extend(root.nodes[i].children.iter().flatten().map(|c| c.value()));
+        }
+        if order.len() < n {
+            let mut reached = vec![false; n];
+            for &i in &order {
+                reached[i] = true;
+            }
+            let stuck = (0..n).find(|&i| !reached[i]).unwrap_or(0);
+            return Err(format!(
+                "node {stuck} is its own ancestor: the node tree has a cycle"
+            ));
+        }
+        Ok(NodeTree { parent, order })
+    }
+
+    /// Every node's transform in the scene, parents first, with no recursion.
+    fn world_matrices(&self, root: &json::Root) -> Vec<Matrix4<f64>> {
+        let mut world = vec![Matrix4::identity(); root.nodes.len()];
+        for &i in &self.order {
+            let local = local_matrix(&root.nodes[i]);
+            world[i] = match self.parent[i] {
+                Some(p) => world[p] * local,
+                None => local,
+            };
+        }
+        world
+    }
+}
+
+/// A node's own transform: its `matrix` (column-major), or translation × rotation × scale.
+fn local_matrix(node: &json::Node) -> Matrix4<f64> {
+    if let Some(m) = node.matrix {
+        return Matrix4::from_fn(|r, c| f64::from(m[4 * c + r]));
+    }
+    let t = node.translation.unwrap_or([0.0; 3]).map(f64::from);
+    let [x, y, z, w] = node
+        .rotation
+        .map_or([0.0, 0.0, 0.0, 1.0], |q| q.0)
+        .map(f64::from);
+    let q = nalgebra::Quaternion::new(w, x, y, z);
+    let r = if q.norm() > 1e-12 {
+        UnitQuaternion::from_quaternion(q)
+    } else {
+        UnitQuaternion::identity()
+    };
+    let s = node.scale.unwrap_or([1.0; 3]).map(f64::from);
+    Matrix4::new_translation(&Vector3::from(t))
+        * r.to_homogeneous()
+        * Matrix4::new_nonuniform_scaling(&Vector3::from(s))
 }
 
 /// The rotation part of a transform that may carry scale.
@@ -269,24 +353,6 @@ fn rotation_of(m: &Matrix4<f64>) -> UnitQuaternion<f64> {
         100,
         Rotation3::identity(),
     ))
-}
-
-/// Joints ordered so that parents come first.
-fn depth_order(parent: &[Option<usize>]) -> Vec<usize> {
-    let mut depth = vec![0usize; parent.len()];
-    for (j, d) in depth.iter_mut().enumerate() {
-        let mut cur = parent[j];
-        while let Some(p) = cur {
-            *d += 1;
-            if *d > parent.len() {
-                break;
-            }
-            cur = parent[p];
-        }
-    }
-    let mut order: Vec<usize> = (0..parent.len()).collect();
-    order.sort_by_key(|&j| depth[j]);
-    order
 }
 
 fn main_child(

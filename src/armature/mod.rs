@@ -195,28 +195,19 @@ impl Armature {
                 }
             }
         }
-        // Cycles: follow parents; a walk longer than the bone count has looped.
-        for start in 0..specs.len() {
-            let mut seen = vec![start];
-            let mut cur = parent[start];
-            while let Some(p) = cur {
-                if p == start {
-                    seen.reverse();
-                    return Err(ArmatureError::Cycle {
-                        path: path.into(),
-                        bones: seen.iter().map(|&i| specs[i].name.clone()).collect(),
-                    });
-                }
-                if seen.len() > specs.len() {
-                    break; // a cycle not through `start`; found from one of its members
-                }
-                seen.push(p);
-                cur = parent[p];
-            }
-        }
-        // Order parents before children, keeping file order where it already is (a stable
-        // topological sort), so that users see their own order in tables.
+        // Parents before children, keeping file order where it already is (a stable
+        // topological sort), so that users see their own order in tables. Bones the sort never
+        // reaches sit on a cycle (or below one).
         let order = topological_order(&parent);
+        if order.len() < specs.len() {
+            return Err(ArmatureError::Cycle {
+                path: path.into(),
+                bones: cycle(&parent, &order)
+                    .into_iter()
+                    .map(|i| specs[i].name.clone())
+                    .collect(),
+            });
+        }
         let mut new_index = vec![0; specs.len()];
         for (new, &old) in order.iter().enumerate() {
             new_index[old] = new;
@@ -304,6 +295,33 @@ impl Armature {
         )
         .expect("a profile is a valid armature")
     }
+}
+
+/// One cycle among the bones `order` (a topological sort) did not reach, in parent order:
+/// from any unreached bone, the parents lead into a cycle, which the walk finds when it meets
+/// a bone for the second time. Linear: every bone is stepped on at most twice.
+fn cycle(parent: &[Option<usize>], order: &[usize]) -> Vec<usize> {
+    let mut reached = vec![false; parent.len()];
+    for &i in order {
+        reached[i] = true;
+    }
+    let Some(start) = (0..parent.len()).find(|&i| !reached[i]) else {
+        return Vec::new();
+    };
+    let mut step = vec![usize::MAX; parent.len()];
+    let mut walk = Vec::new();
+    let mut cur = start;
+    while step[cur] == usize::MAX {
+        step[cur] = walk.len();
+        walk.push(cur);
+        match parent[cur] {
+            Some(p) => cur = p,
+            None => return walk, // cannot happen for an unreached bone
+        }
+    }
+    let mut found = walk.split_off(step[cur]);
+    found.reverse();
+    found
 }
 
 /// Kahn's algorithm, always taking the lowest-numbered ready bone.

@@ -101,6 +101,80 @@ pub fn creature(bones: usize, seed: u64) -> Armature {
     .expect("a synthetic creature is a valid armature")
 }
 
+/// Shapes of armature file for scale tests: the worst cases for a loader that walks parents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shape {
+    /// One chain, listed leaf first (every parent comes after its child).
+    Chain,
+    /// One root and every other bone its child.
+    Flat,
+}
+
+/// A TOML armature file of `bones` bones in `shape`.
+pub fn toml_file(bones: usize, shape: Shape) -> String {
+    use std::fmt::Write;
+    let mut out = String::with_capacity(bones * 64);
+    out.push_str("[armature]\nname = \"scale\"\n");
+    for k in (0..bones).rev() {
+        let _ = write!(out, "\n[[armature.bone]]\nname = \"b{k}\"\n");
+        match (shape, k) {
+            (_, 0) => out.push_str("head = [0.0, 0.0, 0.0]\n"),
+            (Shape::Chain, _) => {
+                let _ = writeln!(out, "parent = \"b{}\"", k - 1);
+            }
+            (Shape::Flat, _) => out.push_str("parent = \"b0\"\n"),
+        }
+        out.push_str("length = 0.01\ndirection = [0.0, 0.0, 1.0]\n");
+    }
+    out
+}
+
+/// A glTF file (JSON, no buffers) whose one skin holds `bones` joint nodes in `shape`, the
+/// nodes listed leaf first for a chain.
+pub fn gltf_file(bones: usize, shape: Shape) -> String {
+    use std::fmt::Write;
+    let mut out = String::with_capacity(bones * 48);
+    out.push_str("{\"asset\":{\"version\":\"2.0\"},\"nodes\":[");
+    // Node i is bone bones-1-i: the root is the last node.
+    for i in 0..bones {
+        let k = bones - 1 - i;
+        if i > 0 {
+            out.push(',');
+        }
+        let _ = write!(out, "{{\"name\":\"b{k}\",\"translation\":[0,0.01,0]");
+        match shape {
+            Shape::Chain if i > 0 => {
+                let _ = write!(out, ",\"children\":[{}]", i - 1);
+            }
+            Shape::Flat if k == 0 => {
+                out.push_str(",\"children\":[");
+                for c in 0..bones - 1 {
+                    if c > 0 {
+                        out.push(',');
+                    }
+                    let _ = write!(out, "{c}");
+                }
+                out.push(']');
+            }
+            _ => {}
+        }
+        out.push('}');
+    }
+    out.push_str("],\"skins\":[{\"joints\":[");
+    for i in 0..bones {
+        if i > 0 {
+            out.push(',');
+        }
+        let _ = write!(out, "{i}");
+    }
+    let _ = write!(
+        out,
+        "]}}],\"scenes\":[{{\"nodes\":[{}]}}],\"scene\":0}}",
+        bones - 1
+    );
+    out
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -115,6 +189,39 @@ mod tests {
                     .zip(&b.bones)
                     .all(|(x, y)| x.name == y.name && x.parent == y.parent)
             );
+        }
+    }
+
+    #[test]
+    fn files_of_every_shape_load_with_their_bone_count() {
+        for shape in [super::Shape::Chain, super::Shape::Flat] {
+            let dir = std::env::temp_dir()
+                .join(format!("rigmap-synthetic-{}-{shape:?}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let toml = dir.join("a.toml");
+            std::fs::write(&toml, super::toml_file(50, shape)).unwrap();
+            let gltf = dir.join("a.gltf");
+            std::fs::write(&gltf, super::gltf_file(50, shape)).unwrap();
+            for path in [toml, gltf] {
+                let a =
+                    crate::armature::Armature::load(&path, None).unwrap_or_else(|e| panic!("{e}"));
+                assert_eq!(a.bones.len(), 50, "{}", path.display());
+                let roots = a.bones.iter().filter(|b| b.parent.is_none()).count();
+                assert_eq!(roots, 1, "{shape:?}");
+                let deepest = (0..a.bones.len())
+                    .map(|mut i| {
+                        let mut d = 0;
+                        while let Some(p) = a.bones[i].parent {
+                            i = p;
+                            d += 1;
+                        }
+                        d
+                    })
+                    .max();
+                let expected = if shape == super::Shape::Chain { 49 } else { 1 };
+                assert_eq!(deepest, Some(expected), "{shape:?}");
+            }
+            std::fs::remove_dir_all(dir).ok();
         }
     }
 }

@@ -184,15 +184,20 @@ pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature
     } else {
         Vector3::y()
     };
+    // walked[i]: the start of the walk that last stepped on bone i, so a walk that comes back
+    // to a bone of its own has found a cycle, in constant time per step.
+    let mut walked = vec![usize::MAX; n];
+    let mut pending = Vec::new();
     for start in 0..n {
         // Walk up to the first resolved ancestor (or a root, a missing parent, or a cycle),
-        // then resolve back down.
-        let mut pending = Vec::new();
+        // then resolve back down. Each bone is resolved once, so all the walks are linear.
+        pending.clear();
         let mut cur = Some(start);
         while let Some(i) = cur {
-            if ends[i].is_some() || pending.contains(&i) || pending.len() > n {
+            if ends[i].is_some() || walked[i] == start {
                 break;
             }
+            walked[i] = start;
             pending.push(i);
             cur = parent_of(i);
         }

@@ -283,6 +283,18 @@ impl Mapping {
         self.pairs.iter().find(|p| p.armature_bone == i)
     }
 
+    /// For every armature bone, the human bone driving it: one pass over the pairs, for
+    /// callers that would otherwise ask [`Mapping::pair_of`] once per bone.
+    pub fn human_bones(&self) -> Vec<Option<usize>> {
+        let mut human = vec![None; self.armature.len()];
+        for p in &self.pairs {
+            if let Some(h @ None) = human.get_mut(p.armature_bone) {
+                *h = Some(p.human_bone);
+            }
+        }
+        human
+    }
+
     /// The human bone name driving the armature bone `name`, if any.
     pub fn human_of(&self, name: &str) -> Option<&str> {
         let i = self.armature.names.iter().position(|n| n == name)?;

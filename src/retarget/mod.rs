@@ -130,9 +130,26 @@ impl Plan {
     ) -> Plan {
         let skeleton = mapping.profile.skeleton();
         let n = arm.bones.len();
-        let human_of: Vec<Option<usize>> = (0..n)
-            .map(|i| mapping.pair_of(i).map(|p| p.human_bone))
-            .collect();
+        let human_of = mapping.human_bones();
+        // Every step below is one pass over the bones (parents come before children), so a
+        // plan of 10⁶ bones takes no longer than reading them.
+        let mut options_of: Vec<Option<&BoneOptions>> = vec![None; n];
+        for (k, o) in options {
+            if let Some(slot) = options_of.get_mut(*k) {
+                *slot = Some(o);
+            }
+        }
+        // The nearest ancestor that a human bone drives.
+        let mut driven_above: Vec<Option<usize>> = vec![None; n];
+        for (i, b) in arm.bones.iter().enumerate() {
+            driven_above[i] = b.parent.and_then(|p| {
+                if human_of[p].is_some() {
+                    Some(p)
+                } else {
+                    driven_above[p]
+                }
+            });
+        }
         let is_human_ancestor = |anc: usize, mut b: usize| {
             while let Some(p) = skeleton.bones[b].parent {
                 if p == anc {
@@ -149,18 +166,9 @@ impl Plan {
                 (Some(p), Some(_)) if human_of[p] == h => bones[p].run_head,
                 _ => i,
             };
-            let reference = h.and_then(|h| {
-                let mut up = b.parent;
-                while let Some(p) = up {
-                    if let Some(hp) = human_of[p] {
-                        if hp != h && is_human_ancestor(hp, h) {
-                            return Some(hp);
-                        }
-                        break;
-                    }
-                    up = arm.bones[p].parent;
-                }
-                skeleton.bones[h].parent
+            let reference = h.and_then(|h| match driven_above[i].and_then(|p| human_of[p]) {
+                Some(hp) if hp != h && is_human_ancestor(hp, h) => Some(hp),
+                _ => skeleton.bones[h].parent,
             });
             let (rest_local, head_offset) = match b.parent {
                 Some(p) => (
@@ -173,7 +181,7 @@ impl Plan {
                 euler: b.euler.unwrap_or(settings.euler),
                 ..BoneOptions::default()
             };
-            if let Some((_, o)) = options.iter().find(|(k, _)| *k == i) {
+            if let Some(o) = options_of[i] {
                 opts = o.clone();
             }
             bones.push(PlanBone {
@@ -190,14 +198,13 @@ impl Plan {
                 options: opts,
             });
         }
-        for i in 0..n {
-            let k = bones
-                .iter()
-                .filter(|b| b.run_head == bones[i].run_head && b.human.is_some())
-                .count();
-            if bones[i].human.is_some() {
-                bones[i].weight = 1.0 / k.max(1) as f64;
-            }
+        // A run's rotation is spread evenly over its driven bones.
+        let mut run_len = vec![0usize; n];
+        for b in bones.iter().filter(|b| b.human.is_some()) {
+            run_len[b.run_head] += 1;
+        }
+        for b in bones.iter_mut().filter(|b| b.human.is_some()) {
+            b.weight = 1.0 / run_len[b.run_head].max(1) as f64;
         }
         Plan {
             skeleton,

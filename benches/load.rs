@@ -1,0 +1,86 @@
+//! Loading and mapping at scale: `rigmap map`'s whole path (read the file, build the armature,
+//! run the scorer, build the retargeting plan) for TOML and glTF armatures of 10⁴ and 10⁵
+//! bones, in the shapes that are worst for a loader that walks parents (one chain listed leaf
+//! first; one root with every other bone its child). `RIGMAP_BENCH_MILLION=1` adds a single
+//! timed run at 10⁶ bones per file kind, with the process's peak memory.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use rigmap::armature::Armature;
+use rigmap::armature::synthetic::{Shape, gltf_file, toml_file};
+use rigmap::mapping::{Choices, Settings, map};
+use rigmap::retarget::{self, Plan};
+use rigmap::skeleton::Profile;
+
+fn write(dir: &Path, bones: usize, shape: Shape, ext: &str) -> PathBuf {
+    let path = dir.join(format!("{shape:?}-{bones}.{ext}"));
+    if !path.exists() {
+        let text = match ext {
+            "toml" => toml_file(bones, shape),
+            _ => gltf_file(bones, shape),
+        };
+        std::fs::write(&path, text).unwrap();
+    }
+    path
+}
+
+fn load_and_map(path: &Path) -> usize {
+    let arm = Armature::load(path, None).unwrap();
+    let m = map(
+        &arm,
+        Profile::KinectV1.skeleton(),
+        &Settings::default(),
+        &Choices::default(),
+    );
+    let plan = Plan::new(&arm, &m, &retarget::Settings::default(), &[]);
+    plan.len()
+}
+
+fn peak_rss_mb() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+fn bench(c: &mut Criterion) {
+    let dir = std::env::temp_dir().join("rigmap-bench-load");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut group = c.benchmark_group("load_and_map");
+    group.sample_size(10);
+    for bones in [10_000, 100_000] {
+        for (shape, ext) in [
+            (Shape::Chain, "toml"),
+            (Shape::Flat, "toml"),
+            (Shape::Chain, "gltf"),
+            (Shape::Flat, "gltf"),
+        ] {
+            let path = write(&dir, bones, shape, ext);
+            group.bench_with_input(
+                BenchmarkId::new(format!("{ext}-{shape:?}"), bones),
+                &path,
+                |b, path| b.iter(|| load_and_map(path)),
+            );
+        }
+    }
+    group.finish();
+    if std::env::var("RIGMAP_BENCH_MILLION").is_ok_and(|v| v == "1") {
+        for (shape, ext) in [(Shape::Flat, "toml"), (Shape::Chain, "gltf")] {
+            let path = write(&dir, 1_000_000, shape, ext);
+            let t = Instant::now();
+            let n = load_and_map(&path);
+            println!(
+                "load_and_map/{ext}-{shape:?}/1000000: {:.2} s ({n} bones), peak memory {:.0} MB",
+                t.elapsed().as_secs_f64(),
+                peak_rss_mb()
+            );
+        }
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
