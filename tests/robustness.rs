@@ -104,3 +104,84 @@ fn every_loader_error_names_its_file() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// Files that once panicked or overflowed the stack at boot and on SIGHUP.
+#[test]
+fn gltf_files_that_once_crashed_the_loader() {
+    let dir = scratch("crashed");
+    let json = std::fs::read_to_string(fixture("gltf/no_mesh_no_ibm.gltf")).unwrap();
+    let value: serde_json::Value = serde_json::from_str(&json).unwrap();
+
+    // A mesh primitive naming an accessor that does not exist panicked inside gltf-json's
+    // validation. rigmap never reads meshes: the skeleton loads.
+    let mut v = value.clone();
+    v["meshes"] =
+        serde_json::json!([{"primitives": [{"attributes": {"POSITION": 99}, "indices": 98}]}]);
+    let path = dir.join("bad_accessor.gltf");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let a = Armature::load(&path, None).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(a.bones.len(), 5);
+
+    // Meshes compressed with Draco: the skeleton is plain JSON and loads, with a note.
+    let mut v = value.clone();
+    v["extensionsUsed"] = serde_json::json!(["KHR_draco_mesh_compression"]);
+    v["extensionsRequired"] = serde_json::json!(["KHR_draco_mesh_compression"]);
+    v["meshes"] = serde_json::json!([{"primitives": [{"attributes": {}, "extensions": {"KHR_draco_mesh_compression": {"bufferView": 7, "attributes": {"POSITION": 0}}}}]}]);
+    let path = dir.join("draco.gltf");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let a = Armature::load(&path, None).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(a.bones.len(), 5);
+    assert!(
+        a.notes
+            .iter()
+            .any(|n| n.contains("KHR_draco_mesh_compression")),
+        "{:?}",
+        a.notes
+    );
+
+    // 60,000 nested nodes listed leaf first overflowed the stack of a recursive walk. Loaded
+    // on a thread with a small stack, to be sure nothing recurses per node.
+    let path = dir.join("deep.gltf");
+    std::fs::write(
+        &path,
+        rigmap::armature::synthetic::gltf_file(60_000, rigmap::armature::synthetic::Shape::Chain),
+    )
+    .unwrap();
+    let loaded = std::thread::Builder::new()
+        .stack_size(256 * 1024)
+        .spawn(move || Armature::load(&path, None).map(|a| a.bones.len()))
+        .unwrap()
+        .join()
+        .unwrap();
+    assert_eq!(loaded.unwrap_or_else(|e| panic!("{e}")), 60_000);
+
+    // Broken node trees are errors that name the file and the index.
+    for (name, nodes, needle) in [
+        (
+            "child_out_of_range.gltf",
+            serde_json::json!([{"children": [5]}]),
+            "nodes[0].children[0] = 5",
+        ),
+        (
+            "two_parents.gltf",
+            serde_json::json!([{"children": [2]}, {"children": [2]}, {}]),
+            "already a child of node 0",
+        ),
+        (
+            "cycle.gltf",
+            serde_json::json!([{"children": [1]}, {"children": [0]}]),
+            "cycle",
+        ),
+    ] {
+        let doc = serde_json::json!({
+            "asset": {"version": "2.0"},
+            "nodes": nodes,
+            "skins": [{"joints": [0]}],
+        });
+        let path = dir.join(name);
+        std::fs::write(&path, doc.to_string()).unwrap();
+        let e = Armature::load(&path, None).unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains(needle), "{e}");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -156,6 +156,13 @@ pub fn assign(
         &mut spread,
     );
 
+    // The first armature bone each human bone drives, for the reasons given to the others.
+    let mut holder: Vec<Option<usize>> = vec![None; m];
+    for (i, j) in human_of.iter().enumerate() {
+        if let Some(slot @ None) = j.and_then(|j| holder.get_mut(j)) {
+            *slot = Some(i);
+        }
+    }
     let mut pairs = Vec::new();
     let mut unmapped = Vec::new();
     for i in 0..n {
@@ -169,7 +176,7 @@ pub fn assign(
             }),
             None => unmapped.push((
                 i,
-                reason(i, fin, &mx.forbidden, pinned[i], limb_taken[i], &human_of),
+                reason(i, fin, &mx.forbidden, pinned[i], limb_taken[i], &holder),
             )),
         }
     }
@@ -376,7 +383,7 @@ fn reason(
     forbidden: &DMatrix<bool>,
     pinned: bool,
     limb_taken: Option<(Group, usize)>,
-    human_of: &[Option<usize>],
+    holder: &[Option<usize>],
 ) -> Reason {
     if pinned {
         return Reason::Pinned;
@@ -397,7 +404,7 @@ fn reason(
     }
     Reason::Outscored {
         best,
-        holder: human_of.iter().position(|&h| h == Some(best)),
+        holder: holder[best],
     }
 }
 
