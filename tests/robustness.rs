@@ -185,3 +185,65 @@ fn gltf_files_that_once_crashed_the_loader() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// Nesting that a recursive parser would follow until the stack overflows: TOML arrays and
+/// inline tables in a config and an armature, nested BVH joints. Each is an error or a load,
+/// on a thread with a small stack.
+#[test]
+fn deep_nesting_in_toml_and_bvh_is_refused_or_loaded_without_recursion() {
+    let dir = scratch("nesting");
+    let deep = 100_000;
+    let cases: Vec<(&str, String)> = vec![
+        (
+            "arrays.toml",
+            format!("x = {}{}\n", "[".repeat(deep), "]".repeat(deep)),
+        ),
+        (
+            "tables.toml",
+            format!("x = {}{}\n", "{a = ".repeat(deep), "}".repeat(deep)),
+        ),
+        (
+            "armature_arrays.toml",
+            format!(
+                "[armature]\n[[armature.bone]]\nname = \"a\"\nhead = {}{}\n",
+                "[".repeat(deep),
+                "]".repeat(deep)
+            ),
+        ),
+    ];
+    for (name, text) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let e = std::thread::Builder::new()
+            .stack_size(1024 * 1024)
+            .spawn(move || match Config::load(&path, &Overrides::default()) {
+                Ok(_) => String::new(),
+                Err(e) => e.to_string(),
+            })
+            .unwrap()
+            .join()
+            .unwrap();
+        assert!(e.contains(name), "{name}: {e}");
+    }
+    let mut bvh = String::from(
+        "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n",
+    );
+    for k in 0..deep {
+        bvh.push_str(&format!("JOINT j{k}\n{{\nOFFSET 0 1 0\n"));
+    }
+    bvh.push_str(&"}\n".repeat(deep + 1));
+    bvh.push_str("MOTION\nFrames: 1\nFrame Time: 0.0333\n0 0 0\n");
+    let path = dir.join("deep.bvh");
+    std::fs::write(&path, bvh).unwrap();
+    let joints = std::thread::Builder::new()
+        .stack_size(256 * 1024)
+        .spawn(move || {
+            rigmap::source::bvh::Bvh::parse(&std::fs::read_to_string(&path).unwrap(), &path)
+                .map(|b| b.joints.len())
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+    assert_eq!(joints.unwrap(), deep + 1);
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -155,6 +155,7 @@ impl Bvh {
 
         expect(&mut t, "HIERARCHY")?;
         let mut joints: Vec<BvhJoint> = Vec::new();
+        let mut names = std::collections::HashSet::new();
         let mut stack: Vec<usize> = Vec::new();
         let mut channel_count = 0;
         // The last thing opened: a joint, or an end site (None).
@@ -206,7 +207,7 @@ impl Bvh {
                             });
                         }
                     }
-                    if joints.iter().any(|j| j.name == name) {
+                    if !names.insert(name) {
                         return Err(err(&t, format!("joint {name:?} is defined twice")));
                     }
                     joints.push(BvhJoint {
@@ -264,7 +265,9 @@ impl Bvh {
                 format!("Frame Time: {frame_time_s} must be positive"),
             ));
         }
-        let mut values = Vec::with_capacity(frames as usize);
+        // The header's count is a claim: reserve no more than the text can hold.
+        let mut values =
+            Vec::with_capacity((frames as usize).min(text.len() / (2 * channel_count.max(1))));
         for f in 0..frames as usize {
             let mut row = Vec::with_capacity(channel_count);
             for _ in 0..channel_count {
