@@ -74,3 +74,140 @@ fn a_datagram_of_nested_bundles_is_dropped_and_the_show_goes_on() {
     assert!(r.wait_exit(Duration::from_secs(10)).success());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A servo on channel 0 bound to `b0` of a synthetic glTF chain, OSC out to `out`, pulses off
+/// under e-stop; an OSC source no one sends to, so the servo rests at neutral.
+fn chain_config(
+    dir: &std::path::Path,
+    bones: usize,
+    pts: &str,
+    out: u16,
+    limits: [f64; 2],
+) -> String {
+    let rig = dir.join(format!("chain{bones}.gltf"));
+    if !rig.exists() {
+        std::fs::write(
+            &rig,
+            rigmap::armature::synthetic::gltf_file(
+                bones,
+                rigmap::armature::synthetic::Shape::Chain,
+            ),
+        )
+        .unwrap();
+    }
+    format!(
+        "[armature]\nfile = {rig:?}\n\n[source]\nkind = \"osc\"\nbind = \"127.0.0.1:0\"\n\n[[output.osc]]\ndestinations = [\"127.0.0.1:{out}\"]\n\n\
+         [[output.servo]]\ncontroller = \"maestro\"\nport = {pts:?}\nerrors_every_ms = 0\nkeepalive_ms = 100\nsafe_speed_deg_s = 90\n\
+         [[output.servo.channel]]\nchannel = 0\nbone = \"b0\"\naxis = \"x\"\nangle_deg = [-90.0, 90.0]\npulse_us = [1000.0, 2000.0]\nlimits_us = [{}, {}]\nneutral_us = {}\n\n\
+         [safety]\nestop = \"off\"\n",
+        limits[0],
+        limits[1],
+        0.5 * (limits[0] + limits[1])
+    )
+}
+
+#[test]
+fn a_reload_of_a_huge_armature_never_stalls_the_frame_loop_or_the_e_stop() {
+    let (mut board, _slave, pts) = pty();
+    let out = UdpSocket::bind("127.0.0.1:0").unwrap();
+    out.set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    let port = out.local_addr().unwrap().port();
+    let dir = tmp("huge-reload");
+    let config = dir.join("rigmap.toml");
+    std::fs::write(
+        &config,
+        chain_config(&dir, 50, &pts, port, [1000.0, 2000.0]),
+    )
+    .unwrap();
+    let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
+    r.wait_log("running", Duration::from_secs(20));
+    // 40,000 bones: seconds of loading and mapping, all on the reload's worker.
+    std::fs::write(
+        &config,
+        chain_config(&dir, 40_000, &pts, port, [1000.0, 2000.0]),
+    )
+    .unwrap();
+    while out.recv(&mut [0u8; 65_536]).is_ok() {}
+    r.signal("HUP");
+    let t = Instant::now();
+    let mut last = Instant::now();
+    let mut worst = Duration::ZERO;
+    let mut buf = vec![0u8; 65_536];
+    while t.elapsed() < Duration::from_millis(600) {
+        if out.recv(&mut buf).is_ok() {
+            worst = worst.max(last.elapsed());
+            last = Instant::now();
+        }
+    }
+    assert!(
+        r.seen.iter().all(|l| !l.contains("applied"))
+            && !r.log.try_iter().any(|l| l.contains("applied")),
+        "the reload finished too soon to test anything"
+    );
+    assert!(
+        worst < Duration::from_millis(200),
+        "OSC output stalled for {worst:?} during the reload"
+    );
+    // The e-stop, during the reload: pulses off (84 00 00 00) at once.
+    let _ = targets_for(&mut board, Duration::from_millis(30));
+    r.signal("USR1");
+    let cut = time_until(
+        &mut board,
+        &[0x84, 0x00, 0x00, 0x00],
+        Duration::from_secs(2),
+    );
+    let cut = cut.expect("the e-stop never cut the pulses");
+    assert!(
+        cut < Duration::from_millis(100),
+        "e-stop took {cut:?} during a reload"
+    );
+    let applied = r.wait_log("applied", Duration::from_secs(120));
+    assert!(applied.contains("prepared in"), "{applied}");
+    r.signal("TERM");
+    assert!(r.wait_exit(Duration::from_secs(10)).success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_reload_that_narrows_the_limits_eases_in_at_the_slew_limit() {
+    let (mut board, _slave, pts) = pty();
+    let out = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = out.local_addr().unwrap().port();
+    let dir = tmp("narrow");
+    let config = dir.join("rigmap.toml");
+    // Neutral at 1800 µs ...
+    let wide = chain_config(&dir, 20, &pts, port, [1600.0, 2000.0]);
+    std::fs::write(&config, &wide).unwrap();
+    let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
+    r.wait_log("running", Duration::from_secs(20));
+    let before = targets_for(&mut board, Duration::from_millis(300));
+    assert_eq!(before.last().map(|t| t.1), Some(7200), "{before:?}");
+    // ... then limits of 1300..1500 µs: the servo stands 300 µs outside them.
+    std::fs::write(
+        &config,
+        chain_config(&dir, 20, &pts, port, [1300.0, 1500.0]),
+    )
+    .unwrap();
+    r.signal("HUP");
+    let moves = targets_for(&mut board, Duration::from_millis(3500));
+    r.wait_log("applied", Duration::from_secs(5));
+    let q: Vec<u16> = moves.iter().map(|t| t.1).collect();
+    assert_eq!(
+        *q.last().unwrap(),
+        5600,
+        "at the new neutral, 1400 µs: {q:?}"
+    );
+    // 90 °/s over 1000 µs per 180°: 500 µs/s, 2000 quarter-µs/s; at most 1/30 s between
+    // frames: about 67 quarter-µs a frame.
+    for w in q.windows(2) {
+        assert!(
+            w[0].abs_diff(w[1]) <= 80,
+            "a jump of {} quarter-µs: {q:?}",
+            w[0].abs_diff(w[1])
+        );
+    }
+    r.signal("TERM");
+    assert!(r.wait_exit(Duration::from_secs(10)).success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -262,21 +262,18 @@ impl Running {
         })
     }
 
-    /// Applies a new, valid config (see the module's Reload section). What can fail (opening
-    /// OSC outputs, binding a new control address, opening a changed source) is done first; on
-    /// a failure the running configuration is left as it was.
-    fn reload(&mut self, new: Config) -> Result<(), String> {
+    /// Applies a new, valid config whose mapping [`prepare`] computed off the frame loop (see
+    /// the module's Reload section). What can fail (opening OSC outputs, binding a new control
+    /// address, opening a changed source) is done first; on a failure the running
+    /// configuration is left as it was.
+    fn reload(&mut self, prepared: Prepared) -> Result<(), String> {
+        let Prepared {
+            config: new,
+            pipeline,
+        } = prepared;
         let old = &self.config;
-        let remap = new.profile != old.profile
-            || new.armature != old.armature
-            || new.settings != old.settings
-            || new.choices != old.choices;
+        let remap = pipeline.is_some();
         let replan = new.retarget != old.retarget || new.bone_options != old.bone_options;
-        let pipeline = if remap {
-            Some(Pipeline::new(&new))
-        } else {
-            None
-        };
         let driven = pipeline
             .as_ref()
             .map_or(&self.pipeline.driven, |p| &p.driven);
@@ -325,7 +322,7 @@ impl Running {
                 }
             }
         }
-        // Now swap.
+        // Everything that could fail has opened: the new configuration takes over.
         if let Some(p) = pipeline {
             report::info(format_args!(
                 "reload: mapped again ({} bones driven)",
@@ -394,6 +391,93 @@ impl Running {
     }
 }
 
+/// A new configuration, read, validated and mapped, ready to be swapped in.
+struct Prepared {
+    config: Config,
+    /// The new mapping, when the skeleton, armature or mapping settings changed.
+    pipeline: Option<Pipeline>,
+}
+
+/// Reads, validates and maps the config for a reload: everything slow (a 40,000-bone glTF, the
+/// scorer) and everything that could panic happens here, on a worker thread.
+fn prepare(from: &ConfigFrom, overrides: &Overrides, old: &Config) -> Result<Prepared, String> {
+    let new = from.load(overrides).map_err(|e| e.to_string())?;
+    let remap = new.profile != old.profile
+        || new.armature != old.armature
+        || new.settings != old.settings
+        || new.choices != old.choices;
+    let pipeline = remap.then(|| Pipeline::new(&new));
+    Ok(Prepared {
+        config: new,
+        pipeline,
+    })
+}
+
+/// The reload in progress, if any: a worker thread preparing the new configuration while the
+/// frame loop goes on with the old one. A SIGHUP during a reload asks for another once it is
+/// done (the file may have changed again).
+#[derive(Default)]
+struct Reloader {
+    pending: Option<(std::sync::mpsc::Receiver<Result<Prepared, String>>, Instant)>,
+    again: bool,
+}
+
+impl Reloader {
+    fn start(&mut self, from: &ConfigFrom, overrides: &Overrides, old: &Config) {
+        if self.pending.is_some() {
+            self.again = true;
+            return;
+        }
+        let (tx, rx) = std::sync::mpsc::sync_channel(1);
+        let (from, overrides, old) = (from.clone(), overrides.clone(), old.clone());
+        let spawned = std::thread::Builder::new()
+            .name("rigmap-reload".into())
+            .spawn(move || {
+                // A panic in a loader or the scorer fails this reload, never the service.
+                let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    prepare(&from, &overrides, &old)
+                }))
+                .unwrap_or_else(|panic| {
+                    Err(format!(
+                        "the new config crashed its loader: {}",
+                        panic_message(&panic)
+                    ))
+                });
+                let _ = tx.send(result);
+            });
+        match spawned {
+            Ok(_) => self.pending = Some((rx, Instant::now())),
+            Err(e) => report::error(format_args!(
+                "reload: cannot start its worker: {e}; still running the configuration loaded before"
+            )),
+        }
+    }
+
+    /// The prepared configuration once the worker is done, with the time it took. Never blocks.
+    fn poll(&mut self) -> Option<(Result<Prepared, String>, Duration)> {
+        let (rx, started) = self.pending.as_ref()?;
+        let result = match rx.try_recv() {
+            Ok(r) => r,
+            Err(std::sync::mpsc::TryRecvError::Empty) => return None,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                Err("its worker stopped without an answer".into())
+            }
+        };
+        let took = started.elapsed();
+        self.pending = None;
+        Some((result, took))
+    }
+}
+
+/// What a panic said, for the log.
+pub fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
+    panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic".into())
+}
+
 /// Runs until stopped. Returns an error only at boot.
 pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Result<(), String> {
     report::info(format_args!(
@@ -418,6 +502,7 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
     let mut next_osc_status = Instant::now();
     let mut phase = safety.phase();
     let mut indicated = None;
+    let mut reloader = Reloader::default();
     loop {
         let now = Instant::now();
         // Signals and control.
@@ -432,21 +517,29 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
         }
         if signals.reload.swap(false, Ordering::Relaxed) && !stopping {
             notifier.reloading();
-            match from
-                .load(overrides)
-                .map_err(|e| e.to_string())
-                .and_then(|new| r.reload(new))
-            {
+            reloader.start(from, overrides, &r.config);
+        }
+        if let Some((prepared, took)) = reloader.poll() {
+            // Swapped in between two frames: the loop never waited for the worker.
+            match prepared.and_then(|p| r.reload(p)) {
                 Ok(()) => {
                     safety.settings = r.config.safety.clone();
                     status.every = r.config.service.status_every;
-                    report::info(format_args!("reload: {} applied", from.describe()));
+                    report::info(format_args!(
+                        "reload: {} applied (prepared in {:.0} ms)",
+                        from.describe(),
+                        took.as_secs_f64() * 1000.0
+                    ));
                 }
                 Err(e) => report::error(format_args!(
                     "reload: {e}; still running the configuration loaded before"
                 )),
             }
-            notifier.ready();
+            if std::mem::take(&mut reloader.again) && !stopping {
+                reloader.start(from, overrides, &r.config);
+            } else {
+                notifier.ready();
+            }
         }
         let mut estop = None;
         if signals.estop.swap(false, Ordering::Relaxed) {

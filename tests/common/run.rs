@@ -205,3 +205,20 @@ pub fn nested_bundles(levels: usize) -> Vec<u8> {
     }
     out
 }
+
+/// Reads the controller's side until `pattern` arrives; how long it took, or None by
+/// `timeout`. Bytes before it are dropped.
+pub fn time_until(board: &mut TTYPort, pattern: &[u8], timeout: Duration) -> Option<Duration> {
+    let start = Instant::now();
+    let mut bytes = Vec::new();
+    let mut buf = [0u8; 512];
+    while start.elapsed() < timeout {
+        if let Ok(n) = board.read(&mut buf) {
+            bytes.extend_from_slice(&buf[..n]);
+            if bytes.windows(pattern.len()).any(|w| w == pattern) {
+                return Some(start.elapsed());
+            }
+        }
+    }
+    None
+}

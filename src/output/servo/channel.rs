@@ -117,6 +117,24 @@ impl Limits {
         f64::from(self.max_qus) / 4.0
     }
 
+    /// The limits stretched to take in `us` (rounded to a quarter-µs, within 1..=4095.75 µs):
+    /// for a servo a reload left outside its new, narrower limits, which eases in from where it
+    /// is rather than jumping to the nearest limit.
+    fn taking_in(&self, us: f64) -> Limits {
+        if !us.is_finite() {
+            return *self;
+        }
+        let q = (us * 4.0).round().clamp(4.0, MAX_PULSE_US * 4.0) as u16;
+        Limits {
+            min_qus: self.min_qus.min(q),
+            max_qus: self.max_qus.max(q),
+        }
+    }
+
+    fn contains(&self, us: f64) -> bool {
+        (self.min_us()..=self.max_us()).contains(&us)
+    }
+
     /// The pulse nearest `us` inside the limits; NaN (which nothing upstream should let
     /// through) becomes the middle of the limits.
     pub fn clamp(&self, us: f64) -> Pulse {
@@ -213,6 +231,9 @@ pub struct Channel {
     pulse: Pulse,
     /// The last step's intent: following again after resting or holding eases in softly too.
     last_intent: Intent,
+    /// Started outside the limits (a reload narrowed them): the position moves in at the safe
+    /// speed, and the limits in force stretch to take in where it is, shrinking as it moves.
+    entering: bool,
 }
 
 impl Channel {
@@ -226,15 +247,19 @@ impl Channel {
             pulse,
             spec,
             last_intent: Intent::Follow,
+            entering: false,
         };
         c.restart();
         c
     }
 
-    /// At `pulse` (clamped to the limits), easing softly toward the first target.
+    /// At `pulse`, easing softly toward the first target. A pulse outside the limits (a reload
+    /// that narrowed them) is where the servo is: it eases in from there at the safe speed,
+    /// never jumping to the nearest limit.
     pub fn starting_at(spec: ChannelSpec, pulse: Pulse) -> Channel {
         let mut c = Channel::new(spec);
-        c.pulse = c.spec.limits.clamp(f64::from(pulse.quarter_us()) / 4.0);
+        let us = f64::from(pulse.quarter_us()) / 4.0;
+        c.pulse = c.spec.limits.taking_in(us).clamp(us);
         c.restart_here();
         c
     }
@@ -246,6 +271,7 @@ impl Channel {
         self.pos_us = f64::from(self.pulse.quarter_us()) / 4.0;
         self.vel_us_s = 0.0;
         self.soft = true;
+        self.entering = false;
     }
 
     /// Resumes from the pulse last commanded (after pulses were off), easing softly.
@@ -253,6 +279,7 @@ impl Channel {
         self.pos_us = f64::from(self.pulse.quarter_us()) / 4.0;
         self.vel_us_s = 0.0;
         self.soft = true;
+        self.entering = !self.spec.limits.contains(self.pos_us);
     }
 
     pub fn pulse(&self) -> Pulse {
@@ -303,7 +330,7 @@ impl Channel {
         };
         let scale = self.spec.us_per_deg().abs();
         let mut speed = self.spec.speed_deg_s.map_or(f64::INFINITY, |s| s * scale);
-        if self.soft || intent == Intent::Neutral {
+        if self.soft || self.entering || intent == Intent::Neutral {
             speed = speed.min(safe_speed_deg_s * scale);
         }
         let accel = self.spec.accel_deg_s2.map_or(f64::INFINITY, |a| a * scale);
@@ -314,7 +341,14 @@ impl Channel {
         if self.soft && (self.pos_us - target).abs() < 0.5 {
             self.soft = false;
         }
-        self.pulse = self.spec.limits.clamp(self.pos_us);
+        let limits = if self.entering {
+            // The target is inside the limits, so the position only ever moves in.
+            self.entering = !self.spec.limits.contains(self.pos_us);
+            self.spec.limits.taking_in(self.pos_us)
+        } else {
+            self.spec.limits
+        };
+        self.pulse = limits.clamp(self.pos_us);
         self.pulse
     }
 
@@ -428,6 +462,39 @@ mod tests {
             UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -170f64.to_radians()),
         );
         assert!((Axis::Twist.angle_deg(&b) + 170.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn narrowed_limits_ease_in_from_where_the_servo_is() {
+        // A reload narrowed 1100..1900 to 1400..1600 while the servo stood at 1850 µs.
+        let old = Limits::new(1100.0, 1900.0).unwrap();
+        let narrow = ChannelSpec {
+            limits: Limits::new(1400.0, 1600.0).unwrap(),
+            ..spec()
+        };
+        let mut c = Channel::starting_at(narrow, old.clamp(1850.0));
+        assert_eq!(c.pulse().us(), 1850, "no jump at the start");
+        let b = bone([90.0, 0.0, 0.0], UnitQuaternion::identity());
+        // 30 °/s at 1000/180 µs per degree: 3.33 µs per 20 ms frame, inwards only.
+        let mut last = c.pulse();
+        for _ in 0..200 {
+            let p = c.step(Some(&b), Intent::Follow, 0.02, 30.0);
+            assert!(p <= last, "{p:?} after {last:?}: only inwards");
+            assert!(
+                last.quarter_us() - p.quarter_us() <= 14,
+                "{p:?} after {last:?}"
+            );
+            last = p;
+        }
+        assert_eq!(
+            last.us(),
+            1600,
+            "inside the new limits, at the nearest one to the target"
+        );
+        // Inside now: the new limits hold as hard limits again.
+        for _ in 0..10 {
+            assert!(c.step(Some(&b), Intent::Follow, 0.02, 30.0).us() <= 1600);
+        }
     }
 
     #[test]
