@@ -11,9 +11,11 @@
 //! - [`config`]: the TOML schema, in two stages (as written, then validated).
 //! - [`cmd`]: the subcommands.
 
+pub mod allow;
 pub mod armature;
 pub mod cmd;
 pub mod config;
+pub mod guard;
 pub mod mapping;
 pub mod osc_wire;
 pub mod output;

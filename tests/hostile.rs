@@ -211,3 +211,67 @@ fn a_reload_that_narrows_the_limits_eases_in_at_the_slew_limit() {
     assert!(r.wait_exit(Duration::from_secs(10)).success());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn frames_from_hosts_outside_the_allow_list_never_drive_the_puppet() {
+    let input = free_port();
+    let (mut board, _slave, pts) = pty();
+    let dir = tmp("allow");
+    let config = dir.join("rigmap.toml");
+    let text = lamp_servo_config(input, &pts, "").replace(
+        "coordinates = \"millimetres\"\n",
+        "coordinates = \"millimetres\"\nallow = [\"127.0.0.1\"]\n",
+    );
+    std::fs::write(&config, text).unwrap();
+    let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
+    r.wait_log("running", Duration::from_secs(10));
+    let _ = targets_for(&mut board, Duration::from_millis(200));
+    // A stranger (127.0.0.2 stands for another host) raises the arm: nothing moves.
+    let stranger = UdpSocket::bind("127.0.0.2:0").unwrap();
+    perform(&stranger, input, 40, 60.0);
+    r.wait_log("ignored frames from 127.0.0.2", Duration::from_secs(2));
+    assert!(
+        !r.seen.iter().any(|l| l.contains("following")),
+        "{:?}",
+        r.seen
+    );
+    assert!(
+        targets_for(&mut board, Duration::from_millis(300))
+            .iter()
+            .all(|&(_, q)| q == 6000),
+        "a stranger moved the servo"
+    );
+    // The performer on an allowed host is followed; the stranger cannot take over by losing
+    // the followed user and sending frames as another.
+    let performer = UdpSocket::bind("127.0.0.1:0").unwrap();
+    perform(&performer, input, 30, 0.0);
+    r.wait_log("following", Duration::from_secs(2));
+    let lost = rosc::encoder::encode(&rosc::OscPacket::Message(rosc::OscMessage {
+        addr: "/lost_user".into(),
+        args: vec![rosc::OscType::Int(1)],
+    }))
+    .unwrap();
+    stranger.send_to(&lost, ("127.0.0.1", input)).unwrap();
+    let takeover = arm_bundle(99, 60.0);
+    for _ in 0..30 {
+        stranger.send_to(&takeover, ("127.0.0.1", input)).unwrap();
+        performer
+            .send_to(&arm_bundle(1, 0.0), ("127.0.0.1", input))
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let seen = targets_for(&mut board, Duration::from_millis(200));
+    assert!(
+        seen.iter()
+            .all(|&(_, q)| (f64::from(q) / 4.0 - 1500.0).abs() < 30.0),
+        "the stranger's user moved the base: {seen:?}"
+    );
+    assert!(
+        !r.seen.iter().any(|l| l.contains("user 99")),
+        "{:?}",
+        r.seen
+    );
+    r.signal("TERM");
+    assert!(r.wait_exit(Duration::from_secs(10)).success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -86,6 +86,7 @@ pub struct RawSource {
     pub coordinates: Option<Spanned<String>>,
     pub scale: Option<Spanned<f64>>,
     pub lost_after_ms: Option<Spanned<f64>>,
+    pub allow: Option<Spanned<Vec<String>>>,
     // osc and kinect
     pub follow: Option<Spanned<toml::Value>>,
     pub mirror: Option<Spanned<bool>>,
@@ -473,8 +474,16 @@ impl Config {
         }
         let (retarget, bone_options) = retarget_settings(&raw.retarget, &armature, &invalid)?;
         let outputs = output::outputs(&raw.output, &armature, &invalid)?;
-        let service_settings = service::service(&raw.service, &invalid)?;
+        let service_settings = service::service(&raw.service, path, &invalid)?;
         let safety = service::safety(&raw.safety, &invalid)?;
+        // Frames over OSC are taken from the loopback and from the hosts trusted with control,
+        // unless `[source] allow` says otherwise.
+        let mut performer = performer;
+        if let SourceSettings::Osc(o) = &mut performer
+            && o.allow.is_none()
+        {
+            o.allow = Some(crate::allow::Allow::loopback().and(&service_settings.allow));
+        }
         Ok(Config {
             path: path.into(),
             profile,
@@ -671,6 +680,7 @@ fn source_settings(
             "coordinates",
             "scale",
             "lost_after_ms",
+            "allow",
             "follow",
             "mirror",
         ],
@@ -691,7 +701,8 @@ fn source_settings(
             ));
         }
     };
-    let given: [(&str, Option<std::ops::Range<usize>>); 14] = [
+    let given: [(&str, Option<std::ops::Range<usize>>); 15] = [
+        ("allow", raw.allow.as_ref().map(|v| v.span())),
         ("file", raw.file.as_ref().map(|v| v.span())),
         ("speed", raw.speed.as_ref().map(|v| v.span())),
         ("loop", raw.looping.as_ref().map(|v| v.span())),
@@ -828,6 +839,17 @@ fn source_settings(
             if let Some(ms) = positive(&raw.lost_after_ms, "source.lost_after_ms", 1.0, 600_000.0)?
             {
                 o.lost_after_s = ms / 1000.0;
+            }
+            if let Some(a) = &raw.allow {
+                o.allow = Some(crate::allow::Allow::parse(a.get_ref()).map_err(|bad| {
+                    invalid(
+                        a.span(),
+                        "source.allow",
+                        format!("{bad:?}"),
+                        "expected hosts or networks, such as [\"192.168.1.20\", \"10.0.0.0/24\"]"
+                            .into(),
+                    )
+                })?);
             }
             SourceSettings::Osc(o)
         }

@@ -1,7 +1,7 @@
 //! `[service]` and `[safety]`: as written, then validated; and the command line's `--set` and
 //! `--osc-out`, applied to the TOML document before it is read.
 
-use std::net::{IpAddr, SocketAddr, ToSocketAddrs};
+use std::net::{SocketAddr, ToSocketAddrs};
 use std::time::Duration;
 
 use serde::Deserialize;
@@ -17,6 +17,11 @@ use crate::service::safety::{EstopMode, SafetySettings};
 pub struct RawService {
     pub control: Option<Spanned<String>>,
     pub allow: Option<Spanned<Vec<String>>>,
+    /// The shared secret that authenticates a release of the e-stop, inline ...
+    pub secret: Option<Spanned<String>>,
+    /// ... or in a file (mode 0600 or stricter), relative to the config.
+    pub secret_file: Option<Spanned<String>>,
+    pub auth_window_s: Option<Spanned<f64>>,
     pub idle_hz: Option<Spanned<f64>>,
     pub status_every_s: Option<Spanned<f64>>,
     pub status_osc: Option<bool>,
@@ -55,8 +60,47 @@ fn ms(
     }
 }
 
+/// A secret of at least 16 bytes (shorter ones are guessed).
+fn secret_text<T>(
+    at: &Spanned<T>,
+    key: &str,
+    text: &str,
+    invalid: &MakeInvalid<'_>,
+) -> Result<crate::service::control::Secret, ConfigError> {
+    let text = text.trim();
+    if text.len() < 16 {
+        return Err(invalid(
+            at.span(),
+            key,
+            "(hidden)".into(),
+            format!(
+                "the secret is {} bytes; use at least 16 (for example: head -c 24 /dev/urandom | base64)",
+                text.len()
+            ),
+        ));
+    }
+    Ok(crate::service::control::Secret::new(
+        text.as_bytes().to_vec(),
+    ))
+}
+
+/// A secret file's text, refused if others may read it.
+fn read_secret_file(file: &std::path::Path) -> Result<String, String> {
+    use std::os::unix::fs::PermissionsExt;
+    let meta = std::fs::metadata(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let mode = meta.permissions().mode() & 0o777;
+    if mode & 0o077 != 0 {
+        return Err(format!(
+            "{} has mode {mode:04o}: others could read the secret (chmod 600 it)",
+            file.display()
+        ));
+    }
+    std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))
+}
+
 pub fn service(
     raw: &RawService,
+    config_path: &std::path::Path,
     invalid: &MakeInvalid<'_>,
 ) -> Result<ServiceSettings, ConfigError> {
     let mut s = ServiceSettings::default();
@@ -76,20 +120,56 @@ pub fn service(
         })?);
     }
     if let Some(a) = &raw.allow {
-        s.allow = a
-            .get_ref()
-            .iter()
-            .map(|ip| {
-                ip.parse::<IpAddr>().map_err(|_| {
-                    invalid(
-                        a.span(),
-                        "service.allow",
-                        format!("{ip:?}"),
-                        "expected IP addresses, such as [\"127.0.0.1\", \"192.168.1.10\"]".into(),
-                    )
-                })
-            })
-            .collect::<Result<_, _>>()?;
+        s.allow = crate::allow::Allow::parse(a.get_ref()).map_err(|bad| {
+            invalid(
+                a.span(),
+                "service.allow",
+                format!("{bad:?}"),
+                "expected hosts or networks, such as [\"127.0.0.1\", \"192.168.1.0/24\"]".into(),
+            )
+        })?;
+    }
+    s.secret = match (&raw.secret, &raw.secret_file) {
+        (Some(_), Some(f)) => {
+            return Err(invalid(
+                f.span(),
+                "service.secret_file",
+                format!("{:?}", f.get_ref()),
+                "give the secret inline or in a file, not both".into(),
+            ));
+        }
+        (Some(text), None) => Some(secret_text(
+            text,
+            "service.secret",
+            text.get_ref(),
+            invalid,
+        )?),
+        (None, Some(f)) => {
+            let base = config_path.parent().unwrap_or(std::path::Path::new("."));
+            let file = base.join(f.get_ref());
+            let text = read_secret_file(&file).map_err(|why| {
+                invalid(
+                    f.span(),
+                    "service.secret_file",
+                    format!("{:?}", f.get_ref()),
+                    why,
+                )
+            })?;
+            Some(secret_text(f, "service.secret_file", &text, invalid)?)
+        }
+        (None, None) => None,
+    };
+    if let Some(w) = &raw.auth_window_s {
+        let v = *w.get_ref();
+        if !(v.is_finite() && (0.0..=86_400.0).contains(&v)) {
+            return Err(invalid(
+                w.span(),
+                "service.auth_window_s",
+                v.to_string(),
+                "must be between 0 (stamps not checked against the clock) and 86400".into(),
+            ));
+        }
+        s.auth_window = Duration::from_secs_f64(v);
     }
     if let Some(h) = &raw.idle_hz {
         let v = *h.get_ref();

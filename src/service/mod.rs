@@ -38,12 +38,13 @@ pub mod safety;
 pub mod status;
 
 use std::fmt::Write as _;
-use std::net::{IpAddr, SocketAddr};
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use crate::allow::Allow;
 use crate::config::{Config, ConfigError, Overrides};
 use crate::output::{self, Output, OutputFrame, OutputSettings};
 use crate::pipeline::Pipeline;
@@ -51,7 +52,7 @@ use crate::report;
 use crate::retarget::{Plan, Retargeter};
 use crate::skeleton::frame::SkeletonFrame;
 use crate::source::{self, Event, Indicator, Source, SourceError, SourceSettings};
-use control::{Command, Control};
+use control::{Access, Command, Control};
 use notify::Notifier;
 use safety::{Phase, Safety};
 
@@ -60,8 +61,12 @@ use safety::{Phase, Safety};
 pub struct ServiceSettings {
     /// Where to listen for control messages (e-stop); nowhere by default.
     pub control: Option<SocketAddr>,
-    /// Who may send them.
-    pub allow: Vec<IpAddr>,
+    /// Who may send them (the loopback by default).
+    pub allow: Allow,
+    /// What authenticates a release of the e-stop; without it, only SIGUSR2 releases.
+    pub secret: Option<control::Secret>,
+    /// How far an authenticated message's stamp may be from the box's clock (zero: any).
+    pub auth_window: Duration,
     /// Outputs are sent at least this often, frames or not.
     pub idle_hz: f64,
     /// Without a terminal: a status line in the log this often (zero: never).
@@ -76,10 +81,9 @@ impl Default for ServiceSettings {
     fn default() -> ServiceSettings {
         ServiceSettings {
             control: None,
-            allow: vec![
-                IpAddr::from([127, 0, 0, 1]),
-                IpAddr::from(std::net::Ipv6Addr::LOCALHOST),
-            ],
+            allow: Allow::loopback(),
+            secret: None,
+            auth_window: Duration::from_secs(30),
             idle_hz: 30.0,
             status_every: Duration::from_secs(10),
             status_osc: false,
@@ -218,9 +222,20 @@ struct Running {
     control: Option<Control>,
 }
 
+fn access(s: &ServiceSettings) -> Access {
+    Access {
+        allow: s.allow.clone(),
+        secret: s.secret.clone(),
+        window: s.auth_window,
+    }
+}
+
 fn open_control(s: &ServiceSettings) -> Result<Option<Control>, String> {
     s.control
-        .map(|addr| Control::bind(addr, s.allow.clone()))
+        .map(|addr| {
+            Control::bind(addr, access(s))
+                .map_err(|e| format!("service.control {addr}: cannot listen: {e}"))
+        })
         .transpose()
 }
 
@@ -382,12 +397,75 @@ impl Running {
             Some(c) => self.control = c,
             None => {
                 if let Some(c) = self.control.as_mut() {
-                    c.set_allow(new.service.allow.clone());
+                    c.set_access(access(&new.service));
                 }
             }
         }
         self.config = new;
         Ok(())
+    }
+}
+
+/// Where an e-stop came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Origin {
+    /// A signal (SIGUSR1, SIGUSR2): someone at the box.
+    Local,
+    /// The control socket.
+    Network,
+}
+
+/// Who engaged the e-stop, so that a stop engaged at the box is not released from the network.
+#[derive(Debug, Default)]
+struct Estop {
+    by: Option<Origin>,
+    /// When a refused release was last logged (at most every 10 s: a flood is not a log).
+    refused_at: Option<Instant>,
+}
+
+impl Estop {
+    fn engage(&mut self, origin: Origin, safety: &mut Safety) {
+        // A local stop stays local even when the network asks again.
+        if self.by != Some(Origin::Local) {
+            self.by = Some(origin);
+        }
+        if !safety.estopped() {
+            safety.set_estop(true);
+            report::warn(format_args!(
+                "e-stop ({}): motion stopped until released",
+                match origin {
+                    Origin::Local => "signal",
+                    Origin::Network => "control message",
+                }
+            ));
+        }
+    }
+
+    fn refuse(&mut self) {
+        if self
+            .refused_at
+            .is_none_or(|t| t.elapsed() >= Duration::from_secs(10))
+        {
+            self.refused_at = Some(Instant::now());
+            report::warn(format_args!(
+                "control: an unauthenticated release was refused (sign it with [service] secret, or send SIGUSR2)"
+            ));
+        }
+    }
+
+    fn release(&mut self, origin: Origin, safety: &mut Safety) {
+        if !safety.estopped() {
+            return;
+        }
+        if self.by == Some(Origin::Local) && origin == Origin::Network {
+            report::warn(format_args!(
+                "control: the e-stop was engaged at the box and is released only there (SIGUSR2)"
+            ));
+            return;
+        }
+        self.by = None;
+        safety.set_estop(false);
+        report::info(format_args!("e-stop released"));
     }
 }
 
@@ -434,15 +512,10 @@ impl Reloader {
             .name("rigmap-reload".into())
             .spawn(move || {
                 // A panic in a loader or the scorer fails this reload, never the service.
-                let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    prepare(&from, &overrides, &old)
-                }))
-                .unwrap_or_else(|panic| {
-                    Err(format!(
-                        "the new config crashed its loader: {}",
-                        panic_message(&panic)
-                    ))
-                });
+                let result = crate::guard::catch("reload", || prepare(&from, &overrides, &old))
+                    .unwrap_or_else(|panic| {
+                        Err(format!("the new config crashed its loader: {panic}"))
+                    });
                 let _ = tx.send(result);
             });
         match spawned {
@@ -467,15 +540,6 @@ impl Reloader {
         self.pending = None;
         Some((result, took))
     }
-}
-
-/// What a panic said, for the log.
-pub fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
-    panic
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| panic.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "a panic".into())
 }
 
 /// Runs until stopped. Returns an error only at boot.
@@ -503,6 +567,7 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
     let mut phase = safety.phase();
     let mut indicated = None;
     let mut reloader = Reloader::default();
+    let mut estop = Estop::default();
     loop {
         let now = Instant::now();
         // Signals and control.
@@ -541,26 +606,21 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
                 notifier.ready();
             }
         }
-        let mut estop = None;
+        // The e-stop: engaged by anyone allowed; released locally, or over the network with
+        // the secret and only if it was engaged over the network.
         if signals.estop.swap(false, Ordering::Relaxed) {
-            estop = Some(true);
+            estop.engage(Origin::Local, &mut safety);
         }
         if signals.release.swap(false, Ordering::Relaxed) {
-            estop = Some(false);
+            estop.release(Origin::Local, &mut safety);
         }
         if let Some(c) = r.control.as_mut() {
-            while let Some(cmd) = c.poll() {
-                estop = Some(cmd == Command::Estop);
-            }
-        }
-        if let Some(on) = estop
-            && on != safety.estopped()
-        {
-            safety.set_estop(on);
-            if on {
-                report::warn(format_args!("e-stop: motion stopped until released"));
-            } else {
-                report::info(format_args!("e-stop released"));
+            while let Some(req) = c.poll() {
+                match (req.command, req.authenticated) {
+                    (Command::Estop, _) => estop.engage(Origin::Network, &mut safety),
+                    (Command::Release, true) => estop.release(Origin::Network, &mut safety),
+                    (Command::Release, false) => estop.refuse(),
+                }
             }
         }
 

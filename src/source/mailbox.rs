@@ -61,6 +61,14 @@ impl Mailbox {
         self.cond.notify_one();
     }
 
+    /// Runs a source's receiving thread: a panic in it (a bug) stops the thread as a failure
+    /// the reader sees, so the service reopens the source instead of waiting on it for ever.
+    pub fn guard(&self, what: &str, body: impl FnOnce()) {
+        if let Err(panic) = crate::guard::catch(what, body) {
+            self.fail(format!("{what} stopped: {panic}"));
+        }
+    }
+
     /// From the receiving thread: it has stopped, for this reason (reported after the events).
     pub fn fail(&self, why: String) {
         self.lock().failed = Some(why);

@@ -45,6 +45,7 @@ use super::follow::Follower;
 pub use super::follow::{Follow, MAX_USERS};
 use super::mailbox::Mailbox;
 use super::{Event, Source, SourceError};
+use crate::report;
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{INFERRED, JointSample, NOT_TRACKED, SkeletonFrame, TRACKED};
 
@@ -72,6 +73,9 @@ pub struct OscSettings {
     pub follow: Follow,
     pub mirror: bool,
     pub lost_after_s: f64,
+    /// Whose frames are taken; `None` until the config resolves its default (the loopback
+    /// and `[service] allow`), and the loopback alone if it never does.
+    pub allow: Option<crate::allow::Allow>,
 }
 
 impl Default for OscSettings {
@@ -82,6 +86,7 @@ impl Default for OscSettings {
             follow: Follow::First,
             mirror: false,
             lost_after_s: 1.0,
+            allow: None,
         }
     }
 }
@@ -101,6 +106,10 @@ pub struct OscStats {
     pub unknown: AtomicU64,
     /// Users beyond [`MAX_USERS`], ignored.
     pub too_many_users: AtomicU64,
+    /// Datagrams from hosts outside `[source] allow`, dropped unread.
+    pub refused: AtomicU64,
+    /// Datagrams whose handling hit a bug (a panic), dropped.
+    pub panics: AtomicU64,
 }
 
 impl OscStats {
@@ -620,7 +629,11 @@ impl OscSource {
             let (stats, mailbox, stop) = (stats.clone(), mailbox.clone(), stop.clone());
             std::thread::Builder::new()
                 .name("rigmap-osc-in".into())
-                .spawn(move || receive(socket, settings, stats, &mailbox, stop))
+                .spawn(move || {
+                    mailbox.guard("osc input", || {
+                        receive(socket, settings, stats, &mailbox, stop)
+                    })
+                })
                 .map_err(|e| SourceError::Open {
                     source_name: "osc".into(),
                     message: e.to_string(),
@@ -653,15 +666,41 @@ fn receive(
     mailbox: &Mailbox,
     stop: Arc<AtomicBool>,
 ) {
-    let mut assembler = Assembler::new(settings, stats);
+    let allow = settings
+        .allow
+        .clone()
+        .unwrap_or_else(crate::allow::Allow::loopback);
+    let mut assembler = Assembler::new(settings.clone(), stats.clone());
     // The largest UDP payload: nothing larger can arrive, so nothing is cut short.
     let mut buf = vec![0u8; 65_536];
     let start = Instant::now();
+    let mut reported: Option<Instant> = None;
     while !stop.load(Ordering::Relaxed) {
         let now = start.elapsed().as_secs_f64();
         let mut deliver = |e: Event| mailbox.deliver(e);
         match socket.recv_from(&mut buf) {
-            Ok((n, _from)) => assembler.packet(&buf[..n], now, &mut deliver),
+            Ok((_, from)) if !allow.contains(from.ip()) => {
+                OscStats::add(&stats.refused);
+                if reported.is_none_or(|r| r.elapsed() >= Duration::from_secs(10)) {
+                    reported = Some(Instant::now());
+                    report::warn(format_args!(
+                        "osc input: ignored frames from {} (not in [source] allow; {} ignored so far)",
+                        from.ip(),
+                        OscStats::get(&stats.refused)
+                    ));
+                }
+            }
+            Ok((n, _from)) => {
+                let handled = crate::guard::catch("osc input", || {
+                    assembler.packet(&buf[..n], now, &mut deliver)
+                });
+                if handled.is_err() {
+                    // Its state may be half-updated: start afresh; users are found again from
+                    // the next frames.
+                    OscStats::add(&stats.panics);
+                    assembler = Assembler::new(settings.clone(), stats.clone());
+                }
+            }
             Err(e)
                 if matches!(
                     e.kind(),

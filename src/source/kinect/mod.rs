@@ -156,7 +156,11 @@ impl KinectSource {
             let tracker = TrackerPtr(tracker);
             std::thread::Builder::new()
                 .name("rigmap-kinect".into())
-                .spawn(move || track(nite, dev, tracker, settings, &mailbox, stop))
+                .spawn(move || {
+                    mailbox.guard("kinect", || {
+                        track(nite, dev, tracker, settings, &mailbox, stop)
+                    })
+                })
                 .map_err(|e| open_error(e.to_string()))?
         };
         Ok(KinectSource {
