@@ -638,12 +638,24 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
         let received = Instant::now();
         match event {
             Ok(Some(Event::Frame(f))) => {
-                if f.joints.iter().any(|j| j.confidence > 0.0) {
-                    safety.frame(received);
+                if crate::guard::catch("retargeting", || r.pipeline.retargeter.step(&f)).is_ok() {
+                    if f.joints.iter().any(|j| j.confidence > 0.0) {
+                        safety.frame(received);
+                    }
+                    frame = Some(f);
+                    fresh = true;
+                } else {
+                    // A bug on this frame: drop it, start the retargeter afresh from its plan,
+                    // and treat the performer as lost (hold, then ease to neutral) until frames
+                    // retarget again.
+                    safety.lost(received);
+                    r.pipeline.retargeter = Retargeter::new(Plan::new(
+                        &r.config.armature,
+                        &r.pipeline.mapping,
+                        &r.config.retarget,
+                        &r.config.bone_options,
+                    ));
                 }
-                r.pipeline.retargeter.step(&f);
-                frame = Some(f);
-                fresh = true;
             }
             Ok(Some(e @ (Event::UserFound(_) | Event::UserLost(_)))) => {
                 match e {
@@ -695,8 +707,21 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
                 intent,
                 pulses_off,
             };
-            for o in &mut r.outputs {
-                o.send(&out);
+            // An output that hits a bug is closed (its `at_exit`: pulses off by default) and
+            // dropped; the others go on.
+            let mut broken = None;
+            for (k, o) in r.outputs.iter_mut().enumerate() {
+                if crate::guard::catch("output", || o.send(&out)).is_err() {
+                    broken = Some(k);
+                }
+            }
+            if let Some(k) = broken {
+                let mut gone = r.outputs.remove(k);
+                report::error(format_args!(
+                    "output {} stopped after a bug; closed as its at_exit says",
+                    gone.name()
+                ));
+                let _ = crate::guard::catch("output", || gone.finish());
             }
             next_tick = now + Duration::from_secs_f64(1.0 / r.config.service.idle_hz);
             if fresh {

@@ -108,6 +108,30 @@ mod tests {
     use crate::skeleton::Profile;
 
     #[test]
+    fn a_receiving_thread_that_panics_is_a_failure_the_reader_sees() {
+        let m = std::sync::Arc::new(Mailbox::new());
+        let t = {
+            let m = m.clone();
+            std::thread::spawn(move || {
+                m.guard("test source", || {
+                    m.deliver(Event::UserFound(3));
+                    panic!("index out of bounds");
+                })
+            })
+        };
+        t.join().expect("the thread itself ends normally");
+        assert!(matches!(
+            m.next(Duration::ZERO),
+            Ok(Some(Event::UserFound(3)))
+        ));
+        let e = m.next(Duration::ZERO).unwrap_err();
+        assert!(
+            e.contains("test source stopped: index out of bounds"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn events_in_order_then_the_newest_frame_then_the_failure() {
         let m = Mailbox::new();
         m.deliver(Event::Frame(SkeletonFrame::empty(Profile::Nite, 1.0, 1)));

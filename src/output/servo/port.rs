@@ -194,7 +194,7 @@ impl Writer {
             let shared = shared.clone();
             std::thread::Builder::new()
                 .name(format!("rigmap-servo-{}", settings.name))
-                .spawn(move || run(settings, first, &shared))?
+                .spawn(move || supervise(settings, first, &shared))?
         };
         Ok(Writer {
             at_exit,
@@ -332,6 +332,45 @@ fn connect(
     port.write_all(out)
         .map_err(|e| format!("{}: writing the start: {e}", path.display()))?;
     Ok((port, path))
+}
+
+/// Runs the writer; a panic in it (a bug) restarts it, from the pulses the frame loop last
+/// offered, so the servos neither freeze at a stale pose nor jump to neutral. Restarts back off
+/// from 0.1 s to 5 s, so a bug that repeats cannot spin.
+fn supervise(settings: PortSettings, first: Option<Vec<Pulse>>, shared: &Shared) {
+    supervise_with(settings, first, shared, run)
+}
+
+fn supervise_with(
+    settings: PortSettings,
+    first: Option<Vec<Pulse>>,
+    shared: &Shared,
+    run: impl Fn(PortSettings, Option<Vec<Pulse>>, &Shared),
+) {
+    let mut first = first;
+    let mut backoff = Duration::from_millis(100);
+    loop {
+        let s = settings.clone();
+        let name = format!("servo {} writer", settings.name);
+        if crate::guard::catch(&name, || run(s, first.take(), shared)).is_ok() {
+            return;
+        }
+        shared.status.connected.store(false, Ordering::Relaxed);
+        let slot = shared.slot.lock().unwrap_or_else(|p| p.into_inner());
+        if slot.exit.is_some() {
+            // Stopping anyway, and the writer cannot be trusted to say goodbye twice.
+            return;
+        }
+        first = (slot.seq > 0).then(|| slot.pulses.clone());
+        drop(slot);
+        report::warn(format_args!(
+            "servo {}: writer restarting in {:.1} s",
+            settings.name,
+            backoff.as_secs_f64()
+        ));
+        std::thread::sleep(backoff);
+        backoff = (backoff * 2).min(Duration::from_secs(5));
+    }
 }
 
 fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
@@ -560,4 +599,63 @@ fn read_errors(
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Config, Overrides};
+    use crate::output::OutputSettings;
+
+    fn settings() -> PortSettings {
+        let text = "[armature]\nfile = \"armatures/lamp.toml\"\n\n[[output.servo]]\ncontroller = \"maestro\"\nport = \"/dev/null\"\n[[output.servo.channel]]\nchannel = 0\nbone = \"base\"\n";
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/rigmap.toml");
+        let c = Config::from_str(text, &root, &Overrides::default()).unwrap();
+        match &c.outputs[0] {
+            OutputSettings::Servo(s) => s.port.clone(),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_writer_that_panics_restarts_from_the_pulses_last_offered() {
+        let shared = Shared {
+            slot: Mutex::new(Slot {
+                pulses: vec![Pulse::default(); 1],
+                epoch: 0,
+                seq: 0,
+                off: false,
+                exit: None,
+            }),
+            wake: Condvar::new(),
+            status: PortStatus::default(),
+        };
+        let offered = settings().channels[0].limits.clamp(1700.0);
+        {
+            let mut s = shared.slot.lock().unwrap();
+            s.pulses[0] = offered;
+            s.seq = 3;
+        }
+        let runs = std::sync::Mutex::new(Vec::new());
+        supervise_with(settings(), None, &shared, |_, first, _| {
+            let count = {
+                let mut r = runs.lock().unwrap();
+                r.push(first);
+                r.len()
+            };
+            if count < 3 {
+                panic!("a bug in the writer");
+            }
+        });
+        let runs = runs.into_inner().unwrap();
+        assert_eq!(runs, [None, Some(vec![offered]), Some(vec![offered])]);
+        // Asked to exit meanwhile: a panicking writer is not started again.
+        shared.slot.lock().unwrap().exit = Some(AtExit::Off);
+        let again = std::sync::atomic::AtomicU32::new(0);
+        supervise_with(settings(), None, &shared, |_, _, _| {
+            again.fetch_add(1, Ordering::Relaxed);
+            panic!("again");
+        });
+        assert_eq!(again.load(Ordering::Relaxed), 1);
+    }
 }
