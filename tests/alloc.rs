@@ -150,7 +150,7 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
         }
     });
     let c = config(&format!(
-        "[armature]\nfile = \"{}\"\n[[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrotation = \"both\"\npassthrough = true\n\
+        "[armature]\nfile = \"{}\"\n[[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrate_hz = 0\nrotation = \"both\"\npassthrough = true\n\
          [[output.osc.param]]\naddress = \"/opacity\"\nbone = \"head\"\naxis = \"twist\"\n\
          [[output.servo]]\ncontroller = \"maestro\"\nmodel = \"mini-maestro-12\"\nport = {:?}\n\
          [[output.servo.channel]]\nchannel = 0\nbone = \"head\"\nspeed_deg_s = 120.0\n\
@@ -246,7 +246,7 @@ fn the_service_loop_allocates_nothing_in_steady_state() {
         &config,
         format!(
             "[armature]\nfile = {:?}\n[service]\nstatus_every_s = 0\ncontrol = \"127.0.0.1:{control}\"\n\
-             [[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrotation = \"both\"\npassthrough = true\n\
+             [[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrate_hz = 0\nrotation = \"both\"\npassthrough = true\n\
              [[output.servo]]\ncontroller = \"ssc32\"\nport = {:?}\n\
              [[output.servo.channel]]\nchannel = 0\nbone = \"shade\"\n[[output.servo.channel]]\nchannel = 1\nbone = \"base\"\naxis = \"twist\"\n",
             root().join("config/armatures/lamp.toml").display().to_string(),

@@ -341,7 +341,7 @@ fn a_destination_without_a_listener_is_counted_and_the_others_still_get_every_fr
         return;
     };
     let c = config(&format!(
-        "[[output.osc]]\ndestinations = [\"127.0.0.1:{dead}\", \"127.0.0.1:{port}\"]\n"
+        "[[output.osc]]\ndestinations = [\"127.0.0.1:{dead}\", \"127.0.0.1:{port}\"]\nrate_hz = 0\n"
     ));
     let p = Pipeline::new(&c);
     let mut outputs = output::open(&c.outputs, &c.armature, &p.driven).unwrap();
@@ -363,4 +363,88 @@ fn a_destination_without_a_listener_is_counted_and_the_others_still_get_every_fr
         status.contains(&format!("127.0.0.1:{port} 30 sent 0 failed")),
         "{status}"
     );
+}
+
+/// The quaternion angles of `bone` in python-osc's lines, degrees.
+fn angles_of(lines: &[String], address: &str) -> Vec<f64> {
+    lines
+        .iter()
+        .flat_map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v["messages"].as_array().unwrap().clone()
+        })
+        .filter(|m| m["address"] == address)
+        .map(|m| {
+            2.0 * m["args"][0]
+                .as_f64()
+                .unwrap()
+                .abs()
+                .min(1.0)
+                .acos()
+                .to_degrees()
+        })
+        .collect()
+}
+
+#[test]
+fn when_tracking_is_lost_the_rotations_hold_then_ease_to_rest_as_the_servos_do() {
+    let port = free_port();
+    let Some(rx) = python_osc(port, 30.0) else {
+        return;
+    };
+    let c = config(&format!(
+        "[[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\naddress = \"/l/{{bone}}\"\nrest_speed_deg_s = 60\n\
+         [[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\naddress = \"/last/{{bone}}\"\ntracking_lost = \"last\"\n"
+    ));
+    let mut p = Pipeline::new(&c);
+    let mut outputs = output::open(&c.outputs, &c.armature, &p.driven).unwrap();
+    let human = pose_at(4.0);
+    let pose = p.retargeter.step(&human).clone();
+    let base = c.armature.bone_index("base").unwrap();
+    let start = 2.0
+        * pose.bones[base]
+            .rotation
+            .quaternion()
+            .w
+            .abs()
+            .acos()
+            .to_degrees();
+    assert!(start > 30.0, "the demo pose turns the base by {start}°");
+    // Following, then held (the safety layer's hold), then resting, 10 frames each, 0.1 s apart.
+    for intent in [
+        Intent::Follow,
+        Intent::Hold,
+        Intent::Neutral,
+        Intent::Neutral,
+        Intent::Neutral,
+    ] {
+        for _ in 0..10 {
+            for o in outputs.iter_mut() {
+                o.send(&OutputFrame {
+                    pose: &pose,
+                    human: None,
+                    dt_s: 0.1,
+                    intent,
+                    pulses_off: false,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    let lines = rx.collect(Duration::from_millis(300));
+    let eased = angles_of(&lines, "/l/base");
+    assert_eq!(eased.len(), 50, "{lines:?}");
+    for a in &eased[..20] {
+        assert!((a - start).abs() < 1e-3, "following and holding: {eased:?}");
+    }
+    // 60 °/s at 0.1 s a frame: 6° a frame towards rest, never more, and at rest in the end.
+    for w in eased[19..].windows(2) {
+        assert!(
+            w[0] - w[1] >= -1e-6 && w[0] - w[1] <= 6.0 + 1e-3,
+            "{eased:?}"
+        );
+    }
+    assert!(eased[49] < 1e-3, "at rest: {eased:?}");
+    let last = angles_of(&lines, "/last/base");
+    assert!(last.iter().all(|a| (a - start).abs() < 1e-3), "{last:?}");
 }

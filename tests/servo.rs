@@ -61,6 +61,7 @@ fn pose(arm: &Armature, x_deg: &[(&str, f64)]) -> Pose {
                     0.0,
                     0.0,
                 ],
+                euler_order: Default::default(),
                 head: Point3::origin(),
                 tail: Point3::origin(),
                 driven: true,

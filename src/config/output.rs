@@ -14,7 +14,7 @@ use toml::Spanned;
 use super::{ConfigError, MakeInvalid};
 use crate::armature::Armature;
 use crate::output::OutputSettings;
-use crate::output::osc::{OscOutputSettings, Param, Rotations};
+use crate::output::osc::{OscOutputSettings, Param, Rotations, TrackingLost};
 use crate::output::servo::channel::{Axis, ChannelSpec, Limits};
 use crate::output::servo::port::{AtExit, PortSettings, PortSpec};
 use crate::output::servo::protocol::{Controller, MaestroModel};
@@ -36,6 +36,8 @@ pub struct RawOutput {
 pub struct RawOsc {
     pub destinations: Option<Spanned<Vec<String>>>,
     pub rate_hz: Option<Spanned<f64>>,
+    pub tracking_lost: Option<Spanned<String>>,
+    pub rest_speed_deg_s: Option<Spanned<f64>>,
     pub address: Option<Spanned<String>>,
     pub rotation: Option<Spanned<String>>,
     pub bones: Option<Spanned<Vec<String>>>,
@@ -238,7 +240,31 @@ fn osc(
         s.destinations = destinations;
     }
     if let Some(r) = &raw.rate_hz {
-        s.rate_hz = Some(number(r, &format!("{at}.rate_hz"), 1.0, 1000.0, invalid)?);
+        // 0: every frame, however fast it comes (written out, never the default).
+        s.rate_hz = Some(if *r.get_ref() == 0.0 {
+            f64::INFINITY
+        } else {
+            number(r, &format!("{at}.rate_hz"), 1.0, 1000.0, invalid)?
+        });
+    }
+    if let Some(t) = &raw.tracking_lost {
+        s.tracking_lost = match t.get_ref().as_str() {
+            "rest" => TrackingLost::Rest,
+            "hold" => TrackingLost::Hold,
+            "last" => TrackingLost::Last,
+            other => {
+                return Err(invalid(
+                    t.span(),
+                    &format!("{at}.tracking_lost"),
+                    format!("{other:?}"),
+                    "expected \"rest\" (hold, then ease to the rest pose), \"hold\" or \"last\""
+                        .into(),
+                ));
+            }
+        };
+    }
+    if let Some(r) = &raw.rest_speed_deg_s {
+        s.rest_speed_deg_s = number(r, &format!("{at}.rest_speed_deg_s"), 1.0, 3600.0, invalid)?;
     }
     if let Some(r) = &raw.rotation {
         s.rotations = match r.get_ref().as_str() {

@@ -28,12 +28,15 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant, SystemTime};
 
+use nalgebra::{Point3, UnitQuaternion};
 use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
 
-use super::{Output, OutputFrame};
+use super::{Intent, Output, OutputFrame};
 use crate::armature::Armature;
 use crate::output::servo::channel::Axis;
 use crate::report;
+use crate::retarget::BonePose;
+use crate::retarget::euler::to_euler_deg;
 use crate::skeleton::Profile;
 use crate::skeleton::frame::SkeletonFrame;
 use crate::source::Event;
@@ -113,7 +116,13 @@ impl Param {
 #[derive(Debug, Clone, PartialEq)]
 pub struct OscOutputSettings {
     pub destinations: Vec<SocketAddr>,
+    /// At most this many bundles a second per destination: the source's rate, capped at
+    /// [`DEFAULT_RATE_HZ`] unless set (infinite: every frame).
     pub rate_hz: Option<f64>,
+    /// What the rotations do while the performer is lost.
+    pub tracking_lost: TrackingLost,
+    /// How fast the rotations ease to rest, °/s.
+    pub rest_speed_deg_s: f64,
     pub address: String,
     pub rotations: Rotations,
     /// Armature bone indices; `None`: every driven bone.
@@ -129,6 +138,8 @@ impl Default for OscOutputSettings {
         OscOutputSettings {
             destinations: vec!["127.0.0.1:9000".parse().expect("address")],
             rate_hz: None,
+            tracking_lost: TrackingLost::Rest,
+            rest_speed_deg_s: 90.0,
             address: "/rigmap/{armature}/{bone}/{kind}".into(),
             rotations: Rotations {
                 quaternion: true,
@@ -138,6 +149,32 @@ impl Default for OscOutputSettings {
             params: Vec::new(),
             passthrough: None,
             max_packet_bytes: 1472,
+        }
+    }
+}
+
+/// Bundles a second per destination when `rate_hz` is not set: a flood of input frames is not
+/// passed on as a flood, and 60 Hz is as fast as any display or VJ tool refreshes.
+pub const DEFAULT_RATE_HZ: f64 = 60.0;
+
+/// `tracking_lost`: what the rotations sent do when the performer is lost (the safety layer's
+/// phases, as for servos: hold for `[safety] hold_ms`, then rest).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackingLost {
+    /// Hold, then ease to the rest pose (identity rotations) at `rest_speed_deg_s`.
+    Rest,
+    /// Hold the last pose for as long as the performer is gone.
+    Hold,
+    /// Keep sending whatever the retargeter holds (its own hold of untracked joints).
+    Last,
+}
+
+impl TrackingLost {
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackingLost::Rest => "rest",
+            TrackingLost::Hold => "hold",
+            TrackingLost::Last => "last",
         }
     }
 }
@@ -192,7 +229,22 @@ pub struct OscOutput {
     params: Vec<Param>,
     passthrough: Option<Passthrough>,
     buf: Vec<u8>,
+    /// Per armature bone, what was last sent (see [`OscOutput::update_shown`]).
+    shown: Vec<BonePose>,
+    tracking_lost: TrackingLost,
+    rest_speed_rad_s: f64,
 }
+
+/// A bone at rest, as nothing has been sent yet.
+const REST: BonePose = BonePose {
+    rotation: UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(1.0, 0.0, 0.0, 0.0)),
+    euler_deg: [0.0; 3],
+    euler_order: crate::retarget::euler::EulerOrder::Xyz,
+    head: Point3::new(0.0, 0.0, 0.0),
+    tail: Point3::new(0.0, 0.0, 0.0),
+    driven: false,
+    tracked: false,
+};
 
 struct Passthrough {
     millimetres: bool,
@@ -243,9 +295,9 @@ impl OscOutput {
             destinations.push(Destination {
                 addr,
                 socket,
-                min_interval: settings
-                    .rate_hz
-                    .map_or(Duration::ZERO, |r| Duration::from_secs_f64(1.0 / r)),
+                min_interval: Duration::from_secs_f64(
+                    1.0 / settings.rate_hz.unwrap_or(DEFAULT_RATE_HZ),
+                ),
                 next: None,
                 sent: 0,
                 failed: 0,
@@ -371,6 +423,9 @@ impl OscOutput {
             params: settings.params.clone(),
             passthrough,
             buf: Vec::with_capacity(settings.max_packet_bytes.max(2048)),
+            shown: vec![REST; armature.bones.len()],
+            tracking_lost: settings.tracking_lost,
+            rest_speed_rad_s: settings.rest_speed_deg_s.to_radians(),
         })
     }
 
@@ -402,12 +457,40 @@ impl OscOutput {
 
     /// Per destination: due by its rate limit. At most 16 destinations are rate-checked
     /// without allocating; more are always due.
+    /// Destinations whose next bundle is due. A frame up to a quarter of the interval early
+    /// counts as on time, so a source at exactly the cap is not thinned by its jitter.
     fn due(&self, now: Instant) -> heapless::Vec<bool, 16> {
         let mut due = heapless::Vec::new();
         for d in &self.destinations {
-            let _ = due.push(d.next.is_none_or(|n| now >= n));
+            let _ = due.push(d.next.is_none_or(|n| now + d.min_interval / 4 >= n));
         }
         due
+    }
+
+    /// What is sent for each bone this frame: the pose while following, or as
+    /// `tracking_lost` says while the performer is gone (held, then eased to rest), never a
+    /// jump.
+    fn update_shown(&mut self, frame: &OutputFrame<'_>) {
+        let step_rad = self.rest_speed_rad_s * frame.dt_s.clamp(0.0, 0.25);
+        for (shown, bone) in self.shown.iter_mut().zip(&frame.pose.bones) {
+            match (frame.intent, self.tracking_lost) {
+                (Intent::Follow, _) | (_, TrackingLost::Last) => *shown = *bone,
+                (Intent::Hold, _) | (Intent::Neutral, TrackingLost::Hold) => {}
+                (Intent::Neutral, TrackingLost::Rest) => {
+                    let angle = shown.rotation.angle();
+                    shown.rotation = if angle <= step_rad {
+                        UnitQuaternion::identity()
+                    } else {
+                        shown
+                            .rotation
+                            .try_slerp(&UnitQuaternion::identity(), step_rad / angle, 1e-9)
+                            .unwrap_or_else(UnitQuaternion::identity)
+                    };
+                    shown.euler_deg = to_euler_deg(&shown.rotation, bone.euler_order);
+                    shown.euler_order = bone.euler_order;
+                }
+            }
+        }
     }
 
     /// Sent and failed datagrams per destination.
@@ -468,6 +551,7 @@ impl Output for OscOutput {
                 base + d.min_interval
             });
         }
+        self.update_shown(frame);
         let tag = timetag();
         for (bundle, fills) in self.bundles.iter_mut().zip(&self.fills) {
             let OscPacket::Bundle(b) = bundle else {
@@ -480,19 +564,19 @@ impl Output for OscOutput {
                 };
                 match *fill {
                     Fill::Quaternion(i) => {
-                        if let Some(bone) = frame.pose.bones.get(i) {
+                        if let Some(bone) = self.shown.get(i) {
                             let q = bone.rotation.quaternion();
                             set_floats(&mut m.args, &[q.w, q.i, q.j, q.k]);
                         }
                     }
                     Fill::Euler(i) => {
-                        if let Some(bone) = frame.pose.bones.get(i) {
+                        if let Some(bone) = self.shown.get(i) {
                             set_floats(&mut m.args, &bone.euler_deg);
                         }
                     }
                     Fill::Param(k) => {
                         let p = &self.params[k];
-                        if let Some(bone) = frame.pose.bones.get(p.bone) {
+                        if let Some(bone) = self.shown.get(p.bone) {
                             set_floats(&mut m.args, &[p.value(p.axis.angle_deg(bone))]);
                         }
                     }

@@ -236,6 +236,8 @@ pub struct BonePose {
     pub rotation: UnitQuaternion<f64>,
     /// The same as Euler angles `[x, y, z]` in degrees, in the bone's order.
     pub euler_deg: [f64; 3],
+    /// The order `euler_deg` is in (the bone's own, or `[retarget] euler`).
+    pub euler_order: EulerOrder,
     /// World head and tail in armature space, by forward kinematics.
     pub head: Point3<f64>,
     pub tail: Point3<f64>,
@@ -276,6 +278,7 @@ impl Retargeter {
                 BonePose {
                     rotation: UnitQuaternion::identity(),
                     euler_deg: [0.0; 3],
+                    euler_order: EulerOrder::default(),
                     head: Point3::origin(),
                     tail: Point3::origin(),
                     driven: false,
@@ -398,6 +401,7 @@ impl Retargeter {
             let out = &mut self.pose.bones[i];
             out.rotation = local;
             out.euler_deg = to_euler_deg(&local, b.options.euler);
+            out.euler_order = b.options.euler;
             out.head = head;
             out.tail = head + world * Vector3::new(0.0, b.length, 0.0);
             out.driven = b.human.is_some();

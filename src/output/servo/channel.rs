@@ -397,6 +397,7 @@ mod tests {
         BonePose {
             rotation,
             euler_deg,
+            euler_order: Default::default(),
             head: Point3::origin(),
             tail: Point3::origin(),
             driven: true,
