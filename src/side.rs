@@ -83,7 +83,9 @@ pub fn side_from_name(name: &str) -> Option<Side> {
 /// letter or a digit (CamelCase: `LeftArm`, `RightHand2`).
 fn word_side(w: &str) -> Option<Side> {
     for (key, side) in [("left", Side::Left), ("right", Side::Right)] {
-        if w.len() >= key.len() && w[..key.len()].eq_ignore_ascii_case(key) {
+        // On bytes: a name may start with any character, and only an ASCII match makes
+        // `key.len()` a character boundary.
+        if w.len() >= key.len() && w.as_bytes()[..key.len()].eq_ignore_ascii_case(key.as_bytes()) {
             let rest = &w[key.len()..];
             match rest.chars().next() {
                 None => return Some(side),
@@ -111,8 +113,10 @@ fn words(name: &str) -> Vec<Word<'_>> {
         let bytes = part.as_bytes();
         let mut i = 1;
         while i < bytes.len() {
-            let rest = &part[i..];
-            let camel = (rest.starts_with("Left") || rest.starts_with("Right"))
+            // Byte offsets: `Left`/`Right` are ASCII, so they can only start where a character
+            // does, and the comparison is on bytes (a name may hold any UTF-8).
+            let rest = &bytes[i..];
+            let camel = (rest.starts_with(b"Left") || rest.starts_with(b"Right"))
                 && bytes[i - 1].is_ascii_lowercase();
             if camel {
                 out.push(Word {
@@ -135,6 +139,20 @@ mod tests {
 
     fn side(name: &str) -> Option<&'static str> {
         side_from_name(name).map(Side::letter)
+    }
+
+    #[test]
+    fn names_in_any_script_never_split_inside_a_character() {
+        for name in [
+            "\u{feff}arm",
+            "a\u{feff}rm",
+            "bras_gauche_é",
+            "ЛевоеLeftArm",
+            "脚Right",
+        ] {
+            let _ = side_from_name(name);
+        }
+        assert_eq!(side_from_name("épauleLeftArm"), Some(Side::Left));
     }
 
     #[test]

@@ -104,12 +104,15 @@ pub fn parse(text: &str, path: &Path) -> Result<Motion, MotionError> {
             ))
         })?;
         let t0 = *first_tick.get_or_insert(tick);
-        let mut frame = SkeletonFrame::empty(Profile::KinectV2, (tick - t0) as f64 * 1e-7, 1);
+        let mut frame =
+            SkeletonFrame::empty(Profile::KinectV2, tick.saturating_sub(t0) as f64 * 1e-7, 1);
         for (k, &joint) in index.iter().enumerate() {
             let f = &fields[1 + 4 * k..5 + 4 * k];
             let num = |s: &str, what: &str| -> Result<f64, MotionError> {
                 s.parse::<f64>()
-                    .map_err(|_| err(format!("{} {what}: {s:?} is not a number", CSV_ORDER[k])))
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| err(format!("{} {what}: {s:?} is not a number", CSV_ORDER[k])))
             };
             let (x, y, z) = (num(f[0], "x")?, num(f[1], "y")?, num(f[2], "z")?);
             let confidence = match f[3] {
@@ -154,6 +157,30 @@ mod tests {
         // camera), and should be +X in performer space.
         let p = camera_to_performer(-0.3, 1.0, 2.0);
         assert_eq!(p, Point3::new(0.3, 1.0, -2.0));
+    }
+
+    /// Found by the loaders' fuzz harness: `nan` and `inf` parse as floats, and ticks far apart
+    /// overflowed the subtraction.
+    #[test]
+    fn non_finite_numbers_are_errors_and_ticks_never_overflow() {
+        let line = |tick: &str, x: &str| {
+            let mut fields = vec![tick.to_string()];
+            for _ in 0..25 {
+                fields.extend([x.into(), "0.2".into(), "2.0".into(), "2".into()]);
+            }
+            fields.join(",")
+        };
+        for bad in ["nan", "inf", "-inf", "1e999"] {
+            let err = parse(&line("100", bad), Path::new("k.csv")).unwrap_err();
+            assert!(err.to_string().contains("is not a number"), "{err}");
+        }
+        let text = format!(
+            "{}\n{}\n",
+            line("9223372036854775807", "0.1"),
+            line("-9223372036854775808", "0.1")
+        );
+        let m = parse(&text, Path::new("k.csv")).unwrap();
+        assert!(m.frames.iter().all(|f| f.time_s.is_finite()));
     }
 
     #[test]
