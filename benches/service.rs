@@ -130,7 +130,7 @@ fn bench(c: &mut Criterion) {
         &config,
         format!(
             "[armature]\nfile = {:?}\n[source]\nkind = \"osc\"\nbind = \"127.0.0.1:{input}\"\ncoordinates = \"millimetres\"\n\
-             [service]\nidle_hz = 1\nstatus_every_s = 0\n[[output.osc]]\ndestinations = [\"127.0.0.1:{output}\"]\n",
+             [service]\nidle_hz = 1\nstatus_every_s = 0\n[[output.osc]]\ndestinations = [\"127.0.0.1:{output}\"]\nrate_hz = 0\n",
             concat!(env!("CARGO_MANIFEST_DIR"), "/config/armatures/lamp.toml")
         ),
     )
