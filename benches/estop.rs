@@ -27,12 +27,11 @@ impl Drop for Service {
     }
 }
 
-fn signal(child: &Child, sig: &str) {
-    let ok = Command::new("kill")
-        .args([format!("-{sig}"), child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(ok.success());
+/// Sends a signal straight from this process (no `kill` process started in between, which
+/// would add milliseconds to every measurement).
+fn signal(child: &Child, sig: libc::c_int) {
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, sig) }, 0);
 }
 
 fn config(rig: &Path, pts: &str) -> String {
@@ -66,9 +65,9 @@ fn one(service: &Service, board: &mut TTYPort) -> Duration {
     let mut buf = [0u8; 256];
     while board.read(&mut buf).is_ok_and(|n| n > 0) {}
     let t = Instant::now();
-    signal(&service.child, "USR1");
+    signal(&service.child, libc::SIGUSR1);
     let d = until_off(board, t);
-    signal(&service.child, "USR2");
+    signal(&service.child, libc::SIGUSR2);
     // Past a loop tick (at most 1/30 s), so the release is taken before the next engage.
     std::thread::sleep(Duration::from_millis(60));
     d
@@ -146,9 +145,9 @@ fn bench(c: &mut Criterion) {
     // Reloads of 10,000 bones back to back, e-stops all the while.
     let mut during = Vec::new();
     let mut reload_ms = Vec::new();
-    for k in 0..10 {
+    for k in 0..30 {
         std::fs::write(&path, config(&rigs[1 + k % 2], &pts)).unwrap();
-        signal(&service.child, "HUP");
+        signal(&service.child, libc::SIGHUP);
         let t = Instant::now();
         loop {
             during.push(one(&service, &mut board));

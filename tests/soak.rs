@@ -284,7 +284,9 @@ fn rigmap_run_survives_floods_hostile_datagrams_reloads_a_vanishing_port_and_e_s
         // writer has the port (after a restore it reopens with backoff).
         if port_gone.is_none() && now >= next_estop && !board.since(restored).is_empty() {
             let t = Instant::now();
-            r.signal("USR1");
+            // Straight from this process: starting `kill` would add its own milliseconds.
+            // SAFETY: kill(2) on our own child's pid.
+            assert_eq!(unsafe { libc::kill(pid as libc::pid_t, libc::SIGUSR1) }, 0);
             let cut = loop {
                 if let Some((at, _)) = board.since(t).into_iter().find(|&(_, q)| q == 0) {
                     break Some(at.duration_since(t));

@@ -406,6 +406,9 @@ impl Running {
     }
 }
 
+/// How often the frame loop looks at signals and the control socket when no frame comes.
+const CONTROL_EVERY: Duration = Duration::from_millis(5);
+
 /// Where an e-stop came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Origin {
@@ -626,7 +629,9 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
 
         // The source.
         r.source.retry(now);
-        let wait = next_tick.saturating_duration_since(now);
+        // Never wait long on the source: signals and the control socket are read once per
+        // turn, and an e-stop must cut the pulses within milliseconds, not a frame later.
+        let wait = next_tick.saturating_duration_since(now).min(CONTROL_EVERY);
         let mut fresh = false;
         let event = match r.source.source.as_mut() {
             Some(s) => s.next(wait),
