@@ -69,7 +69,8 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
     if std::env::var("RIGMAP_BENCH_MILLION").is_ok_and(|v| v == "1") {
-        for (shape, ext) in [(Shape::Flat, "toml"), (Shape::Chain, "gltf")] {
+        // glTF first: the peak printed after each is the process's, so the larger comes last.
+        for (shape, ext) in [(Shape::Chain, "gltf"), (Shape::Flat, "toml")] {
             let path = write(&dir, 1_000_000, shape, ext);
             let t = Instant::now();
             let n = load_and_map(&path);
