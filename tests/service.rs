@@ -508,12 +508,21 @@ fn check_prints_the_mapping_channels_and_budget_and_names_errors() {
     assert!(out.contains("lamp-maestro.toml: valid"), "{out}");
     assert!(
         out.contains(
-            "output servo lamp (maestro on usb 1ffb:008a, 115200 baud, 50 Hz, at exit Off): frame"
+            "output servo lamp (maestro on usb 1ffb:008a, 115200 baud, 50 Hz, at_exit = \"off\"): frame"
         ),
         "{out}"
     );
-    assert!(out.contains("channel   0: base Twist -90..90° → 1000..2000 µs, trim 0, neutral 1500 µs, limits 1050..1950 µs, ≤ 120 °/s, ≤ 600 °/s²"), "{out}");
-    assert!(out.contains("channel   2: upper_arm X inverted"), "{out}");
+    assert!(out.contains("channel   0: base axis twist -90..90° → 1000..2000 µs, trim 0, neutral 1500 µs, limits 1050..1950 µs, ≤ 120 °/s, ≤ 600 °/s²"), "{out}");
+    assert!(
+        out.contains("channel   2: upper_arm axis x inverted"),
+        "{out}"
+    );
+    // In the TOML's own words, not Rust's.
+    assert!(out.contains("safety: lost_after_ms = 500, hold_ms = 2000, then neutral; stop_ms = 5000; estop = \"hold\""), "{out}");
+    assert!(
+        !out.contains("Settings {") && !out.contains("Some("),
+        "{out}"
+    );
     let dir = tmp("check");
     let bad = dir.join("bad.toml");
     std::fs::write(
@@ -594,6 +603,30 @@ fn doctor_says_what_is_wrong_and_how_to_fix_it() {
             && out.ends_with("all good\n"),
         "{out}"
     );
+    // A Kinect config: the first thing said is whether this build can open a Kinect at all.
+    std::fs::write(
+        &config,
+        format!(
+            "[armature]\nfile = {:?}\n[source]\nkind = \"kinect\"\n",
+            lamp()
+        ),
+    )
+    .unwrap();
+    let (ok, out) = doctor(&config);
+    assert!(!ok, "{out}");
+    let first_check = out.lines().nth(1).unwrap_or_default();
+    if cfg!(feature = "kinect") {
+        assert_eq!(
+            first_check, "ok       this rigmap is built with the kinect feature",
+            "{out}"
+        );
+    } else {
+        assert!(
+            first_check.starts_with("PROBLEM  this rigmap is built without the kinect feature")
+                && out.contains("--features kinect"),
+            "{out}"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -27,7 +27,7 @@ pub fn run(args: &super::run::Args) -> Result<()> {
     }
     let p = Pipeline::new(&config);
     print!("{}", explain::table(&p.mapping));
-    println!("\nsource: {:?}", config.source);
+    println!("\nsource: {}", config.source.describe());
     println!("retarget: {} mode", config.retarget.mode.name());
     if config.outputs.is_empty() {
         println!("outputs: none");
@@ -49,9 +49,11 @@ pub fn run(args: &super::run::Args) -> Result<()> {
                     s.bones
                         .as_ref()
                         .map_or(p.driven.iter().filter(|d| **d).count(), Vec::len),
-                    s.rate_hz
-                        .map(|r| format!(", at most {r} Hz"))
-                        .unwrap_or_default(),
+                    match s.rate_hz {
+                        Some(r) if r.is_infinite() => ", every frame".to_string(),
+                        Some(r) => format!(", at most {r} Hz"),
+                        None => format!(", at most {} Hz", crate::output::osc::DEFAULT_RATE_HZ),
+                    },
                     s.params.len(),
                     if s.passthrough.is_some() {
                         ", OSCeleton passthrough"
@@ -64,13 +66,13 @@ pub fn run(args: &super::run::Args) -> Result<()> {
                 let port = &s.port;
                 let b = Budget::of(port);
                 println!(
-                    "output servo {} ({} on {}, {} baud, {} Hz, at exit {:?}): frame {} bytes = {:.1} ms of {:.1} ms{}",
+                    "output servo {} ({} on {}, {} baud, {} Hz, at_exit = \"{}\"): frame {} bytes = {:.1} ms of {:.1} ms{}",
                     port.name,
                     port.controller.name(),
                     port.port,
                     port.baud,
                     port.rate_hz,
-                    port.at_exit,
+                    port.at_exit.name(),
                     b.bytes,
                     b.wire_ms,
                     b.interval_ms,
@@ -79,10 +81,10 @@ pub fn run(args: &super::run::Args) -> Result<()> {
                 for c in &port.channels {
                     let driven = p.driven.get(c.bone).copied().unwrap_or(false);
                     println!(
-                        "  channel {:>3}: {} {:?}{} {}..{}° → {}..{} µs, trim {}, neutral {} µs, limits {}..{} µs{}{}{}",
+                        "  channel {:>3}: {} axis {}{} {}..{}° → {}..{} µs, trim {}, neutral {} µs, limits {}..{} µs{}{}{}",
                         c.channel,
                         c.bone_name,
-                        c.axis,
+                        c.axis.name(),
                         if c.invert { " inverted" } else { "" },
                         c.angle_deg[0],
                         c.angle_deg[1],
@@ -110,16 +112,53 @@ pub fn run(args: &super::run::Args) -> Result<()> {
     }
     let s = &config.safety;
     println!(
-        "safety: lost after {} ms, hold {} ms, then neutral; stop within {} ms; e-stop {:?}{}",
+        "safety: lost_after_ms = {}, hold_ms = {}, then neutral; stop_ms = {}; estop = \"{}\"",
         s.lost_after.as_millis(),
         s.hold.as_millis(),
         s.stop_within.as_millis(),
-        s.estop,
-        config
-            .service
-            .control
-            .map(|c| format!(" (control on {c})"))
-            .unwrap_or_default()
+        s.estop.name(),
     );
+    let service = &config.service;
+    match service.control {
+        Some(c) => println!(
+            "control on {c}: e-stop from [{}]; release {}",
+            service.allow,
+            if service.secret.is_some() {
+                "signed with the secret, or SIGUSR2"
+            } else {
+                "only by SIGUSR2 (no [service] secret)"
+            }
+        ),
+        None => println!("control: none (e-stop by SIGUSR1, released by SIGUSR2)"),
+    }
+    for w in warnings(&config) {
+        println!("warning: {w}");
+    }
     Ok(())
+}
+
+/// What is valid but probably not what the technician meant.
+fn warnings(config: &crate::config::Config) -> Vec<String> {
+    let mut out = Vec::new();
+    if let crate::source::SourceSettings::Osc(o) = &config.source
+        && !o.bind.ip().is_loopback()
+        && o.allow
+            .as_ref()
+            .is_none_or(crate::allow::Allow::only_loopback)
+    {
+        out.push(format!(
+            "source.bind = \"{}\" listens on the network, but source.allow takes frames only from the loopback: \
+             name the tracker's host or network in [source] allow",
+            o.bind
+        ));
+    }
+    if let Some(c) = config.service.control
+        && !c.ip().is_loopback()
+        && config.service.secret.is_none()
+    {
+        out.push(format!(
+            "service.control = \"{c}\" listens on the network without [service] secret: an e-stop from there can only be released at the box (SIGUSR2)"
+        ));
+    }
+    out
 }

@@ -137,6 +137,18 @@ pub fn run(args: &super::run::Args) -> Result<()> {
         SourceSettings::Kinect(k) => Some(k.clone()),
         _ => None,
     });
+    if kinect.is_some() {
+        // Checked first: without it nothing else below matters.
+        r.check(
+            cfg!(feature = "kinect"),
+            if cfg!(feature = "kinect") {
+                "this rigmap is built with the kinect feature"
+            } else {
+                "this rigmap is built without the kinect feature, so a kinect source cannot open"
+            },
+            "build it with the feature: OPENNI2_REDIST=/usr/lib/$(uname -m)-linux-gnu cargo build --release --features kinect (needs libopenni2-dev); see the README, Kinect",
+        );
+    }
     if let Some(k) = &kinect {
         let lib = PathBuf::from(&arch).join("libOpenNI2.so.0");
         r.check(

@@ -23,6 +23,16 @@ pub enum EstopMode {
     Off,
 }
 
+impl EstopMode {
+    /// As the TOML writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            EstopMode::Hold => "hold",
+            EstopMode::Off => "off",
+        }
+    }
+}
+
 /// `[safety]`, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SafetySettings {

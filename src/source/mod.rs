@@ -111,6 +111,67 @@ impl SourceSettings {
         }
     }
 
+    /// The settings in the TOML's own words, for `rigmap check`:
+    /// `kind = "osc", bind = "0.0.0.0:7110", format = "osceleton", ...`.
+    pub fn describe(&self) -> String {
+        let follow = |f: &Follow| match f {
+            Follow::First => "\"first\"".to_string(),
+            Follow::Nearest => "\"nearest\"".to_string(),
+            Follow::User(u) => u.to_string(),
+        };
+        match self {
+            SourceSettings::Demo => "kind = \"demo\"".into(),
+            SourceSettings::Replay(r) => format!(
+                "kind = \"replay\", file = {:?}, speed = {}, loop = {}",
+                r.file.display().to_string(),
+                r.speed,
+                r.looping
+            ),
+            SourceSettings::Osc(o) => {
+                let (format, extra) = match o.format {
+                    osc_in::Format::OsCeleton { millimetres } => (
+                        "osceleton",
+                        format!(
+                            ", coordinates = \"{}\"",
+                            if millimetres {
+                                "millimetres"
+                            } else {
+                                "normalized"
+                            }
+                        ),
+                    ),
+                    osc_in::Format::NiMate { metres_per_unit } => {
+                        ("nimate", format!(", scale = {metres_per_unit}"))
+                    }
+                    osc_in::Format::KinectV2 => ("kinectv2", String::new()),
+                };
+                format!(
+                    "kind = \"osc\", bind = \"{}\", format = \"{format}\"{extra}, follow = {}, mirror = {}, lost_after_ms = {}, allow = [{}]",
+                    o.bind,
+                    follow(&o.follow),
+                    o.mirror,
+                    (o.lost_after_s * 1000.0).round(),
+                    o.allow
+                        .as_ref()
+                        .map_or_else(|| "the loopback".to_string(), |a| a.to_string())
+                )
+            }
+            SourceSettings::Kinect(k) => format!(
+                "kind = \"kinect\", nite = {:?}, device = {}, follow = {}, mirror = {}{}, orientations = {}",
+                k.nite.display().to_string(),
+                k.device
+                    .as_ref()
+                    .map_or("the first found".to_string(), |d| format!("{d:?}")),
+                follow(&k.follow),
+                k.mirror,
+                k.tilt_deg
+                    .map(|t| format!(", tilt_deg = {t}"))
+                    .unwrap_or_default(),
+                k.orientations
+            ),
+        }
+    }
+
     /// The profile its frames have. A replay's comes from its file.
     pub fn profile(&self) -> Option<Profile> {
         match self {

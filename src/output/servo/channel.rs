@@ -24,6 +24,16 @@ pub enum Axis {
 }
 
 impl Axis {
+    /// As the TOML writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+            Axis::Z => "z",
+            Axis::Twist => "twist",
+        }
+    }
+
     pub fn from_name(s: &str) -> Option<Axis> {
         Some(match s {
             "x" => Axis::X,

@@ -96,6 +96,17 @@ pub enum AtExit {
     Hold,
 }
 
+impl AtExit {
+    /// As the TOML writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            AtExit::Off => "off",
+            AtExit::Home => "home",
+            AtExit::Hold => "hold",
+        }
+    }
+}
+
 /// A writer's settings, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PortSettings {
