@@ -423,3 +423,111 @@ fn retarget_summary_and_errors() {
     );
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// The errors a newcomer meets first say what to write, about what they wrote.
+#[test]
+fn a_newcomers_mistakes_get_errors_that_say_what_to_do() {
+    let dir = tmp("newcomer");
+    // Single brackets where the table is a list.
+    let cfg = dir.join("single.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[armature]\nfile = {:?}\n\n[output.osc]\ndestinations = [\"127.0.0.1:9000\"]\n",
+            s(&armature("lamp.toml"))
+        ),
+    )
+    .unwrap();
+    let o = rigmap(&["check", "--config", s(&cfg)]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains(
+            "single.toml:4: [output.osc] is a list of tables, one per entry: write [[output.osc]]"
+        ),
+        "{}",
+        stderr(&o)
+    );
+    let arm = dir.join("puppet.toml");
+    std::fs::write(
+        &arm,
+        "[armature]\n[armature.bone]\nname = \"a\"\ntail = [0, 0, 1]\n",
+    )
+    .unwrap();
+    let o = rigmap(&["map", s(&arm)]);
+    assert!(
+        stderr(&o).contains("puppet.toml:2: [armature.bone] is a list of tables"),
+        "{}",
+        stderr(&o)
+    );
+    // A bad --set value is the --set's fault, not a line of a file the user never saw.
+    let o = rigmap(&["check", "--set", "safety.hold_ms=-5"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--set safety.hold_ms=-5: safety.hold_ms = -5: must be between"),
+        "{}",
+        stderr(&o)
+    );
+    let o = rigmap(&["check", "--set", "safety.hold_ms=soon"]);
+    assert!(
+        stderr(&o).contains("--set safety.hold_ms=soon:") && !stderr(&o).contains("built-in"),
+        "{}",
+        stderr(&o)
+    );
+    // retarget takes the config's armature.
+    let cfg = dir.join("with_armature.toml");
+    std::fs::write(
+        &cfg,
+        format!("[armature]\nfile = {:?}\n", s(&armature("dog.toml"))),
+    )
+    .unwrap();
+    let o = rigmap(&[
+        "retarget",
+        "--motion",
+        s(&third_party("bvh/cmu_131_01_start_walk_stop.bvh")),
+        "--config",
+        s(&cfg),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("→ dog in transfer mode"),
+        "{}",
+        stdout(&o)
+    );
+    let o = rigmap(&[
+        "retarget",
+        "--motion",
+        s(&third_party("bvh/cmu_131_01_start_walk_stop.bvh")),
+    ]);
+    assert!(
+        stderr(&o).contains("give --armature FILE, or --config FILE"),
+        "{}",
+        stderr(&o)
+    );
+    // A reader that goes away: a quiet end, as `head` expects.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rigmap"))
+        .args([
+            "retarget",
+            "--jsonl",
+            "--motion",
+            s(&third_party("bvh/cmu_131_01_start_walk_stop.bvh")),
+            "--armature",
+            s(&armature("dog.toml")),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    {
+        use std::io::BufRead;
+        let mut first = String::new();
+        std::io::BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut first)
+            .unwrap();
+        assert!(first.starts_with("{\"t\":"), "{first}");
+        // The pipe closes here.
+    }
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).is_empty(), "{}", stderr(&o));
+    std::fs::remove_dir_all(dir).ok();
+}

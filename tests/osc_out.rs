@@ -360,6 +360,10 @@ fn a_destination_without_a_listener_is_counted_and_the_others_still_get_every_fr
         .unwrap();
     assert!(failed >= 10, "{status}");
     assert!(
+        status.contains("failed (connection refused: nothing listens at that port)"),
+        "{status}"
+    );
+    assert!(
         status.contains(&format!("127.0.0.1:{port} 30 sent 0 failed")),
         "{status}"
     );

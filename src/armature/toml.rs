@@ -127,6 +127,17 @@ pub fn load_file(path: &Path) -> Result<Armature, ArmatureError> {
         path: path.into(),
         source,
     })?;
+    // `[armature.bone]` reads as one table; say what to write instead of TOML's "expected a
+    // sequence".
+    if let Some(n) = source
+        .lines()
+        .position(|l| l.split('#').next().unwrap_or("").trim() == "[armature.bone]")
+    {
+        return Err(ArmatureError::Parse {
+            at: Location::new(path, Some(n + 1)),
+            message: "[armature.bone] is a list of tables, one per bone: write [[armature.bone]] (double brackets)".into(),
+        });
+    }
     let file: ArmatureFile =
         ::toml::from_str(&source).map_err(|e| parse_error(path, &source, &e))?;
     if let Some(f) = &file.armature.file {

@@ -41,9 +41,9 @@ pub struct Args {
     /// The performance: a .bvh file or a Kinect v2 .csv capture.
     #[arg(long, value_name = "FILE")]
     pub motion: PathBuf,
-    /// The armature to drive (.toml, .gltf, .glb).
+    /// The armature to drive (.toml, .gltf, .glb); default: the config's.
     #[arg(long, value_name = "FILE")]
-    pub armature: PathBuf,
+    pub armature: Option<PathBuf>,
     /// The motion's skeleton profile, to check it (a BVH is kinect-v1, a Kinect v2 CSV kinect-v2).
     #[arg(long, value_parser = parse_profile)]
     pub skeleton: Option<Profile>,
@@ -111,18 +111,19 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let overrides = Overrides {
         profile: Some(motion.profile),
-        armature: Some(args.armature.clone()),
+        armature: args.armature.clone(),
         ..Overrides::default()
     };
-    let config = match &args.config {
-        Some(c) => Config::load(c, &overrides)?,
-        None => Config::load(
-            &args.armature,
+    let config = match (&args.config, &args.armature) {
+        (Some(c), _) => Config::load(c, &overrides)?,
+        (None, Some(a)) => Config::load(
+            a,
             &Overrides {
                 armature: None,
                 ..overrides
             },
         )?,
+        (None, None) => bail!("give --armature FILE, or --config FILE with an [armature]"),
     };
     let m = mapping::map(
         &config.armature,

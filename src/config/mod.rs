@@ -238,6 +238,67 @@ pub struct Overrides {
     pub osc_out: Vec<String>,
 }
 
+/// The tables that are lists (`[[output.osc]]`), written with single brackets: TOML reads
+/// `[output.osc]` as one table, and the error it gives ("invalid type: map, expected a
+/// sequence") does not say what to write instead.
+fn table_for_array(source: &str, path: &Path) -> Option<ConfigError> {
+    const LISTS: [&str; 5] = [
+        "output.osc",
+        "output.osc.param",
+        "output.servo",
+        "output.servo.channel",
+        "armature.bone",
+    ];
+    source.lines().enumerate().find_map(|(n, l)| {
+        let l = l.split('#').next().unwrap_or("").trim();
+        let name = l.strip_prefix('[')?.strip_suffix(']')?.trim();
+        (!name.starts_with('[') && LISTS.contains(&name)).then(|| ConfigError::Parse {
+            at: Location::new(path, Some(n + 1)),
+            message: format!(
+                "[{name}] is a list of tables, one per entry: write [[{name}]] (double brackets)"
+            ),
+        })
+    })
+}
+
+/// `output.servo[0].port` and `output.servo.0.port` are the same key.
+fn same_key(reported: &str, set: &str) -> bool {
+    let normal = |k: &str| k.replace('[', ".").replace(']', "");
+    normal(reported) == normal(set)
+}
+
+/// Rewrites an error about a value that `--set` put in, to name the `--set`.
+fn blame_set(e: ConfigError, edited: &str, sets: &[(String, String)]) -> ConfigError {
+    let as_set =
+        |key: &str, value: &str| Location::new(Path::new(&format!("--set {key}={value}")), None);
+    match e {
+        ConfigError::Invalid(mut v) => {
+            if let Some((k, val)) = sets.iter().rev().find(|(k, _)| same_key(&v.key, k)) {
+                v.at = as_set(k, val);
+            }
+            ConfigError::Invalid(v)
+        }
+        ConfigError::Parse { at, message } => {
+            let line = at
+                .line
+                .and_then(|n| edited.lines().nth(n - 1))
+                .unwrap_or("");
+            let set = sets.iter().rev().find(|(k, val)| {
+                let last = k.rsplit('.').next().unwrap_or(k);
+                line.trim_start().starts_with(last) && line.contains(val.as_str())
+            });
+            match set {
+                Some((k, val)) => ConfigError::Parse {
+                    at: as_set(k, val),
+                    message,
+                },
+                None => ConfigError::Parse { at, message },
+            }
+        }
+        other => other,
+    }
+}
+
 /// Parses `--source demo|osc[:PORT]|replay:FILE|kinect`.
 pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
     let (kind, rest) = s.split_once(':').map_or((s, None), |(k, r)| (k, Some(r)));
@@ -318,11 +379,18 @@ impl Config {
                 })?;
             edited.as_str()
         };
-        let raw: RawConfig = toml::from_str(source).map_err(|e| ConfigError::Parse {
-            at: Location::new(path, e.span().map(|s| line_of(source, s.start))),
-            message: e.message().trim().to_string(),
-        })?;
-        Config::from_raw(raw, source, path, overrides)
+        if let Some(e) = table_for_array(source, path) {
+            return Err(e);
+        }
+        let parsed = toml::from_str::<RawConfig>(source)
+            .map_err(|e| ConfigError::Parse {
+                at: Location::new(path, e.span().map(|s| line_of(source, s.start))),
+                message: e.message().trim().to_string(),
+            })
+            .and_then(|raw| Config::from_raw(raw, source, path, overrides));
+        // A value that came from --set is reported as the --set it came from: the user never
+        // saw the line of the edited text it landed on.
+        parsed.map_err(|e| blame_set(e, source, &overrides.sets))
     }
 
     fn from_raw(

@@ -214,6 +214,8 @@ struct Destination {
     /// When a failure was last reported, and failures since.
     reported: Option<Instant>,
     unreported: u64,
+    /// Why the last send failed, for the status line.
+    last_error: Option<std::io::ErrorKind>,
 }
 
 /// A destination's failures are reported at most this often.
@@ -303,6 +305,7 @@ impl OscOutput {
                 failed: 0,
                 reported: None,
                 unreported: 0,
+                last_error: None,
             });
         }
         let bones: Vec<usize> = match &settings.bones {
@@ -440,6 +443,7 @@ impl OscOutput {
                 Err(e) => {
                     d.failed += 1;
                     d.unreported += 1;
+                    d.last_error = Some(e.kind());
                     if d.reported
                         .is_none_or(|r| now.duration_since(r) >= REPORT_EVERY)
                     {
@@ -456,8 +460,7 @@ impl OscOutput {
     }
 
     /// Per destination: due by its rate limit. At most 16 destinations are rate-checked
-    /// without allocating; more are always due.
-    /// Destinations whose next bundle is due. A frame up to a quarter of the interval early
+    /// without allocating; more are always due. A frame up to a quarter of the interval early
     /// counts as on time, so a source at exactly the cap is not thinned by its jitter.
     fn due(&self, now: Instant) -> heapless::Vec<bool, 16> {
         let mut due = heapless::Vec::new();
@@ -654,7 +657,25 @@ impl Output for OscOutput {
                 d.sent,
                 d.failed
             );
+            if d.failed > 0
+                && let Some(kind) = d.last_error
+            {
+                let _ = write!(out, " ({})", why_failed(kind));
+            }
         }
+    }
+}
+
+/// A failed send in a technician's words. Linux reports an ICMP answer to the previous datagram
+/// on the next send to that destination.
+fn why_failed(kind: std::io::ErrorKind) -> &'static str {
+    use std::io::ErrorKind as K;
+    match kind {
+        K::ConnectionRefused => "connection refused: nothing listens at that port",
+        K::HostUnreachable | K::NetworkUnreachable => "no route to that host",
+        K::WouldBlock => "the send buffer was full: frames dropped",
+        K::PermissionDenied => "not allowed: a broadcast address, or a firewall",
+        _ => "the system refused the send",
     }
 }
 
