@@ -238,6 +238,26 @@ pub struct Overrides {
     pub osc_out: Vec<String>,
 }
 
+/// Where `[armature] file` is: a path with a directory in it is relative to the config (as
+/// written); a bare file name (`"lamp.toml"`) is looked for beside the config, then in an
+/// `armatures/` folder beside it, then in `../armatures/`. So an example from
+/// `config/examples/` loads where it stands and also once copied to `/etc/rigmap/rigmap.toml`
+/// (whose armatures are in `/etc/rigmap/armatures/`). Not found: the first place, whose error
+/// names it.
+fn find_armature(base: &Path, file: &str) -> PathBuf {
+    let given = base.join(file);
+    if given.exists() || Path::new(file).components().count() > 1 {
+        return given;
+    }
+    [
+        base.join("armatures").join(file),
+        base.join("../armatures").join(file),
+    ]
+    .into_iter()
+    .find(|p| p.exists())
+    .unwrap_or(given)
+}
+
 /// The tables that are lists (`[[output.osc]]`), written with single brackets: TOML reads
 /// `[output.osc]` as one table, and the error it gives ("invalid type: map, expected a
 /// sequence") does not say what to write instead.
@@ -464,7 +484,7 @@ impl Config {
                         ));
                     }
                     let base = path.parent().unwrap_or(Path::new("."));
-                    Armature::load(&base.join(file.get_ref()), a.skin.as_deref())?
+                    Armature::load(&find_armature(base, file.get_ref()), a.skin.as_deref())?
                 }
                 None => armature::toml::from_raw(a, source, path)?,
             },
