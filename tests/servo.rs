@@ -28,7 +28,26 @@ fn pty() -> (TTYPort, TTYPort, PathBuf) {
     (master, slave, path)
 }
 
+/// The protocol tests compare the bytes of targets reached at once, so their channels that name
+/// no speed or acceleration say `"unlimited"` (the finite defaults have tests of their own).
+fn unlimited(config: &str) -> String {
+    let mut blocks = config.split("[[output.servo.channel]]");
+    let mut out = blocks.next().unwrap_or_default().to_string();
+    for b in blocks {
+        out.push_str("[[output.servo.channel]]");
+        if !b.contains("speed_deg_s") {
+            out.push_str("\nspeed_deg_s = \"unlimited\"");
+        }
+        if !b.contains("accel_deg_s2") {
+            out.push_str("\naccel_deg_s2 = \"unlimited\"");
+        }
+        out.push_str(b);
+    }
+    out
+}
+
 fn settings(servo: &str) -> (Config, ServoSettings) {
+    let servo = unlimited(servo);
     let text = format!("[armature]\nfile = \"armatures/lamp.toml\"\n\n{servo}");
     let c = Config::from_str(
         &text,
@@ -585,12 +604,12 @@ fn rigmap_servo_moves_one_channel_slowly_and_stops_at_its_limit() {
     let config = dir.join("rigmap.toml");
     std::fs::write(
         &config,
-        format!(
+        unlimited(&format!(
             "[armature]\nfile = {:?}\n\n[[output.servo]]\nname = \"lamp\"\ncontroller = \"maestro\"\nport = {:?}\nerrors_every_ms = 0\nat_exit = \"off\"\n\
              [[output.servo.channel]]\nchannel = 0\nbone = \"base\"\n[[output.servo.channel]]\nchannel = 1\nbone = \"neck\"\nlimits_us = [1100.0, 1900.0]\n",
             root().join("config/armatures/lamp.toml").display().to_string(),
             path.display().to_string()
-        ),
+        )),
     )
     .unwrap();
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_rigmap"))
@@ -697,4 +716,58 @@ fn a_keepalive_after_reopening_repeats_neutral_not_the_pose_from_before() {
     assert_eq!(got, [0x84, 0x00, 0x70, 0x2E].repeat(3), "{got:02x?}");
     out.finish();
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A channel that names neither speed nor acceleration gets finite ones, and a Maestro is told
+/// them at start, in its own units: Set Speed in 0.25 µs per 10 ms, Set Acceleration in
+/// 0.25 µs per 10 ms per 80 ms (Pololu's Maestro guide, "Channel settings").
+#[test]
+fn a_channel_without_speed_or_acceleration_never_slams() {
+    let text = "[[output.servo]]\ncontroller = \"maestro\"\nport = \"/dev/null\"\n\
+                [[output.servo.channel]]\nchannel = 0\nbone = \"base\"\n";
+    let c = Config::from_str(
+        &format!("[armature]\nfile = \"armatures/lamp.toml\"\n\n{text}"),
+        &root().join("config/rigmap.toml"),
+        &Overrides::default(),
+    )
+    .unwrap();
+    let OutputSettings::Servo(s) = &c.outputs[0] else {
+        panic!()
+    };
+    let ch = &s.port.channels[0];
+    assert_eq!(ch.speed_deg_s, Some(180.0));
+    assert_eq!(ch.accel_deg_s2, Some(720.0));
+    // 180 °/s over 1000 µs per 180°: 1000 µs/s = 10 µs per 10 ms = 40 units.
+    let mut out = Vec::new();
+    s.port.controller.start(&s.port.channels, &mut out);
+    assert_eq!(&out[..4], [0x87, 0x00, 40, 0x00], "{out:02x?}");
+    // 720 °/s² = 4000 µs/s² = 12.8 units of 312.5 µs/s².
+    assert_eq!(&out[4..8], [0x89, 0x00, 13, 0x00], "{out:02x?}");
+    // "unlimited", written out, is the only way to none.
+    let c = Config::from_str(
+        &format!(
+            "[armature]\nfile = \"armatures/lamp.toml\"\n\n{}",
+            unlimited(text)
+        ),
+        &root().join("config/rigmap.toml"),
+        &Overrides::default(),
+    )
+    .unwrap();
+    let OutputSettings::Servo(s) = &c.outputs[0] else {
+        panic!()
+    };
+    assert_eq!(s.port.channels[0].speed_deg_s, None);
+    let bad = Config::from_str(
+        &format!("[armature]\nfile = \"armatures/lamp.toml\"\n\n{text}speed_deg_s = \"fast\"\n"),
+        &root().join("config/rigmap.toml"),
+        &Overrides::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        bad.contains(
+            "speed_deg_s = \"fast\": expected a number between 1 and 5000, or \"unlimited\""
+        ),
+        "{bad}"
+    );
 }

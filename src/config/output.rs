@@ -95,8 +95,16 @@ pub struct RawChannel {
     pub invert: Option<bool>,
     pub trim_us: Option<Spanned<f64>>,
     pub limits_us: Option<Spanned<[f64; 2]>>,
-    pub speed_deg_s: Option<Spanned<f64>>,
-    pub accel_deg_s2: Option<Spanned<f64>>,
+    pub speed_deg_s: Option<Spanned<Limit>>,
+    pub accel_deg_s2: Option<Spanned<Limit>>,
+}
+
+/// A speed or acceleration limit as written: a number, or `"unlimited"`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum Limit {
+    Number(f64),
+    Word(String),
 }
 
 /// The defaults a channel's ranges take: ±90° onto 1000–2000 µs, the range every hobby servo
@@ -109,6 +117,45 @@ fn pair(v: [f64; 2]) -> String {
 }
 
 /// A number within `lo..=hi`, or the error naming it.
+/// A channel's speed when the config names none, °/s. A hobby servo turns about 60° in 0.1 s
+/// (600 °/s) at no load; a third of that leaves a loaded puppet's servo room to follow, and
+/// still tracks a performer's quick gestures (an arm raised in half a second).
+pub const DEFAULT_SPEED_DEG_S: f64 = 180.0;
+
+/// A channel's acceleration when the config names none, °/s²: full default speed in a quarter of
+/// a second, so no start or stop is a blow to the gears.
+pub const DEFAULT_ACCEL_DEG_S2: f64 = 720.0;
+
+/// `speed_deg_s` / `accel_deg_s2`: a number between 1 and `hi`, or `"unlimited"` (written out:
+/// never the default), or `default` when not given.
+fn limit(
+    v: &Option<Spanned<Limit>>,
+    default: Option<f64>,
+    key: &str,
+    hi: f64,
+    invalid: &MakeInvalid<'_>,
+) -> Result<Option<f64>, ConfigError> {
+    let Some(v) = v else {
+        return Ok(default);
+    };
+    match v.get_ref() {
+        Limit::Number(x) if x.is_finite() && (1.0..=hi).contains(x) => Ok(Some(*x)),
+        Limit::Word(w) if w == "unlimited" => Ok(None),
+        Limit::Number(x) => Err(invalid(
+            v.span(),
+            key,
+            x.to_string(),
+            format!("must be between 1 and {hi}, or \"unlimited\""),
+        )),
+        Limit::Word(w) => Err(invalid(
+            v.span(),
+            key,
+            format!("{w:?}"),
+            format!("expected a number between 1 and {hi}, or \"unlimited\""),
+        )),
+    }
+}
+
 fn number(
     v: &Spanned<f64>,
     key: &str,
@@ -695,16 +742,20 @@ fn servo(
             trim_us,
             neutral_us: 0.0,
             limits,
-            speed_deg_s: ch
-                .speed_deg_s
-                .as_ref()
-                .map(|s| number(s, &key("speed_deg_s"), 1.0, 5000.0, invalid))
-                .transpose()?,
-            accel_deg_s2: ch
-                .accel_deg_s2
-                .as_ref()
-                .map(|a| number(a, &key("accel_deg_s2"), 1.0, 100_000.0, invalid))
-                .transpose()?,
+            speed_deg_s: limit(
+                &ch.speed_deg_s,
+                Some(DEFAULT_SPEED_DEG_S),
+                &key("speed_deg_s"),
+                5000.0,
+                invalid,
+            )?,
+            accel_deg_s2: limit(
+                &ch.accel_deg_s2,
+                Some(DEFAULT_ACCEL_DEG_S2),
+                &key("accel_deg_s2"),
+                100_000.0,
+                invalid,
+            )?,
         };
         spec.neutral_us = match &ch.neutral_us {
             None => spec.rest_us().clamp(limits.min_us(), limits.max_us()),

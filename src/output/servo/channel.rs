@@ -244,6 +244,8 @@ pub struct Channel {
     /// Started outside the limits (a reload narrowed them): the position moves in at the safe
     /// speed, and the limits in force stretch to take in where it is, shrinking as it moves.
     entering: bool,
+    /// The angle followed last, unwrapped (see [`Channel::unwrap`]); `None` when not following.
+    last_angle_deg: Option<f64>,
 }
 
 impl Channel {
@@ -258,6 +260,7 @@ impl Channel {
             spec,
             last_intent: Intent::Follow,
             entering: false,
+            last_angle_deg: None,
         };
         c.restart();
         c
@@ -277,6 +280,7 @@ impl Channel {
     /// Back at neutral (a controller that has just been (re)opened is assumed to have its
     /// servos parked there), easing softly toward the next target.
     pub fn restart(&mut self) {
+        self.last_angle_deg = None;
         self.pulse = self.spec.limits.clamp(self.spec.neutral_us);
         self.pos_us = f64::from(self.pulse.quarter_us()) / 4.0;
         self.vel_us_s = 0.0;
@@ -296,6 +300,26 @@ impl Channel {
         self.pulse
     }
 
+    /// The bone's angle made continuous in time. Euler angles and twists wrap at ±180°; a servo
+    /// must not: a bone turning from 179° to −179° has moved 2°, not 358° (which, clamped to
+    /// the angle range, slammed the servo from one end to the other in one frame). Each angle is
+    /// taken as the turn nearest the previous one; when following starts, nearest the middle of
+    /// `angle_deg`, so that the wrap point lies opposite the range (outside it, for any range
+    /// narrower than a full turn).
+    fn unwrap(&mut self, raw_deg: f64) -> f64 {
+        let [a0, a1] = self.spec.angle_deg;
+        let reference = self.last_angle_deg.unwrap_or(0.5 * (a0 + a1));
+        let turns = ((reference - raw_deg) / 360.0).round();
+        // Half a turn either way is a tie: the angle as given.
+        let a = if (raw_deg - reference).abs() <= 180.0 || !turns.is_finite() {
+            raw_deg
+        } else {
+            raw_deg + 360.0 * turns
+        };
+        self.last_angle_deg = Some(a);
+        a
+    }
+
     /// One frame: `bone` (None when the bone is not driven), `dt_s` since the last step, at
     /// most `safe_speed_deg_s` when easing. Returns the pulse to command.
     pub fn step(
@@ -313,6 +337,10 @@ impl Channel {
         if intent == Intent::Follow && self.last_intent != Intent::Follow {
             self.soft = true;
         }
+        if intent != Intent::Follow {
+            // Following again starts the angle afresh (nearest the middle of the range).
+            self.last_angle_deg = None;
+        }
         self.last_intent = intent;
         let neutral = self.spec.neutral_us;
         let target = match (intent, bone) {
@@ -324,6 +352,7 @@ impl Channel {
             (Intent::Follow, Some(b)) => {
                 let a = self.spec.axis.angle_deg(b);
                 if a.is_finite() {
+                    let a = self.unwrap(a);
                     self.spec.target_us(a)
                 } else {
                     self.pos_us
@@ -473,6 +502,55 @@ mod tests {
             UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -170f64.to_radians()),
         );
         assert!((Axis::Twist.angle_deg(&b) + 170.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_angle_that_wraps_at_180_moves_the_servo_a_little_not_end_to_end() {
+        // angle_deg -180..180 over 1000..2000 µs, no speed limit: each step is the target.
+        let s = ChannelSpec {
+            angle_deg: [-180.0, 180.0],
+            limits: Limits::new(900.0, 2100.0).unwrap(),
+            ..spec()
+        };
+        let mut c = Channel::new(s);
+        c.soft = false;
+        let mut pulses = Vec::new();
+        // A bone turning steadily from 170° through 180° to -170° (= 190°).
+        for k in 0..21 {
+            let raw = 170.0 + k as f64;
+            let wrapped = if raw > 180.0 { raw - 360.0 } else { raw };
+            let p = c.step(
+                Some(&bone([wrapped, 0.0, 0.0], UnitQuaternion::identity())),
+                Intent::Follow,
+                0.02,
+                30.0,
+            );
+            pulses.push(p.us());
+        }
+        for w in pulses.windows(2) {
+            assert!(w[0].abs_diff(w[1]) <= 3, "a slam: {pulses:?}");
+        }
+        // Past the range's end it holds there (clamped at 180°: 2000 µs), never the other end.
+        assert_eq!(*pulses.last().unwrap(), 2000, "{pulses:?}");
+        // A range of ±90°: the wrap point is opposite its middle, at ±180°, outside it.
+        let mut c = Channel::new(spec());
+        c.soft = false;
+        for raw in [100.0, 150.0, -170.0, -100.0, -60.0] {
+            let p = c.step(
+                Some(&bone([raw, 0.0, 0.0], UnitQuaternion::identity())),
+                Intent::Follow,
+                0.02,
+                30.0,
+            );
+            // 100°..-100° through 180° stay clamped at the +90° end until the bone comes back.
+            if raw != -60.0 {
+                assert_eq!(
+                    p.us(),
+                    1900,
+                    "{raw}: held at the hard limit, not slammed across"
+                );
+            }
+        }
     }
 
     #[test]
