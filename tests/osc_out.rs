@@ -165,7 +165,7 @@ fn oscdump_reads_rotations_parameters_and_passthrough() {
     let port = free_port();
     let Some(rx) = oscdump(port) else { return };
     let c = config(&format!(
-        "[[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrotation = \"both\"\npassthrough = true\n\
+        "[[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrotation = \"both\"\npassthrough = true\nrest_speed_deg_s = 3600\n\
          [[output.osc.param]]\naddress = \"/composition/layers/1/video/opacity\"\nbone = \"shade\"\naxis = \"x\"\nangle_deg = [-90.0, 90.0]\nrange = [0.0, 1.0]\n"
     ));
     let p = Pipeline::new(&c);
@@ -195,11 +195,18 @@ fn oscdump_reads_rotations_parameters_and_passthrough() {
         assert!(q.iter().all(|m| m.2 == "ffff") && e.iter().all(|m| m.2 == "fff"));
         let got: Vec<f64> = q[19].3.iter().map(|v| v.parse().unwrap()).collect();
         let want = last.bones[i].rotation.quaternion();
-        for (g, w) in got.iter().zip([want.w, want.i, want.j, want.k]) {
-            assert!((g - w).abs() < 2e-6, "{quat}: {got:?} vs {want:?}");
-        }
+        // The same rotation: q, or −q where the output kept the previous frame's hemisphere.
+        let same = |sign: f64| {
+            got.iter()
+                .zip([want.w, want.i, want.j, want.k])
+                .all(|(g, w)| (g - sign * w).abs() < 2e-6)
+        };
+        assert!(same(1.0) || same(-1.0), "{quat}: {got:?} vs {want:?}");
         let got: Vec<f64> = e[19].3.iter().map(|v| v.parse().unwrap()).collect();
         for (g, w) in got.iter().zip(last.bones[i].euler_deg) {
+            // The same angle, up to whole turns (unwrapped against the previous frame).
+            let d = (g - w) / 360.0;
+            let g = g - 360.0 * d.round();
             assert!(
                 (g - w).abs() < 1e-4 * w.abs().max(1.0),
                 "{euler}: {got:?} vs {:?}",
@@ -417,6 +424,7 @@ fn when_tracking_is_lost_the_rotations_hold_then_ease_to_rest_as_the_servos_do()
     // Following, then held (the safety layer's hold), then resting, 10 frames each, 0.1 s apart.
     for intent in [
         Intent::Follow,
+        Intent::Follow,
         Intent::Hold,
         Intent::Neutral,
         Intent::Neutral,
@@ -437,18 +445,80 @@ fn when_tracking_is_lost_the_rotations_hold_then_ease_to_rest_as_the_servos_do()
     }
     let lines = rx.collect(Duration::from_millis(300));
     let eased = angles_of(&lines, "/l/base");
-    assert_eq!(eased.len(), 50, "{lines:?}");
-    for a in &eased[..20] {
+    assert_eq!(eased.len(), 60, "{lines:?}");
+    assert!(
+        start < 114.0,
+        "{start}° is more than 19 frames of easing in"
+    );
+    // Following from the start eases in from rest at 6° a frame, never a jump ...
+    for (k, a) in eased[..20].iter().enumerate() {
+        let want = (6.0 * (k + 1) as f64).min(start);
+        assert!((a - want).abs() < 1e-3, "easing in: {eased:?}");
+    }
+    // ... then holds.
+    for a in &eased[19..30] {
         assert!((a - start).abs() < 1e-3, "following and holding: {eased:?}");
     }
     // 60 °/s at 0.1 s a frame: 6° a frame towards rest, never more, and at rest in the end.
-    for w in eased[19..].windows(2) {
+    for w in eased[29..].windows(2) {
         assert!(
             w[0] - w[1] >= -1e-6 && w[0] - w[1] <= 6.0 + 1e-3,
             "{eased:?}"
         );
     }
-    assert!(eased[49] < 1e-3, "at rest: {eased:?}");
+    assert!(eased[59] < 1e-3, "at rest: {eased:?}");
+    // tracking_lost = "last" neither eases in nor rests.
     let last = angles_of(&lines, "/last/base");
     assert!(last.iter().all(|a| (a - start).abs() < 1e-3), "{last:?}");
+}
+
+#[test]
+fn quaternions_never_flip_sign_and_euler_angles_never_wrap_between_frames() {
+    let port = free_port();
+    let Some(rx) = python_osc(port, 30.0) else {
+        return;
+    };
+    let c = config(&format!(
+        "[[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrotation = \"both\"\nrate_hz = 0\n"
+    ));
+    let mut outputs = output::open(&c.outputs, &c.armature, &Pipeline::new(&c).driven).unwrap();
+    // 8 s of the demo performer at 30 frames a second, sent as fast as python-osc takes them.
+    drive(&c, &mut outputs, 240, Duration::from_millis(2));
+    let lines = rx.collect(Duration::from_millis(500));
+    let mut by_address: std::collections::BTreeMap<String, Vec<Vec<f64>>> = Default::default();
+    for l in &lines {
+        let v: serde_json::Value = serde_json::from_str(l).unwrap();
+        for m in v["messages"].as_array().unwrap() {
+            let args = m["args"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|a| a.as_f64().unwrap())
+                .collect();
+            by_address
+                .entry(m["address"].as_str().unwrap().to_string())
+                .or_default()
+                .push(args);
+        }
+    }
+    let (mut pairs, mut flips) = (0, 0);
+    for (address, values) in &by_address {
+        assert_eq!(values.len(), 240, "{address}");
+        for w in values.windows(2) {
+            if address.ends_with("/quat") {
+                let dot: f64 = w[0].iter().zip(&w[1]).map(|(a, b)| a * b).sum();
+                pairs += 1;
+                flips += usize::from(dot < 0.0);
+            } else {
+                for (a, b) in w[0].iter().zip(&w[1]) {
+                    assert!((a - b).abs() < 90.0, "{address}: {a} → {b}");
+                }
+            }
+        }
+    }
+    assert!(pairs > 1000, "{pairs}");
+    assert_eq!(
+        flips, 0,
+        "{flips} of {pairs} consecutive quaternions changed hemisphere"
+    );
 }

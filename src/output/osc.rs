@@ -233,8 +233,37 @@ pub struct OscOutput {
     buf: Vec<u8>,
     /// Per armature bone, what was last sent (see [`OscOutput::update_shown`]).
     shown: Vec<BonePose>,
+    /// Per armature bone: easing in to the pose after following started.
+    easing: Vec<bool>,
+    /// The intent of the last frame sent; `None` before the first.
+    last_intent: Option<Intent>,
     tracking_lost: TrackingLost,
     rest_speed_rad_s: f64,
+}
+
+/// `from` turned toward `to` by at most `step_rad`, and whether it got there.
+fn toward(
+    from: UnitQuaternion<f64>,
+    to: UnitQuaternion<f64>,
+    step_rad: f64,
+) -> (UnitQuaternion<f64>, bool) {
+    let angle = from.angle_to(&to);
+    if angle.is_nan() || angle <= step_rad {
+        // Within a step (or NaN, which nothing upstream lets through): there.
+        return (to, true);
+    }
+    let r = from.try_slerp(&to, step_rad / angle, 1e-9).unwrap_or(to);
+    (r, false)
+}
+
+/// `deg` as the turn nearest `reference` (half a turn either way: as given).
+fn unwrap_deg(deg: f64, reference: f64) -> f64 {
+    let turns = ((reference - deg) / 360.0).round();
+    if (deg - reference).abs() <= 180.0 || !turns.is_finite() {
+        deg
+    } else {
+        deg + 360.0 * turns
+    }
 }
 
 /// A bone at rest, as nothing has been sent yet.
@@ -427,6 +456,8 @@ impl OscOutput {
             passthrough,
             buf: Vec::with_capacity(settings.max_packet_bytes.max(2048)),
             shown: vec![REST; armature.bones.len()],
+            easing: vec![false; armature.bones.len()],
+            last_intent: None,
             tracking_lost: settings.tracking_lost,
             rest_speed_rad_s: settings.rest_speed_deg_s.to_radians(),
         })
@@ -471,27 +502,54 @@ impl OscOutput {
     }
 
     /// What is sent for each bone this frame: the pose while following, or as
-    /// `tracking_lost` says while the performer is gone (held, then eased to rest), never a
-    /// jump.
+    /// `tracking_lost` says while the performer is gone (held, then eased to rest); when
+    /// following starts (at start, or when a performer is found again) each bone eases from
+    /// where it was to the pose at `rest_speed_deg_s` instead of jumping there. Every value is
+    /// continuous from frame to frame: a quaternion stays in the hemisphere of the last one sent
+    /// (q and −q are the same rotation, but tools that filter or interpolate component-wise
+    /// jump between them), and Euler angles are unwrapped against the last ones sent.
     fn update_shown(&mut self, frame: &OutputFrame<'_>) {
         let step_rad = self.rest_speed_rad_s * frame.dt_s.clamp(0.0, 0.25);
-        for (shown, bone) in self.shown.iter_mut().zip(&frame.pose.bones) {
-            match (frame.intent, self.tracking_lost) {
-                (Intent::Follow, _) | (_, TrackingLost::Last) => *shown = *bone,
-                (Intent::Hold, _) | (Intent::Neutral, TrackingLost::Hold) => {}
-                (Intent::Neutral, TrackingLost::Rest) => {
-                    let angle = shown.rotation.angle();
-                    shown.rotation = if angle <= step_rad {
-                        UnitQuaternion::identity()
-                    } else {
-                        shown
-                            .rotation
-                            .try_slerp(&UnitQuaternion::identity(), step_rad / angle, 1e-9)
-                            .unwrap_or_else(UnitQuaternion::identity)
-                    };
-                    shown.euler_deg = to_euler_deg(&shown.rotation, bone.euler_order);
-                    shown.euler_order = bone.euler_order;
+        let starting = frame.intent == Intent::Follow && self.last_intent != Some(Intent::Follow);
+        self.last_intent = Some(frame.intent);
+        let policy = self.tracking_lost;
+        for ((shown, easing), bone) in self
+            .shown
+            .iter_mut()
+            .zip(self.easing.iter_mut())
+            .zip(&frame.pose.bones)
+        {
+            let before = *shown;
+            if starting && policy != TrackingLost::Last {
+                *easing = true;
+            }
+            let rotation = match (frame.intent, policy) {
+                (_, TrackingLost::Last) => bone.rotation,
+                (Intent::Follow, _) if *easing => {
+                    let (r, arrived) = toward(before.rotation, bone.rotation, step_rad);
+                    *easing = !arrived;
+                    r
                 }
+                (Intent::Follow, _) => bone.rotation,
+                (Intent::Hold, _) | (Intent::Neutral, TrackingLost::Hold) => before.rotation,
+                (Intent::Neutral, TrackingLost::Rest) => {
+                    toward(before.rotation, UnitQuaternion::identity(), step_rad).0
+                }
+            };
+            let euler = if rotation == bone.rotation {
+                bone.euler_deg
+            } else {
+                to_euler_deg(&rotation, bone.euler_order)
+            };
+            *shown = BonePose { rotation, ..*bone };
+            shown.euler_deg = [0, 1, 2].map(|k| unwrap_deg(euler[k], before.euler_deg[k]));
+            if before
+                .rotation
+                .quaternion()
+                .dot(shown.rotation.quaternion())
+                < 0.0
+            {
+                shown.rotation = UnitQuaternion::new_unchecked(-shown.rotation.into_inner());
             }
         }
     }
