@@ -131,10 +131,64 @@ pub fn run(args: &super::run::Args) -> Result<()> {
         ),
         None => println!("control: none (e-stop by SIGUSR1, released by SIGUSR2)"),
     }
-    for w in warnings(&config) {
+    for w in warnings(&config)
+        .into_iter()
+        .chain(servo_warnings(&config, &p))
+    {
         println!("warning: {w}");
     }
     Ok(())
+}
+
+/// What in the servo channels and the mapping would surprise a puppeteer at the first show.
+fn servo_warnings(config: &crate::config::Config, p: &Pipeline) -> Vec<String> {
+    let mut out = Vec::new();
+    let m = &p.mapping;
+    for pair in &m.pairs {
+        let (a, h) = (pair.armature_bone, pair.human_bone);
+        if let (Some(sa), Some(sh)) = (m.armature.side[a], m.human.side[h])
+            && sa != sh
+        {
+            out.push(format!(
+                "mapping: {} ({sa:?}) is driven by {} ({sh:?}), from the other side of the body",
+                m.armature.names[a], m.human.names[h]
+            ));
+        }
+    }
+    for o in &config.outputs {
+        let OutputSettings::Servo(s) = o else {
+            continue;
+        };
+        for c in &s.port.channels {
+            let at = format!(
+                "output servo {} channel {} ({})",
+                s.port.name, c.channel, c.bone_name
+            );
+            if !p.driven.get(c.bone).copied().unwrap_or(false) {
+                out.push(format!(
+                    "{at}: the mapping drives no human bone onto {}, so this servo never moves: pin it in [mapping.pin], or see `rigmap map --explain {}`",
+                    c.bone_name, c.bone_name
+                ));
+            }
+            if (c.angle_deg[1] - c.angle_deg[0]).abs() >= 360.0 {
+                out.push(format!(
+                    "{at}: angle_deg [{}, {}] spans a full turn, so it reaches the angle's wrap: a bone turning past it jumps the servo across its range",
+                    c.angle_deg[0], c.angle_deg[1]
+                ));
+            }
+            // Limits equal to the pulse range are what a channel gets without limits_us.
+            let (lo, hi) = (
+                c.pulse_us[0].min(c.pulse_us[1]),
+                c.pulse_us[0].max(c.pulse_us[1]),
+            );
+            if c.limits.min_us() == lo && c.limits.max_us() == hi {
+                out.push(format!(
+                    "{at}: no limits_us, so the whole pulse range {lo}..{hi} µs is allowed: find the mechanical stops with `rigmap servo` and set limits_us inside them"
+                ));
+            }
+        }
+    }
+    out
 }
 
 /// What is valid but probably not what the technician meant.
