@@ -1,6 +1,6 @@
 //! The `rigmap` command line: parses arguments and calls into the library.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(
@@ -32,6 +32,15 @@ enum Command {
     Sensor(rigmap::cmd::sensor::Args),
     /// Move one servo channel slowly, inside its limits, to calibrate a puppet.
     Servo(rigmap::cmd::servo::Args),
+    /// List the serial ports, their USB ids and by-id names, and what controller they look like.
+    Ports(rigmap::cmd::ports::Args),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions {
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff), generated from these definitions.
+    Manpage,
 }
 
 fn broken_pipe(e: &anyhow::Error) -> bool {
@@ -53,6 +62,19 @@ fn main() -> std::process::ExitCode {
         Some(Command::Record(args)) => rigmap::cmd::record::run(args),
         Some(Command::Sensor(args)) => rigmap::cmd::sensor::run(args),
         Some(Command::Servo(args)) => rigmap::cmd::servo::run(args),
+        Some(Command::Ports(args)) => rigmap::cmd::ports::run(args),
+        Some(Command::Completions { shell }) => {
+            clap_complete::generate(
+                *shell,
+                &mut Cli::command(),
+                "rigmap",
+                &mut std::io::stdout(),
+            );
+            Ok(())
+        }
+        Some(Command::Manpage) => clap_mangen::Man::new(Cli::command())
+            .render(&mut std::io::stdout())
+            .map_err(Into::into),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

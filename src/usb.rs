@@ -204,6 +204,168 @@ mod tests {
             Some(PathBuf::from("/dev/ttyUSB0"))
         );
         assert_eq!(find(0x2341, 0x0043, None, None), None);
+
+        // The same tree as `rigmap ports` lists it, with a by-id name for the Maestro's
+        // command port; ttyS0 (a legacy PC port) is left out.
+        let by_id = root.join("by-id");
+        std::fs::create_dir_all(&by_id).unwrap();
+        std::os::unix::fs::symlink(
+            "../../ttyACM1",
+            by_id.join("usb-Pololu_Corporation_Pololu_Mini_Maestro_12-Channel_USB_Servo_Controller_00123456-if00"),
+        )
+        .unwrap();
+        std::fs::write(dev.join("1-1/manufacturer"), "Pololu Corporation\n").unwrap();
+        std::fs::write(
+            dev.join("1-1/product"),
+            "Pololu Mini Maestro 12-Channel USB Servo Controller\n",
+        )
+        .unwrap();
+        std::fs::create_dir_all(class.join("ttyS0/x")).unwrap();
+        std::os::unix::fs::symlink(class.join("ttyS0/x"), class.join("ttyS0/device")).unwrap();
+        let ports = serial_ports(&class, &by_id);
+        let devs: Vec<_> = ports.iter().map(|p| p.dev.display().to_string()).collect();
+        assert_eq!(devs, ["/dev/ttyACM0", "/dev/ttyACM1", "/dev/ttyUSB0"]);
+        let cmd = &ports[1];
+        assert_eq!(
+            (cmd.usb, cmd.interface, cmd.serial.as_deref()),
+            (Some((0x1ffb, 0x008a)), Some(0), Some("00123456"))
+        );
+        assert!(cmd.by_id.as_ref().unwrap().ends_with("usb-Pololu_Corporation_Pololu_Mini_Maestro_12-Channel_USB_Servo_Controller_00123456-if00"));
+        assert_eq!(
+            cmd.description.as_deref(),
+            Some("Pololu Corporation Pololu Mini Maestro 12-Channel USB Servo Controller")
+        );
+        assert_eq!(ports[0].interface, Some(2));
+        assert!(
+            controller_guess(0x1ffb, 0x008a, Some(0))
+                .unwrap()
+                .contains("controller = \"maestro\"")
+        );
+        assert!(
+            controller_guess(0x1ffb, 0x008a, Some(2))
+                .unwrap()
+                .contains("TTL port")
+        );
+        assert!(
+            controller_guess(0x0403, 0x6001, Some(0))
+                .unwrap()
+                .contains("ssc32")
+        );
+        assert!(
+            controller_guess(0x2341, 0x0043, None)
+                .unwrap()
+                .contains("firmata")
+        );
+        assert_eq!(controller_guess(0x1234, 0x5678, None), None);
         std::fs::remove_dir_all(&root).unwrap();
     }
+}
+
+/// A serial port and what it is on USB, for `rigmap ports`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SerialPortInfo {
+    /// `/dev/ttyACM0`.
+    pub dev: PathBuf,
+    /// The USB device it is on: (vendor, product), its serial number, manufacturer and name.
+    pub usb: Option<(u16, u16)>,
+    pub serial: Option<String>,
+    pub description: Option<String>,
+    /// The USB interface it is on (a Maestro's command port is 00, its TTL port 02).
+    pub interface: Option<u8>,
+    /// Its stable name under `/dev/serial/by-id/`, which survives replugging.
+    pub by_id: Option<PathBuf>,
+}
+
+/// What a serial port's USB ids say it is, and the `controller` to write for it.
+pub fn controller_guess(vendor: u16, product: u16, interface: Option<u8>) -> Option<String> {
+    let maestro = match (vendor, product) {
+        (0x1ffb, 0x0089) => Some("Micro Maestro 6"),
+        (0x1ffb, 0x008a) => Some("Mini Maestro 12"),
+        (0x1ffb, 0x008b) => Some("Mini Maestro 18"),
+        (0x1ffb, 0x008c) => Some("Mini Maestro 24"),
+        _ => None,
+    };
+    if let Some(m) = maestro {
+        return Some(match interface {
+            Some(2) => format!("Pololu {m}, its TTL port (use the command port, interface 00)"),
+            _ => format!("Pololu {m}, command port: controller = \"maestro\""),
+        });
+    }
+    Some(
+        match (vendor, product) {
+            (0x0403, 0x6001 | 0x6015) => {
+                "FTDI serial adapter: a Lynxmotion SSC-32/SSC-32U (controller = \"ssc32\"), or an Arduino clone (\"firmata\")"
+            }
+            (0x2341 | 0x2a03, _) => "Arduino: StandardFirmata (controller = \"firmata\")",
+            (0x1a86, 0x7523) | (0x10c4, 0xea60) => {
+                "USB serial chip of Arduino clones: StandardFirmata (controller = \"firmata\")"
+            }
+            _ => return None,
+        }
+        .to_string(),
+    )
+}
+
+/// The serial ports Linux lists in `class_root` (normally [`SYSFS_TTY`]) that are on USB, or
+/// are a board's own UART (`ttyAMA*` on a Raspberry Pi, `ttyTHS*` on a Jetson), in name order,
+/// each with its `/dev/serial/by-id/` name from `by_id_dir` where there is one. Legacy PC ports
+/// (`ttyS*`, listed whether present or not) and virtual consoles are left out.
+pub fn serial_ports(class_root: &Path, by_id_dir: &Path) -> Vec<SerialPortInfo> {
+    let by_id: Vec<(PathBuf, String)> = std::fs::read_dir(by_id_dir)
+        .map(|d| {
+            d.flatten()
+                .filter_map(|e| {
+                    let target = std::fs::read_link(e.path()).ok()?;
+                    let name = target.file_name()?.to_string_lossy().into_owned();
+                    Some((e.path(), name))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let Ok(entries) = std::fs::read_dir(class_root) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Ok(mut dir) = std::fs::canonicalize(e.path().join("device")) else {
+            continue;
+        };
+        let mut info = SerialPortInfo {
+            dev: Path::new("/dev").join(&name),
+            usb: None,
+            serial: None,
+            description: None,
+            interface: None,
+            by_id: by_id
+                .iter()
+                .find(|(_, t)| *t == name)
+                .map(|(p, _)| p.clone()),
+        };
+        loop {
+            if info.interface.is_none() {
+                info.interface = attribute(&dir, "bInterfaceNumber")
+                    .and_then(|s| u8::from_str_radix(&s, 16).ok());
+            }
+            if let (Some(v), Some(p)) = (hex(&dir, "idVendor"), hex(&dir, "idProduct")) {
+                info.usb = Some((v, p));
+                info.serial = attribute(&dir, "serial");
+                info.description =
+                    match (attribute(&dir, "manufacturer"), attribute(&dir, "product")) {
+                        (Some(m), Some(p)) => Some(format!("{m} {p}")),
+                        (m, p) => m.or(p),
+                    };
+                break;
+            }
+            if !dir.pop() {
+                break;
+            }
+        }
+        let board_uart = name.starts_with("ttyAMA") || name.starts_with("ttyTHS");
+        if info.usb.is_some() || board_uart {
+            out.push(info);
+        }
+    }
+    out.sort_by(|a, b| a.dev.cmp(&b.dev));
+    out
 }

@@ -531,3 +531,106 @@ fn a_newcomers_mistakes_get_errors_that_say_what_to_do() {
     assert!(stderr(&o).is_empty(), "{}", stderr(&o));
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// What people expect of a Unix tool: completions bash can use, a man page groff renders, and
+/// `rigmap ports` saying which port is which.
+#[test]
+fn completions_man_page_and_ports() {
+    let o = rigmap(&["completions", "bash"]);
+    assert!(o.status.success());
+    let dir = tmp("unix");
+    let script = dir.join("rigmap.bash");
+    std::fs::write(&script, &o.stdout).unwrap();
+    if let Some(bash) = peer("bash", "apt-get install bash") {
+        let o = Command::new(bash)
+            .arg("-c")
+            .arg(format!(
+                "source {}; COMP_WORDS=(rigmap po); COMP_CWORD=1; _rigmap rigmap po rigmap; echo \"${{COMPREPLY[@]}}\"",
+                script.display()
+            ))
+            .output()
+            .unwrap();
+        assert_eq!(stdout(&o).trim(), "ports", "{}", stderr(&o));
+    }
+    let o = rigmap(&["manpage"]);
+    assert!(o.status.success());
+    let page = dir.join("rigmap.1");
+    std::fs::write(&page, &o.stdout).unwrap();
+    if let Some(groff) = peer("groff", "apt-get install groff-base") {
+        let o = Command::new(groff)
+            .args(["-k", "-man", "-Tutf8", "-ww"])
+            .arg(&page)
+            .output()
+            .unwrap();
+        let text = stdout(&o);
+        assert!(
+            o.status.success() && stderr(&o).is_empty(),
+            "{}",
+            stderr(&o)
+        );
+        for sub in ["run", "check", "doctor", "map", "ports", "servo"] {
+            assert!(
+                text.contains(&format!("rigmap-{sub}(1)")) || text.contains(sub),
+                "{sub}: {text}"
+            );
+        }
+    }
+    // A Maestro's two ports and an FTDI adapter, laid out as Linux's sysfs has them.
+    let sys = dir.join("sys");
+    let usb = sys.join("devices/usb1");
+    let device = |name: &str, vendor: &str, product: &str| {
+        let d = usb.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("idVendor"), vendor).unwrap();
+        std::fs::write(d.join("idProduct"), product).unwrap();
+    };
+    device("1-1", "1ffb\n", "008a\n");
+    std::fs::write(usb.join("1-1/serial"), "00123456\n").unwrap();
+    device("1-2", "0403\n", "6001\n");
+    let class = sys.join("class/tty");
+    for (tty, iface, n) in [
+        ("ttyACM0", "1-1/1-1:1.0", "00"),
+        ("ttyACM1", "1-1/1-1:1.2", "02"),
+        ("ttyUSB0", "1-2/1-2:1.0", "00"),
+    ] {
+        let d = usb.join(iface);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("bInterfaceNumber"), n).unwrap();
+        std::fs::create_dir_all(class.join(tty)).unwrap();
+        std::os::unix::fs::symlink(&d, class.join(tty).join("device")).unwrap();
+    }
+    let by_id = dir.join("by-id");
+    std::fs::create_dir_all(&by_id).unwrap();
+    std::os::unix::fs::symlink(
+        "../../ttyACM0",
+        by_id.join("usb-Pololu_Mini_Maestro_00123456-if00"),
+    )
+    .unwrap();
+    let o = rigmap(&["ports", "--sysfs-tty", s(&class), "--by-id", s(&by_id)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("/dev/ttyACM0  usb 1ffb:008a serial 00123456 interface 00"),
+        "{out}"
+    );
+    assert!(
+        out.contains("Pololu Mini Maestro 12, command port: controller = \"maestro\""),
+        "{out}"
+    );
+    assert!(
+        out.contains(&format!(
+            "port = {:?}",
+            by_id
+                .join("usb-Pololu_Mini_Maestro_00123456-if00")
+                .display()
+                .to_string()
+        )),
+        "{out}"
+    );
+    assert!(out.contains("its TTL port"), "{out}");
+    assert!(
+        out.contains("ssc32") && out.contains("usb = \"0403:6001\""),
+        "{out}"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
