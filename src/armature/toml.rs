@@ -82,6 +82,85 @@ struct ArmatureFile {
     armature: RawArmature,
 }
 
+/// Files with more bones than this are parsed bone by bone (see [`parse_bones_apart`]).
+const BONES_APART_ABOVE: usize = 1000;
+
+/// Why a TOML text did not parse: the byte offset in the whole text where known, and TOML's
+/// message.
+#[derive(Debug, Clone)]
+pub struct ParseFailure {
+    pub offset: Option<usize>,
+    pub message: String,
+}
+
+impl ParseFailure {
+    fn of(e: &::toml::de::Error, base: usize) -> ParseFailure {
+        ParseFailure {
+            offset: e.span().map(|s| s.start + base),
+            message: e.message().trim().to_string(),
+        }
+    }
+}
+
+/// Parses a config or armature file. One with more than [`BONES_APART_ABOVE`] bones in a
+/// plain run of `[[armature.bone]]` tables is parsed a bone at a time: TOML's parser holds the
+/// whole document as a tree before it gives a bone back, about 1.8 KB for every bone, which
+/// for 10⁶ bones is gigabytes; bone by bone it is one bone's tree at a time. The bones' run is
+/// blanked out of the rest (newlines kept, so every line number stays as written), which is
+/// parsed as usual; `bones` then receives them. Anything unusual in the run (another table
+/// header, a bone that does not parse alone) and the whole text is parsed as one, as for
+/// small files, so its errors are TOML's own.
+pub fn parse_bones_apart<T: serde::de::DeserializeOwned>(
+    source: &str,
+    bones: impl FnOnce(&mut T) -> Option<&mut Vec<RawBone>>,
+) -> Result<T, ParseFailure> {
+    let whole = || ::toml::from_str::<T>(source).map_err(|e| ParseFailure::of(&e, 0));
+    let is_bone = |l: &str| l.trim() == "[[armature.bone]]";
+    if source.lines().filter(|l| is_bone(l)).take(BONES_APART_ABOVE + 1).count() <= BONES_APART_ABOVE
+    {
+        return whole();
+    }
+    // The run: from the first bone header to the first other table header after it.
+    let mut starts = Vec::new();
+    let mut end = source.len();
+    let mut offset = 0;
+    for line in source.split_inclusive('\n') {
+        let t = line.trim();
+        if is_bone(line) {
+            starts.push(offset);
+        } else if !starts.is_empty() && t.starts_with('[') {
+            end = offset;
+            break;
+        }
+        offset += line.len();
+    }
+    let mut parsed = Vec::with_capacity(starts.len());
+    for (k, &start) in starts.iter().enumerate() {
+        let stop = starts.get(k + 1).copied().unwrap_or(end);
+        let header_len = source[start..].find('\n').map_or(stop - start, |n| n + 1);
+        let body = &source[start + header_len..stop];
+        let Ok(mut bone) = ::toml::from_str::<RawBone>(body) else {
+            return whole();
+        };
+        let span = bone.name.span();
+        let base = start + header_len;
+        bone.name = Spanned::new(span.start + base..span.end + base, bone.name.into_inner());
+        parsed.push(bone);
+    }
+    let blank: String = source[starts[0]..end]
+        .chars()
+        .map(|c| if c == '\n' { '\n' } else { ' ' })
+        .collect();
+    let rest = format!("{}{blank}{}", &source[..starts[0]], &source[end..]);
+    let mut value = ::toml::from_str::<T>(&rest).map_err(|e| ParseFailure::of(&e, 0))?;
+    match bones(&mut value) {
+        Some(slot) if slot.is_empty() => *slot = parsed,
+        // The rest named bones too (inline): the whole text, as written.
+        _ => return whole(),
+    }
+    Ok(value)
+}
+
 /// 1-based line of a byte offset.
 pub fn line_of(source: &str, offset: usize) -> usize {
     1 + source.as_bytes()[..offset.min(source.len())]
@@ -138,8 +217,13 @@ pub fn load_file(path: &Path) -> Result<Armature, ArmatureError> {
             message: "[armature.bone] is a list of tables, one per bone: write [[armature.bone]] (double brackets)".into(),
         });
     }
-    let file: ArmatureFile =
-        ::toml::from_str(&source).map_err(|e| parse_error(path, &source, &e))?;
+    let file: ArmatureFile = parse_bones_apart(&source, |f: &mut ArmatureFile| {
+        Some(&mut f.armature.bone)
+    })
+    .map_err(|e| ArmatureError::Parse {
+        at: Location::new(path, e.offset.map(|o| line_of(&source, o))),
+        message: e.message,
+    })?;
     if let Some(f) = &file.armature.file {
         return Err(ArmatureError::Parse {
             at: Location::new(path, Some(line_of(&source, f.span().start))),
@@ -531,6 +615,48 @@ fn motion(b: &RawBone, path: &Path, at: Option<usize>) -> Result<Motion, Armatur
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    /// Big files are parsed a bone at a time; what comes of it, and the line numbers in its
+    /// errors, are as for a file parsed whole.
+    #[test]
+    fn big_files_parse_bone_by_bone_with_the_same_result_and_lines() {
+        use crate::armature::synthetic::{Shape, toml_file};
+        let dir = std::env::temp_dir().join(format!("rigmap-bones-apart-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let n = BONES_APART_ABOVE + 500;
+        let text = format!("# a comment first\n{}\n[other]\nx = 1\n", toml_file(n, Shape::Chain));
+        // The [other] table after the bones is not part of the run; the armature file refuses it
+        // by name, as it would when parsed whole.
+        let path = dir.join("big.toml");
+        std::fs::write(&path, &text).unwrap();
+        let e = load_file(&path).unwrap_err().to_string();
+        assert!(e.contains("unknown field `other`"), "{e}");
+        let text = format!("# a comment first\n{}", toml_file(n, Shape::Chain));
+        std::fs::write(&path, &text).unwrap();
+        let apart = load_file(&path).unwrap();
+        let whole = parse(&text).unwrap();
+        assert_eq!(apart.bones.len(), n);
+        for (a, w) in apart.bones.iter().zip(&whole.bones) {
+            assert_eq!((&a.name, a.parent, a.head, a.tail, a.line), (&w.name, w.parent, w.head, w.tail, w.line));
+        }
+        // A value wrong for rigmap (found after parsing) names its bone's own line ...
+        let bad = text.replacen("name = \"b700\"\nparent = \"b699\"\nlength = 0.01", "name = \"b700\"\nparent = \"b699\"\nlength = -1.0", 1);
+        std::fs::write(&path, &bad).unwrap();
+        let line = 1 + bad[..bad.find("name = \"b700\"").unwrap()].matches('\n').count();
+        let e = load_file(&path).unwrap_err().to_string();
+        assert!(e.contains(&format!("big.toml:{line}: bone \"b700\"")), "{e} (line {line})");
+        // ... and so does TOML's own error, from the whole text.
+        let bad = text.replacen("name = \"b900\"\nparent = \"b899\"\nlength = 0.01", "name = \"b900\"\nparent = \"b899\"\nlength = [", 1);
+        std::fs::write(&path, &bad).unwrap();
+        let e = load_file(&path).unwrap_err().to_string();
+        let whole = parse(&bad).unwrap_err().to_string();
+        assert_eq!(
+            e.strip_prefix(&path.display().to_string()),
+            whole.strip_prefix("a.toml"),
+            "{e} vs {whole}"
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     fn parse(text: &str) -> Result<Armature, ArmatureError> {
         let file: ArmatureFile =

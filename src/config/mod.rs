@@ -402,11 +402,13 @@ impl Config {
         if let Some(e) = table_for_array(source, path) {
             return Err(e);
         }
-        let parsed = toml::from_str::<RawConfig>(source)
-            .map_err(|e| ConfigError::Parse {
-                at: Location::new(path, e.span().map(|s| line_of(source, s.start))),
-                message: e.message().trim().to_string(),
-            })
+        let parsed = armature::toml::parse_bones_apart(source, |c: &mut RawConfig| {
+            c.armature.as_mut().map(|a| &mut a.bone)
+        })
+        .map_err(|e| ConfigError::Parse {
+            at: Location::new(path, e.offset.map(|o| line_of(source, o))),
+            message: e.message,
+        })
             .and_then(|raw| Config::from_raw(raw, source, path, overrides));
         // A value that came from --set is reported as the --set it came from: the user never
         // saw the line of the edited text it landed on.

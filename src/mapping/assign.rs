@@ -26,10 +26,19 @@ use pathfinding::matrix::Matrix;
 use super::{BoneSet, Choices, Matrices, Pair, Pin, Reason, Settings};
 use crate::skeleton::Group;
 
+/// Above this many rows per column, [`hungarian`] first keeps only the rows that can be in an
+/// optimal matching (see there): far more than any hand-made rig has.
+const PRUNE_ROWS_PER_COL: usize = 64;
+
 /// Maximum-weight matching of `rows` to `cols` with weights `score²` (positive scores only).
-pub fn hungarian(scores: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> Vec<(usize, usize)> {
+/// `score` is read, not stored, so a masked or derived matrix costs nothing to pass.
+pub fn hungarian(
+    score: impl Fn(usize, usize) -> f64,
+    rows: &[usize],
+    cols: &[usize],
+) -> Vec<(usize, usize)> {
     let weight = |i: usize, j: usize| {
-        let s = scores[(i, j)];
+        let s = score(i, j);
         if s.is_finite() && s > 0.0 { s * s } else { 0.0 }
     };
     let max = rows
@@ -40,6 +49,47 @@ pub fn hungarian(scores: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> Vec<(
     if max <= 0.0 {
         return Vec::new();
     }
+    // With many more rows than columns (an armature of thousands of bones onto 19 human bones),
+    // only a column's `cols.len()` best rows can matter: a matching that used a worse row for
+    // a column leaves one of that column's best rows free to take its place, at no loss. Rows
+    // tied with the last kept one are kept too, so that ties resolve as without pruning.
+    let pruned: Vec<usize>;
+    let rows = if rows.len() > PRUNE_ROWS_PER_COL * cols.len().max(1) {
+        let k = cols.len();
+        let mut keep = vec![false; rows.len()];
+        let mut by_weight: Vec<(f64, usize)> = Vec::with_capacity(rows.len());
+        for &j in cols {
+            by_weight.clear();
+            by_weight.extend(
+                rows.iter()
+                    .enumerate()
+                    .map(|(r, &i)| (weight(i, j), r))
+                    .filter(|(w, _)| *w > 0.0),
+            );
+            if by_weight.len() > k {
+                by_weight.select_nth_unstable_by(k - 1, |a, b| b.0.total_cmp(&a.0));
+                let kth = by_weight[k - 1].0;
+                for &(w, r) in &by_weight {
+                    if w >= kth {
+                        keep[r] = true;
+                    }
+                }
+            } else {
+                for &(_, r) in &by_weight {
+                    keep[r] = true;
+                }
+            }
+        }
+        pruned = rows
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(&i, _)| i)
+            .collect();
+        &pruned[..]
+    } else {
+        rows
+    };
     // Kuhn–Munkres needs exact arithmetic: scale to integers. 1e12 at the largest weight keeps
     // sums over thousands of rows far from i64's limit and resolves weights to 1e-12.
     let scale = 1e12 / max;
@@ -94,7 +144,7 @@ pub fn assign(
     // First pass.
     let rows: Vec<usize> = (0..n).filter(|&i| !pinned[i]).collect();
     let cols: Vec<usize> = (0..m).filter(|&j| !col_used[j]).collect();
-    for (i, j) in hungarian(fin, &rows, &cols) {
+    for (i, j) in hungarian(|i, j| fin[(i, j)], &rows, &cols) {
         human_of[i] = Some(j);
         col_used[j] = true;
     }
@@ -127,15 +177,16 @@ pub fn assign(
             h.group[j]
                 .and_then(|g| owner[Group::ALL.iter().position(|&x| x == g).expect("a group")])
         };
-        let masked = DMatrix::from_fn(n, m, |i, j| match group_owner(j) {
+        let owners: Vec<Option<usize>> = (0..m).map(group_owner).collect();
+        let masked = |i: usize, j: usize| match owners[j] {
             Some(c) if c != a.chains.chain_of[i] => f64::NEG_INFINITY,
             _ => fin[(i, j)],
-        });
+        };
         let rows: Vec<usize> = (0..n)
             .filter(|&i| !pinned[i] && human_of[i].is_none())
             .collect();
         let cols: Vec<usize> = (0..m).filter(|&j| !col_used[j]).collect();
-        for (i, j) in hungarian(&masked, &rows, &cols) {
+        for (i, j) in hungarian(masked, &rows, &cols) {
             human_of[i] = Some(j);
             col_used[j] = true;
             limb_taken[i] = None;
@@ -417,22 +468,48 @@ mod tests {
         // Sum of scores prefers (0,0)+(1,1) = 2.0 + 0.1 vs (0,1)+(1,0) = 1.05 + 1.05; squares
         // prefer the first (4.01 vs 2.205).
         let s = DMatrix::from_row_slice(2, 2, &[2.0, 1.05, 1.05, 0.1]);
-        assert_eq!(hungarian(&s, &[0, 1], &[0, 1]), vec![(0, 0), (1, 1)]);
+        assert_eq!(hungarian(|i, j| s[(i, j)], &[0, 1], &[0, 1]), vec![(0, 0), (1, 1)]);
         let s = DMatrix::from_row_slice(2, 2, &[1.0, 0.9, 0.9, 0.1]);
         // squares: 1 + 0.01 = 1.01 vs 0.81 + 0.81 = 1.62
-        assert_eq!(hungarian(&s, &[0, 1], &[0, 1]), vec![(0, 1), (1, 0)]);
+        assert_eq!(hungarian(|i, j| s[(i, j)], &[0, 1], &[0, 1]), vec![(0, 1), (1, 0)]);
     }
 
     #[test]
     fn hungarian_is_rectangular_both_ways_and_drops_non_positive_pairs() {
         let wide = DMatrix::from_row_slice(2, 3, &[0.1, 0.9, 0.2, 0.8, 0.7, 0.0]);
-        assert_eq!(hungarian(&wide, &[0, 1], &[0, 1, 2]), vec![(0, 1), (1, 0)]);
+        assert_eq!(hungarian(|i, j| wide[(i, j)], &[0, 1], &[0, 1, 2]), vec![(0, 1), (1, 0)]);
         let tall = wide.transpose();
-        assert_eq!(hungarian(&tall, &[0, 1, 2], &[0, 1]), vec![(0, 1), (1, 0)]);
+        assert_eq!(hungarian(|i, j| tall[(i, j)], &[0, 1, 2], &[0, 1]), vec![(0, 1), (1, 0)]);
         let s = DMatrix::from_row_slice(2, 2, &[1.0, f64::NEG_INFINITY, -0.5, -1.0]);
-        assert_eq!(hungarian(&s, &[0, 1], &[0, 1]), vec![(0, 0)]);
-        assert!(hungarian(&s, &[1], &[0, 1]).is_empty());
-        assert!(hungarian(&s, &[], &[0, 1]).is_empty());
+        assert_eq!(hungarian(|i, j| s[(i, j)], &[0, 1], &[0, 1]), vec![(0, 0)]);
+        assert!(hungarian(|i, j| s[(i, j)], &[1], &[0, 1]).is_empty());
+        assert!(hungarian(|i, j| s[(i, j)], &[], &[0, 1]).is_empty());
+    }
+
+    /// Pruning keeps the optimum: on random tall matrices, the matching's total weight is the
+    /// same with and without it.
+    #[test]
+    fn pruned_rows_give_the_same_optimum() {
+        let mut seed = 12345u64;
+        let mut rnd = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..20 {
+            let (n, m) = (3 * PRUNE_ROWS_PER_COL * 4 + 7, 4);
+            let s = DMatrix::from_fn(n, m, |_, _| if rnd() < 0.3 { 0.0 } else { rnd() });
+            let rows: Vec<usize> = (0..n).collect();
+            let cols: Vec<usize> = (0..m).collect();
+            let total = |pairs: &[(usize, usize)]| pairs.iter().map(|&(i, j)| s[(i, j)].powi(2)).sum::<f64>();
+            let pruned = hungarian(|i, j| s[(i, j)], &rows, &cols);
+            // Kuhn–Munkres on every row, unpruned, for the optimum.
+            let w = DMatrix::from_fn(n, m, |i, j| s[(i, j)].powi(2));
+            let max = w.max();
+            let km = Matrix::from_fn(m, n, |(c, r)| (w[(r, c)] * 1e12 / max).round() as i64);
+            let (_, assignment) = kuhn_munkres(&km);
+            let best: f64 = assignment.iter().enumerate().map(|(c, &r)| w[(r, c)]).sum();
+            assert!((total(&pruned) - best).abs() < 1e-9, "{} vs {best}", total(&pruned));
+        }
     }
 
     #[test]

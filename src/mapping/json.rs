@@ -20,7 +20,6 @@
 //! `"R"` or `null`; a group is one of `body`, `arm.L`, `arm.R`, `leg.L`, `leg.R`; `reason` is
 //! one of `pinned`, `incompatible`, `no-positive-score`, `limb-taken`, `outscored`.
 
-use nalgebra::DMatrix;
 use serde::Serialize;
 
 use super::{Mapping, Reason, Settings};
@@ -154,14 +153,17 @@ pub fn reason_text(mapping: &Mapping, reason: &Reason) -> (&'static str, String)
     }
 }
 
-fn matrix<'a>(m: &'a Mapping, values: &DMatrix<f64>, forbidden: bool) -> MatrixDoc<'a> {
+fn matrix<'a, M>(m: &'a Mapping, values: &M, forbidden: bool) -> MatrixDoc<'a>
+where
+    M: std::ops::Index<(usize, usize), Output = f64>,
+{
     let f = &m.matrices.forbidden;
     MatrixDoc {
         rows: &m.armature.names,
         cols: &m.human.names,
-        values: (0..values.nrows())
+        values: (0..m.armature.len())
             .map(|i| {
-                (0..values.ncols())
+                (0..m.human.len())
                     .map(|j| {
                         if forbidden && f[(i, j)] {
                             None

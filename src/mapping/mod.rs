@@ -221,14 +221,72 @@ impl BoneSet {
     }
 }
 
+/// A step's matrix whose rows depend only on the armature bone's side (symmetry, and the
+/// preferences it gates): three rows of human-bone values, for no side, left and right, and
+/// each armature bone's row. n × m values in 3 × m: at 10⁶ bones, kilobytes, not 150 MB.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BySide {
+    rows: [Vec<f64>; 3],
+    row_of: Vec<u8>,
+}
+
+impl BySide {
+    /// `rows`: for bones with no side, left, right.
+    pub fn of_sides(sides: &[Option<crate::side::Side>], rows: [Vec<f64>; 3]) -> BySide {
+        use crate::side::Side;
+        BySide {
+            rows,
+            row_of: sides
+                .iter()
+                .map(|s| match s {
+                    None => 0,
+                    Some(Side::Left) => 1,
+                    Some(Side::Right) => 2,
+                })
+                .collect(),
+        }
+    }
+
+    /// Another table of the same shape: `f(row, column, value)` for each of the three rows.
+    pub fn map(&self, f: impl Fn(usize, usize, f64) -> f64) -> BySide {
+        let row = |r: usize| -> Vec<f64> {
+            self.rows[r]
+                .iter()
+                .enumerate()
+                .map(|(j, &v)| f(r, j, v))
+                .collect()
+        };
+        BySide {
+            rows: [row(0), row(1), row(2)],
+            row_of: self.row_of.clone(),
+        }
+    }
+
+    pub fn nrows(&self) -> usize {
+        self.row_of.len()
+    }
+
+    pub fn ncols(&self) -> usize {
+        self.rows[0].len()
+    }
+}
+
+impl std::ops::Index<(usize, usize)> for BySide {
+    type Output = f64;
+
+    fn index(&self, (i, j): (usize, usize)) -> &f64 {
+        &self.rows[usize::from(self.row_of[i])][j]
+    }
+}
+
 /// Every step's matrix, armature rows × human columns.
 #[derive(Debug, Clone)]
 pub struct Matrices {
     pub similarity: DMatrix<f64>,
     pub constraints: DMatrix<f64>,
     pub chain: DMatrix<f64>,
-    pub symmetry: DMatrix<f64>,
-    pub preferences: DMatrix<f64>,
+    pub symmetry: BySide,
+    pub preferences: BySide,
     /// The matrix the assignment maximises over; −∞ where forbidden.
     pub final_: DMatrix<f64>,
     pub forbidden: DMatrix<bool>,

@@ -6,16 +6,10 @@
 //! forbidden pairs (`[mapping.forbid]`), limb exclusivity and the second assignment pass are
 //! applied in [`super::assign`].
 
-use nalgebra::DMatrix;
+use super::BySide;
 
-pub fn preferences(preference: &[f64], symmetry: &DMatrix<f64>, weight: f64) -> DMatrix<f64> {
-    DMatrix::from_fn(symmetry.nrows(), symmetry.ncols(), |i, j| {
-        if symmetry[(i, j)] > 0.0 {
-            weight * preference[j]
-        } else {
-            0.0
-        }
-    })
+pub fn preferences(preference: &[f64], symmetry: &BySide, weight: f64) -> BySide {
+    symmetry.map(|_, j, s| if s > 0.0 { weight * preference[j] } else { 0.0 })
 }
 
 #[cfg(test)]
@@ -24,8 +18,13 @@ mod tests {
 
     #[test]
     fn added_only_where_symmetry_allows() {
-        let sym = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 2.0, 1.0]);
+        // Bone 0 has no side, bone 1 is left.
+        let sym = BySide::of_sides(
+            &[None, Some(crate::side::Side::Left)],
+            [vec![1.0, 0.0], vec![2.0, 1.0], vec![0.0, 0.0]],
+        );
         let p = preferences(&[1.0, 0.2], &sym, 2.0);
-        assert_eq!(p, DMatrix::from_row_slice(2, 2, &[2.0, 0.0, 2.0, 0.4]));
+        let got: Vec<f64> = [(0, 0), (0, 1), (1, 0), (1, 1)].iter().map(|&ij| p[ij]).collect();
+        assert_eq!(got, [2.0, 0.0, 2.0, 0.4]);
     }
 }

@@ -22,17 +22,16 @@ pub fn similarity(a: &Graph, b: &Graph, iterations: u32) -> DMatrix<f64> {
     let (n, m) = (a.len(), b.len());
     let mut x = DMatrix::from_element(n, m, 1.0);
     let mut next = DMatrix::zeros(n, m);
-    // X Bᵀ: z[k][j] = Σ over children l of j of X[k][l]
-    let mut z = DMatrix::<f64>::zeros(n, m);
     for _ in 0..iterations {
-        for k in 0..n {
-            for j in 0..m {
-                z[(k, j)] = b.children[j].iter().map(|&l| x[(k, l)]).sum::<f64>();
-            }
-        }
         for i in 0..n {
             for j in 0..m {
-                let children: f64 = a.children[i].iter().map(|&k| z[(k, j)]).sum();
+                // A X Bᵀ at (i, j): X summed over pairs of children, each child's row summed
+                // first (the order of additions of a stored X Bᵀ, without storing it: at 10⁶
+                // bones that matrix alone is 150 MB).
+                let children: f64 = a.children[i]
+                    .iter()
+                    .map(|&k| b.children[j].iter().map(|&l| x[(k, l)]).sum::<f64>())
+                    .sum();
                 let parents = match (a.parent[i], b.parent[j]) {
                     (Some(p), Some(q)) => x[(p, q)],
                     _ => 0.0,

@@ -4,18 +4,23 @@
 //! group of its side, `symmetry_opposite` (0) against the other side, and 1 wherever either
 //! has no side.
 
-use nalgebra::DMatrix;
+use super::{BoneSet, BySide, Settings};
+use crate::side::Side;
 
-use super::{BoneSet, Settings};
-
-pub fn symmetry(arm: &BoneSet, human: &BoneSet, settings: &Settings) -> DMatrix<f64> {
-    DMatrix::from_fn(arm.len(), human.len(), |i, j| {
-        match (arm.side[i], human.side[j]) {
-            (Some(a), Some(h)) if a == h => settings.symmetry_same,
-            (Some(_), Some(_)) => settings.symmetry_opposite,
-            _ => 1.0,
-        }
-    })
+pub fn symmetry(arm: &BoneSet, human: &BoneSet, settings: &Settings) -> BySide {
+    let row = |side: Option<Side>| -> Vec<f64> {
+        (0..human.len())
+            .map(|j| match (side, human.side[j]) {
+                (Some(a), Some(h)) if a == h => settings.symmetry_same,
+                (Some(_), Some(_)) => settings.symmetry_opposite,
+                _ => 1.0,
+            })
+            .collect()
+    };
+    BySide::of_sides(
+        &arm.side,
+        [row(None), row(Some(Side::Left)), row(Some(Side::Right))],
+    )
 }
 
 #[cfg(test)]
