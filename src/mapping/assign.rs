@@ -51,13 +51,15 @@ pub fn hungarian(
     }
     // With many more rows than columns (an armature of thousands of bones onto 19 human bones),
     // only a column's `cols.len()` best rows can matter: a matching that used a worse row for
-    // a column leaves one of that column's best rows free to take its place, at no loss. Rows
-    // tied with the last kept one are kept too, so that ties resolve as without pruning.
+    // a column leaves one of that column's best rows free to take its place, at no loss. Among
+    // rows of equal weight the first ones are kept (a long uniform chain ties everywhere), so
+    // the result is one of the optimal matchings, and always the same one.
     let pruned: Vec<usize>;
     let rows = if rows.len() > PRUNE_ROWS_PER_COL * cols.len().max(1) {
         let k = cols.len();
         let mut keep = vec![false; rows.len()];
         let mut by_weight: Vec<(f64, usize)> = Vec::with_capacity(rows.len());
+        let order = |a: &(f64, usize), b: &(f64, usize)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
         for &j in cols {
             by_weight.clear();
             by_weight.extend(
@@ -67,17 +69,11 @@ pub fn hungarian(
                     .filter(|(w, _)| *w > 0.0),
             );
             if by_weight.len() > k {
-                by_weight.select_nth_unstable_by(k - 1, |a, b| b.0.total_cmp(&a.0));
-                let kth = by_weight[k - 1].0;
-                for &(w, r) in &by_weight {
-                    if w >= kth {
-                        keep[r] = true;
-                    }
-                }
-            } else {
-                for &(_, r) in &by_weight {
-                    keep[r] = true;
-                }
+                by_weight.select_nth_unstable_by(k - 1, order);
+                by_weight.truncate(k);
+            }
+            for &(_, r) in &by_weight {
+                keep[r] = true;
             }
         }
         pruned = rows
