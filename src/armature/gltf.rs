@@ -19,10 +19,8 @@
 
 use std::path::Path;
 
-use gltf::json;
-use gltf::json::animation::Property;
-use gltf::json::validation::Checked;
 use nalgebra::{Matrix3, Matrix4, Point3, Rotation3, UnitQuaternion, Vector3};
+use serde::Deserialize;
 
 use super::{Armature, ArmatureError, BoneSpec, Location, Motion, align_y};
 use crate::side::side_from_name;
@@ -86,11 +84,12 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
             0
         }
     };
+    let mut root = root;
     let node_count = root.nodes.len();
     let mut joint_of = vec![None; node_count];
     let mut joints: Vec<usize> = Vec::with_capacity(root.skins[skin].joints.len());
-    for (k, j) in root.skins[skin].joints.iter().enumerate() {
-        let node = j.value();
+    for (k, &j) in root.skins[skin].joints.iter().enumerate() {
+        let node = j as usize;
         if node >= node_count {
             return Err(invalid(format!(
                 "skins[{skin}].joints[{k}] = {node}: there are only {node_count} nodes"
@@ -116,8 +115,8 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
     let parent: Vec<Option<usize>> = joints.iter().map(|&node| nearest_joint[node]).collect();
     let names: Vec<String> = joints
         .iter()
-        .map(|&node| match root.nodes[node].name.as_deref() {
-            Some(name) if !name.is_empty() => name.to_string(),
+        .map(|&node| match root.nodes[node].name.take() {
+            Some(name) if !name.is_empty() => name,
             _ => format!("joint{node}"),
         })
         .collect();
@@ -180,13 +179,18 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
 
     let mut translated = vec![false; joints.len()];
     for c in root.animations.iter().flat_map(|a| &a.channels) {
-        if c.target.path == Checked::Valid(Property::Translation)
-            && let Some(Some(j)) = joint_of.get(c.target.node.value())
+        if c.target.path == "translation"
+            && let Some(Some(j)) = c.target.node.and_then(|n| joint_of.get(n as usize))
         {
             translated[*j] = true;
         }
     }
 
+    // Everything else read from the file goes before the bones are built: at 10⁶ nodes the
+    // document and the world matrices are hundreds of megabytes.
+    let skin_name = root.skins[skin].name.take();
+    drop(root);
+    drop(world);
     let specs = (0..joints.len())
         .map(|j| {
             let tail = tails[j].expect("every joint visited");
@@ -208,8 +212,8 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         "{}: glTF gives no degrees of freedom; every bone is assumed to rotate about all three axes",
         path.display()
     ));
-    let name = root.skins[skin]
-        .name
+    drop((names, heads, frames, tails, children, subtree, translated));
+    let name = skin_name
         .as_deref()
         .filter(|n| !n.is_empty() && *n != "Armature")
         .map(str::to_string)
@@ -223,7 +227,7 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
 }
 
 /// A skin's name, or `#index` for an unnamed one.
-fn skin_label(skin: &json::Skin, index: usize) -> String {
+fn skin_label(skin: &Skin, index: usize) -> String {
     match &skin.name {
         Some(n) => n.clone(),
         None => format!("#{index}"),
@@ -237,17 +241,71 @@ const MESH_EXTENSIONS: [&str; 3] = [
     "KHR_meshopt_compression",
 ];
 
-/// The JSON of a `.gltf` or `.glb`, deserialised without the `gltf` crate's validation: that
-/// validation indexes accessors before checking them (a primitive naming a missing accessor
-/// panics inside it), and it checks meshes that rigmap never reads. rigmap checks the indices
-/// it follows itself, in [`NodeTree::of`] and the skin's joints. serde_json bounds the
-/// nesting of the JSON (128 levels).
-fn parse(bytes: &[u8]) -> Result<json::Root, String> {
+/// The parts of a glTF document a skeleton needs, as its JSON has them: nodes (names,
+/// children, rest transforms), skins, animation targets, and which extensions meshes use.
+/// Everything else (meshes, accessors, buffers, materials, ...) is skipped unread, so files
+/// whose meshes rigmap could not decode (Draco, meshopt) load, and so do files that the `gltf`
+/// crate's validation would panic on (it indexes accessors before checking them). rigmap
+/// checks the indices it follows itself, in [`NodeTree::of`] and the skin's joints. The
+/// document is also far smaller than `gltf_json::Root`: at 10⁶ nodes, hundreds of megabytes.
+#[derive(Debug, Default, Deserialize)]
+#[serde(default, rename_all = "camelCase")]
+struct Document {
+    nodes: Vec<Node>,
+    skins: Vec<Skin>,
+    animations: Vec<Animation>,
+    meshes: Vec<serde::de::IgnoredAny>,
+    extensions_used: Vec<String>,
+    extensions_required: Vec<String>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(default)]
+struct Node {
+    name: Option<String>,
+    children: Vec<u32>,
+    /// Column-major.
+    matrix: Option<[f32; 16]>,
+    translation: Option<[f32; 3]>,
+    /// x, y, z, w.
+    rotation: Option<[f32; 4]>,
+    scale: Option<[f32; 3]>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(default)]
+struct Skin {
+    name: Option<String>,
+    joints: Vec<u32>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(default)]
+struct Animation {
+    channels: Vec<Channel>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(default)]
+struct Channel {
+    target: Target,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(default)]
+struct Target {
+    node: Option<u32>,
+    path: String,
+}
+
+/// The JSON of a `.gltf`, or the JSON chunk of a `.glb` (the `gltf` crate reads the binary
+/// container). serde_json bounds the nesting of the JSON (128 levels).
+fn parse(bytes: &[u8]) -> Result<Document, String> {
     if bytes.starts_with(b"glTF") {
         let glb = gltf::binary::Glb::from_slice(bytes).map_err(|e| e.to_string())?;
-        json::deserialize::from_slice(&glb.json).map_err(|e| e.to_string())
+        serde_json::from_slice(&glb.json).map_err(|e| e.to_string())
     } else {
-        json::deserialize::from_slice(bytes).map_err(|e| e.to_string())
+        serde_json::from_slice(bytes).map_err(|e| e.to_string())
     }
 }
 
@@ -259,12 +317,12 @@ struct NodeTree {
 }
 
 impl NodeTree {
-    fn of(root: &json::Root) -> Result<NodeTree, String> {
+    fn of(root: &Document) -> Result<NodeTree, String> {
         let n = root.nodes.len();
         let mut parent: Vec<Option<usize>> = vec![None; n];
         for (i, node) in root.nodes.iter().enumerate() {
-            for (k, c) in node.children.iter().flatten().enumerate() {
-                let c = c.value();
+            for (k, &c) in node.children.iter().enumerate() {
+                let c = c as usize;
                 if c >= n {
                     return Err(format!(
                         "nodes[{i}].children[{k}] = {c}: there are only {n} nodes"
@@ -285,7 +343,7 @@ impl NodeTree {
         while next < order.len() {
             let i = order[next];
             next += 1;
-            order.extend(root.nodes[i].children.iter().flatten().map(|c| c.value()));
+            order.extend(root.nodes[i].children.iter().map(|&c| c as usize));
         }
         if order.len() < n {
             let mut reached = vec![false; n];
@@ -301,7 +359,7 @@ impl NodeTree {
     }
 
     /// Every node's transform in the scene, parents first, with no recursion.
-    fn world_matrices(&self, root: &json::Root) -> Vec<Matrix4<f64>> {
+    fn world_matrices(&self, root: &Document) -> Vec<Matrix4<f64>> {
         let mut world = vec![Matrix4::identity(); root.nodes.len()];
         for &i in &self.order {
             let local = local_matrix(&root.nodes[i]);
@@ -315,15 +373,12 @@ impl NodeTree {
 }
 
 /// A node's own transform: its `matrix` (column-major), or translation × rotation × scale.
-fn local_matrix(node: &json::Node) -> Matrix4<f64> {
+fn local_matrix(node: &Node) -> Matrix4<f64> {
     if let Some(m) = node.matrix {
         return Matrix4::from_fn(|r, c| f64::from(m[4 * c + r]));
     }
     let t = node.translation.unwrap_or([0.0; 3]).map(f64::from);
-    let [x, y, z, w] = node
-        .rotation
-        .map_or([0.0, 0.0, 0.0, 1.0], |q| q.0)
-        .map(f64::from);
+    let [x, y, z, w] = node.rotation.unwrap_or([0.0, 0.0, 0.0, 1.0]).map(f64::from);
     let q = nalgebra::Quaternion::new(w, x, y, z);
     let r = if q.norm() > 1e-12 {
         UnitQuaternion::from_quaternion(q)

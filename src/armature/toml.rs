@@ -116,7 +116,12 @@ pub fn parse_bones_apart<T: serde::de::DeserializeOwned>(
 ) -> Result<T, ParseFailure> {
     let whole = || ::toml::from_str::<T>(source).map_err(|e| ParseFailure::of(&e, 0));
     let is_bone = |l: &str| l.trim() == "[[armature.bone]]";
-    if source.lines().filter(|l| is_bone(l)).take(BONES_APART_ABOVE + 1).count() <= BONES_APART_ABOVE
+    if source
+        .lines()
+        .filter(|l| is_bone(l))
+        .take(BONES_APART_ABOVE + 1)
+        .count()
+        <= BONES_APART_ABOVE
     {
         return whole();
     }
@@ -217,13 +222,13 @@ pub fn load_file(path: &Path) -> Result<Armature, ArmatureError> {
             message: "[armature.bone] is a list of tables, one per bone: write [[armature.bone]] (double brackets)".into(),
         });
     }
-    let file: ArmatureFile = parse_bones_apart(&source, |f: &mut ArmatureFile| {
-        Some(&mut f.armature.bone)
-    })
-    .map_err(|e| ArmatureError::Parse {
-        at: Location::new(path, e.offset.map(|o| line_of(&source, o))),
-        message: e.message,
-    })?;
+    let file: ArmatureFile =
+        parse_bones_apart(&source, |f: &mut ArmatureFile| Some(&mut f.armature.bone)).map_err(
+            |e| ArmatureError::Parse {
+                at: Location::new(path, e.offset.map(|o| line_of(&source, o))),
+                message: e.message,
+            },
+        )?;
     if let Some(f) = &file.armature.file {
         return Err(ArmatureError::Parse {
             at: Location::new(path, Some(line_of(&source, f.span().start))),
@@ -624,7 +629,10 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("rigmap-bones-apart-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let n = BONES_APART_ABOVE + 500;
-        let text = format!("# a comment first\n{}\n[other]\nx = 1\n", toml_file(n, Shape::Chain));
+        let text = format!(
+            "# a comment first\n{}\n[other]\nx = 1\n",
+            toml_file(n, Shape::Chain)
+        );
         // The [other] table after the bones is not part of the run; the armature file refuses it
         // by name, as it would when parsed whole.
         let path = dir.join("big.toml");
@@ -637,16 +645,32 @@ mod tests {
         let whole = parse(&text).unwrap();
         assert_eq!(apart.bones.len(), n);
         for (a, w) in apart.bones.iter().zip(&whole.bones) {
-            assert_eq!((&a.name, a.parent, a.head, a.tail, a.line), (&w.name, w.parent, w.head, w.tail, w.line));
+            assert_eq!(
+                (&a.name, a.parent, a.head, a.tail, a.line),
+                (&w.name, w.parent, w.head, w.tail, w.line)
+            );
         }
         // A value wrong for rigmap (found after parsing) names its bone's own line ...
-        let bad = text.replacen("name = \"b700\"\nparent = \"b699\"\nlength = 0.01", "name = \"b700\"\nparent = \"b699\"\nlength = -1.0", 1);
+        let bad = text.replacen(
+            "name = \"b700\"\nparent = \"b699\"\nlength = 0.01",
+            "name = \"b700\"\nparent = \"b699\"\nlength = -1.0",
+            1,
+        );
         std::fs::write(&path, &bad).unwrap();
-        let line = 1 + bad[..bad.find("name = \"b700\"").unwrap()].matches('\n').count();
+        let line = 1 + bad[..bad.find("name = \"b700\"").unwrap()]
+            .matches('\n')
+            .count();
         let e = load_file(&path).unwrap_err().to_string();
-        assert!(e.contains(&format!("big.toml:{line}: bone \"b700\"")), "{e} (line {line})");
+        assert!(
+            e.contains(&format!("big.toml:{line}: bone \"b700\"")),
+            "{e} (line {line})"
+        );
         // ... and so does TOML's own error, from the whole text.
-        let bad = text.replacen("name = \"b900\"\nparent = \"b899\"\nlength = 0.01", "name = \"b900\"\nparent = \"b899\"\nlength = [", 1);
+        let bad = text.replacen(
+            "name = \"b900\"\nparent = \"b899\"\nlength = 0.01",
+            "name = \"b900\"\nparent = \"b899\"\nlength = [",
+            1,
+        );
         std::fs::write(&path, &bad).unwrap();
         let e = load_file(&path).unwrap_err().to_string();
         let whole = parse(&bad).unwrap_err().to_string();

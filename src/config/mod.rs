@@ -409,7 +409,7 @@ impl Config {
             at: Location::new(path, e.offset.map(|o| line_of(source, o))),
             message: e.message,
         })
-            .and_then(|raw| Config::from_raw(raw, source, path, overrides));
+        .and_then(|raw| Config::from_raw(raw, source, path, overrides));
         // A value that came from --set is reported as the --set it came from: the user never
         // saw the line of the edited text it landed on.
         parsed.map_err(|e| blame_set(e, source, &overrides.sets))

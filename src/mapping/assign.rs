@@ -464,18 +464,30 @@ mod tests {
         // Sum of scores prefers (0,0)+(1,1) = 2.0 + 0.1 vs (0,1)+(1,0) = 1.05 + 1.05; squares
         // prefer the first (4.01 vs 2.205).
         let s = DMatrix::from_row_slice(2, 2, &[2.0, 1.05, 1.05, 0.1]);
-        assert_eq!(hungarian(|i, j| s[(i, j)], &[0, 1], &[0, 1]), vec![(0, 0), (1, 1)]);
+        assert_eq!(
+            hungarian(|i, j| s[(i, j)], &[0, 1], &[0, 1]),
+            vec![(0, 0), (1, 1)]
+        );
         let s = DMatrix::from_row_slice(2, 2, &[1.0, 0.9, 0.9, 0.1]);
         // squares: 1 + 0.01 = 1.01 vs 0.81 + 0.81 = 1.62
-        assert_eq!(hungarian(|i, j| s[(i, j)], &[0, 1], &[0, 1]), vec![(0, 1), (1, 0)]);
+        assert_eq!(
+            hungarian(|i, j| s[(i, j)], &[0, 1], &[0, 1]),
+            vec![(0, 1), (1, 0)]
+        );
     }
 
     #[test]
     fn hungarian_is_rectangular_both_ways_and_drops_non_positive_pairs() {
         let wide = DMatrix::from_row_slice(2, 3, &[0.1, 0.9, 0.2, 0.8, 0.7, 0.0]);
-        assert_eq!(hungarian(|i, j| wide[(i, j)], &[0, 1], &[0, 1, 2]), vec![(0, 1), (1, 0)]);
+        assert_eq!(
+            hungarian(|i, j| wide[(i, j)], &[0, 1], &[0, 1, 2]),
+            vec![(0, 1), (1, 0)]
+        );
         let tall = wide.transpose();
-        assert_eq!(hungarian(|i, j| tall[(i, j)], &[0, 1, 2], &[0, 1]), vec![(0, 1), (1, 0)]);
+        assert_eq!(
+            hungarian(|i, j| tall[(i, j)], &[0, 1, 2], &[0, 1]),
+            vec![(0, 1), (1, 0)]
+        );
         let s = DMatrix::from_row_slice(2, 2, &[1.0, f64::NEG_INFINITY, -0.5, -1.0]);
         assert_eq!(hungarian(|i, j| s[(i, j)], &[0, 1], &[0, 1]), vec![(0, 0)]);
         assert!(hungarian(|i, j| s[(i, j)], &[1], &[0, 1]).is_empty());
@@ -488,7 +500,9 @@ mod tests {
     fn pruned_rows_give_the_same_optimum() {
         let mut seed = 12345u64;
         let mut rnd = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         for _ in 0..20 {
@@ -496,7 +510,9 @@ mod tests {
             let s = DMatrix::from_fn(n, m, |_, _| if rnd() < 0.3 { 0.0 } else { rnd() });
             let rows: Vec<usize> = (0..n).collect();
             let cols: Vec<usize> = (0..m).collect();
-            let total = |pairs: &[(usize, usize)]| pairs.iter().map(|&(i, j)| s[(i, j)].powi(2)).sum::<f64>();
+            let total = |pairs: &[(usize, usize)]| {
+                pairs.iter().map(|&(i, j)| s[(i, j)].powi(2)).sum::<f64>()
+            };
             let pruned = hungarian(|i, j| s[(i, j)], &rows, &cols);
             // Kuhn–Munkres on every row, unpruned, for the optimum.
             let w = DMatrix::from_fn(n, m, |i, j| s[(i, j)].powi(2));
@@ -504,7 +520,11 @@ mod tests {
             let km = Matrix::from_fn(m, n, |(c, r)| (w[(r, c)] * 1e12 / max).round() as i64);
             let (_, assignment) = kuhn_munkres(&km);
             let best: f64 = assignment.iter().enumerate().map(|(c, &r)| w[(r, c)]).sum();
-            assert!((total(&pruned) - best).abs() < 1e-9, "{} vs {best}", total(&pruned));
+            assert!(
+                (total(&pruned) - best).abs() < 1e-9,
+                "{} vs {best}",
+                total(&pruned)
+            );
         }
     }
 

@@ -20,9 +20,9 @@ pub struct Breakdown {
 pub fn breakdown(m: &Mapping, i: usize, j: usize) -> Breakdown {
     let x = &m.matrices;
     Breakdown {
-        similarity: x.similarity[(i, j)],
-        constraints: x.constraints[(i, j)],
-        chain: x.chain[(i, j)],
+        similarity: f64::from(x.similarity[(i, j)]),
+        constraints: f64::from(x.constraints[(i, j)]),
+        chain: f64::from(x.chain[(i, j)]),
         symmetry: x.symmetry[(i, j)],
         preference: x.preferences[(i, j)],
         final_: x.final_[(i, j)],

@@ -153,10 +153,11 @@ pub fn reason_text(mapping: &Mapping, reason: &Reason) -> (&'static str, String)
     }
 }
 
-fn matrix<'a, M>(m: &'a Mapping, values: &M, forbidden: bool) -> MatrixDoc<'a>
-where
-    M: std::ops::Index<(usize, usize), Output = f64>,
-{
+fn matrix<'a>(
+    m: &'a Mapping,
+    values: impl Fn(usize, usize) -> f64,
+    forbidden: bool,
+) -> MatrixDoc<'a> {
     let f = &m.matrices.forbidden;
     MatrixDoc {
         rows: &m.armature.names,
@@ -168,13 +169,18 @@ where
                         if forbidden && f[(i, j)] {
                             None
                         } else {
-                            Some(round(values[(i, j)]))
+                            Some(round(values(i, j)))
                         }
                     })
                     .collect()
             })
             .collect(),
     }
+}
+
+/// A step kept in f32 as the decimal that reads back to it (0.1, not 0.10000000149).
+fn shortest(v: f32) -> f64 {
+    v.to_string().parse().unwrap_or(f64::from(v))
 }
 
 /// Twelve significant digits are plenty and keep the document small.
@@ -191,6 +197,7 @@ fn round(v: f64) -> f64 {
 pub fn to_json(m: &Mapping, armature_name: &str) -> serde_json::Value {
     let a = &m.armature;
     let h = &m.human;
+    let mx = &m.matrices;
     let doc = Doc {
         profile: m.profile.name(),
         armature: armature_name,
@@ -236,12 +243,12 @@ pub fn to_json(m: &Mapping, armature_name: &str) -> serde_json::Value {
             })
             .collect(),
         matrices: MatricesDoc {
-            similarity: matrix(m, &m.matrices.similarity, false),
-            constraints: matrix(m, &m.matrices.constraints, true),
-            chain: matrix(m, &m.matrices.chain, false),
-            symmetry: matrix(m, &m.matrices.symmetry, false),
-            preferences: matrix(m, &m.matrices.preferences, false),
-            final_: matrix(m, &m.matrices.final_, true),
+            similarity: matrix(m, |i, j| shortest(mx.similarity[(i, j)]), false),
+            constraints: matrix(m, |i, j| shortest(mx.constraints[(i, j)]), true),
+            chain: matrix(m, |i, j| shortest(mx.chain[(i, j)]), false),
+            symmetry: matrix(m, |i, j| mx.symmetry[(i, j)], false),
+            preferences: matrix(m, |i, j| mx.preferences[(i, j)], false),
+            final_: matrix(m, |i, j| mx.final_[(i, j)], true),
         },
     };
     serde_json::to_value(doc).expect("the mapping document serialises")

@@ -282,9 +282,10 @@ impl std::ops::Index<(usize, usize)> for BySide {
 /// Every step's matrix, armature rows × human columns.
 #[derive(Debug, Clone)]
 pub struct Matrices {
-    pub similarity: DMatrix<f64>,
-    pub constraints: DMatrix<f64>,
-    pub chain: DMatrix<f64>,
+    /// The steps, as shown (f32: see [`map`]).
+    pub similarity: DMatrix<f32>,
+    pub constraints: DMatrix<f32>,
+    pub chain: DMatrix<f32>,
     pub symmetry: BySide,
     pub preferences: BySide,
     /// The matrix the assignment maximises over; −∞ where forbidden.
@@ -372,31 +373,45 @@ pub fn map(
     let h = BoneSet::from_skeleton(skeleton, &choices.preference);
     let (n, m) = (a.len(), h.len());
 
+    // The final matrix is summed in place, step by step, in f64, in the order the paper's
+    // formula reads: ((similarity + constraints) + chain) × symmetry + preference. Each step is
+    // kept in f32 for `--explain` and the JSON (three decimals are shown), so that an
+    // armature of 10⁶ bones holds one n × m matrix of f64, not six.
     let x = similarity::similarity(&a.graph, &h.graph, settings.iterations);
     let max = x.max();
-    let sim = if max > 0.0 {
+    let mut final_ = if max > 0.0 {
         x * (settings.similarity_weight / max)
     } else {
         DMatrix::zeros(n, m)
     };
+    let similarity = final_.map(|v| v as f32);
     let (cons, mut forbidden) = constraints::constraints(&a, &h, settings.dof_penalty);
     for &(i, j) in &choices.forbid {
         forbidden[(i, j)] = true;
     }
+    final_ += &cons;
+    let constraints = cons.map(|v| v as f32);
+    drop(cons);
     let chain = chain_position::chain_position(&a, &h, settings);
+    final_ += &chain;
+    let chain_kept = chain.map(|v| v as f32);
+    drop(chain);
     let sym = symmetry::symmetry(&a, &h, settings);
     let pref = preferences::preferences(&h.preference, &sym, settings.preference_weight);
-    let final_ = DMatrix::from_fn(n, m, |i, j| {
-        if forbidden[(i, j)] {
-            f64::NEG_INFINITY
-        } else {
-            (sim[(i, j)] + cons[(i, j)] + chain[(i, j)]) * sym[(i, j)] + pref[(i, j)]
+    for j in 0..m {
+        for i in 0..n {
+            let v = &mut final_[(i, j)];
+            *v = if forbidden[(i, j)] {
+                f64::NEG_INFINITY
+            } else {
+                *v * sym[(i, j)] + pref[(i, j)]
+            };
         }
-    });
+    }
     let matrices = Matrices {
-        similarity: sim,
-        constraints: cons,
-        chain,
+        similarity,
+        constraints,
+        chain: chain_kept,
         symmetry: sym,
         preferences: pref,
         final_,

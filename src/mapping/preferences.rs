@@ -24,7 +24,10 @@ mod tests {
             [vec![1.0, 0.0], vec![2.0, 1.0], vec![0.0, 0.0]],
         );
         let p = preferences(&[1.0, 0.2], &sym, 2.0);
-        let got: Vec<f64> = [(0, 0), (0, 1), (1, 0), (1, 1)].iter().map(|&ij| p[ij]).collect();
+        let got: Vec<f64> = [(0, 0), (0, 1), (1, 0), (1, 1)]
+            .iter()
+            .map(|&ij| p[ij])
+            .collect();
         assert_eq!(got, [2.0, 0.0, 2.0, 0.4]);
     }
 }
