@@ -1,8 +1,9 @@
 //! Loading and mapping at scale: `rigmap map`'s whole path (read the file, build the armature,
-//! run the scorer, build the retargeting plan) for TOML and glTF armatures of 10⁴ and 10⁵
-//! bones, in the shapes that are worst for a loader that walks parents (one chain listed leaf
-//! first; one root with every other bone its child). `RIGMAP_BENCH_MILLION=1` adds a single
-//! timed run at 10⁶ bones per file kind, with the process's peak memory.
+//! run the scorer) and the retargeting plan `rigmap check` and `run` build from it, for TOML and
+//! glTF armatures of 10⁴ and 10⁵ bones, in the shapes that are worst for a loader that walks
+//! parents (one chain listed leaf first; one root with every other bone its child).
+//! `RIGMAP_BENCH_MILLION=1` adds a single timed run at 10⁶ bones per file kind, with the peak
+//! memory of loading and mapping, then of the plan.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -26,7 +27,7 @@ fn write(dir: &Path, bones: usize, shape: Shape, ext: &str) -> PathBuf {
     path
 }
 
-fn load_and_map(path: &Path) -> usize {
+fn load_and_map(path: &Path) -> (Armature, rigmap::mapping::Mapping) {
     let arm = Armature::load(path, None).unwrap();
     let m = map(
         &arm,
@@ -34,8 +35,13 @@ fn load_and_map(path: &Path) -> usize {
         &Settings::default(),
         &Choices::default(),
     );
-    let plan = Plan::new(&arm, &m, &retarget::Settings::default(), &[]);
-    plan.len()
+    (arm, m)
+}
+
+/// What `rigmap check` and `run` add: the retargeting plan.
+fn load_map_and_plan(path: &Path) -> usize {
+    let (arm, m) = load_and_map(path);
+    Plan::new(&arm, &m, &retarget::Settings::default(), &[]).len()
 }
 
 fn peak_rss_mb() -> f64 {
@@ -63,19 +69,28 @@ fn bench(c: &mut Criterion) {
             group.bench_with_input(
                 BenchmarkId::new(format!("{ext}-{shape:?}"), bones),
                 &path,
-                |b, path| b.iter(|| load_and_map(path)),
+                |b, path| b.iter(|| load_map_and_plan(path)),
             );
         }
     }
     group.finish();
     if std::env::var("RIGMAP_BENCH_MILLION").is_ok_and(|v| v == "1") {
-        // glTF first: the peak printed after each is the process's, so the larger comes last.
-        for (shape, ext) in [(Shape::Chain, "gltf"), (Shape::Flat, "toml")] {
+        for (shape, ext) in [
+            (Shape::Chain, "gltf"),
+            (Shape::Flat, "gltf"),
+            (Shape::Chain, "toml"),
+            (Shape::Flat, "toml"),
+        ] {
             let path = write(&dir, 1_000_000, shape, ext);
+            // The peak from here on: writing "5" to clear_refs resets the kernel's VmHWM.
+            let _ = std::fs::write("/proc/self/clear_refs", "5");
             let t = Instant::now();
-            let n = load_and_map(&path);
+            let (arm, m) = load_and_map(&path);
+            let (took, peak) = (t.elapsed().as_secs_f64(), peak_rss_mb());
+            let t = Instant::now();
+            let n = Plan::new(&arm, &m, &retarget::Settings::default(), &[]).len();
             println!(
-                "load_and_map/{ext}-{shape:?}/1000000: {:.2} s ({n} bones), peak memory {:.0} MB",
+                "load_and_map/{ext}-{shape:?}/1000000: {took:.2} s, peak memory {peak:.0} MB; the plan of {n} bones {:.2} s more, peak {:.0} MB",
                 t.elapsed().as_secs_f64(),
                 peak_rss_mb()
             );
