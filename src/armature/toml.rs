@@ -237,12 +237,20 @@ pub fn load_file(path: &Path) -> Result<Armature, ArmatureError> {
                     .into(),
         });
     }
-    from_raw(&file.armature, &source, path)
+    let mut file = file;
+    from_raw(&mut file.armature, &source, path)
 }
 
 /// Builds an armature from an inline `[armature]` table. `source` is the text it was parsed
 /// from (for line numbers), `path` the file that holds it.
-pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature, ArmatureError> {
+///
+/// The bones are taken out of `raw` as they become specs, so that a big armature is never held
+/// three times over (as written, as specs and as bones).
+pub fn from_raw(
+    raw: &mut RawArmature,
+    source: &str,
+    path: &Path,
+) -> Result<Armature, ArmatureError> {
     let lines = Lines::new(source);
     let line = |s: &Spanned<String>| Some(lines.line(s.span().start));
     let blender_axes = match raw.up.as_ref().map(|u| u.get_ref().as_str()) {
@@ -314,11 +322,12 @@ pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature
         nalgebra::UnitQuaternion::identity()
     };
     let mut specs = Vec::with_capacity(n);
-    for (i, b) in raw.bone.iter().enumerate() {
+    let bones = std::mem::take(&mut raw.bone);
+    for (i, b) in bones.into_iter().enumerate() {
         let at = line(&b.name);
         let (head, tail) = match ends[i] {
             Some(e) => e,
-            None => resolve_ends(b, None, file_up, path, at)?,
+            None => resolve_ends(&b, None, file_up, path, at)?,
         };
         // Roll is Blender's, so build the frame in Blender's axes.
         let dir_file = tail - head;
@@ -328,16 +337,18 @@ pub fn from_raw(raw: &RawArmature, source: &str, path: &Path) -> Result<Armature
             blender_to_armature().inverse() * dir_file
         };
         let roll_deg = b.roll_deg.unwrap_or(0.0);
-        check_finite(&[roll_deg], "roll_deg", b, path, at)?;
+        check_finite(&[roll_deg], "roll_deg", &b, path, at)?;
         let frame = blender_to_armature() * blender_bone_frame(&dir_blender, roll_deg.to_radians());
+        let motion = motion(&b, path, at)?;
+        let euler = rotation_mode(&b, path, at)?;
         specs.push(BoneSpec {
-            name: b.name.get_ref().clone(),
-            parent: b.parent.clone(),
+            name: b.name.into_inner(),
+            parent: b.parent,
             head: to_armature * head,
             tail: to_armature * tail,
             rest: frame,
-            motion: motion(b, path, at)?,
-            euler: rotation_mode(b, path, at)?,
+            motion,
+            euler,
             line: at,
         });
     }
@@ -685,7 +696,8 @@ mod tests {
     fn parse(text: &str) -> Result<Armature, ArmatureError> {
         let file: ArmatureFile =
             ::toml::from_str(text).map_err(|e| parse_error(Path::new("a.toml"), text, &e))?;
-        from_raw(&file.armature, text, Path::new("a.toml"))
+        let mut file = file;
+        from_raw(&mut file.armature, text, Path::new("a.toml"))
     }
 
     #[test]

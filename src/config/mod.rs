@@ -416,7 +416,7 @@ impl Config {
     }
 
     fn from_raw(
-        raw: RawConfig,
+        mut raw: RawConfig,
         source: &str,
         path: &Path,
         overrides: &Overrides,
@@ -469,10 +469,8 @@ impl Config {
             }
         };
 
-        let armature = match (&overrides.armature, &raw.armature) {
-            (Some(file), _) => {
-                Armature::load(file, raw.armature.as_ref().and_then(|a| a.skin.as_deref()))?
-            }
+        let armature = match (&overrides.armature, &mut raw.armature) {
+            (Some(file), a) => Armature::load(file, a.as_ref().and_then(|a| a.skin.as_deref()))?,
             (None, None) => return Err(ConfigError::NoArmature { path: path.into() }),
             (None, Some(a)) => match &a.file {
                 Some(file) => {

@@ -29,10 +29,15 @@ use super::{BoneSet, Settings};
 
 pub fn chain_position(arm: &BoneSet, human: &BoneSet, settings: &Settings) -> DMatrix<f64> {
     DMatrix::from_fn(arm.len(), human.len(), |i, j| {
-        position(arm, human, settings, i, j)
-            + settings.attach_weight * attachment(arm, human, i, j)
-            + settings.chain_length_weight * length(arm, human, i, j)
+        bonus(arm, human, settings, i, j)
     })
+}
+
+/// One pair's chain term: position, attachment and length together.
+pub fn bonus(arm: &BoneSet, human: &BoneSet, settings: &Settings, i: usize, j: usize) -> f64 {
+    position(arm, human, settings, i, j)
+        + settings.attach_weight * attachment(arm, human, i, j)
+        + settings.chain_length_weight * length(arm, human, i, j)
 }
 
 /// The position bonus: the same place counted from the chains' root ends, or back from

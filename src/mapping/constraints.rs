@@ -17,11 +17,20 @@ pub fn constraints(
     dof_penalty: f64,
 ) -> (DMatrix<f64>, DMatrix<bool>) {
     let (n, m) = (arm.len(), human.len());
-    let penalty = DMatrix::from_fn(n, m, |i, j| {
-        -dof_penalty * f64::from(arm.dof[i].abs_diff(human.dof[j])) / 3.0
-    });
-    let forbidden = DMatrix::from_fn(n, m, |i, j| !compatible(arm.kind[i], human.kind[j]));
-    (penalty, forbidden)
+    let penalty = DMatrix::from_fn(n, m, |i, j| penalty(arm, human, dof_penalty, i, j));
+    (penalty, forbidden(arm, human))
+}
+
+/// One pair's penalty: `dof_penalty` × the difference in degrees of freedom, over 3.
+pub fn penalty(arm: &BoneSet, human: &BoneSet, dof_penalty: f64, i: usize, j: usize) -> f64 {
+    -dof_penalty * f64::from(arm.dof[i].abs_diff(human.dof[j])) / 3.0
+}
+
+/// The pairs whose motions cannot correspond.
+pub fn forbidden(arm: &BoneSet, human: &BoneSet) -> DMatrix<bool> {
+    DMatrix::from_fn(arm.len(), human.len(), |i, j| {
+        !compatible(arm.kind[i], human.kind[j])
+    })
 }
 
 /// Whether an armature bone with motion `a` can be driven by a human bone with motion `h`.

@@ -385,17 +385,23 @@ pub fn map(
         DMatrix::zeros(n, m)
     };
     let similarity = final_.map(|v| v as f32);
-    let (cons, mut forbidden) = constraints::constraints(&a, &h, settings.dof_penalty);
+    let mut forbidden = constraints::forbidden(&a, &h);
     for &(i, j) in &choices.forbid {
         forbidden[(i, j)] = true;
     }
-    final_ += &cons;
-    let constraints = cons.map(|v| v as f32);
-    drop(cons);
-    let chain = chain_position::chain_position(&a, &h, settings);
-    final_ += &chain;
-    let chain_kept = chain.map(|v| v as f32);
-    drop(chain);
+    // Constraints and chain, a pair at a time: neither is ever a whole f64 matrix.
+    let mut constraints = DMatrix::<f32>::zeros(n, m);
+    let mut chain_kept = DMatrix::<f32>::zeros(n, m);
+    for j in 0..m {
+        for i in 0..n {
+            let c = constraints::penalty(&a, &h, settings.dof_penalty, i, j);
+            let ch = chain_position::bonus(&a, &h, settings, i, j);
+            let v = &mut final_[(i, j)];
+            *v = (*v + c) + ch;
+            constraints[(i, j)] = c as f32;
+            chain_kept[(i, j)] = ch as f32;
+        }
+    }
     let sym = symmetry::symmetry(&a, &h, settings);
     let pref = preferences::preferences(&h.preference, &sym, settings.preference_weight);
     for j in 0..m {

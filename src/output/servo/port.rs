@@ -173,6 +173,23 @@ struct Shared {
     status: PortStatus,
 }
 
+impl Shared {
+    /// For `n` channels, nothing offered yet.
+    fn new(n: usize) -> Shared {
+        Shared {
+            slot: Mutex::new(Slot {
+                pulses: vec![Pulse::default(); n],
+                epoch: 0,
+                seq: 0,
+                off: false,
+                exit: None,
+            }),
+            wake: Condvar::new(),
+            status: PortStatus::default(),
+        }
+    }
+}
+
 /// The writer thread's handle.
 pub struct Writer {
     shared: Arc<Shared>,
@@ -190,17 +207,7 @@ impl Writer {
     pub fn start_at(settings: PortSettings, first: Option<Vec<Pulse>>) -> std::io::Result<Writer> {
         let at_exit = settings.at_exit;
         let n = settings.channels.len();
-        let shared = Arc::new(Shared {
-            slot: Mutex::new(Slot {
-                pulses: vec![Pulse::default(); n],
-                epoch: 0,
-                seq: 0,
-                off: false,
-                exit: None,
-            }),
-            wake: Condvar::new(),
-            status: PortStatus::default(),
-        });
+        let shared = Arc::new(Shared::new(n));
         let thread = {
             let shared = shared.clone();
             std::thread::Builder::new()
@@ -630,17 +637,7 @@ mod tests {
 
     #[test]
     fn a_writer_that_panics_restarts_from_the_pulses_last_offered() {
-        let shared = Shared {
-            slot: Mutex::new(Slot {
-                pulses: vec![Pulse::default(); 1],
-                epoch: 0,
-                seq: 0,
-                off: false,
-                exit: None,
-            }),
-            wake: Condvar::new(),
-            status: PortStatus::default(),
-        };
+        let shared = Shared::new(1);
         let offered = settings().channels[0].limits.clamp(1700.0);
         {
             let mut s = shared.slot.lock().unwrap();
