@@ -152,11 +152,23 @@ pub fn parse_bones_apart<T: serde::de::DeserializeOwned>(
         bone.name = Spanned::new(span.start + base..span.end + base, bone.name.into_inner());
         parsed.push(bone);
     }
-    let blank: String = source[starts[0]..end]
-        .chars()
-        .map(|c| if c == '\n' { '\n' } else { ' ' })
-        .collect();
-    let rest = format!("{}{blank}{}", &source[..starts[0]], &source[end..]);
+    // Where tables follow the run, it is blanked byte for byte (so their offsets, and with them
+    // the lines of their errors and spans, stay as written); where nothing follows, it is
+    // simply left off, which spares the parser a document of blank lines.
+    let rest = if end == source.len() {
+        source[..starts[0]].to_string()
+    } else {
+        let mut rest = source.as_bytes().to_vec();
+        for b in &mut rest[starts[0]..end] {
+            if *b != b'\n' {
+                *b = b' ';
+            }
+        }
+        String::from_utf8(rest).map_err(|e| ParseFailure {
+            offset: None,
+            message: e.to_string(),
+        })?
+    };
     let mut value = ::toml::from_str::<T>(&rest).map_err(|e| ParseFailure::of(&e, 0))?;
     match bones(&mut value) {
         Some(slot) if slot.is_empty() => *slot = parsed,
