@@ -113,10 +113,10 @@ fn the_add_on_exports_what_rigmap_needs_and_previews_what_rigmap_sends() {
     );
     let k = a.bone_index("forearm.L").unwrap();
     assert_eq!((m_limited.armature.dof[k], m_free.armature.dof[k]), (1, 3));
-    assert_ne!(
-        m_limited.matrices.constraints.row(k),
-        m_free.matrices.constraints.row(k)
-    );
+    let row = |m: &rigmap::mapping::Mapping| -> Vec<f64> {
+        (0..m.human.len()).map(|j| m.constraint(k, j)).collect()
+    };
+    assert_ne!(row(&m_limited), row(&m_free));
     assert_eq!(human(&m_limited, "forearm.L"), Some("forearm.L"));
     assert_eq!(human(&m_limited, "shin.R"), Some("shin.R"));
 

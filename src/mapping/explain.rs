@@ -21,8 +21,8 @@ pub fn breakdown(m: &Mapping, i: usize, j: usize) -> Breakdown {
     let x = &m.matrices;
     Breakdown {
         similarity: f64::from(x.similarity[(i, j)]),
-        constraints: f64::from(x.constraints[(i, j)]),
-        chain: f64::from(x.chain[(i, j)]),
+        constraints: m.constraint(i, j),
+        chain: m.chain_term(i, j),
         symmetry: x.symmetry[(i, j)],
         preference: x.preferences[(i, j)],
         final_: x.final_[(i, j)],

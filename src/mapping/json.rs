@@ -244,8 +244,8 @@ pub fn to_json(m: &Mapping, armature_name: &str) -> serde_json::Value {
             .collect(),
         matrices: MatricesDoc {
             similarity: matrix(m, |i, j| shortest(mx.similarity[(i, j)]), false),
-            constraints: matrix(m, |i, j| shortest(mx.constraints[(i, j)]), true),
-            chain: matrix(m, |i, j| shortest(mx.chain[(i, j)]), false),
+            constraints: matrix(m, |i, j| m.constraint(i, j), true),
+            chain: matrix(m, |i, j| m.chain_term(i, j), false),
             symmetry: matrix(m, |i, j| mx.symmetry[(i, j)], false),
             preferences: matrix(m, |i, j| mx.preferences[(i, j)], false),
             final_: matrix(m, |i, j| mx.final_[(i, j)], true),

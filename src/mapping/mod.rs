@@ -282,10 +282,10 @@ impl std::ops::Index<(usize, usize)> for BySide {
 /// Every step's matrix, armature rows × human columns.
 #[derive(Debug, Clone)]
 pub struct Matrices {
-    /// The steps, as shown (f32: see [`map`]).
+    /// The similarity step, as shown (f32: see [`map`]). The constraints and chain steps are
+    /// functions of the two bones alone, computed again when asked ([`Mapping::constraint`],
+    /// [`Mapping::chain_term`]) rather than stored.
     pub similarity: DMatrix<f32>,
-    pub constraints: DMatrix<f32>,
-    pub chain: DMatrix<f32>,
     pub symmetry: BySide,
     pub preferences: BySide,
     /// The matrix the assignment maximises over; −∞ where forbidden.
@@ -342,6 +342,16 @@ impl Mapping {
         self.pairs.iter().find(|p| p.armature_bone == i)
     }
 
+    /// Step 3's penalty for armature bone `i` and human bone `j`.
+    pub fn constraint(&self, i: usize, j: usize) -> f64 {
+        constraints::penalty(&self.armature, &self.human, self.settings.dof_penalty, i, j)
+    }
+
+    /// Step 4's chain term for armature bone `i` and human bone `j`.
+    pub fn chain_term(&self, i: usize, j: usize) -> f64 {
+        chain_position::bonus(&self.armature, &self.human, &self.settings, i, j)
+    }
+
     /// For every armature bone, the human bone driving it: one pass over the pairs, for
     /// callers that would otherwise ask [`Mapping::pair_of`] once per bone.
     pub fn human_bones(&self) -> Vec<Option<usize>> {
@@ -373,9 +383,9 @@ pub fn map(
     let h = BoneSet::from_skeleton(skeleton, &choices.preference);
     let (n, m) = (a.len(), h.len());
 
-    // The final matrix is summed in place, step by step, in f64, in the order the paper's
-    // formula reads: ((similarity + constraints) + chain) × symmetry + preference. Each step is
-    // kept in f32 for `--explain` and the JSON (three decimals are shown), so that an
+    // The final matrix is summed in place, in f64, in the order the paper's formula reads:
+    // ((similarity + constraints) + chain) × symmetry + preference. Only the similarity is
+    // kept beside it (in f32, for `--explain` and the JSON, which show three decimals), so an
     // armature of 10⁶ bones holds one n × m matrix of f64, not six.
     let x = similarity::similarity(&a.graph, &h.graph, settings.iterations);
     let max = x.max();
@@ -389,17 +399,13 @@ pub fn map(
     for &(i, j) in &choices.forbid {
         forbidden[(i, j)] = true;
     }
-    // Constraints and chain, a pair at a time: neither is ever a whole f64 matrix.
-    let mut constraints = DMatrix::<f32>::zeros(n, m);
-    let mut chain_kept = DMatrix::<f32>::zeros(n, m);
+    // Constraints and chain, a pair at a time: neither is ever a matrix.
     for j in 0..m {
         for i in 0..n {
             let c = constraints::penalty(&a, &h, settings.dof_penalty, i, j);
             let ch = chain_position::bonus(&a, &h, settings, i, j);
             let v = &mut final_[(i, j)];
             *v = (*v + c) + ch;
-            constraints[(i, j)] = c as f32;
-            chain_kept[(i, j)] = ch as f32;
         }
     }
     let sym = symmetry::symmetry(&a, &h, settings);
@@ -416,8 +422,6 @@ pub fn map(
     }
     let matrices = Matrices {
         similarity,
-        constraints,
-        chain: chain_kept,
         symmetry: sym,
         preferences: pref,
         final_,
