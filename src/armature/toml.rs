@@ -62,7 +62,8 @@ pub struct RawBone {
     pub rotate: Option<String>,
     pub lock: Option<String>,
     pub dof: Option<u8>,
-    pub limits_deg: Option<RawLimits>,
+    /// Boxed: most bones have none, and a big file holds every bone as written for a while.
+    pub limits_deg: Option<Box<RawLimits>>,
     pub translate: Option<bool>,
     /// Blender's rotation mode: `XYZ` ... `ZYX`, `QUATERNION`, `AXIS_ANGLE`.
     pub rotation_mode: Option<String>,
