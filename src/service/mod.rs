@@ -9,8 +9,9 @@
 //!
 //! # The frame loop
 //!
-//! Waits on the source for the next event, at most until the next idle tick (`idle_hz`): a
-//! frame is retargeted; user and device events go to the safety layer ([`safety`]) and the
+//! Waits on the source for the next event, at most until the next idle tick (`idle_hz`) and
+//! never more than 5 ms, so that signals and the control socket are read promptly: a frame is
+//! retargeted; user and device events go to the safety layer ([`safety`]) and the
 //! outputs. On a frame, or at an idle tick when none came, the safety layer decides the intent
 //! and every output gets the pose. It never waits on an output. Every tick also reads the
 //! signals and the control socket, pings the systemd watchdog ([`notify`]), and updates the
@@ -19,8 +20,9 @@
 //!
 //! # Reload (SIGHUP)
 //!
-//! The new config is read and validated off to the side. Any error is logged and the running
-//! configuration stays. Otherwise, at a frame boundary: the mapping is computed again only if
+//! A worker thread reads, validates and (where needed) maps the new config while the frame
+//! loop runs on with the old one ([`Reloader`]). Any error, or a panic in the loader, is logged
+//! and the running configuration stays. Otherwise, between two frames: the mapping is computed again only if
 //! the skeleton, armature or mapping settings changed (else, if only `[retarget]` changed, just
 //! the plan); the source is reopened only if `[source]` changed (taken back if the new one
 //! will not open); each output is kept if its settings are unchanged (an OSC output also needs
@@ -587,7 +589,9 @@ pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Resul
             notifier.reloading();
             reloader.start(from, overrides, &r.config);
         }
-        if let Some((prepared, took)) = reloader.poll() {
+        // Once stopping, a reload still being prepared is left unapplied: the stop sequence
+        // runs on the configuration it started with.
+        if let Some((prepared, took)) = reloader.poll().filter(|_| !stopping) {
             // Swapped in between two frames: the loop never waited for the worker.
             match prepared.and_then(|p| r.reload(p)) {
                 Ok(()) => {

@@ -7,9 +7,9 @@
 //!   easing in at the safe speed whenever they start following again.
 //! - **Tracking lost** (no frame for `lost_after`, or the source says the user is gone): *hold*
 //!   for `hold`, then ease to *neutral* and stay there until a performer is back.
-//! - **E-stop** (an OSC control message from an allowed address, or SIGUSR1; released by the
-//!   same message with 0, `/rigmap/release`, or SIGUSR2): motion stops, servos *hold* their
-//!   pulse (`estop = "hold"`) or their pulses stop (`estop = "off"`), until released.
+//! - **E-stop** (an OSC control message from an allowed address, or SIGUSR1; released by a
+//!   signed control message or SIGUSR2, see `service::control`): motion stops, servos *hold*
+//!   their pulse (`estop = "hold"`) or their pulses stop (`estop = "off"`), until released.
 //! - **Stop** (SIGTERM, SIGINT): ease to neutral, for at most `stop_within`, then each output's
 //!   `at_exit` (pulses off, by default). Under e-stop nothing moves: the exit comes at once.
 
