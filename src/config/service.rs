@@ -346,6 +346,18 @@ fn set_table(
     value: toml_edit::Value,
 ) -> Result<(), String> {
     if k + 1 == parts.len() {
+        // A servo output finds its port one way: `--set output.servo.0.port=/dev/ttyACM1` on
+        // one that names it by USB id replaces that, rather than leaving both (an error).
+        if parts.len() == 4 && parts[..2] == ["output", "servo"] {
+            let replaced: &[&str] = match parts[k] {
+                "port" => &["usb", "serial", "interface"],
+                "usb" => &["port"],
+                _ => &[],
+            };
+            for key in replaced {
+                table.remove(key);
+            }
+        }
         table.insert(parts[k], toml_edit::Item::Value(value));
         return Ok(());
     }
@@ -359,6 +371,25 @@ fn set_table(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn setting_a_servo_port_replaces_its_usb_id_and_the_reverse() {
+        let text = "[[output.servo]]\nusb = \"1ffb:008a\"\nserial = \"00123456\"\n";
+        let out = apply(
+            text,
+            &[("output.servo.0.port".into(), "/dev/ttyACM1".into())],
+            &[],
+        )
+        .unwrap();
+        assert_eq!(out, "[[output.servo]]\nport = \"/dev/ttyACM1\"\n");
+        let out = apply(
+            &out,
+            &[("output.servo.0.usb".into(), "\"1ffb:008a\"".into())],
+            &[],
+        )
+        .unwrap();
+        assert_eq!(out, "[[output.servo]]\nusb = \"1ffb:008a\"\n");
+    }
 
     #[test]
     fn sets_reach_nested_tables_and_arrays_of_tables() {
