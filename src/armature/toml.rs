@@ -106,9 +106,9 @@ impl ParseFailure {
 /// Parses a config or armature file. One with more than [`BONES_APART_ABOVE`] bones in a
 /// plain run of `[[armature.bone]]` tables is parsed a bone at a time: TOML's parser holds the
 /// whole document as a tree before it gives a bone back, about 1.8 KB for every bone, which
-/// for 10⁶ bones is gigabytes; bone by bone it is one bone's tree at a time. The bones' run is
-/// blanked out of the rest (newlines kept, so every line number stays as written), which is
-/// parsed as usual; `bones` then receives them. Anything unusual in the run (another table
+/// for 10⁶ bones is gigabytes; bone by bone it is one bone's tree at a time. The rest of the
+/// document, without the bones' run (blanked byte for byte where tables follow it, so their
+/// offsets and lines stay as written), is parsed as usual; `bones` then receives them. Anything unusual in the run (another table
 /// header, a bone that does not parse alone) and the whole text is parsed as one, as for
 /// small files, so its errors are TOML's own.
 pub fn parse_bones_apart<T: serde::de::DeserializeOwned>(

@@ -306,16 +306,27 @@ impl Channel {
     /// taken as the turn nearest the previous one; when following starts, nearest the middle of
     /// `angle_deg`, so that the wrap point lies opposite the range (outside it, for any range
     /// narrower than a full turn).
+    ///
+    /// A bone that keeps turning (a pirouette) would carry the angle ever further past the
+    /// range's end, and the servo would wait there until the performer turned all the way
+    /// back. So once the angle is more than half a turn beyond the range, it is taken nearest
+    /// the middle again: the servo goes back into its range, at its speed limit.
     fn unwrap(&mut self, raw_deg: f64) -> f64 {
         let [a0, a1] = self.spec.angle_deg;
-        let reference = self.last_angle_deg.unwrap_or(0.5 * (a0 + a1));
-        let turns = ((reference - raw_deg) / 360.0).round();
-        // Half a turn either way is a tie: the angle as given.
-        let a = if (raw_deg - reference).abs() <= 180.0 || !turns.is_finite() {
-            raw_deg
-        } else {
-            raw_deg + 360.0 * turns
+        let middle = 0.5 * (a0 + a1);
+        let nearest = |reference: f64| {
+            let turns = ((reference - raw_deg) / 360.0).round();
+            // Half a turn either way is a tie: the angle as given.
+            if (raw_deg - reference).abs() <= 180.0 || !turns.is_finite() {
+                raw_deg
+            } else {
+                raw_deg + 360.0 * turns
+            }
         };
+        let mut a = nearest(self.last_angle_deg.unwrap_or(middle));
+        if (a - middle).abs() > 180.0 + 0.5 * (a1 - a0).abs() {
+            a = nearest(middle);
+        }
         self.last_angle_deg = Some(a);
         a
     }
@@ -551,6 +562,35 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_bone_that_keeps_turning_brings_its_servo_back_into_range() {
+        // ±90° over 1000..2000 µs; a pirouette: the twist goes round twice.
+        let mut c = Channel::new(spec());
+        c.soft = false;
+        let mut pulses = Vec::new();
+        for k in 0..=144 {
+            let turned = 5.0 * k as f64; // 0..720°
+            let wrapped = (turned + 180.0).rem_euclid(360.0) - 180.0;
+            let p = c.step(
+                Some(&bone([wrapped, 0.0, 0.0], UnitQuaternion::identity())),
+                Intent::Follow,
+                0.02,
+                30.0,
+            );
+            pulses.push((turned, p.us()));
+        }
+        // Held at the +90° end (the hard limit, 1900 µs) from 90° to 270°, ...
+        for &(t, us) in &pulses {
+            if (100.0..=265.0).contains(&t) {
+                assert_eq!(us, 1900, "at {t}°: {pulses:?}");
+            }
+        }
+        // ... back in range after a whole turn, following as before: 360° + 45° is 45°.
+        let at = |deg: f64| pulses.iter().find(|(t, _)| *t == deg).unwrap().1;
+        assert_eq!(at(405.0), at(45.0), "{pulses:?}");
+        assert_eq!(at(720.0), at(0.0), "{pulses:?}");
     }
 
     #[test]
