@@ -23,15 +23,7 @@
 //! skeleton's farthest-reaching chain ([`super::chains`]). So a thirteen-bone chain winding
 //! round a face does not pass for an arm.
 
-use nalgebra::DMatrix;
-
 use super::{BoneSet, Settings};
-
-pub fn chain_position(arm: &BoneSet, human: &BoneSet, settings: &Settings) -> DMatrix<f64> {
-    DMatrix::from_fn(arm.len(), human.len(), |i, j| {
-        bonus(arm, human, settings, i, j)
-    })
-}
 
 /// One pair's chain term: position, attachment and length together.
 pub fn bonus(arm: &BoneSet, human: &BoneSet, settings: &Settings, i: usize, j: usize) -> f64 {
@@ -105,13 +97,12 @@ mod tests {
         assert_eq!(c(0, "spine"), s.chain_root_bonus);
         // A single chain is no trunk: no attachment bonus against the human trunk.
         assert_eq!(attachment(&lamp, &human, 0, human.index("spine")), 0.0);
-        // The whole matrix is the three terms, weighted.
-        let m = chain_position(&lamp, &human, &s);
+        // The term is the three parts, weighted.
         let j = human.index("thigh.R");
         let expected = position(&lamp, &human, &s, 1, j)
             + s.attach_weight * attachment(&lamp, &human, 1, j)
             + s.chain_length_weight * length(&lamp, &human, 1, j);
-        assert_eq!(m[(1, j)], expected);
+        assert_eq!(bonus(&lamp, &human, &s, 1, j), expected);
     }
 
     #[test]
@@ -151,11 +142,11 @@ mod tests {
         let s = Settings::default();
         let dog = crate::mapping::tests::set_of(&crate::mapping::tests::load("dog.toml"));
         let human = human_set(Profile::KinectV1);
-        let c = chain_position(&dog, &human, &s);
+        let c = |i, j| bonus(&dog, &human, &s, i, j);
         let front = dog.index("front_leg.L");
         let back = dog.index("back_leg.L");
         let (arm, leg) = (human.index("upper_arm.L"), human.index("thigh.L"));
-        assert!(c[(front, arm)] > c[(front, leg)] + 0.5 * s.attach_weight);
-        assert!(c[(back, leg)] > c[(back, arm)] + 0.5 * s.attach_weight);
+        assert!(c(front, arm) > c(front, leg) + 0.5 * s.attach_weight);
+        assert!(c(back, leg) > c(back, arm) + 0.5 * s.attach_weight);
     }
 }

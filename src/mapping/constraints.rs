@@ -10,18 +10,7 @@ use nalgebra::DMatrix;
 use super::BoneSet;
 use crate::armature::MotionKind;
 
-/// The penalty matrix (≤ 0) and the forbidden mask.
-pub fn constraints(
-    arm: &BoneSet,
-    human: &BoneSet,
-    dof_penalty: f64,
-) -> (DMatrix<f64>, DMatrix<bool>) {
-    let (n, m) = (arm.len(), human.len());
-    let penalty = DMatrix::from_fn(n, m, |i, j| penalty(arm, human, dof_penalty, i, j));
-    (penalty, forbidden(arm, human))
-}
-
-/// One pair's penalty: `dof_penalty` × the difference in degrees of freedom, over 3.
+/// One pair's penalty (≤ 0): `dof_penalty` × the difference in degrees of freedom, over 3.
 pub fn penalty(arm: &BoneSet, human: &BoneSet, dof_penalty: f64, i: usize, j: usize) -> f64 {
     -dof_penalty * f64::from(arm.dof[i].abs_diff(human.dof[j])) / 3.0
 }
@@ -47,18 +36,18 @@ mod tests {
     fn penalty_grows_with_the_dof_difference() {
         let arm = bone_set(&[(None, 3), (Some(0), 1)]);
         let human = bone_set(&[(None, 3), (Some(0), 1), (Some(0), 2)]);
-        let (p, f) = constraints(&arm, &human, 0.3);
-        assert_eq!(p[(0, 0)], 0.0);
-        assert!((p[(0, 1)] + 0.2).abs() < 1e-12); // |3 − 1| / 3 × 0.3
-        assert!((p[(1, 2)] + 0.1).abs() < 1e-12);
-        assert!(f.iter().all(|&x| !x));
+        let p = |i, j| penalty(&arm, &human, 0.3, i, j);
+        assert_eq!(p(0, 0), 0.0);
+        assert!((p(0, 1) + 0.2).abs() < 1e-12); // |3 − 1| / 3 × 0.3
+        assert!((p(1, 2) + 0.1).abs() < 1e-12);
+        assert!(forbidden(&arm, &human).iter().all(|&x| !x));
     }
 
     #[test]
     fn incompatible_motion_is_forbidden() {
         let arm = bone_set(&[(None, 3), (Some(0), 0)]);
         let human = bone_set(&[(None, 3), (Some(0), 0)]);
-        let (_, f) = constraints(&arm, &human, 0.2);
+        let f = forbidden(&arm, &human);
         assert!(!f[(0, 0)]);
         assert!(f[(0, 1)], "a rigid human bone drives nothing");
         assert!(f[(1, 0)], "a rigid armature bone has nothing to drive");
