@@ -95,9 +95,9 @@ pub struct ParseFailure {
 }
 
 impl ParseFailure {
-    fn of(e: &::toml::de::Error, base: usize) -> ParseFailure {
+    fn of(e: &::toml::de::Error) -> ParseFailure {
         ParseFailure {
-            offset: e.span().map(|s| s.start + base),
+            offset: e.span().map(|s| s.start),
             message: e.message().trim().to_string(),
         }
     }
@@ -115,7 +115,7 @@ pub fn parse_bones_apart<T: serde::de::DeserializeOwned>(
     source: &str,
     bones: impl FnOnce(&mut T) -> Option<&mut Vec<RawBone>>,
 ) -> Result<T, ParseFailure> {
-    let whole = || ::toml::from_str::<T>(source).map_err(|e| ParseFailure::of(&e, 0));
+    let whole = || ::toml::from_str::<T>(source).map_err(|e| ParseFailure::of(&e));
     let is_bone = |l: &str| l.trim() == "[[armature.bone]]";
     if source
         .lines()
@@ -170,13 +170,32 @@ pub fn parse_bones_apart<T: serde::de::DeserializeOwned>(
             message: e.to_string(),
         })?
     };
-    let mut value = ::toml::from_str::<T>(&rest).map_err(|e| ParseFailure::of(&e, 0))?;
+    let mut value = ::toml::from_str::<T>(&rest).map_err(|e| ParseFailure::of(&e))?;
     match bones(&mut value) {
         Some(slot) if slot.is_empty() => *slot = parsed,
         // The rest named bones too (inline): the whole text, as written.
         _ => return whole(),
     }
     Ok(value)
+}
+
+/// A table that is a list (`[[armature.bone]]`, `[[output.osc]]`) written with single
+/// brackets: TOML reads `[armature.bone]` as one table, and the error it gives ("invalid type:
+/// map, expected a sequence") does not say what to write instead. The first such line of
+/// `source` among `lists`, and what to say about it.
+pub fn table_for_list(source: &str, lists: &[&str]) -> Option<(usize, String)> {
+    source.lines().enumerate().find_map(|(n, l)| {
+        let l = l.split('#').next().unwrap_or("").trim();
+        let name = l.strip_prefix('[')?.strip_suffix(']')?.trim();
+        (!name.starts_with('[') && lists.contains(&name)).then(|| {
+            (
+                n + 1,
+                format!(
+                    "[{name}] is a list of tables, one per entry: write [[{name}]] (double brackets)"
+                ),
+            )
+        })
+    })
 }
 
 /// 1-based line of a byte offset.
@@ -210,29 +229,16 @@ impl Lines {
     }
 }
 
-/// A TOML syntax or schema error as an [`ArmatureError`], with its line.
-pub fn parse_error(path: &Path, source: &str, e: &toml::de::Error) -> ArmatureError {
-    ArmatureError::Parse {
-        at: Location::new(path, e.span().map(|s| line_of(source, s.start))),
-        message: e.message().trim().to_string(),
-    }
-}
-
 /// Loads an armature file (`[armature]` with inline bones).
 pub fn load_file(path: &Path) -> Result<Armature, ArmatureError> {
     let source = std::fs::read_to_string(path).map_err(|source| ArmatureError::Io {
         path: path.into(),
         source,
     })?;
-    // `[armature.bone]` reads as one table; say what to write instead of TOML's "expected a
-    // sequence".
-    if let Some(n) = source
-        .lines()
-        .position(|l| l.split('#').next().unwrap_or("").trim() == "[armature.bone]")
-    {
+    if let Some((line, message)) = table_for_list(&source, &["armature.bone"]) {
         return Err(ArmatureError::Parse {
-            at: Location::new(path, Some(n + 1)),
-            message: "[armature.bone] is a list of tables, one per bone: write [[armature.bone]] (double brackets)".into(),
+            at: Location::new(path, Some(line)),
+            message,
         });
     }
     let file: ArmatureFile =
@@ -707,8 +713,13 @@ mod tests {
     }
 
     fn parse(text: &str) -> Result<Armature, ArmatureError> {
-        let file: ArmatureFile =
-            ::toml::from_str(text).map_err(|e| parse_error(Path::new("a.toml"), text, &e))?;
+        let file: ArmatureFile = ::toml::from_str(text).map_err(|e| ArmatureError::Parse {
+            at: Location::new(
+                Path::new("a.toml"),
+                e.span().map(|s| line_of(text, s.start)),
+            ),
+            message: e.message().trim().to_string(),
+        })?;
         let mut file = file;
         from_raw(&mut file.armature, text, Path::new("a.toml"))
     }

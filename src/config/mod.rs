@@ -258,29 +258,6 @@ fn find_armature(base: &Path, file: &str) -> PathBuf {
     .unwrap_or(given)
 }
 
-/// The tables that are lists (`[[output.osc]]`), written with single brackets: TOML reads
-/// `[output.osc]` as one table, and the error it gives ("invalid type: map, expected a
-/// sequence") does not say what to write instead.
-fn table_for_array(source: &str, path: &Path) -> Option<ConfigError> {
-    const LISTS: [&str; 5] = [
-        "output.osc",
-        "output.osc.param",
-        "output.servo",
-        "output.servo.channel",
-        "armature.bone",
-    ];
-    source.lines().enumerate().find_map(|(n, l)| {
-        let l = l.split('#').next().unwrap_or("").trim();
-        let name = l.strip_prefix('[')?.strip_suffix(']')?.trim();
-        (!name.starts_with('[') && LISTS.contains(&name)).then(|| ConfigError::Parse {
-            at: Location::new(path, Some(n + 1)),
-            message: format!(
-                "[{name}] is a list of tables, one per entry: write [[{name}]] (double brackets)"
-            ),
-        })
-    })
-}
-
 /// `output.servo[0].port` and `output.servo.0.port` are the same key.
 fn same_key(reported: &str, set: &str) -> bool {
     let normal = |k: &str| k.replace('[', ".").replace(']', "");
@@ -399,8 +376,18 @@ impl Config {
                 })?;
             edited.as_str()
         };
-        if let Some(e) = table_for_array(source, path) {
-            return Err(e);
+        const LISTS: [&str; 5] = [
+            "output.osc",
+            "output.osc.param",
+            "output.servo",
+            "output.servo.channel",
+            "armature.bone",
+        ];
+        if let Some((line, message)) = armature::toml::table_for_list(source, &LISTS) {
+            return Err(ConfigError::Parse {
+                at: Location::new(path, Some(line)),
+                message,
+            });
         }
         let parsed = armature::toml::parse_bones_apart(source, |c: &mut RawConfig| {
             c.armature.as_mut().map(|a| &mut a.bone)
