@@ -94,34 +94,15 @@ pub fn find_tty(
     serial: Option<&str>,
     interface: Option<u8>,
 ) -> Option<PathBuf> {
-    let mut found: Vec<(u8, String)> = Vec::new();
-    for e in std::fs::read_dir(class_root).ok()?.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let Ok(mut dir) = std::fs::canonicalize(e.path().join("device")) else {
-            continue;
-        };
-        let mut iface = None;
-        loop {
-            if iface.is_none() {
-                iface = attribute(&dir, "bInterfaceNumber")
-                    .and_then(|s| u8::from_str_radix(&s, 16).ok());
-            }
-            if let (Some(v), Some(p)) = (hex(&dir, "idVendor"), hex(&dir, "idProduct")) {
-                let serial_ok =
-                    serial.is_none_or(|s| attribute(&dir, "serial").as_deref() == Some(s));
-                let iface_ok = interface.is_none_or(|i| iface == Some(i));
-                if v == vendor && p == product && serial_ok && iface_ok {
-                    found.push((iface.unwrap_or(0), name.clone()));
-                }
-                break;
-            }
-            if !dir.pop() {
-                break;
-            }
-        }
-    }
-    found.sort();
-    found.first().map(|(_, name)| Path::new("/dev").join(name))
+    ttys(class_root)
+        .into_iter()
+        .filter(|p| {
+            p.usb == Some((vendor, product))
+                && serial.is_none_or(|s| p.serial.as_deref() == Some(s))
+                && interface.is_none_or(|i| p.interface == Some(i))
+        })
+        .min_by_key(|p| (p.interface.unwrap_or(0), p.dev.clone()))
+        .map(|p| p.dev)
 }
 
 #[cfg(test)]
@@ -322,6 +303,21 @@ pub fn serial_ports(class_root: &Path, by_id_dir: &Path) -> Vec<SerialPortInfo> 
                 .collect()
         })
         .unwrap_or_default();
+    let mut out = ttys(class_root);
+    for p in &mut out {
+        let name = p.dev.file_name().map(|n| n.to_string_lossy().into_owned());
+        p.by_id = by_id
+            .iter()
+            .find(|(_, t)| Some(t) == name.as_ref())
+            .map(|(p, _)| p.clone());
+    }
+    out
+}
+
+/// The ttys of `class_root` on USB (with the ids of the device each is on, found by walking up
+/// from its sysfs device to the first directory with `idVendor` and `idProduct`) and the
+/// board UARTs, in name order, without by-id names.
+fn ttys(class_root: &Path) -> Vec<SerialPortInfo> {
     let Ok(entries) = std::fs::read_dir(class_root) else {
         return Vec::new();
     };
@@ -337,10 +333,7 @@ pub fn serial_ports(class_root: &Path, by_id_dir: &Path) -> Vec<SerialPortInfo> 
             serial: None,
             description: None,
             interface: None,
-            by_id: by_id
-                .iter()
-                .find(|(_, t)| *t == name)
-                .map(|(p, _)| p.clone()),
+            by_id: None,
         };
         loop {
             if info.interface.is_none() {
