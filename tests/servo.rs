@@ -404,6 +404,46 @@ fn firmata_without_an_answer_writes_nothing_but_version_requests() {
     );
 }
 
+/// A Maestro on a pseudo-terminal behind a link (as `/dev/serial/by-id/...` is), one channel
+/// on the lamp's base, opened and at neutral: what the reopening tests start from.
+struct Linked {
+    dir: PathBuf,
+    at: PathBuf,
+    board: TTYPort,
+    slave: TTYPort,
+    config: Config,
+    out: ServoOutput,
+}
+
+fn linked_maestro(name: &str, settings_toml: &str) -> Linked {
+    let dir = std::env::temp_dir().join(format!("rigmap-servo-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let at = dir.join("maestro");
+    let (mut board, slave, path) = pty();
+    link(&path, &at);
+    let (config, s) = settings(&format!(
+        "[[output.servo]]\ncontroller = \"maestro\"\nport = {:?}\nerrors_every_ms = 0\n{settings_toml}\
+         [[output.servo.channel]]\nchannel = 0\nbone = \"base\"\n",
+        at.display().to_string()
+    ));
+    let out = ServoOutput::open(&s).unwrap();
+    assert_eq!(
+        read_n(&mut board, 4, Duration::from_secs(5)),
+        [0x84, 0x00, 0x70, 0x2E]
+    );
+    wait_for("open", Duration::from_secs(2), || {
+        out.writer().status().connected.load(Ordering::Relaxed)
+    });
+    Linked {
+        dir,
+        at,
+        board,
+        slave,
+        config,
+        out,
+    }
+}
+
 fn link(to: &Path, at: &Path) {
     let tmp = at.with_extension("new");
     let _ = std::fs::remove_file(&tmp);
@@ -413,23 +453,14 @@ fn link(to: &Path, at: &Path) {
 
 #[test]
 fn a_vanished_port_is_reopened_and_the_puppet_eases_back_from_neutral() {
-    let dir = std::env::temp_dir().join(format!("rigmap-servo-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let at = dir.join("maestro");
-    let (mut board, slave, path) = pty();
-    link(&path, &at);
-    let (c, s) = settings(&format!(
-        "[[output.servo]]\ncontroller = \"maestro\"\nport = {:?}\nerrors_every_ms = 0\nkeepalive_ms = 60000\n[[output.servo.channel]]\nchannel = 0\nbone = \"base\"\n",
-        at.display().to_string()
-    ));
-    let mut out = ServoOutput::open(&s).unwrap();
-    assert_eq!(
-        read_n(&mut board, 4, Duration::from_secs(5)),
-        [0x84, 0x00, 0x70, 0x2E]
-    );
-    wait_for("open", Duration::from_secs(2), || {
-        out.writer().status().connected.load(Ordering::Relaxed)
-    });
+    let Linked {
+        dir,
+        at,
+        mut board,
+        slave,
+        config: c,
+        mut out,
+    } = linked_maestro("vanished", "keepalive_ms = 60000\n");
     // Ease up to 90° (2000 µs) at the safe speed, then follow.
     let up = pose(&c.armature, &[("base", 90.0)]);
     for _ in 0..80 {
@@ -678,24 +709,14 @@ fn rigmap_servo_moves_one_channel_slowly_and_stops_at_its_limit() {
 
 #[test]
 fn a_keepalive_after_reopening_repeats_neutral_not_the_pose_from_before() {
-    let dir = std::env::temp_dir().join(format!("rigmap-servo-keepalive-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let at = dir.join("maestro");
-    let (mut board, slave, path) = pty();
-    link(&path, &at);
-    let (c, s) = settings(&format!(
-        "[[output.servo]]\ncontroller = \"maestro\"\nport = {:?}\nerrors_every_ms = 0\nkeepalive_ms = 300\nsafe_speed_deg_s = 360\n\
-         [[output.servo.channel]]\nchannel = 0\nbone = \"base\"\n",
-        at.display().to_string()
-    ));
-    let mut out = ServoOutput::open(&s).unwrap();
-    assert_eq!(
-        read_n(&mut board, 4, Duration::from_secs(5)),
-        [0x84, 0x00, 0x70, 0x2E]
-    );
-    wait_for("open", Duration::from_secs(2), || {
-        out.writer().status().connected.load(Ordering::Relaxed)
-    });
+    let Linked {
+        dir,
+        at,
+        board,
+        slave,
+        config: c,
+        mut out,
+    } = linked_maestro("keepalive", "keepalive_ms = 300\nsafe_speed_deg_s = 360\n");
     let up = pose(&c.armature, &[("base", 90.0)]);
     for _ in 0..10 {
         send(&mut out, &up, 0.25);

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use common::run::*;
 use common::*;
-use serialport::{SerialPort, TTYPort};
+use serialport::TTYPort;
 
 fn link(to: &str, at: &Path) {
     let tmp = at.with_extension("new");
@@ -120,23 +120,6 @@ impl Board {
             .filter(|(at, _)| *at >= t)
             .collect()
     }
-}
-
-/// A pseudo-terminal whose ends rigmap does not inherit: only then does closing them here
-/// make the port vanish for it.
-fn pty() -> (TTYPort, TTYPort, String) {
-    use std::os::fd::AsRawFd;
-    let (mut master, slave) = TTYPort::pair().unwrap();
-    for fd in [master.as_raw_fd(), slave.as_raw_fd()] {
-        // SAFETY: fcntl on a descriptor this process owns, setting only FD_CLOEXEC.
-        assert_eq!(
-            unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) },
-            0
-        );
-    }
-    master.set_timeout(Duration::from_millis(5)).unwrap();
-    let name = slave.name().unwrap();
-    (master, slave, name)
 }
 
 fn p99(v: &mut [f64]) -> (f64, f64, f64) {

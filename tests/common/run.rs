@@ -107,8 +107,19 @@ impl Drop for Rigmap {
     }
 }
 
+/// A pseudo-terminal for a servo controller: the master is the board's side. Neither end is
+/// inherited by the rigmap the test starts, so that closing them here makes the port vanish
+/// for it, as unplugging a controller does.
 pub fn pty() -> (TTYPort, TTYPort, String) {
+    use std::os::fd::AsRawFd;
     let (mut master, slave) = TTYPort::pair().unwrap();
+    for fd in [master.as_raw_fd(), slave.as_raw_fd()] {
+        // SAFETY: fcntl on a descriptor this process owns, setting only FD_CLOEXEC.
+        assert_eq!(
+            unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) },
+            0
+        );
+    }
     master.set_timeout(Duration::from_millis(20)).unwrap();
     let name = slave.name().unwrap();
     (master, slave, name)
