@@ -1,14 +1,15 @@
 //! Loading and mapping at scale: `rigmap map`'s whole path (read the file, build the armature,
 //! run the scorer) and the retargeting plan `rigmap check` and `run` build from it, for TOML and
 //! glTF armatures of 10⁴ and 10⁵ bones, in the shapes that are worst for a loader that walks
-//! parents (one chain listed leaf first; one root with every other bone its child).
-//! `RIGMAP_BENCH_MILLION=1` adds a single timed run at 10⁶ bones per file kind, with the peak
-//! memory of loading and mapping, then of the plan.
+//! parents (one chain listed leaf first; one root with every other bone its child; a spine
+//! with a one-bone limb on every bone).
+//! `RIGMAP_BENCH_MILLION=1` adds a single timed run at 10⁶ bones per file kind, each in a
+//! fresh process, with the peak memory of loading and mapping, then of the plan.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, criterion_group};
 use rigmap::armature::Armature;
 use rigmap::armature::synthetic::{Shape, gltf_file, toml_file};
 use rigmap::mapping::{Choices, Settings, map};
@@ -62,8 +63,10 @@ fn bench(c: &mut Criterion) {
         for (shape, ext) in [
             (Shape::Chain, "toml"),
             (Shape::Flat, "toml"),
+            (Shape::Comb, "toml"),
             (Shape::Chain, "gltf"),
             (Shape::Flat, "gltf"),
+            (Shape::Comb, "gltf"),
         ] {
             let path = write(&dir, bones, shape, ext);
             group.bench_with_input(
@@ -78,25 +81,55 @@ fn bench(c: &mut Criterion) {
         for (shape, ext) in [
             (Shape::Chain, "gltf"),
             (Shape::Flat, "gltf"),
+            (Shape::Comb, "gltf"),
             (Shape::Chain, "toml"),
             (Shape::Flat, "toml"),
+            (Shape::Comb, "toml"),
         ] {
             let path = write(&dir, 1_000_000, shape, ext);
-            // The peak from here on: writing "5" to clear_refs resets the kernel's VmHWM.
-            let _ = std::fs::write("/proc/self/clear_refs", "5");
-            let t = Instant::now();
-            let (arm, m) = load_and_map(&path);
-            let (took, peak) = (t.elapsed().as_secs_f64(), peak_rss_mb());
-            let t = Instant::now();
-            let n = Plan::new(&arm, &m, &retarget::Settings::default(), &[]).len();
-            println!(
-                "load_and_map/{ext}-{shape:?}/1000000: {took:.2} s, peak memory {peak:.0} MB; the plan of {n} bones {:.2} s more, peak {:.0} MB",
-                t.elapsed().as_secs_f64(),
-                peak_rss_mb()
+            // Each in a process of its own, as `rigmap map` or `check` would run: memory the
+            // allocator kept from the runs above would count in this one's peak otherwise.
+            let out = std::process::Command::new(std::env::current_exe().unwrap())
+                .env(ONE, &path)
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            print!(
+                "load_and_map/{ext}-{shape:?}/1000000: {}",
+                String::from_utf8_lossy(&out.stdout)
             );
         }
     }
 }
 
+/// Names the file a child process loads, maps and plans once, reporting times and peaks.
+const ONE: &str = "RIGMAP_BENCH_ONE";
+
+fn one(path: &Path) {
+    let t = Instant::now();
+    let (arm, m) = load_and_map(path);
+    let (took, peak) = (t.elapsed().as_secs_f64(), peak_rss_mb());
+    let t = Instant::now();
+    let n = Plan::new(&arm, &m, &retarget::Settings::default(), &[]).len();
+    println!(
+        "{took:.2} s, peak memory {peak:.0} MiB; the plan of {n} bones {:.2} s more, peak {:.0} MiB",
+        t.elapsed().as_secs_f64(),
+        peak_rss_mb()
+    );
+}
+
 criterion_group!(benches, bench);
-criterion_main!(benches);
+
+fn main() {
+    match std::env::var_os(ONE) {
+        Some(path) => one(Path::new(&path)),
+        None => {
+            benches();
+            Criterion::default().configure_from_args().final_summary();
+        }
+    }
+}

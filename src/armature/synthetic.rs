@@ -108,6 +108,22 @@ pub enum Shape {
     Chain,
     /// One root and every other bone its child.
     Flat,
+    /// A spine of every even bone, each with one leaf (the odd bone after it): a trunk of
+    /// n/2 bones with n/2 one-bone limbs along it, listed leaf first.
+    Comb,
+}
+
+impl Shape {
+    /// Bone `k`'s parent in this shape.
+    fn parent(self, k: usize) -> Option<usize> {
+        match (self, k) {
+            (_, 0) => None,
+            (Shape::Chain, _) => Some(k - 1),
+            (Shape::Flat, _) => Some(0),
+            (Shape::Comb, _) if k % 2 == 1 => Some(k - 1),
+            (Shape::Comb, _) => Some(k - 2),
+        }
+    }
 }
 
 /// A TOML armature file of `bones` bones in `shape`.
@@ -117,12 +133,11 @@ pub fn toml_file(bones: usize, shape: Shape) -> String {
     out.push_str("[armature]\nname = \"scale\"\n");
     for k in (0..bones).rev() {
         let _ = write!(out, "\n[[armature.bone]]\nname = \"b{k}\"\n");
-        match (shape, k) {
-            (_, 0) => out.push_str("head = [0.0, 0.0, 0.0]\n"),
-            (Shape::Chain, _) => {
-                let _ = writeln!(out, "parent = \"b{}\"", k - 1);
+        match shape.parent(k) {
+            None => out.push_str("head = [0.0, 0.0, 0.0]\n"),
+            Some(p) => {
+                let _ = writeln!(out, "parent = \"b{p}\"");
             }
-            (Shape::Flat, _) => out.push_str("parent = \"b0\"\n"),
         }
         out.push_str("length = 0.01\ndirection = [0.0, 0.0, 1.0]\n");
     }
@@ -130,7 +145,7 @@ pub fn toml_file(bones: usize, shape: Shape) -> String {
 }
 
 /// A glTF file (JSON, no buffers) whose one skin holds `bones` joint nodes in `shape`, the
-/// nodes listed leaf first for a chain.
+/// nodes listed leaf first.
 pub fn gltf_file(bones: usize, shape: Shape) -> String {
     use std::fmt::Write;
     let mut out = String::with_capacity(bones * 48);
@@ -142,21 +157,21 @@ pub fn gltf_file(bones: usize, shape: Shape) -> String {
             out.push(',');
         }
         let _ = write!(out, "{{\"name\":\"b{k}\",\"translation\":[0,0.01,0]");
-        match shape {
-            Shape::Chain if i > 0 => {
-                let _ = write!(out, ",\"children\":[{}]", i - 1);
-            }
-            Shape::Flat if k == 0 => {
-                out.push_str(",\"children\":[");
-                for c in 0..bones - 1 {
-                    if c > 0 {
-                        out.push(',');
-                    }
-                    let _ = write!(out, "{c}");
-                }
-                out.push(']');
-            }
-            _ => {}
+        // Node i is bone bones-1-i, so bone c is node bones-1-c.
+        let children: Vec<usize> = match shape {
+            Shape::Flat if k == 0 => (1..bones).collect(),
+            Shape::Flat => Vec::new(),
+            _ => [k + 1, k + 2]
+                .into_iter()
+                .filter(|&c| c < bones && shape.parent(c) == Some(k))
+                .collect(),
+        };
+        for (n, c) in children.iter().enumerate() {
+            out.push_str(if n == 0 { ",\"children\":[" } else { "," });
+            let _ = write!(out, "{}", bones - 1 - c);
+        }
+        if !children.is_empty() {
+            out.push(']');
         }
         out.push('}');
     }
@@ -194,7 +209,7 @@ mod tests {
 
     #[test]
     fn files_of_every_shape_load_with_their_bone_count() {
-        for shape in [super::Shape::Chain, super::Shape::Flat] {
+        for shape in [super::Shape::Chain, super::Shape::Flat, super::Shape::Comb] {
             let dir = std::env::temp_dir()
                 .join(format!("rigmap-synthetic-{}-{shape:?}", std::process::id()));
             std::fs::create_dir_all(&dir).unwrap();
@@ -218,7 +233,12 @@ mod tests {
                         d
                     })
                     .max();
-                let expected = if shape == super::Shape::Chain { 49 } else { 1 };
+                let expected = match shape {
+                    super::Shape::Chain => 49,
+                    super::Shape::Flat => 1,
+                    // The last spine bone is b48, 24 below the root; its leaf b49 one more.
+                    super::Shape::Comb => 25,
+                };
                 assert_eq!(deepest, Some(expected), "{shape:?}");
             }
             std::fs::remove_dir_all(dir).ok();

@@ -13,6 +13,7 @@
 //! - `--write CONFIG` pins the result in `[mapping.pin]` of CONFIG, keeping its comments and
 //!   layout (CONFIG is created when it does not exist).
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -82,10 +83,11 @@ pub fn run(args: &Args) -> Result<()> {
         None => None,
     };
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&json::to_json(&m, &config.armature.name))?
-        );
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        // As an io::Error, so that a closed pipe ends quietly like other Unix tools.
+        json::write_json(&m, &config.armature.name, &mut out).map_err(std::io::Error::from)?;
+        writeln!(out)?;
+        out.flush()?;
         if let Some(e) = explained {
             eprint!("{e}");
         }

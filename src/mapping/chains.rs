@@ -109,13 +109,20 @@ impl Chains {
                 1.0
             };
         }
+        // Each bone's place along its chain.
+        let mut place = vec![0usize; n];
+        for c in &chains {
+            for (k, &b) in c.bones.iter().enumerate() {
+                place[b] = k;
+            }
+        }
         // Depth and trunk position, parents' chains first (they were created first).
         for id in 0..chains.len() {
             let Some(a) = chains[id].attach else { continue };
             let parent_chain = chain_of[a];
             let (depth, trunk_pos) = if chains[parent_chain].attach.is_none() {
                 let trunk = &chains[parent_chain].bones;
-                let k = trunk.iter().position(|&b| b == a).unwrap_or(0) as f64;
+                let k = place[a] as f64;
                 let t = along(head[a], tail[a], head[chains[id].bones[0]]);
                 (1, Some((k + t) / trunk.len() as f64))
             } else {

@@ -107,21 +107,50 @@ struct HumanBoneDoc<'a> {
 }
 
 #[derive(Serialize)]
-struct MatrixDoc<'a> {
+#[serde(bound = "")]
+struct MatrixDoc<'a, F: Fn(usize, usize) -> Option<f64>> {
     rows: &'a [String],
     cols: &'a [String],
-    values: Vec<Vec<Option<f64>>>,
+    values: Values<F>,
 }
+
+/// A matrix's values, produced row by row while they are written: the document of a
+/// 10⁶-bone armature holds 90 million of them, and none is kept.
+struct Values<F> {
+    rows: usize,
+    cols: usize,
+    at: F,
+}
+
+impl<F: Fn(usize, usize) -> Option<f64>> Serialize for Values<F> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq((0..self.rows).map(|i| Row { values: self, i }))
+    }
+}
+
+struct Row<'a, F> {
+    values: &'a Values<F>,
+    i: usize,
+}
+
+impl<F: Fn(usize, usize) -> Option<f64>> Serialize for Row<'_, F> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let v = self.values;
+        s.collect_seq((0..v.cols).map(|j| (v.at)(self.i, j)))
+    }
+}
+
+type Cell<'a> = Box<dyn Fn(usize, usize) -> Option<f64> + 'a>;
 
 #[derive(Serialize)]
 struct MatricesDoc<'a> {
-    similarity: MatrixDoc<'a>,
-    constraints: MatrixDoc<'a>,
-    chain: MatrixDoc<'a>,
-    symmetry: MatrixDoc<'a>,
-    preferences: MatrixDoc<'a>,
+    similarity: MatrixDoc<'a, Cell<'a>>,
+    constraints: MatrixDoc<'a, Cell<'a>>,
+    chain: MatrixDoc<'a, Cell<'a>>,
+    symmetry: MatrixDoc<'a, Cell<'a>>,
+    preferences: MatrixDoc<'a, Cell<'a>>,
     #[serde(rename = "final")]
-    final_: MatrixDoc<'a>,
+    final_: MatrixDoc<'a, Cell<'a>>,
 }
 
 /// Short machine-readable name of a reason, and a sentence for people.
@@ -155,26 +184,18 @@ pub fn reason_text(mapping: &Mapping, reason: &Reason) -> (&'static str, String)
 
 fn matrix<'a>(
     m: &'a Mapping,
-    values: impl Fn(usize, usize) -> f64,
+    values: impl Fn(usize, usize) -> f64 + 'a,
     forbidden: bool,
-) -> MatrixDoc<'a> {
+) -> MatrixDoc<'a, Cell<'a>> {
     let f = &m.matrices.forbidden;
     MatrixDoc {
         rows: &m.armature.names,
         cols: &m.human.names,
-        values: (0..m.armature.len())
-            .map(|i| {
-                (0..m.human.len())
-                    .map(|j| {
-                        if forbidden && f[(i, j)] {
-                            None
-                        } else {
-                            Some(round(values(i, j)))
-                        }
-                    })
-                    .collect()
-            })
-            .collect(),
+        values: Values {
+            rows: m.armature.len(),
+            cols: m.human.len(),
+            at: Box::new(move |i, j| (!(forbidden && f[(i, j)])).then(|| round(values(i, j)))),
+        },
     }
 }
 
@@ -193,8 +214,13 @@ fn round(v: f64) -> f64 {
     (v * f).round() / f
 }
 
-/// The JSON document for a mapping.
-pub fn to_json(m: &Mapping, armature_name: &str) -> serde_json::Value {
+/// Writes the JSON document for a mapping, indented, as it is produced (nothing of the size
+/// of the matrices is held in memory).
+pub fn write_json(
+    m: &Mapping,
+    armature_name: &str,
+    out: impl std::io::Write,
+) -> serde_json::Result<()> {
     let a = &m.armature;
     let h = &m.human;
     let mx = &m.matrices;
@@ -251,5 +277,5 @@ pub fn to_json(m: &Mapping, armature_name: &str) -> serde_json::Value {
             final_: matrix(m, |i, j| mx.final_[(i, j)], true),
         },
     };
-    serde_json::to_value(doc).expect("the mapping document serialises")
+    serde_json::to_writer_pretty(out, &doc)
 }
