@@ -108,7 +108,9 @@ struct PlanBone {
     head_offset: Vector3<f64>,
     length: f64,
     motion: Motion,
-    options: BoneOptions,
+    /// Index into [`Plan::options`]: bones without options of their own share one entry per
+    /// Euler order, so a plan of 10⁶ bones holds a few option sets, not 10⁶.
+    options: u32,
 }
 
 /// What is fixed for a mapping: computed once, used every frame.
@@ -118,6 +120,7 @@ pub struct Plan {
     pub settings: Settings,
     pub names: Vec<String>,
     bones: Vec<PlanBone>,
+    options: Vec<BoneOptions>,
 }
 
 impl Plan {
@@ -160,6 +163,9 @@ impl Plan {
             false
         };
         let mut bones: Vec<PlanBone> = Vec::with_capacity(n);
+        let mut option_sets: Vec<BoneOptions> = Vec::new();
+        // The shared entry of defaults for each Euler order, once one is used.
+        let mut defaults: Vec<(EulerOrder, u32)> = Vec::new();
         for (i, b) in arm.bones.iter().enumerate() {
             let h = human_of[i];
             let run_head = match (b.parent, h) {
@@ -177,13 +183,27 @@ impl Plan {
                 ),
                 None => (b.rest, b.head.coords),
             };
-            let mut opts = BoneOptions {
-                euler: b.euler.unwrap_or(settings.euler),
-                ..BoneOptions::default()
+            let opts = match options_of[i] {
+                Some(o) => {
+                    option_sets.push(o.clone());
+                    option_sets.len() as u32 - 1
+                }
+                None => {
+                    let euler = b.euler.unwrap_or(settings.euler);
+                    match defaults.iter().find(|(e, _)| *e == euler) {
+                        Some(&(_, k)) => k,
+                        None => {
+                            option_sets.push(BoneOptions {
+                                euler,
+                                ..BoneOptions::default()
+                            });
+                            let k = option_sets.len() as u32 - 1;
+                            defaults.push((euler, k));
+                            k
+                        }
+                    }
+                }
             };
-            if let Some(o) = options_of[i] {
-                opts = o.clone();
-            }
             bones.push(PlanBone {
                 parent: b.parent,
                 human: h,
@@ -211,6 +231,7 @@ impl Plan {
             settings: settings.clone(),
             names: arm.bones.iter().map(|b| b.name.clone()).collect(),
             bones,
+            options: option_sets,
         }
     }
 
@@ -384,8 +405,7 @@ impl Retargeter {
                 }
                 let q = self.run_rotation[b.run_head];
                 let share = if b.weight == 1.0 { q } else { q.powf(b.weight) };
-                local = b
-                    .options
+                local = self.plan.options[b.options as usize]
                     .apply(b.rest.inverse() * share * b.rest, &b.motion);
                 if let (Some(&dt), Some(_)) = (dt.first(), self.plan.settings.rotation_filter) {
                     local = self.filters[i].filter(local, dt);
@@ -400,8 +420,9 @@ impl Retargeter {
             };
             let out = &mut self.pose.bones[i];
             out.rotation = local;
-            out.euler_deg = to_euler_deg(&local, b.options.euler);
-            out.euler_order = b.options.euler;
+            let euler = self.plan.options[b.options as usize].euler;
+            out.euler_deg = to_euler_deg(&local, euler);
+            out.euler_order = euler;
             out.head = head;
             out.tail = head + world * Vector3::new(0.0, b.length, 0.0);
             out.driven = b.human.is_some();
