@@ -65,6 +65,7 @@ fn record_then_replay_reproduces_every_frame() {
         file: first.clone(),
         speed: 0.0,
         looping: false,
+        profile: None,
     })
     .unwrap();
     let replayed = drain(&mut replay, 10_000);
@@ -110,6 +111,7 @@ fn replays_keep_their_own_rate_and_speed() {
             file: file.clone(),
             speed,
             looping: false,
+            profile: None,
         })
         .unwrap();
         let start = std::time::Instant::now();
@@ -144,6 +146,7 @@ fn bvh_and_kinect_captures_replay_their_frames() {
             file: file.clone(),
             speed: 0.0,
             looping: false,
+            profile: None,
         })
         .unwrap();
         assert_eq!(r.profile(), motion.profile);
@@ -168,6 +171,7 @@ fn a_looping_replay_keeps_time_running_forward() {
         file: third_party("kinect-v2/Ges01_wavehand.csv"),
         speed: 0.0,
         looping: true,
+        profile: None,
     })
     .unwrap();
     let mut last = f64::NEG_INFINITY;

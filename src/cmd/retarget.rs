@@ -34,6 +34,7 @@ use crate::config::{Config, Overrides};
 use crate::mapping;
 use crate::retarget::{Mode, Plan, Pose, Retargeter};
 use crate::skeleton::Profile;
+use crate::skeleton::convert::Converter;
 use crate::source::read_motion;
 
 #[derive(Debug, clap::Args)]
@@ -44,7 +45,8 @@ pub struct Args {
     /// The armature to drive (.toml, .gltf, .glb); default: the config's.
     #[arg(long, value_name = "FILE")]
     pub armature: Option<PathBuf>,
-    /// The motion's skeleton profile, to check it (a BVH is kinect-v1, a Kinect v2 CSV kinect-v2).
+    /// Play the motion as this profile's frames (a BVH is kinect-v1, a Kinect v2 CSV
+    /// kinect-v2; both play as nite, NiTE's and OSCeleton's).
     #[arg(long, value_parser = parse_profile)]
     pub skeleton: Option<Profile>,
     /// A rigmap config for [mapping] and [retarget].
@@ -99,15 +101,22 @@ fn line(pose: &Pose, names: &[String]) -> Result<String> {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let motion = read_motion(&args.motion)?;
+    let mut motion = read_motion(&args.motion)?;
+    // Another profile: the motion as that profile's tracker would give it, where it converts.
     if let Some(p) = args.skeleton
         && p != motion.profile
     {
-        bail!(
-            "--skeleton {p}: {} holds {} frames",
-            args.motion.display(),
-            motion.profile
-        );
+        let Some(c) = Converter::new(motion.profile, p) else {
+            bail!(
+                "--skeleton {p}: {} holds {} frames, which cannot be played as {p} frames",
+                args.motion.display(),
+                motion.profile
+            );
+        };
+        for f in &mut motion.frames {
+            *f = c.convert(f);
+        }
+        motion.profile = p;
     }
     let overrides = Overrides {
         profile: Some(motion.profile),

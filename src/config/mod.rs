@@ -46,6 +46,7 @@ use crate::retarget::filter::OneEuroParams;
 use crate::retarget::options::{BoneOptions, parse_axes};
 use crate::retarget::{self, Mode};
 use crate::skeleton::Profile;
+use crate::skeleton::convert::Converter;
 use crate::source::osc_in::{Follow, Format, OscSettings};
 use crate::source::replay::ReplaySettings;
 use crate::source::{KinectSettings, SourceSettings};
@@ -307,6 +308,7 @@ pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
             file: file.into(),
             speed: 1.0,
             looping: false,
+            profile: None,
         })),
         ("osc", port) => {
             let mut o = OscSettings::default();
@@ -420,7 +422,7 @@ impl Config {
         };
 
         let base = path.parent().unwrap_or(Path::new("."));
-        let performer = match (&overrides.source, &raw.source) {
+        let mut performer = match (&overrides.source, &raw.source) {
             (Some(s), _) => s.clone(),
             (None, None) => SourceSettings::Demo,
             (None, Some(raw)) => source_settings(raw, base, &invalid)?,
@@ -444,6 +446,7 @@ impl Config {
                 })?;
                 if let Some(sp) = source_profile
                     && sp != named
+                    && !plays_as(&performer, sp, named)
                 {
                     return Err(invalid(
                         name.span(),
@@ -455,6 +458,19 @@ impl Config {
                 named
             }
         };
+        // A replay of another profile's file plays as the profile named, where it converts.
+        if let (SourceSettings::Replay(r), Some(sp)) = (&mut performer, source_profile)
+            && sp != profile
+        {
+            if Converter::new(sp, profile).is_none() {
+                return Err(crate::source::MotionError::Invalid {
+                    path: r.file.clone(),
+                    message: format!("its {sp} frames cannot be played as {profile} frames"),
+                }
+                .into());
+            }
+            r.profile = Some(profile);
+        }
 
         let armature = match (&overrides.armature, &mut raw.armature) {
             (Some(file), a) => Armature::load(file, a.as_ref().and_then(|a| a.skin.as_deref()))?,
@@ -553,7 +569,6 @@ impl Config {
         let safety = service::safety(&raw.safety, &invalid)?;
         // Frames over OSC are taken from the loopback and from the hosts trusted with control,
         // unless `[source] allow` says otherwise.
-        let mut performer = performer;
         if let SourceSettings::Osc(o) = &mut performer
             && o.allow.is_none()
         {
@@ -859,6 +874,7 @@ fn source_settings(
                 file: base.join(file.get_ref()),
                 speed: positive(&raw.speed, "source.speed", 0.0, 100.0)?.unwrap_or(1.0),
                 looping: raw.looping.as_ref().is_none_or(|l| *l.get_ref()),
+                profile: None,
             })
         }
         "osc" => {
@@ -959,6 +975,11 @@ pub fn builtin_text() -> String {
 
 /// Builds the error for a bad value: (span, key, value, reason).
 type MakeInvalid<'a> = dyn Fn(std::ops::Range<usize>, &str, String, String) -> ConfigError + 'a;
+
+/// A replay whose file has `from` frames can be played as `to` frames.
+fn plays_as(performer: &SourceSettings, from: Profile, to: Profile) -> bool {
+    matches!(performer, SourceSettings::Replay(_)) && Converter::new(from, to).is_some()
+}
 
 fn profile_names() -> String {
     Profile::ALL
@@ -1213,9 +1234,19 @@ length = 1.0
             panic!("{:?}", c.source)
         };
         assert_eq!(
-            (r.file, r.speed, r.looping),
-            (PathBuf::from("show.csv"), 0.5, false)
+            (r.file, r.speed, r.looping, r.profile),
+            (PathBuf::from("show.csv"), 0.5, false, None)
         );
+        // Named another profile, a replay plays as that profile's frames where they convert.
+        let c = load(&format!(
+            "[skeleton]\nprofile = \"nite\"\n{LAMP}\n[source]\nkind = \"replay\"\nfile = \"clip.bvh\"\n"
+        ))
+        .unwrap();
+        assert_eq!(c.profile, Profile::Nite);
+        let SourceSettings::Replay(r) = c.source else {
+            panic!("{:?}", c.source)
+        };
+        assert_eq!(r.profile, Some(Profile::Nite));
         let c = load(&format!(
             "{LAMP}\n[source]\nkind = \"osc\"\nbind = \"0.0.0.0:9001\"\nformat = \"nimate\"\nscale = 0.01\nfollow = 2\nmirror = true\nlost_after_ms = 500\n"
         ))

@@ -36,7 +36,7 @@ use crate::armature::Armature;
 use crate::output::servo::channel::Axis;
 use crate::report;
 use crate::retarget::BonePose;
-use crate::retarget::euler::to_euler_deg;
+use crate::retarget::euler::{nearest_triple, to_euler_deg};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::SkeletonFrame;
 use crate::source::Event;
@@ -507,7 +507,8 @@ impl OscOutput {
     /// where it was to the pose at `rest_speed_deg_s` instead of jumping there. Every value is
     /// continuous from frame to frame: a quaternion stays in the hemisphere of the last one sent
     /// (q and −q are the same rotation, but tools that filter or interpolate component-wise
-    /// jump between them), and Euler angles are unwrapped against the last ones sent.
+    /// jump between them), and Euler angles are the triple nearest the last one sent (see
+    /// [`nearest_triple`]), unwrapped against it.
     fn update_shown(&mut self, frame: &OutputFrame<'_>) {
         let step_rad = self.rest_speed_rad_s * frame.dt_s.clamp(0.0, 0.25);
         let starting = frame.intent == Intent::Follow && self.last_intent != Some(Intent::Follow);
@@ -540,6 +541,11 @@ impl OscOutput {
                 bone.euler_deg
             } else {
                 to_euler_deg(&rotation, bone.euler_order)
+            };
+            let euler = if euler.iter().all(|a| a.is_finite()) {
+                nearest_triple(euler, bone.euler_order, &before.euler_deg)
+            } else {
+                euler
             };
             *shown = BonePose { rotation, ..*bone };
             shown.euler_deg = [0, 1, 2].map(|k| unwrap_deg(euler[k], before.euler_deg[k]));

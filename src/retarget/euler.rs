@@ -45,6 +45,11 @@ impl EulerOrder {
             .find(|o| o.name().eq_ignore_ascii_case(s))
     }
 
+    /// The axes (0 = x, 1 = y, 2 = z) of its first, middle and last rotations.
+    pub fn axes(self) -> [usize; 3] {
+        self.glam().1
+    }
+
     /// glam's extrinsic sequence and, for each of its three angles, the axis it turns about.
     fn glam(self) -> (EulerRot, [usize; 3]) {
         match self {
@@ -56,6 +61,57 @@ impl EulerOrder {
             EulerOrder::Zyx => (EulerRot::ZYXEx, [2, 1, 0]),
         }
     }
+}
+
+/// The other Euler triple of the same rotation: every rotation but a gimbal-locked one has
+/// two, `(a, b, c)` and `(a + 180°, 180° − b, c + 180°)` in the order's own sequence. The one
+/// [`to_euler_deg`] gives keeps the middle angle within ±90°, so a bone whose middle angle
+/// passes 90° flips its other two angles by half a turn; the other triple continues them.
+/// Angles in (−180, 180].
+pub fn other_solution(deg: [f64; 3], order: EulerOrder) -> [f64; 3] {
+    let (_, [first, middle, last]) = order.glam();
+    let mut out = deg;
+    out[first] += 180.0;
+    out[middle] = 180.0 - out[middle];
+    out[last] += 180.0;
+    out.map(wrap_deg)
+}
+
+/// At gimbal lock (the middle angle at ±90°) only the sum or difference of the other two
+/// angles is defined, and a decomposition picks one of them arbitrarily (0°). The triple that
+/// keeps the first angle where it was and moves the last one to make up the same rotation;
+/// `None` away from the lock.
+fn gimbal_locked(e: [f64; 3], order: EulerOrder, last: &[f64; 3]) -> Option<[f64; 3]> {
+    let [first, middle, third] = order.axes();
+    if (e[middle].abs() - 90.0).abs() > 1e-3 {
+        return None;
+    }
+    let q = from_euler_deg(e, order);
+    let shift = last[first] - e[first];
+    [1.0, -1.0].into_iter().find_map(|sign| {
+        let mut t = e;
+        t[first] = last[first];
+        t[third] = wrap_deg(e[third] + sign * shift);
+        (from_euler_deg(t, order).angle_to(&q) < 1e-6).then_some(t)
+    })
+}
+
+/// Of a rotation's two Euler triples, the one nearest `last` (the triple chosen the frame
+/// before, each angle compared modulo a turn): a bone whose middle angle passes 90° keeps its
+/// other two angles turning instead of flipping by half a turn. At gimbal lock, the triple
+/// that keeps the first angle as it was. Angles in (−180, 180].
+pub fn nearest_triple(e: [f64; 3], order: EulerOrder, last: &[f64; 3]) -> [f64; 3] {
+    let e = gimbal_locked(e, order, last).unwrap_or(e);
+    let other = other_solution(e, order);
+    let far =
+        |t: &[f64; 3]| -> f64 { t.iter().zip(last).map(|(a, l)| wrap_deg(a - l).abs()).sum() };
+    if far(&other) < far(&e) { other } else { e }
+}
+
+/// Into (−180, 180].
+pub fn wrap_deg(a: f64) -> f64 {
+    let r = a.rem_euclid(360.0);
+    if r > 180.0 { r - 360.0 } else { r }
 }
 
 /// `[x, y, z]` in degrees.

@@ -14,6 +14,7 @@
 //!
 //! This module holds static tables only; it keeps no state.
 
+pub mod convert;
 pub mod frame;
 mod profiles;
 

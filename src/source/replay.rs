@@ -1,6 +1,7 @@
 //! Replays a recorded performance as a live source: a rigmap recording, a BVH file or a Kinect
 //! v2 capture, at its own rate (times `speed`), or as fast as it can be read (`speed = 0`),
-//! once or looping.
+//! once or looping; as another profile's frames where `profile` asks (see
+//! [`crate::skeleton::convert`]).
 //!
 //! At its own rate, frames fall due by their timestamps; a reader that falls behind gets the
 //! newest frame due, not every frame in turn (events are never skipped). At the end: with
@@ -12,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use super::{Event, MotionError, Source, SourceError, read_motion, recording};
 use crate::skeleton::Profile;
+use crate::skeleton::convert::Converter;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplaySettings {
@@ -19,6 +21,10 @@ pub struct ReplaySettings {
     /// 1.0 for the recorded rate; 0 for as fast as possible.
     pub speed: f64,
     pub looping: bool,
+    /// Play the file as this profile's tracker would give it (a BVH clip as NiTE frames, for
+    /// a Kinect config): `[skeleton] profile` or `--skeleton` naming another profile than the
+    /// file's. `None`: the file's own.
+    pub profile: Option<Profile>,
 }
 
 pub struct ReplaySource {
@@ -38,7 +44,19 @@ pub struct ReplaySource {
 
 impl ReplaySource {
     pub fn open(settings: &ReplaySettings) -> Result<ReplaySource, SourceError> {
-        let (profile, entries) = load(&settings.file)?;
+        let (mut profile, mut entries) = load(&settings.file)?;
+        if let Some(to) = settings.profile.filter(|&to| to != profile) {
+            let c = Converter::new(profile, to).ok_or_else(|| MotionError::Invalid {
+                path: settings.file.clone(),
+                message: format!("its {profile} frames cannot be played as {to} frames"),
+            })?;
+            for (_, e) in &mut entries {
+                if let Event::Frame(f) = e {
+                    *f = c.convert(f);
+                }
+            }
+            profile = to;
+        }
         if !entries.iter().any(|(_, e)| matches!(e, Event::Frame(_))) {
             return Err(MotionError::Invalid {
                 path: settings.file.clone(),

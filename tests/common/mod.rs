@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod board;
 pub mod run;
 
 use rigmap::armature::Armature;

@@ -3,9 +3,12 @@
 //!
 //! The angle ([`Axis`]) is one of the bone's Euler angles `x`, `y`, `z` (in the bone's Euler
 //! order, as `rigmap retarget` prints them), or its `twist`: the turn about the bone's own
-//! axis from a swing–twist split, which stays meaningful when the bone also swings far (where
-//! an Euler angle may flip). Then, in this order: `invert` negates the angle; the angle is held
-//! to `angle_deg` and mapped linearly onto `pulse_us`; `trim_us` is added; the slew limiter
+//! axis from a swing–twist split, which stays meaningful when the bone also swings far. Of a
+//! rotation's two Euler triples the channel follows the one nearest the frame before, so an
+//! angle does not flip by half a turn when the middle angle passes 90°; then the angle is
+//! unwrapped (it never jumps a whole turn). Then, in this order: `invert` negates the angle;
+//! the angle is held to `angle_deg` and mapped linearly onto `pulse_us`; `trim_us` is added;
+//! the slew limiter
 //! moves the commanded pulse toward that target at no more than `speed_deg_s` and
 //! `accel_deg_s2` (turned into µs by the channel's own scale); the hard limits `limits_us` clamp
 //! the result. The clamp is the last step and the only way to make a [`Pulse`]: whatever comes
@@ -13,6 +16,7 @@
 //! outside the limits can reach a controller.
 
 use crate::retarget::BonePose;
+use crate::retarget::euler::nearest_triple;
 
 /// The angle a channel follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -246,6 +250,8 @@ pub struct Channel {
     entering: bool,
     /// The angle followed last, unwrapped (see [`Channel::unwrap`]); `None` when not following.
     last_angle_deg: Option<f64>,
+    /// The bone's Euler triple chosen last (see [`Channel::euler`]).
+    last_euler: Option<[f64; 3]>,
 }
 
 impl Channel {
@@ -261,6 +267,7 @@ impl Channel {
             last_intent: Intent::Follow,
             entering: false,
             last_angle_deg: None,
+            last_euler: None,
         };
         c.restart();
         c
@@ -281,6 +288,7 @@ impl Channel {
     /// servos parked there), easing softly toward the next target.
     pub fn restart(&mut self) {
         self.last_angle_deg = None;
+        self.last_euler = None;
         self.pulse = self.spec.limits.clamp(self.spec.neutral_us);
         self.pos_us = f64::from(self.pulse.quarter_us()) / 4.0;
         self.vel_us_s = 0.0;
@@ -331,6 +339,22 @@ impl Channel {
         a
     }
 
+    /// The bone's Euler triple, of its two (see [`nearest_triple`]), nearest the one chosen
+    /// the frame before: where the bone's middle angle passes 90°, the other two angles go on
+    /// turning instead of flipping by half a turn. Both solutions are taken as they are when
+    /// following starts.
+    fn euler(&mut self, b: &BonePose) -> [f64; 3] {
+        let given = b.euler_deg;
+        let chosen = match self.last_euler {
+            Some(last) if given.iter().all(|a| a.is_finite()) => {
+                nearest_triple(given, b.euler_order, &last)
+            }
+            _ => given,
+        };
+        self.last_euler = Some(chosen);
+        chosen
+    }
+
     /// One frame: `bone` (None when the bone is not driven), `dt_s` since the last step, at
     /// most `safe_speed_deg_s` when easing. Returns the pulse to command.
     pub fn step(
@@ -351,6 +375,7 @@ impl Channel {
         if intent != Intent::Follow {
             // Following again starts the angle afresh (nearest the middle of the range).
             self.last_angle_deg = None;
+            self.last_euler = None;
         }
         self.last_intent = intent;
         let neutral = self.spec.neutral_us;
@@ -361,7 +386,12 @@ impl Channel {
             }
             (Intent::Neutral, _) => neutral,
             (Intent::Follow, Some(b)) => {
-                let a = self.spec.axis.angle_deg(b);
+                let a = match self.spec.axis {
+                    Axis::X => self.euler(b)[0],
+                    Axis::Y => self.euler(b)[1],
+                    Axis::Z => self.euler(b)[2],
+                    Axis::Twist => Axis::Twist.angle_deg(b),
+                };
                 if a.is_finite() {
                     let a = self.unwrap(a);
                     self.spec.target_us(a)
@@ -469,6 +499,45 @@ mod tests {
             limits: Limits::new(1100.0, 1900.0).unwrap(),
             speed_deg_s: None,
             accel_deg_s2: None,
+        }
+    }
+
+    #[test]
+    fn the_euler_triple_nearest_the_last_frame_is_followed() {
+        use crate::retarget::euler::{EulerOrder, to_euler_deg};
+        // Tilted 30° about X, then turned about Y through 90°: the usual triple keeps y
+        // within ±90° and flips x and z by half a turn there; x stays 30° in truth.
+        let mut c = Channel::new(spec());
+        c.soft = false;
+        let mut xs = Vec::new();
+        for k in 0..=60 {
+            let theta = (60.0 + k as f64).to_radians();
+            let q = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), theta)
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 30f64.to_radians());
+            let e = to_euler_deg(&q, EulerOrder::Xyz);
+            if k == 60 {
+                assert!(
+                    (e[0].abs() - 150.0).abs() < 1e-6,
+                    "the usual triple flips: {e:?}"
+                );
+            }
+            let p = c.step(Some(&bone(e, q)), Intent::Follow, 0.02, 30.0);
+            xs.push(f64::from(p.quarter_us()) / 4.0);
+        }
+        // 30° on a 1000 µs / 180° channel: 1666.7 µs, in every frame.
+        assert!(xs.iter().all(|&us| (us - 1666.7).abs() < 1.0), "{xs:?}");
+    }
+
+    #[test]
+    fn the_other_solution_is_the_same_rotation() {
+        use crate::retarget::euler::{EulerOrder, from_euler_deg, other_solution, to_euler_deg};
+        let q = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0);
+        for order in EulerOrder::ALL {
+            let e = to_euler_deg(&q, order);
+            let o = other_solution(e, order);
+            let back = from_euler_deg(o, order);
+            assert!(back.angle_to(&q) < 1e-9, "{order:?}: {e:?} / {o:?}");
+            assert!((o[0] - e[0]).abs() > 1.0, "{order:?}: a different triple");
         }
     }
 
