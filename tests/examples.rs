@@ -232,7 +232,19 @@ fn check_osc(name: &str, clip: &Path, messages: &Messages) -> (usize, f32) {
 fn check(example: &Path) {
     let (servos, osc, profile) = wired(example);
     let name = example.file_name().unwrap().to_string_lossy().to_string();
-    let clips: Vec<PathBuf> = CLIPS.iter().map(|c| third_party(c)).collect();
+    // RIGMAP_EXAMPLE_CLIPS=DIR drives the examples with every .bvh and .csv there as well
+    // (the README's numbers: `../shared/data/bvh`).
+    let mut clips: Vec<PathBuf> = CLIPS.iter().map(|c| third_party(c)).collect();
+    if let Some(dir) = std::env::var_os("RIGMAP_EXAMPLE_CLIPS") {
+        let mut more: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "bvh" || e == "csv"))
+            .filter(|p| !clips.iter().any(|c| c.file_name() == p.file_name()))
+            .collect();
+        more.sort();
+        clips.extend(more);
+    }
     let mut seen: Vec<Vec<Vec<f64>>> = servos
         .iter()
         .map(|w| vec![Vec::new(); w.channels.len()])
