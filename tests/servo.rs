@@ -674,23 +674,16 @@ fn rigmap_servo_moves_one_channel_slowly_and_stops_at_its_limit() {
     );
     assert!(stdout.contains("at 1900 µs"), "{stdout}");
     let t = set_targets(&bytes);
-    // Both channels at neutral first, then only channel 1 moves, never past 1900 µs, by at
-    // most 90 °/s · 1000/180 µs per ° = 500 µs/s, at the default 50 Hz (10 µs a step, with
-    // some slack for scheduling), then pulses off. (The keep-alive repeats both channels once a
-    // second.)
-    assert_eq!(&t[..2], [(0, 6000), (1, 6000)]);
-    let running: Vec<(u8, u16)> = t[2..]
+    // Channel 1 alone, at neutral first (channel 0 is never told anything: it stays where it
+    // is), then moving, never past 1900 µs, by at most 90 °/s · 1000/180 µs per ° = 500 µs/s,
+    // at the default 50 Hz (10 µs a step, with some slack for scheduling), then pulses off.
+    assert!(t.iter().all(|(ch, _)| *ch == 1), "{t:?}");
+    assert_eq!(t[0], (1, 6000));
+    let running: Vec<(u8, u16)> = t[1..]
         .iter()
         .copied()
         .take_while(|(_, q)| *q != 0)
         .collect();
-    assert!(
-        running
-            .iter()
-            .filter(|(ch, _)| *ch == 0)
-            .all(|(_, q)| *q == 6000),
-        "{running:?}"
-    );
     let moves: Vec<u16> = running
         .iter()
         .filter(|(ch, _)| *ch == 1)
@@ -703,7 +696,7 @@ fn rigmap_servo_moves_one_channel_slowly_and_stops_at_its_limit() {
         assert!(*q >= last && *q <= 7600 && *q - last <= 4 * 40, "{moves:?}");
         last = *q;
     }
-    assert_eq!(&t[t.len() - 2..], [(0, 0), (1, 0)]);
+    assert_eq!(t.last(), Some(&(1, 0)), "pulses off for channel 1 alone");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

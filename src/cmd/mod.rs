@@ -1,6 +1,7 @@
 //! The `rigmap` subcommands, one module each. `main.rs` parses the command line into these
 //! argument structs and calls `run`; everything else happens here and below.
 
+pub mod calibrate;
 pub mod check;
 pub mod doctor;
 pub mod map;

@@ -4,15 +4,16 @@
 //! # Format
 //!
 //! `rigmap servo --config FILE [--output NAME] --channel N (--pulse US | --angle DEG | --sweep |
-//! --neutral) [--speed-deg-s S] [--hold S]`
+//! --neutral | --calibrate) [--speed-deg-s S] [--hold S]`
 //!
 //! Opens the servo output `--output` (its name or position among the `[[output.servo]]`
-//! tables; the first by default) exactly as `rigmap run` would, puts every channel at neutral,
-//! then moves channel N at `--speed-deg-s` (default 20) to a pulse, to the pulse an angle maps
+//! tables; the first by default) as `rigmap run` would, but tells the controller of channel N
+//! only (the other servos stay where they are), puts it at neutral, then moves it at `--speed-deg-s` (default 20) to a pulse, to the pulse an angle maps
 //! to, or through its whole range (`--sweep`: to the lower limit, the upper, back to neutral),
 //! printing where it goes. Every pulse passes the channel's hard limits first; a target beyond
 //! them stops at the limit and says so. Then it holds for `--hold` seconds (default 1) and
-//! leaves the servos as `at_exit` says.
+//! leaves the servos as `at_exit` says. `--calibrate` instead jogs the channel from the
+//! keyboard and writes what was found into the config (see [`super::calibrate`]).
 
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
@@ -53,6 +54,10 @@ pub struct Args {
     /// Move to neutral.
     #[arg(long, group = "target")]
     pub neutral: bool,
+    /// Calibrate the channel by hand in the terminal (keys jog it, mark its stops and
+    /// neutral), then write what was found into the config.
+    #[arg(long, group = "target")]
+    pub calibrate: bool,
     /// How fast, in degrees of the channel's angle per second.
     #[arg(long, default_value_t = 20.0, value_name = "S")]
     pub speed_deg_s: f64,
@@ -61,7 +66,8 @@ pub struct Args {
     pub hold: f64,
 }
 
-fn servo_of<'a>(config: &'a Config, which: Option<&str>) -> Result<&'a ServoSettings> {
+/// The servo output and its position among the `[[output.servo]]` tables.
+fn servo_of<'a>(config: &'a Config, which: Option<&str>) -> Result<(usize, &'a ServoSettings)> {
     let servos: Vec<&ServoSettings> = config
         .outputs
         .iter()
@@ -71,12 +77,12 @@ fn servo_of<'a>(config: &'a Config, which: Option<&str>) -> Result<&'a ServoSett
         })
         .collect();
     let found = match which {
-        None => servos.first().copied(),
+        None => servos.first().map(|s| (0, *s)),
         Some(w) => servos
             .iter()
-            .copied()
-            .find(|s| s.port.name == w)
-            .or_else(|| w.parse::<usize>().ok().and_then(|k| servos.get(k).copied())),
+            .position(|s| s.port.name == w)
+            .or_else(|| w.parse::<usize>().ok().filter(|&k| k < servos.len()))
+            .map(|k| (k, servos[k])),
     };
     found.with_context(|| match which {
         None => format!("{}: no [[output.servo]]", config.path.display()),
@@ -95,7 +101,7 @@ pub fn run(args: &Args) -> Result<()> {
         bail!("--hold {}: expected 0 or more seconds", args.hold);
     }
     let config = Config::load(&args.config, &Overrides::default())?;
-    let servo = servo_of(&config, args.output.as_deref())?;
+    let (output, servo) = servo_of(&config, args.output.as_deref())?;
     let p = &servo.port;
     let Some(k) = p.channels.iter().position(|c| c.channel == args.channel) else {
         let have: Vec<String> = p.channels.iter().map(|c| c.channel.to_string()).collect();
@@ -107,6 +113,9 @@ pub fn run(args: &Args) -> Result<()> {
         );
     };
     let spec = p.channels[k].clone();
+    if args.calibrate {
+        return super::calibrate::run(&config, output, p, &spec, args.speed_deg_s);
+    }
     let (lo, hi) = (spec.limits.min_us(), spec.limits.max_us());
     let targets: Vec<(String, f64)> = if args.sweep {
         vec![
@@ -128,7 +137,10 @@ pub fn run(args: &Args) -> Result<()> {
         "servo {} channel {} ({} {:?}): limits {lo}–{hi} µs, neutral {} µs, {:.0} µs/s",
         p.name, spec.channel, spec.bone_name, spec.axis, spec.neutral_us, speed_us_s
     );
-    let writer = Writer::start(p.clone()).context("starting the servo writer")?;
+    // The controller hears of this channel only: the others stay where they are.
+    let mut alone = p.clone();
+    alone.channels = vec![spec.clone()];
+    let writer = Writer::start(alone).context("starting the servo writer")?;
     let status = writer.status();
     let deadline = Instant::now() + Duration::from_secs(10) + p.handshake_timeout;
     while status.epoch.load(Ordering::Relaxed) == 0 {
@@ -143,14 +155,10 @@ pub fn run(args: &Args) -> Result<()> {
         std::thread::sleep(Duration::from_millis(20));
     }
     println!(
-        "servo {}: {} open, every channel at neutral",
-        p.name, p.port
+        "servo {}: {} open, channel {} at neutral, the others left alone",
+        p.name, p.port, spec.channel
     );
-    let mut pulses: Vec<_> = p
-        .channels
-        .iter()
-        .map(|c| c.limits.clamp(c.neutral_us))
-        .collect();
+    let mut pulses = vec![spec.limits.clamp(spec.neutral_us)];
     let tick = Duration::from_secs_f64(1.0 / p.rate_hz);
     let mut pos = spec.limits.clamp(spec.neutral_us).us() as f64;
     let mut epoch = status.epoch.load(Ordering::Relaxed);
@@ -175,14 +183,14 @@ pub fn run(args: &Args) -> Result<()> {
             } else {
                 pos + step * (clamped - pos).signum()
             };
-            pulses[k] = spec.limits.clamp(pos);
+            pulses[0] = spec.limits.clamp(pos);
             writer.offer(&pulses, epoch);
             if pos == clamped {
                 break;
             }
             std::thread::sleep(tick);
         }
-        println!("  {what}: at {} µs", pulses[k].us());
+        println!("  {what}: at {} µs", pulses[0].us());
     }
     std::thread::sleep(Duration::from_secs_f64(args.hold));
     drop(writer);
