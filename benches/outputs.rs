@@ -58,6 +58,7 @@ fn bench(c: &mut Criterion) {
                 limits: Limits::new(900.0, 2100.0).unwrap(),
                 speed_deg_s: Some(360.0),
                 accel_deg_s2: Some(3000.0),
+                kinetic: false,
             })
             .collect()
     };

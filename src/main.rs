@@ -32,6 +32,8 @@ enum Command {
     Sensor(rigmap::cmd::sensor::Args),
     /// Move one servo channel slowly, inside its limits, to calibrate a puppet.
     Servo(rigmap::cmd::servo::Args),
+    /// Learn the performer's range of motion per servo channel from a recording (range = "kinetic").
+    Range(rigmap::cmd::range::Args),
     /// List the serial ports, their USB ids and by-id names, and what controller they look like.
     Ports(rigmap::cmd::ports::Args),
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
@@ -62,6 +64,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Record(args)) => rigmap::cmd::record::run(args),
         Some(Command::Sensor(args)) => rigmap::cmd::sensor::run(args),
         Some(Command::Servo(args)) => rigmap::cmd::servo::run(args),
+        Some(Command::Range(args)) => rigmap::cmd::range::run(args),
         Some(Command::Ports(args)) => rigmap::cmd::ports::run(args),
         Some(Command::Completions { shell }) => {
             clap_complete::generate(

@@ -371,6 +371,7 @@ mod tests {
             limits: Limits::new(1200.0, 1800.0).unwrap(),
             speed_deg_s: None,
             accel_deg_s2: None,
+            kinetic: false,
         }
     }
 

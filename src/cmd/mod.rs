@@ -6,6 +6,7 @@ pub mod check;
 pub mod doctor;
 pub mod map;
 pub mod ports;
+pub mod range;
 pub mod record;
 pub mod retarget;
 pub mod run;

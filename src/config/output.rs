@@ -97,6 +97,9 @@ pub struct RawChannel {
     pub limits_us: Option<Spanned<[f64; 2]>>,
     pub speed_deg_s: Option<Spanned<Limit>>,
     pub accel_deg_s2: Option<Spanned<Limit>>,
+    /// `"angle"` (the default) or `"kinetic"`: `angle_deg` is the performer's own range,
+    /// learned by `rigmap range --write`.
+    pub range: Option<Spanned<String>>,
 }
 
 /// A speed or acceleration limit as written: a number, or `"unlimited"`.
@@ -731,8 +734,24 @@ fn servo(
             .map(|t| number(t, &key("trim_us"), -500.0, 500.0, invalid))
             .transpose()?
             .unwrap_or(0.0);
+        let kinetic = match &ch.range {
+            None => false,
+            Some(r) => match r.get_ref().as_str() {
+                "angle" => false,
+                "kinetic" => true,
+                other => {
+                    return Err(invalid(
+                        r.span(),
+                        &key("range"),
+                        format!("{other:?}"),
+                        "expected \"angle\" or \"kinetic\"".into(),
+                    ));
+                }
+            },
+        };
         let mut spec = ChannelSpec {
             channel: n as u8,
+            kinetic,
             bone: bone_index(armature, &ch.bone, &key("bone"), invalid)?,
             bone_name: ch.bone.get_ref().clone(),
             axis: axis(&ch.axis, &key("axis"), invalid)?,

@@ -110,11 +110,32 @@ impl HumanTracker {
     /// Rest frames from joint positions (the T-pose, or a calibration pose).
     fn rest_from(&mut self, p: &[Point3<f64>]) {
         let s = self.skeleton;
+        let sin_straight = self.settings.straight_deg.to_radians().sin();
         for (i, b) in s.bones.iter().enumerate() {
             let d = p[b.tail] - p[b.head];
             let reference = match b.twist {
                 Twist::Across { left, right } => Some(p[left] - p[right]),
-                Twist::Bend { rest_normal, .. } => Some(rest_normal),
+                Twist::Bend { child, rest_normal } => {
+                    // The T-pose's bend normal, carried along the swing from the T-pose
+                    // direction to this one; where the limb is bent, the bend itself (on
+                    // that normal's side), as `update` reads it: otherwise a calibration
+                    // pose with the elbow bent would differ from its own first frame by a
+                    // twist.
+                    let t_dir = s.joints[b.tail].rest - s.joints[b.head].rest;
+                    let carried = UnitQuaternion::rotation_between(&t_dir, &d)
+                        .map_or(rest_normal, |r| r * rest_normal);
+                    let c = &s.bones[child];
+                    let n = d
+                        .try_normalize(1e-12)
+                        .zip((p[c.tail] - p[c.head]).try_normalize(1e-12))
+                        .map(|(d, c)| d.cross(&c));
+                    match n {
+                        Some(n) if n.norm() > sin_straight => {
+                            Some(if n.dot(&carried) < 0.0 { -n } else { n })
+                        }
+                        _ => Some(carried),
+                    }
+                }
                 Twist::Along { bone } => Some(p[s.bones[bone].tail] - p[s.bones[bone].head]),
                 Twist::Parent => None,
             };
@@ -295,6 +316,43 @@ mod tests {
         TrackerSettings {
             filter: None,
             ..TrackerSettings::default()
+        }
+    }
+
+    #[test]
+    fn a_calibration_pose_is_its_own_rest_whatever_the_elbows_do() {
+        // Arms hanging down, elbows bent: the first frame after calibrating on it has
+        // turned no bone (the upper arms' twist is read from the bend in both).
+        for p in Profile::ALL {
+            let s = p.skeleton();
+            let mut f = SkeletonFrame::rest(p);
+            let idx = |n: &str| s.joints.iter().position(|j| j.name == n);
+            let arms: [&[&str]; 4] = [
+                &["ShoulderLeft", "ElbowLeft", "WristLeft", "HandLeft"],
+                &["ShoulderRight", "ElbowRight", "WristRight", "HandRight"],
+                &["left_shoulder", "left_elbow", "left_hand"],
+                &["right_shoulder", "right_elbow", "right_hand"],
+            ];
+            for (a, arm) in arms.iter().enumerate() {
+                let Some(k) = idx(arm[0]) else { continue };
+                // Left arms out to +x, right ones to −x; a little out and forward, the
+                // forearm bent forward and in.
+                let side = if a % 2 == 0 { 1.0 } else { -1.0 };
+                let shoulder = f.joints[k].position;
+                let elbow = shoulder + Vector3::new(0.35 * side, -0.9, 0.25).normalize() * 0.28;
+                let bent = Vector3::new(-0.1 * side, -0.5, 0.8).normalize();
+                f.joints[idx(arm[1]).unwrap()].position = elbow;
+                for (n, reach) in arm[2..].iter().zip([0.25, 0.33]) {
+                    f.joints[idx(n).unwrap()].position = elbow + bent * reach;
+                }
+            }
+            let mut t = HumanTracker::new(s, no_filter());
+            assert!(t.calibrate(&f));
+            t.update(&f);
+            for (i, b) in s.bones.iter().enumerate() {
+                let turned = t.world_delta(i).angle().to_degrees();
+                assert!(turned < 1e-6, "{p}: {} turned {turned}°", b.name);
+            }
         }
     }
 

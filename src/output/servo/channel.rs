@@ -182,6 +182,10 @@ pub struct ChannelSpec {
     pub limits: Limits,
     pub speed_deg_s: Option<f64>,
     pub accel_deg_s2: Option<f64>,
+    /// `range = "kinetic"`: `angle_deg` is the performer's range for this angle, learned from
+    /// a calibration pass or a recording (`rigmap range`), so the performer's whole motion
+    /// uses the servo's whole travel.
+    pub kinetic: bool,
 }
 
 impl ChannelSpec {
@@ -339,6 +343,19 @@ impl Channel {
         a
     }
 
+    /// The angle this channel follows for `b`, continuous from the last one asked for (the
+    /// Euler triple nearest the frame before, unwrapped), before `invert`; `None` for a bone
+    /// whose angle is not a number.
+    pub fn follow_angle(&mut self, b: &BonePose) -> Option<f64> {
+        let a = match self.spec.axis {
+            Axis::X => self.euler(b)[0],
+            Axis::Y => self.euler(b)[1],
+            Axis::Z => self.euler(b)[2],
+            Axis::Twist => Axis::Twist.angle_deg(b),
+        };
+        a.is_finite().then(|| self.unwrap(a))
+    }
+
     /// The bone's Euler triple, of its two (see [`nearest_triple`]), nearest the one chosen
     /// the frame before: where the bone's middle angle passes 90°, the other two angles go on
     /// turning instead of flipping by half a turn. Both solutions are taken as they are when
@@ -385,20 +402,10 @@ impl Channel {
                 return self.pulse;
             }
             (Intent::Neutral, _) => neutral,
-            (Intent::Follow, Some(b)) => {
-                let a = match self.spec.axis {
-                    Axis::X => self.euler(b)[0],
-                    Axis::Y => self.euler(b)[1],
-                    Axis::Z => self.euler(b)[2],
-                    Axis::Twist => Axis::Twist.angle_deg(b),
-                };
-                if a.is_finite() {
-                    let a = self.unwrap(a);
-                    self.spec.target_us(a)
-                } else {
-                    self.pos_us
-                }
-            }
+            (Intent::Follow, Some(b)) => match self.follow_angle(b) {
+                Some(a) => self.spec.target_us(a),
+                None => self.pos_us,
+            },
             (Intent::Follow, None) => neutral,
         };
         // The target inside the limits, so that the commanded position never leaves them.
@@ -499,6 +506,7 @@ mod tests {
             limits: Limits::new(1100.0, 1900.0).unwrap(),
             speed_deg_s: None,
             accel_deg_s2: None,
+            kinetic: false,
         }
     }
 
@@ -800,6 +808,7 @@ mod tests {
                         limits,
                         speed_deg_s: speed,
                         accel_deg_s2: accel,
+                        kinetic: false,
                     })
                 },
             )
