@@ -18,7 +18,7 @@
 //! | ShoulderLeft / Right | LeftArm, LeftShoulder / RightArm, RightShoulder |
 //! | ElbowLeft / Right | LeftForeArm, LeftElbow / … |
 //! | WristLeft / Right | LeftHand, LeftWrist / … |
-//! | HandLeft / Right | LeftFingerBase, LFingers, LeftHandIndex1, end(LeftHand) / … |
+//! | HandLeft / Right | LeftFingerBase, LFingers, LeftHandIndex1, LeftHandMiddle1, LeftHandEnd, end(LeftHand) / … |
 //! | HipLeft / Right | LeftUpLeg, LeftHip / … |
 //! | KneeLeft / Right | LeftLeg, LeftKnee / … |
 //! | AnkleLeft / Right | LeftFoot, LeftAnkle / … |
@@ -26,8 +26,10 @@
 //!
 //! (In one CMU naming `LeftShoulder` is the clavicle and `LeftArm` the shoulder joint; in the
 //! other `LeftCollar` is the clavicle and `LeftShoulder` the shoulder joint: `LeftArm` is
-//! looked for first.) BVH is right-handed with +Y up, like performer space, and is taken as it
-//! is. Units: BVH has none; [`Units::Auto`] reads the skeleton's height at rest and takes
+//! looked for first; names also match ignoring case and a `mixamorig:`-style prefix.) BVH is
+//! usually right-handed with +Y up, like performer space, and is then taken as it is; a file
+//! whose first frame stands with another axis up (+Z, as from Blender) or faces away is turned
+//! upright, the left hip to +X. Units: BVH has none; [`Units::Auto`] reads the skeleton's height at rest and takes
 //! metres, centimetres or inches where one of them gives a person 1–2.5 m tall, or else scales
 //! the skeleton to 1.75 m (the CMU files in `tests/data/bvh` are in such a unit).
 
@@ -328,8 +330,15 @@ impl Bvh {
         world
     }
 
+    /// A joint by name, exactly, else ignoring case and a namespace prefix (Mixamo's
+    /// `mixamorig:LeftHand`).
     fn index(&self, name: &str) -> Option<usize> {
-        self.joints.iter().position(|j| j.name == name)
+        let bare = |n: &str| n.rsplit(':').next().unwrap_or(n).to_ascii_lowercase();
+        let want = name.to_ascii_lowercase();
+        self.joints
+            .iter()
+            .position(|j| j.name == name)
+            .or_else(|| self.joints.iter().position(|j| bare(&j.name) == want))
     }
 }
 
@@ -378,6 +387,8 @@ fn picks(bvh: &Bvh) -> Result<Vec<Pick>, String> {
                 format!("{side}FingerBase"),
                 format!("{s}Fingers"),
                 format!("{side}HandIndex1"),
+                format!("{side}HandMiddle1"),
+                format!("{side}HandEnd"),
                 format!("end:{side}Hand"),
             ],
             "Hip" => vec![format!("{side}UpLeg"), format!("{side}Hip")],
@@ -413,6 +424,45 @@ fn picks(bvh: &Bvh) -> Result<Vec<Pick>, String> {
         }
     }
     Ok(out)
+}
+
+/// The turn from the file's axes into performer space. Most BVH files are +Y up with the
+/// performer facing +Z (the left at +X), as performer space is, and are taken as they are; a
+/// file whose first frame stands otherwise (+Z up, as Blender and 3ds Max export; or facing
+/// away, as a performer seen from behind) is turned so that the trunk points up (hips to head)
+/// and the left hip lies at +X: the performer faces the sensor at the start, as a tracker
+/// would see them.
+fn upright(bvh: &Bvh, picks: &[Pick]) -> Rotation3<f64> {
+    let world = bvh.world((!bvh.values.is_empty()).then_some(0));
+    let p = |name: &str| {
+        let i = Profile::KinectV1
+            .skeleton()
+            .joints
+            .iter()
+            .position(|j| j.name == name)
+            .expect("profile joint");
+        position(&world, bvh, &picks[i]).coords
+    };
+    let up = p("Head") - p("HipCenter");
+    let left = p("HipLeft") - p("HipRight");
+    let Some(up) = up.try_normalize(1e-9) else {
+        return Rotation3::identity();
+    };
+    let Some(left) = (left - up * left.dot(&up)).try_normalize(1e-9) else {
+        return Rotation3::identity();
+    };
+    // Rows: where the file's axes go. Performer space: +X left, +Y up, +Z = left × up.
+    let forward = left.cross(&up);
+    let turn = Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_rows(&[
+        left.transpose(),
+        up.transpose(),
+        forward.transpose(),
+    ]));
+    if turn.angle() < 45f64.to_radians() {
+        Rotation3::identity()
+    } else {
+        turn
+    }
 }
 
 /// Metres per file unit.
@@ -469,13 +519,14 @@ pub fn frames(bvh: &Bvh, path: &Path, units: Units) -> Result<Motion, MotionErro
         message,
     })?;
     let scale = scale(bvh, &picks, units);
+    let turn = upright(bvh, &picks);
     let frames = (0..bvh.values.len())
         .map(|f| {
             let world = bvh.world(Some(f));
             let mut frame = SkeletonFrame::empty(Profile::KinectV1, f as f64 * bvh.frame_time_s, 1);
             for (sample, pick) in frame.joints.iter_mut().zip(&picks) {
-                *sample =
-                    JointSample::tracked(Point3::from(position(&world, bvh, pick).coords * scale));
+                let p = turn * position(&world, bvh, pick).coords * scale;
+                *sample = JointSample::tracked(Point3::from(p));
             }
             frame
         })
