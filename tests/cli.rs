@@ -377,12 +377,9 @@ fn retarget_summary_and_errors() {
         "--skeleton",
         "nite",
     ]);
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("--skeleton nite:") && stderr(&o).contains("holds kinect-v1 frames"),
-        "{}",
-        stderr(&o)
-    );
+    // A BVH clip (kinect-v1 frames) plays as NiTE's frames.
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("(nite) → dog"), "{}", stdout(&o));
 
     let o = rigmap(&[
         "retarget",

@@ -182,7 +182,7 @@ fn drive(
 
 /// Per address, in order: no quaternion (`.../quat`, w x y z) with a negative dot product
 /// with the one before, no Euler angle (`.../euler`) changing by more than 90° between two
-/// messages. Returns the number of quaternion pairs compared and the largest change of any
+/// messages away from gimbal lock. Returns the number of quaternion pairs compared and the largest change of any
 /// value sent.
 fn check_osc(name: &str, clip: &Path, messages: &Messages) -> (usize, f32) {
     let mut by_address: std::collections::BTreeMap<&str, Vec<&Vec<f32>>> = Default::default();
@@ -206,7 +206,14 @@ fn check_osc(name: &str, clip: &Path, messages: &Messages) -> (usize, f32) {
                 );
                 pairs += 1;
             }
-            if a.ends_with("/euler") {
+            // Near gimbal lock (the middle angle of the examples' XYZ order within 15° of
+            // ±90°) the outer two angles are ill-conditioned: any Euler output turns them fast
+            // there, however continuous the rotation.
+            let locked = |e: &[f32]| {
+                e.get(1)
+                    .is_some_and(|y| (y.abs() % 180.0 - 90.0).abs() < 15.0)
+            };
+            if a.ends_with("/euler") && !locked(w[0]) && !locked(w[1]) {
                 for (p, q) in w[0].iter().zip(w[1]) {
                     assert!(
                         (q - p).abs() <= 90.0,
@@ -290,6 +297,11 @@ fn check(example: &Path) {
                     .windows(2)
                     .map(|w| (w[1] - w[0]).abs())
                     .fold(0.0, f64::max);
+                eprintln!(
+                    "{name} on {}: channel {ch} ({bone}) largest change in one frame {:.1}% of its span",
+                    clip.file_name().unwrap().to_string_lossy(),
+                    100.0 * jump / span
+                );
                 assert!(
                     jump <= span / 4.0,
                     "{name} on {}: channel {ch} ({bone}) jumped {jump} µs in one frame (span {span})",

@@ -15,6 +15,7 @@
 //! iterations = 11                         # and every weight of mapping::Settings
 //! exclusive_limbs = true
 //! spread = false
+//! include = ["IKFoot.L"]                  # helper bones to map anyway (see mapping::helpers)
 //! [mapping.pin]                           # forced pairs; "" leaves a bone unmapped
 //! "tail" = "neck"
 //! [mapping.forbid]                        # pairs the scorer may not choose
@@ -174,6 +175,9 @@ pub struct RawMapping {
     pub spread_chain: BTreeMap<String, Spanned<bool>>,
     #[serde(default)]
     pub preference: BTreeMap<String, Spanned<f64>>,
+    /// Helper bones to map anyway.
+    #[serde(default)]
+    pub include: Vec<Spanned<String>>,
 }
 
 /// A validated configuration.
@@ -544,6 +548,10 @@ impl Config {
                 })?;
                 choices.forbid.push((i, j));
             }
+        }
+        for name in &raw.mapping.include {
+            let i = bone(name.get_ref(), name.span(), "mapping.include")?;
+            choices.include.push(i);
         }
         for (name, on) in &raw.mapping.spread_chain {
             let i = bone(name, on.span(), &format!("mapping.spread_chain.{name}"))?;

@@ -8,7 +8,7 @@
 //!   "settings": {"iterations": 11, "similarity_weight": 0.5, ...every [mapping] weight},
 //!   "mapping": [{"armature_bone", "human_bone", "human_group", "score", "spread", "pinned"}],
 //!   "unmapped": [{"armature_bone", "reason", "detail"}],
-//!   "armature_bones": [{"name", "parent", "side", "chain", "dof"}],
+//!   "armature_bones": [{"name", "parent", "side", "chain", "dof", "role"}],
 //!   "human_bones": [{"name", "parent", "group"}],
 //!   "matrices": {"similarity": M, "constraints": M, "chain": M, "symmetry": M,
 //!                "preferences": M, "final": M}
@@ -18,7 +18,8 @@
 //! Each M is `{"rows": [armature bone names], "cols": [human bone names], "values": [[..]]}`
 //! (rows × cols); forbidden pairs are `null` in `constraints` and `final`. `side` is `"L"`,
 //! `"R"` or `null`; a group is one of `body`, `arm.L`, `arm.R`, `leg.L`, `leg.R`; `reason` is
-//! one of `pinned`, `incompatible`, `no-positive-score`, `limb-taken`, `outscored`.
+//! one of `pinned`, `incompatible`, `no-positive-score`, `limb-taken`, `outscored`, `helper`;
+//! `role` is `helper` for a bone set aside as a helper (see [`super::helpers`]), else `body`.
 
 use serde::Serialize;
 
@@ -97,6 +98,8 @@ struct ArmatureBoneDoc<'a> {
     side: Option<Side>,
     chain: &'a str,
     dof: u8,
+    /// `"helper"` for a helper bone (an IK or pole target, a control, a root), else `"body"`.
+    role: &'static str,
 }
 
 #[derive(Serialize)]
@@ -171,6 +174,10 @@ pub fn reason_text(mapping: &Mapping, reason: &Reason) -> (&'static str, String)
                 group.name(),
                 a[*owner]
             ),
+        ),
+        Reason::Helper(why) => (
+            "helper",
+            format!("a helper bone, set aside: {why}; name it in [mapping] include to map it"),
         ),
         Reason::Outscored { best, holder } => (
             "outscored",
@@ -259,6 +266,11 @@ pub fn write_json(
                 side: a.side[i],
                 chain: &a.names[a.chains.chain(i).bones[0]],
                 dof: a.dof[i],
+                role: if a.helper[i].is_some() {
+                    "helper"
+                } else {
+                    "body"
+                },
             })
             .collect(),
         human_bones: (0..h.len())

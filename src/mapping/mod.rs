@@ -23,6 +23,7 @@ pub mod chains;
 pub mod constraints;
 pub mod explain;
 pub mod graph;
+pub mod helpers;
 pub mod json;
 pub mod preferences;
 pub mod similarity;
@@ -108,6 +109,8 @@ pub struct Choices {
     pub spread_chains: Vec<(usize, bool)>,
     /// `[mapping.preference]`: human bone → preference, replacing the profile's.
     pub preference: Vec<(usize, f64)>,
+    /// `[mapping] include`: helper bones (see [`helpers`]) mapped like any other.
+    pub include: Vec<usize>,
 }
 
 /// A limb's first bone shorter than this fraction of the next is a girdle.
@@ -129,6 +132,8 @@ pub struct BoneSet {
     /// Human only: the bone's group and preference.
     pub group: Vec<Option<Group>>,
     pub preference: Vec<f64>,
+    /// Armature only: why a bone is a helper ([`helpers`]), set aside from the mapping.
+    pub helper: Vec<Option<&'static str>>,
 }
 
 impl BoneSet {
@@ -164,6 +169,7 @@ impl BoneSet {
             graph,
             group: vec![None; arm.bones.len()],
             preference: vec![0.0; arm.bones.len()],
+            helper: helpers::helpers(arm),
         }
     }
 
@@ -200,6 +206,7 @@ impl BoneSet {
             tip_pos: s.bones.iter().map(|b| b.tip_pos).collect(),
             group: s.bones.iter().map(|b| Some(b.group)).collect(),
             preference: pref,
+            helper: vec![None; s.bones.len()],
         }
     }
 
@@ -321,6 +328,8 @@ pub enum Reason {
     LimbTaken { group: Group, owner: usize },
     /// Its best candidate went to a bone that scored higher (`holder`), and no other was left.
     Outscored { best: usize, holder: Option<usize> },
+    /// A helper bone (an IK or pole target, a control, a root): set aside, and why.
+    Helper(&'static str),
 }
 
 /// The scorer's result.
@@ -396,6 +405,24 @@ pub fn map(
     };
     let similarity = final_.map(|v| v as f32);
     let mut forbidden = constraints::forbidden(&a, &h);
+    // Helper bones take no human bone, unless included or pinned.
+    let mut helper_kept = vec![false; n];
+    for &i in choices
+        .include
+        .iter()
+        .chain(choices.pins.iter().map(|(i, _)| i))
+    {
+        if let Some(k) = helper_kept.get_mut(i) {
+            *k = true;
+        }
+    }
+    for (i, why) in a.helper.iter().enumerate() {
+        if why.is_some() && !helper_kept[i] {
+            for j in 0..m {
+                forbidden[(i, j)] = true;
+            }
+        }
+    }
     for &(i, j) in &choices.forbid {
         forbidden[(i, j)] = true;
     }
@@ -427,7 +454,12 @@ pub fn map(
         final_,
         forbidden,
     };
-    let (pairs, unmapped) = assign::assign(&a, &h, &matrices, settings, choices);
+    let (pairs, mut unmapped) = assign::assign(&a, &h, &matrices, settings, choices);
+    for (i, reason) in &mut unmapped {
+        if let (Some(why), false) = (a.helper[*i], helper_kept[*i]) {
+            *reason = Reason::Helper(why);
+        }
+    }
     Mapping {
         profile: skeleton.profile,
         settings: settings.clone(),

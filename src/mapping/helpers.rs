@@ -1,0 +1,256 @@
+//! Helper bones: bones a rig has for its animators, not for its body. Inverse-kinematics
+//! targets and pole targets (a foot control, a knee pointer), control and root bones. Left in,
+//! they take slots from the body: a root bone at the origin takes `spine` and pushes the trunk
+//! down a step, an IK foot takes a thigh and leaves the real leg unmapped. So the scorer sets
+//! them aside by default (`[mapping] include` maps one anyway), and says so.
+//!
+//! A bone is a helper when
+//! - its name says so: a word `ik`, `pole`, `target`, `ctrl`, `control`, `helper`, `handle`,
+//!   `locator`, `marker` or `null` (words split at separators, case changes and digits, so
+//!   `IKBackLeg.L`, `PoleTarget.R`, `foot_ctrl` and `CTRL_hand` are, `Spine` and `Pelvis` are
+//!   not); or
+//! - it is a root named `root`, `master`, `armature`, `rig`, `world`, `origin` or `god` with
+//!   something under it (the body hangs from it); or
+//! - it is in a small tree of its own: an armature of several root trees is one body and its
+//!   loose controls, so every tree but the largest that holds at most a quarter of the largest's
+//!   bones (and at most 8) is set aside, as IK chains exported as roots of their own are.
+
+use crate::armature::Armature;
+
+const HELPER_WORDS: [&str; 10] = [
+    "ik", "pole", "target", "ctrl", "control", "helper", "handle", "locator", "marker", "null",
+];
+const ROOT_WORDS: [&str; 7] = [
+    "root", "master", "armature", "rig", "world", "origin", "god",
+];
+
+/// The words of a bone name, lower case: split at anything not a letter, and where a lower
+/// case letter is followed by an upper case one (`IKBackLeg` → `ik`, `back`, `leg`).
+pub fn words(name: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let chars: Vec<char> = name.chars().collect();
+    for (k, &c) in chars.iter().enumerate() {
+        if !c.is_alphabetic() {
+            if !cur.is_empty() {
+                out.push(std::mem::take(&mut cur));
+            }
+            continue;
+        }
+        let boundary = k > 0 && c.is_uppercase() && {
+            let prev = chars[k - 1];
+            let next_lower = chars.get(k + 1).is_some_and(|n| n.is_lowercase());
+            prev.is_lowercase() || (prev.is_uppercase() && next_lower)
+        };
+        if boundary && !cur.is_empty() {
+            out.push(std::mem::take(&mut cur));
+        }
+        cur.extend(c.to_lowercase());
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+/// Why a bone is a helper, or `None` for a bone of the body.
+pub fn why(arm: &Armature, trees: &Trees, i: usize) -> Option<&'static str> {
+    let w = words(&arm.bones[i].name);
+    if w.iter().any(|w| HELPER_WORDS.contains(&w.as_str())) {
+        return Some("its name marks a control (IK or pole target, control, helper)");
+    }
+    if arm.bones[i].parent.is_none()
+        && !arm.children[i].is_empty()
+        && w.iter().any(|w| ROOT_WORDS.contains(&w.as_str()))
+    {
+        return Some("a root bone the body hangs from");
+    }
+    let t = trees.of[i];
+    let largest = trees.size[trees.largest];
+    if t != trees.largest && trees.size[t] * 4 <= largest && trees.size[t] <= 8 {
+        return Some("a small tree of its own beside the body (a loose control)");
+    }
+    None
+}
+
+/// The armature's root trees: which tree each bone is in, their sizes, the largest.
+pub struct Trees {
+    pub of: Vec<usize>,
+    pub size: Vec<usize>,
+    pub largest: usize,
+}
+
+impl Trees {
+    pub fn of(arm: &Armature) -> Trees {
+        // Parents come before their children.
+        let mut of = vec![0; arm.bones.len()];
+        let mut size = Vec::new();
+        for (i, b) in arm.bones.iter().enumerate() {
+            of[i] = match b.parent {
+                Some(p) => of[p],
+                None => {
+                    size.push(0);
+                    size.len() - 1
+                }
+            };
+            size[of[i]] += 1;
+        }
+        let largest = (0..size.len()).max_by_key(|&t| size[t]).unwrap_or(0);
+        Trees { of, size, largest }
+    }
+}
+
+/// Per bone, why it is a helper (`None`: a bone of the body).
+pub fn helpers(arm: &Armature) -> Vec<Option<&'static str>> {
+    let trees = Trees::of(arm);
+    (0..arm.bones.len()).map(|i| why(arm, &trees, i)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::armature::{BoneSpec, Motion};
+    use crate::mapping::{Choices, Reason, Settings, map};
+    use crate::skeleton::Profile;
+    use nalgebra::{Point3, UnitQuaternion};
+
+    /// A biped on a root bone at the origin, with a pole target under the hips and an IK
+    /// foot control as a tree of its own: (name, parent, head, tail).
+    fn rigged() -> Armature {
+        let rows: &[(&str, Option<&str>, [f64; 3], [f64; 3])] = &[
+            ("root", None, [0.0, 0.0, 0.0], [0.0, 0.3, 0.0]),
+            ("hips", Some("root"), [0.0, 0.95, 0.0], [0.0, 1.2, 0.0]),
+            ("chest", Some("hips"), [0.0, 1.2, 0.0], [0.0, 1.45, 0.0]),
+            ("head", Some("chest"), [0.0, 1.45, 0.0], [0.0, 1.7, 0.0]),
+            ("arm.L", Some("chest"), [0.2, 1.42, 0.0], [0.46, 1.42, 0.0]),
+            (
+                "forearm.L",
+                Some("arm.L"),
+                [0.46, 1.42, 0.0],
+                [0.72, 1.42, 0.0],
+            ),
+            (
+                "arm.R",
+                Some("chest"),
+                [-0.2, 1.42, 0.0],
+                [-0.46, 1.42, 0.0],
+            ),
+            (
+                "forearm.R",
+                Some("arm.R"),
+                [-0.46, 1.42, 0.0],
+                [-0.72, 1.42, 0.0],
+            ),
+            ("thigh.L", Some("hips"), [0.1, 0.9, 0.0], [0.1, 0.5, 0.0]),
+            ("shin.L", Some("thigh.L"), [0.1, 0.5, 0.0], [0.1, 0.08, 0.0]),
+            ("thigh.R", Some("hips"), [-0.1, 0.9, 0.0], [-0.1, 0.5, 0.0]),
+            (
+                "shin.R",
+                Some("thigh.R"),
+                [-0.1, 0.5, 0.0],
+                [-0.1, 0.08, 0.0],
+            ),
+            (
+                "PoleTarget.L",
+                Some("hips"),
+                [0.1, 0.5, 0.6],
+                [0.1, 0.55, 0.6],
+            ),
+            ("IKFoot.L", None, [0.1, 0.0, 0.0], [0.1, 0.0, 0.15]),
+            (
+                "IKToe.L",
+                Some("IKFoot.L"),
+                [0.1, 0.0, 0.15],
+                [0.1, 0.0, 0.25],
+            ),
+        ];
+        let specs = rows
+            .iter()
+            .map(|(name, parent, h, t)| BoneSpec {
+                name: name.to_string(),
+                parent: parent.map(str::to_string),
+                head: Point3::from(*h),
+                tail: Point3::from(*t),
+                rest: UnitQuaternion::identity(),
+                motion: Motion::free(),
+                euler: None,
+                line: None,
+            })
+            .collect();
+        Armature::from_specs(
+            "rigged".into(),
+            std::path::Path::new("r.toml"),
+            specs,
+            vec![],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn controls_roots_and_loose_trees_are_helpers_and_stay_unmapped() {
+        let arm = rigged();
+        let h = helpers(&arm);
+        let name = |i: usize| arm.bones[i].name.as_str();
+        let helper: Vec<&str> = (0..arm.bones.len())
+            .filter(|&i| h[i].is_some())
+            .map(name)
+            .collect();
+        assert_eq!(helper, ["root", "PoleTarget.L", "IKFoot.L", "IKToe.L"]);
+        let m = map(
+            &arm,
+            Profile::KinectV1.skeleton(),
+            &Settings::default(),
+            &Choices::default(),
+        );
+        for i in (0..arm.bones.len()).filter(|&i| h[i].is_some()) {
+            assert!(m.pair_of(i).is_none(), "{} mapped", name(i));
+            assert!(
+                m.unmapped
+                    .iter()
+                    .any(|(k, r)| *k == i && matches!(r, Reason::Helper(_))),
+                "{}: {:?}",
+                name(i),
+                m.unmapped
+            );
+        }
+        // The body takes the human's bones: the hips the spine, the thighs the thighs.
+        let human = |b: &str| m.human_of(b);
+        assert_eq!(human("hips"), Some("spine"));
+        assert_eq!(human("thigh.L"), Some("thigh.L"));
+        assert_eq!(human("shin.R"), Some("shin.R"));
+        // Included, a helper is mapped like any other bone.
+        let ik = arm.bone_index("IKFoot.L").unwrap();
+        let choices = Choices {
+            include: vec![ik],
+            ..Choices::default()
+        };
+        let m = map(
+            &arm,
+            Profile::KinectV1.skeleton(),
+            &Settings::default(),
+            &choices,
+        );
+        assert!(
+            !m.unmapped
+                .iter()
+                .any(|(k, r)| *k == ik && matches!(r, Reason::Helper(_)))
+        );
+    }
+
+    #[test]
+    fn words_split_at_case_separators_and_digits() {
+        assert_eq!(words("IKBackLeg.L"), ["ik", "back", "leg", "l"]);
+        assert_eq!(words("PoleTargetBack.R"), ["pole", "target", "back", "r"]);
+        assert_eq!(
+            words("mixamorig:LeftUpLeg"),
+            ["mixamorig", "left", "up", "leg"]
+        );
+        assert_eq!(words("CTRL_hand"), ["ctrl", "hand"]);
+        assert_eq!(words("thigh.r"), ["thigh", "r"]);
+        assert_eq!(words("root.001"), ["root"]);
+        assert_eq!(
+            words("Skeleton_arm_joint_L__4_"),
+            ["skeleton", "arm", "joint", "l"]
+        );
+    }
+}
