@@ -114,10 +114,13 @@ mod tests {
     use crate::skeleton::Profile;
     use nalgebra::{Point3, UnitQuaternion};
 
+    /// (name, parent, head, tail)
+    type Row = (&'static str, Option<&'static str>, [f64; 3], [f64; 3]);
+
     /// A biped on a root bone at the origin, with a pole target under the hips and an IK
-    /// foot control as a tree of its own: (name, parent, head, tail).
+    /// foot control as a tree of its own.
     fn rigged() -> Armature {
-        let rows: &[(&str, Option<&str>, [f64; 3], [f64; 3])] = &[
+        let rows: &[Row] = &[
             ("root", None, [0.0, 0.0, 0.0], [0.0, 0.3, 0.0]),
             ("hips", Some("root"), [0.0, 0.95, 0.0], [0.0, 1.2, 0.0]),
             ("chest", Some("hips"), [0.0, 1.2, 0.0], [0.0, 1.45, 0.0]),
