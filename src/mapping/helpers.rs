@@ -241,6 +241,32 @@ mod tests {
     }
 
     #[test]
+    fn unnamed_sides_come_from_where_the_bones_lie() {
+        // The rigged biped with its names' sides taken away: its left (+X) limbs are left,
+        // its right ones right, the trunk and the root none.
+        let mut arm = rigged();
+        for b in &mut arm.bones {
+            b.side = None;
+        }
+        let sides = crate::mapping::sides(&arm);
+        let side_of = |name: &str| sides[arm.bone_index(name).unwrap()];
+        use crate::side::Side::{Left, Right};
+        for (bone, side) in [
+            ("arm.L", Some(Left)),
+            ("forearm.L", Some(Left)),
+            ("thigh.L", Some(Left)),
+            ("arm.R", Some(Right)),
+            ("shin.R", Some(Right)),
+            ("hips", None),
+            ("chest", None),
+            ("head", None),
+            ("root", None),
+        ] {
+            assert_eq!(side_of(bone), side, "{bone}");
+        }
+    }
+
+    #[test]
     fn words_split_at_case_separators_and_digits() {
         assert_eq!(words("IKBackLeg.L"), ["ik", "back", "leg", "l"]);
         assert_eq!(words("PoleTargetBack.R"), ["pole", "target", "back", "r"]);

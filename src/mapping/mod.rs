@@ -113,6 +113,61 @@ pub struct Choices {
     pub include: Vec<usize>,
 }
 
+/// A bone whose name gives no side, lying with all it carries this far to one side of the
+/// root (a fraction of the armature's width), is on that side.
+const SIDE_OFFSET: f64 = 0.05;
+
+/// Each bone's side: from its name (see [`crate::side`]); where the name says none, from
+/// where it lies. Armature space has the character's left at +X (glTF's convention, and
+/// Blender's turned upright), so a bone whose tail and every descendant lie beyond
+/// [`SIDE_OFFSET`] of the width to one side of the root's head is on that side: an unnamed
+/// arm and its collarbone go to one side, a spine carrying both arms to none.
+pub fn sides(arm: &Armature) -> Vec<Option<Side>> {
+    let n = arm.bones.len();
+    let named: Vec<Option<Side>> = arm.bones.iter().map(|b| b.side).collect();
+    if named.iter().all(Option::is_some) || n == 0 {
+        return named;
+    }
+    let xs = arm.bones.iter().flat_map(|b| [b.head.x, b.tail.x]);
+    let (lo, hi) = xs.fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x), hi.max(x)));
+    let width = hi - lo;
+    if !(width > 0.0 && width.is_finite()) {
+        return named;
+    }
+    let mid = arm
+        .bones
+        .iter()
+        .find(|b| b.parent.is_none())
+        .map_or(0.0, |b| b.head.x);
+    // The x range of each bone's tail and everything below it; parents come first, so a
+    // reverse pass sees every child before its parent.
+    let mut range: Vec<(f64, f64)> = arm.bones.iter().map(|b| (b.tail.x, b.tail.x)).collect();
+    for i in (0..n).rev() {
+        let (lo, hi) = range[i];
+        let h = arm.bones[i].head.x;
+        let (lo, hi) = (lo.min(h), hi.max(h));
+        if let Some(p) = arm.bones[i].parent {
+            range[p].0 = range[p].0.min(lo);
+            range[p].1 = range[p].1.max(hi);
+        }
+    }
+    let margin = SIDE_OFFSET * width;
+    (0..n)
+        .map(|i| {
+            named[i].or({
+                let (lo, hi) = range[i];
+                if lo - mid > margin {
+                    Some(Side::Left)
+                } else if mid - hi > margin {
+                    Some(Side::Right)
+                } else {
+                    None
+                }
+            })
+        })
+        .collect()
+}
+
 /// A limb's first bone shorter than this fraction of the next is a girdle.
 const GIRDLE_RATIO: f64 = 0.5;
 
@@ -139,7 +194,7 @@ pub struct BoneSet {
 impl BoneSet {
     pub fn from_armature(arm: &Armature) -> BoneSet {
         let graph = Graph::from_parents(arm.bones.iter().map(|b| b.parent).collect());
-        let side: Vec<_> = arm.bones.iter().map(|b| b.side).collect();
+        let side = sides(arm);
         let head: Vec<_> = arm.bones.iter().map(|b| b.head).collect();
         let tail: Vec<_> = arm.bones.iter().map(|b| b.tail).collect();
         let chains = Chains::decompose(&graph, &side, &head, &tail);
