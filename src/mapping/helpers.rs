@@ -8,7 +8,7 @@
 //! - its name says so: a word `ik`, `pole`, `target`, `ctrl`, `control`, `helper`, `handle`,
 //!   `locator`, `marker` or `null` (words split at separators, case changes and digits, so
 //!   `IKBackLeg.L`, `PoleTarget.R`, `foot_ctrl` and `CTRL_hand` are, `Spine` and `Pelvis` are
-//!   not); or
+//!   not), or `control`, `ctrl`, `target` or `orient` inside a word (`r-LEGCONTROL`); or
 //! - it is a root named `root`, `master`, `armature`, `rig`, `world`, `origin` or `god` with
 //!   something under it (the body hangs from it); or
 //! - it is in a small tree of its own: an armature of several root trees is one body and its
@@ -20,6 +20,9 @@ use crate::armature::Armature;
 const HELPER_WORDS: [&str; 10] = [
     "ik", "pole", "target", "ctrl", "control", "helper", "handle", "locator", "marker", "null",
 ];
+/// Found inside a word too (`LEGCONTROL`, `ARMORIENT`: names in capitals have no case change
+/// to split at).
+const HELPER_INSIDE: [&str; 4] = ["control", "ctrl", "target", "orient"];
 const ROOT_WORDS: [&str; 7] = [
     "root", "master", "armature", "rig", "world", "origin", "god",
 ];
@@ -56,7 +59,10 @@ pub fn words(name: &str) -> Vec<String> {
 /// Why a bone is a helper, or `None` for a bone of the body.
 pub fn why(arm: &Armature, trees: &Trees, i: usize) -> Option<&'static str> {
     let w = words(&arm.bones[i].name);
-    if w.iter().any(|w| HELPER_WORDS.contains(&w.as_str())) {
+    let inside = |w: &String| HELPER_INSIDE.iter().any(|h| w.contains(h));
+    if w.iter()
+        .any(|w| HELPER_WORDS.contains(&w.as_str()) || inside(w))
+    {
         return Some("its name marks a control (IK or pole target, control, helper)");
     }
     if arm.bones[i].parent.is_none()

@@ -120,8 +120,9 @@ const SIDE_OFFSET: f64 = 0.05;
 /// Each bone's side: from its name (see [`crate::side`]); where the name says none, from
 /// where it lies. Armature space has the character's left at +X (glTF's convention, and
 /// Blender's turned upright), so a bone whose tail and every descendant lie beyond
-/// [`SIDE_OFFSET`] of the width to one side of the root's head is on that side: an unnamed
-/// arm and its collarbone go to one side, a spine carrying both arms to none.
+/// [`SIDE_OFFSET`] of the width to one side of the root's head, and which has a mirror twin on
+/// the other side, is on that side: an unnamed arm and its collarbone go to one side, a spine
+/// carrying both arms to none, a tail curling to one side to none.
 pub fn sides(arm: &Armature) -> Vec<Option<Side>> {
     let n = arm.bones.len();
     let named: Vec<Option<Side>> = arm.bones.iter().map(|b| b.side).collect();
@@ -152,21 +153,47 @@ pub fn sides(arm: &Armature) -> Vec<Option<Side>> {
         }
     }
     let margin = SIDE_OFFSET * width;
-    (0..n)
+    let lateral: Vec<Option<Side>> = (0..n)
         .map(|i| {
-            named[i].or({
-                let (lo, hi) = range[i];
-                if lo - mid > margin {
-                    Some(Side::Left)
-                } else if mid - hi > margin {
-                    Some(Side::Right)
-                } else {
-                    None
-                }
-            })
+            let (lo, hi) = range[i];
+            if named[i].is_some() {
+                None
+            } else if lo - mid > margin {
+                Some(Side::Left)
+            } else if mid - hi > margin {
+                Some(Side::Right)
+            } else {
+                None
+            }
         })
-        .collect()
+        .collect();
+    // Only bones with a mirror twin take a side: an arm has one across the body, a tail that
+    // curls to one side has none.
+    let candidates: Vec<usize> = (0..n).filter(|&i| lateral[i].is_some()).collect();
+    if candidates.len() > MAX_SIDE_CANDIDATES {
+        return named;
+    }
+    let mirrored = |i: usize, j: usize| {
+        let (a, b) = (&arm.bones[i], &arm.bones[j]);
+        let flip = |p: &Point3<f64>| Point3::new(2.0 * mid - p.x, p.y, p.z);
+        (flip(&a.tail) - b.tail).norm() < 2.0 * margin
+            && (flip(&a.head) - b.head).norm() < 2.0 * margin
+    };
+    let mut side = named;
+    for &i in &candidates {
+        let twin = candidates
+            .iter()
+            .any(|&j| lateral[j] != lateral[i] && mirrored(i, j));
+        if twin {
+            side[i] = lateral[i];
+        }
+    }
+    side
 }
+
+/// More unnamed bones off the midline than this, and no side is inferred (the twin search
+/// is quadratic in them).
+const MAX_SIDE_CANDIDATES: usize = 4096;
 
 /// A limb's first bone shorter than this fraction of the next is a girdle.
 const GIRDLE_RATIO: f64 = 0.5;
