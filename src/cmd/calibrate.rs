@@ -24,12 +24,12 @@ use std::path::Path;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
 use crate::config::{Config, Overrides};
 use crate::output::servo::channel::{ChannelSpec, Limits};
-use crate::output::servo::port::{PortSettings, Writer};
+use crate::output::servo::port::PortSettings;
 
 /// A small step and a large one, µs.
 const FINE_US: f64 = 5.0;
@@ -274,27 +274,13 @@ pub fn run(
     // The controller hears of this channel only, its own limits widened to the absolute
     // range (a Firmata board clamps to what it is configured with); the calibration keeps
     // to the configured limits until `b`.
-    let mut alone = port.clone();
     let mut wide = spec.clone();
     wide.limits = Limits::new(cal.absolute.0, cal.absolute.1).map_err(anyhow::Error::msg)?;
     wide.speed_deg_s = None;
     wide.accel_deg_s2 = None;
-    alone.channels = vec![wide.clone()];
     let first = wide.limits.clamp(cal.position_us);
-    let writer = Writer::start_at(alone, Some(vec![first])).context("starting the servo writer")?;
+    let writer = super::servo::start_alone(port, wide.clone(), Some(first))?;
     let status = writer.status();
-    let deadline = Instant::now() + Duration::from_secs(10) + port.handshake_timeout;
-    while status.epoch.load(Ordering::Relaxed) == 0 {
-        if Instant::now() > deadline {
-            let why = status
-                .last_error
-                .lock()
-                .map(|l| l.clone())
-                .unwrap_or_default();
-            bail!("servo {}: could not open {}: {why}", port.name, port.port);
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
     let speed_us_s = speed_deg_s * spec.us_per_deg().abs();
     let mut out = std::io::stdout();
     let _raw = RawMode::on()?;

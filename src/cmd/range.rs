@@ -21,10 +21,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 
 use crate::config::{Config, Overrides};
-use crate::mapping;
 use crate::output::OutputSettings;
 use crate::output::servo::channel::{Channel, ChannelSpec};
-use crate::retarget::{Plan, Retargeter};
 use crate::skeleton::convert::Converter;
 use crate::source::read_motion;
 
@@ -107,19 +105,7 @@ pub fn learn(config: &Config, motion: &Path) -> Result<Vec<Learned>> {
             *f = c.convert(f);
         }
     }
-    let mapping = mapping::map(
-        &config.armature,
-        config.profile.skeleton(),
-        &config.settings,
-        &config.choices,
-    );
-    let plan = Plan::new(
-        &config.armature,
-        &mapping,
-        &config.retarget,
-        &config.bone_options,
-    );
-    let mut retargeter = Retargeter::new(plan);
+    let mut retargeter = crate::pipeline::Pipeline::new(config).retargeter;
     let specs: Vec<(usize, &ChannelSpec)> = config
         .outputs
         .iter()

@@ -24,7 +24,8 @@ use anyhow::{Context, Result, bail};
 use crate::config::{Config, Overrides};
 use crate::output::OutputSettings;
 use crate::output::servo::ServoSettings;
-use crate::output::servo::port::Writer;
+use crate::output::servo::channel::{ChannelSpec, Pulse};
+use crate::output::servo::port::{PortSettings, Writer};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -90,6 +91,33 @@ fn servo_of<'a>(config: &'a Config, which: Option<&str>) -> Result<(usize, &'a S
     })
 }
 
+/// A writer for `port` that tells the controller of `channel` only (the other servos stay
+/// where they are), its first target `first` (by default neutral), once the port is open.
+pub(super) fn start_alone(
+    port: &PortSettings,
+    channel: ChannelSpec,
+    first: Option<Pulse>,
+) -> Result<Writer> {
+    let mut alone = port.clone();
+    alone.channels = vec![channel];
+    let writer =
+        Writer::start_at(alone, first.map(|p| vec![p])).context("starting the servo writer")?;
+    let status = writer.status();
+    let deadline = Instant::now() + Duration::from_secs(10) + port.handshake_timeout;
+    while status.epoch.load(Ordering::Relaxed) == 0 {
+        if Instant::now() > deadline {
+            let why = status
+                .last_error
+                .lock()
+                .map(|l| l.clone())
+                .unwrap_or_default();
+            bail!("servo {}: could not open {}: {why}", port.name, port.port);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Ok(writer)
+}
+
 pub fn run(args: &Args) -> Result<()> {
     if !(args.speed_deg_s.is_finite() && args.speed_deg_s > 0.0 && args.speed_deg_s <= 360.0) {
         bail!(
@@ -137,23 +165,8 @@ pub fn run(args: &Args) -> Result<()> {
         "servo {} channel {} ({} {:?}): limits {lo}–{hi} µs, neutral {} µs, {:.0} µs/s",
         p.name, spec.channel, spec.bone_name, spec.axis, spec.neutral_us, speed_us_s
     );
-    // The controller hears of this channel only: the others stay where they are.
-    let mut alone = p.clone();
-    alone.channels = vec![spec.clone()];
-    let writer = Writer::start(alone).context("starting the servo writer")?;
+    let writer = start_alone(p, spec.clone(), None)?;
     let status = writer.status();
-    let deadline = Instant::now() + Duration::from_secs(10) + p.handshake_timeout;
-    while status.epoch.load(Ordering::Relaxed) == 0 {
-        if Instant::now() > deadline {
-            let why = status
-                .last_error
-                .lock()
-                .map(|l| l.clone())
-                .unwrap_or_default();
-            bail!("servo {}: could not open {}: {why}", p.name, p.port);
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
     println!(
         "servo {}: {} open, channel {} at neutral, the others left alone",
         p.name, p.port, spec.channel

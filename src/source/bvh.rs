@@ -426,6 +426,17 @@ fn picks(bvh: &Bvh) -> Result<Vec<Pick>, String> {
     Ok(out)
 }
 
+/// Where the kinect-v1 joint `name` is in `world`.
+fn joint_at(world: &[Matrix4<f64>], bvh: &Bvh, picks: &[Pick], name: &str) -> Point3<f64> {
+    let i = Profile::KinectV1
+        .skeleton()
+        .joints
+        .iter()
+        .position(|j| j.name == name)
+        .expect("profile joint");
+    position(world, bvh, &picks[i])
+}
+
 /// The turn from the file's axes into performer space. Most BVH files are +Y up with the
 /// performer facing +Z (the left at +X), as performer space is, and are taken as they are; a
 /// file whose first frame stands otherwise (+Z up, as Blender and 3ds Max export; or facing
@@ -434,15 +445,7 @@ fn picks(bvh: &Bvh) -> Result<Vec<Pick>, String> {
 /// would see them.
 fn upright(bvh: &Bvh, picks: &[Pick]) -> Rotation3<f64> {
     let world = bvh.world((!bvh.values.is_empty()).then_some(0));
-    let p = |name: &str| {
-        let i = Profile::KinectV1
-            .skeleton()
-            .joints
-            .iter()
-            .position(|j| j.name == name)
-            .expect("profile joint");
-        position(&world, bvh, &picks[i]).coords
-    };
+    let p = |name: &str| joint_at(&world, bvh, picks, name).coords;
     let up = p("Head") - p("HipCenter");
     let left = p("HipLeft") - p("HipRight");
     let Some(up) = up.try_normalize(1e-9) else {
@@ -476,15 +479,7 @@ fn scale(bvh: &Bvh, picks: &[Pick], units: Units) -> f64 {
             // Height at rest: head above the lowest foot point, along the hierarchy (the rest
             // pose may not stand upright, so add up the leg and trunk lengths instead).
             let world = bvh.world(None);
-            let p = |name: &str| {
-                let i = Profile::KinectV1
-                    .skeleton()
-                    .joints
-                    .iter()
-                    .position(|j| j.name == name)
-                    .expect("profile joint");
-                position(&world, bvh, &picks[i])
-            };
+            let p = |name: &str| joint_at(&world, bvh, picks, name);
             let leg =
                 (p("HipLeft") - p("KneeLeft")).norm() + (p("KneeLeft") - p("AnkleLeft")).norm();
             let trunk = (p("HipCenter") - p("Spine")).norm()
