@@ -247,6 +247,61 @@ mod tests {
     }
 
     #[test]
+    fn a_long_trunk_stays_on_the_trunk() {
+        // A limbless swimmer: a spine of six bones front to back, one pair of small fins.
+        let mut rows: Vec<Row> = (0..6)
+            .map(|k| {
+                let name: &'static str = ["s0", "s1", "s2", "s3", "s4", "s5"][k];
+                let parent = (k > 0).then(|| ["s0", "s1", "s2", "s3", "s4"][k - 1]);
+                let z = -0.2 * k as f64;
+                (name, parent, [0.0, 0.5, z], [0.0, 0.5, z - 0.2])
+            })
+            .collect();
+        rows.push(("fin.L", Some("s1"), [0.05, 0.45, -0.25], [0.25, 0.4, -0.3]));
+        rows.push((
+            "fin.R",
+            Some("s1"),
+            [-0.05, 0.45, -0.25],
+            [-0.25, 0.4, -0.3],
+        ));
+        let specs = rows
+            .iter()
+            .map(|(name, parent, h, t)| BoneSpec {
+                name: name.to_string(),
+                parent: parent.map(str::to_string),
+                head: Point3::from(*h),
+                tail: Point3::from(*t),
+                rest: UnitQuaternion::identity(),
+                motion: Motion::free(),
+                euler: None,
+                line: None,
+            })
+            .collect();
+        let arm = Armature::from_specs(
+            "swimmer".into(),
+            std::path::Path::new("s.toml"),
+            specs,
+            vec![],
+        )
+        .unwrap();
+        let m = map(
+            &arm,
+            Profile::KinectV1.skeleton(),
+            &Settings::default(),
+            &Choices::default(),
+        );
+        for b in ["s0", "s1", "s2", "s3", "s4"] {
+            let group = m
+                .pair_of(arm.bone_index(b).unwrap())
+                .and_then(|p| m.human.group[p.human_bone]);
+            assert!(
+                matches!(group, None | Some(crate::skeleton::Group::Body)),
+                "{b} on {group:?}"
+            );
+        }
+    }
+
+    #[test]
     fn unnamed_sides_come_from_where_the_bones_lie() {
         // The rigged biped with its names' sides taken away: its left (+X) limbs are left,
         // its right ones right, the trunk and the root none.

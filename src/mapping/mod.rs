@@ -487,6 +487,21 @@ pub fn map(
     };
     let similarity = final_.map(|v| v as f32);
     let mut forbidden = constraints::forbidden(&a, &h);
+    // The trunk stays on the trunk: where the armature branches, the bones of its root
+    // chains take only the human's body bones (a limbless fish's spine, a snake's, not a leg),
+    // all but the last, which is often a head (free, as a head off the trunk is). A single
+    // chain (the lamp) has no trunk to tell from a limb and keeps every choice.
+    if a.chains.chains.len() > 1 {
+        for c in a.chains.chains.iter().filter(|c| c.attach.is_none()) {
+            for &i in &c.bones[..c.bones.len().saturating_sub(1)] {
+                for j in 0..m {
+                    if h.group[j] != Some(Group::Body) {
+                        forbidden[(i, j)] = true;
+                    }
+                }
+            }
+        }
+    }
     // Helper bones take no human bone, unless included or pinned.
     let mut helper_kept = vec![false; n];
     for &i in choices
