@@ -41,7 +41,7 @@ fn calibrating_jogs_one_channel_and_writes_its_marks_back() {
     );
     std::fs::write(&config, &text).unwrap();
     let stop = Arc::new(AtomicBool::new(false));
-    let recorder = board::record(board_side, Kind::Maestro, stop.clone());
+    let recorder = board::record_timed(board_side, Kind::Maestro, stop.clone());
 
     let (term, term_slave, _) = pty();
     let mut keyboard = term.try_clone_native().unwrap();
@@ -109,7 +109,8 @@ fn calibrating_jogs_one_channel_and_writes_its_marks_back() {
     assert!(status.success(), "{shown}");
     std::thread::sleep(Duration::from_millis(300));
     stop.store(true, Ordering::Relaxed);
-    let targets = recorder.join().unwrap();
+    let timed = recorder.join().unwrap();
+    let targets: Vec<(u8, f64)> = timed.iter().map(|t| (t.0, t.1)).collect();
 
     // Only channel 1; up to 1800 and held there until `b`, then to 1900 at most.
     assert!(targets.iter().all(|(ch, _)| *ch == 1), "{targets:?}");
@@ -127,12 +128,14 @@ fn calibrating_jogs_one_channel_and_writes_its_marks_back() {
         .expect("past the limit after b");
     assert_eq!(pulses[past - 1], 1800.0, "stopped at the limit: {pulses:?}");
     assert!(pulses.iter().all(|&us| us <= 1900.0), "{pulses:?}");
-    // 600 µs/s: at most 30 µs between two frames even 50 ms apart.
-    let fastest = pulses
-        .windows(2)
-        .map(|w| (w[1] - w[0]).abs())
-        .fold(0.0, f64::max);
-    assert!(fastest <= 30.0, "a step of {fastest} µs");
+    // 600 µs/s: between any two targets, at most 600 µs/s times the time between them (as
+    // they arrived, with 20 ms of slack for the reader), however the frames were spaced.
+    let moving: Vec<_> = timed.iter().filter(|t| t.1 > 0.0).collect();
+    for w in moving.windows(2) {
+        let dt = w[1].2.duration_since(w[0].2).as_secs_f64();
+        let step = (w[1].1 - w[0].1).abs();
+        assert!(step <= 600.0 * (dt + 0.02) + 1.0, "{step} µs in {dt:.3} s");
+    }
 
     let written = std::fs::read_to_string(&config).unwrap();
     assert!(

@@ -6,6 +6,7 @@ use std::io::{Read, Write};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
+use std::time::Instant;
 
 use serialport::TTYPort;
 
@@ -27,23 +28,39 @@ impl Kind {
 }
 
 /// Records until `stop` is set, then returns the decoded targets.
-pub fn record(mut board: TTYPort, kind: Kind, stop: Arc<AtomicBool>) -> JoinHandle<Vec<(u8, f64)>> {
+pub fn record(board: TTYPort, kind: Kind, stop: Arc<AtomicBool>) -> JoinHandle<Vec<(u8, f64)>> {
+    let timed = record_timed(board, kind, stop);
+    std::thread::spawn(move || {
+        let t = timed.join().unwrap();
+        t.into_iter().map(|(ch, us, _)| (ch, us)).collect()
+    })
+}
+
+/// As [`record`], with the time each target arrived.
+pub fn record_timed(
+    mut board: TTYPort,
+    kind: Kind,
+    stop: Arc<AtomicBool>,
+) -> JoinHandle<Vec<(u8, f64, Instant)>> {
     std::thread::spawn(move || {
         let mut bytes = Vec::new();
         let mut targets = Vec::new();
+        let mut timed = Vec::new();
         let mut buf = [0u8; 4096];
         let mut at = 0;
         while !stop.load(Ordering::Relaxed) {
             if let Ok(n) = board.read(&mut buf) {
                 bytes.extend_from_slice(&buf[..n]);
             }
+            let now = Instant::now();
             let (used, answer) = decode(kind, &bytes[at..], &mut targets);
             at += used;
+            timed.extend(targets.drain(..).map(|(ch, us)| (ch, us, now)));
             if !answer.is_empty() {
                 let _ = board.write_all(&answer);
             }
         }
-        targets
+        timed
     })
 }
 
