@@ -134,6 +134,37 @@ impl Chains {
             chains[id].depth = depth;
             chains[id].trunk_pos = trunk_pos;
         }
+        // A pair of limbs joins the trunk at one place: a left and a right chain hanging from
+        // the same bone take the mean of their two positions, so that a joint bone pointing
+        // sideways (a head between two wings) does not put one wing before the other.
+        for id in 0..chains.len() {
+            let (Some(a), Some(s)) = (chains[id].attach, side[chains[id].bones[0]]) else {
+                continue;
+            };
+            // Its twin: of the other side's chains on the same bone, the one starting nearest
+            // its mirror image (a quadruped's front legs both hang where the hind legs do).
+            let start = head[chains[id].bones[0]];
+            let mirror = Point3::new(2.0 * head[a].x - start.x, start.y, start.z);
+            let twin = (0..chains.len())
+                .filter(|&k| {
+                    chains[k].attach == Some(a)
+                        && side[chains[k].bones[0]].is_some_and(|t| t != s)
+                        && chains[k].depth == chains[id].depth
+                })
+                .min_by(|&p, &q| {
+                    let d = |k: usize| (head[chains[k].bones[0]] - mirror).norm();
+                    d(p).total_cmp(&d(q))
+                });
+            if let (Some(k), Some(p), Some(q)) = (
+                twin,
+                chains[id].trunk_pos,
+                twin.and_then(|k| chains[k].trunk_pos),
+            ) {
+                let mean = 0.5 * (p + q);
+                chains[id].trunk_pos = Some(mean);
+                chains[k].trunk_pos = Some(mean);
+            }
+        }
         // Limb positions: trunk positions rescaled so that the paired limbs (sided chains on
         // the trunk, at least a quarter of the longest chain) nearest the root end sit at 0
         // and the farthest at 1. With limbs at one place only, the trunk position stands.
@@ -223,6 +254,43 @@ mod tests {
 
     fn names(c: &Chain, s: &crate::skeleton::HumanSkeleton) -> Vec<&'static str> {
         c.bones.iter().map(|&b| s.bones[b].name).collect()
+    }
+
+    #[test]
+    fn a_pair_of_wings_joins_the_trunk_at_one_place() {
+        // A body bone pointing sideways (+x) with a wing on each side starting at its two
+        // ends: projected onto the bone, the wings would join at 0 and 1.
+        let parents = vec![None, Some(0), Some(1), Some(0), Some(3)];
+        let g = Graph::from_parents(parents);
+        let side = vec![
+            None,
+            Some(Side::Left),
+            Some(Side::Left),
+            Some(Side::Right),
+            Some(Side::Right),
+        ];
+        let p = |x: f64, y: f64| Point3::new(x, y, 0.0);
+        let head = vec![
+            p(-0.2, 1.0),
+            p(0.2, 1.0),
+            p(0.6, 1.0),
+            p(-0.2, 1.0),
+            p(-0.6, 1.0),
+        ];
+        let tail = vec![
+            p(0.2, 1.0),
+            p(0.6, 1.0),
+            p(1.0, 1.0),
+            p(-0.6, 1.0),
+            p(-1.0, 1.0),
+        ];
+        let c = Chains::decompose(&g, &side, &head, &tail);
+        let (l, r) = (c.chain(1), c.chain(3));
+        assert_eq!(l.trunk_pos, r.trunk_pos);
+        assert!(
+            !c.limbs_spread,
+            "one pair of limbs is not spread along the trunk"
+        );
     }
 
     #[test]
