@@ -123,6 +123,24 @@ mod tests {
     /// (name, parent, head, tail)
     type Row = (&'static str, Option<&'static str>, [f64; 3], [f64; 3]);
 
+    /// An armature of free bones from rows.
+    fn build(name: &str, rows: &[Row]) -> Armature {
+        let specs = rows
+            .iter()
+            .map(|(bone, parent, h, t)| BoneSpec {
+                name: bone.to_string(),
+                parent: parent.map(str::to_string),
+                head: Point3::from(*h),
+                tail: Point3::from(*t),
+                rest: UnitQuaternion::identity(),
+                motion: Motion::free(),
+                euler: None,
+                line: None,
+            })
+            .collect();
+        Armature::from_specs(name.into(), std::path::Path::new("r.toml"), specs, vec![]).unwrap()
+    }
+
     /// A biped on a root bone at the origin, with a pole target under the hips and an IK
     /// foot control as a tree of its own.
     fn rigged() -> Armature {
@@ -173,26 +191,7 @@ mod tests {
                 [0.1, 0.0, 0.25],
             ),
         ];
-        let specs = rows
-            .iter()
-            .map(|(name, parent, h, t)| BoneSpec {
-                name: name.to_string(),
-                parent: parent.map(str::to_string),
-                head: Point3::from(*h),
-                tail: Point3::from(*t),
-                rest: UnitQuaternion::identity(),
-                motion: Motion::free(),
-                euler: None,
-                line: None,
-            })
-            .collect();
-        Armature::from_specs(
-            "rigged".into(),
-            std::path::Path::new("r.toml"),
-            specs,
-            vec![],
-        )
-        .unwrap()
+        build("rigged", &rows)
     }
 
     #[test]
@@ -264,26 +263,7 @@ mod tests {
             [-0.05, 0.45, -0.25],
             [-0.25, 0.4, -0.3],
         ));
-        let specs = rows
-            .iter()
-            .map(|(name, parent, h, t)| BoneSpec {
-                name: name.to_string(),
-                parent: parent.map(str::to_string),
-                head: Point3::from(*h),
-                tail: Point3::from(*t),
-                rest: UnitQuaternion::identity(),
-                motion: Motion::free(),
-                euler: None,
-                line: None,
-            })
-            .collect();
-        let arm = Armature::from_specs(
-            "swimmer".into(),
-            std::path::Path::new("s.toml"),
-            specs,
-            vec![],
-        )
-        .unwrap();
+        let arm = build("swimmer", &rows);
         let m = map(
             &arm,
             Profile::KinectV1.skeleton(),
