@@ -191,7 +191,7 @@ mod tests {
                 [0.1, 0.0, 0.25],
             ),
         ];
-        build("rigged", &rows)
+        build("rigged", rows)
     }
 
     #[test]
