@@ -23,7 +23,6 @@ use anyhow::{Context, Result, bail};
 use crate::config::{Config, Overrides};
 use crate::output::OutputSettings;
 use crate::output::servo::channel::{Channel, ChannelSpec};
-use crate::skeleton::convert::Converter;
 use crate::source::read_motion;
 
 #[derive(Debug, clap::Args)]
@@ -91,20 +90,8 @@ fn quantile(sorted: &[f64], p: f64) -> f64 {
 /// Learns every servo channel's range from `motion`.
 pub fn learn(config: &Config, motion: &Path) -> Result<Vec<Learned>> {
     let mut m = read_motion(motion)?;
-    if m.profile != config.profile {
-        let c = Converter::new(m.profile, config.profile).with_context(|| {
-            format!(
-                "{}: its {} frames cannot be played as {} frames, the profile of {}",
-                motion.display(),
-                m.profile,
-                config.profile,
-                config.path.display()
-            )
-        })?;
-        for f in &mut m.frames {
-            *f = c.convert(f);
-        }
-    }
+    m.play_as(config.profile)
+        .with_context(|| format!("the profile of {}", config.path.display()))?;
     let mut retargeter = crate::pipeline::Pipeline::new(config).retargeter;
     let specs: Vec<(usize, &ChannelSpec)> = config
         .outputs

@@ -34,7 +34,6 @@ use crate::config::{Config, Overrides};
 use crate::mapping;
 use crate::retarget::{Mode, Plan, Pose, Retargeter};
 use crate::skeleton::Profile;
-use crate::skeleton::convert::Converter;
 use crate::source::read_motion;
 
 #[derive(Debug, clap::Args)]
@@ -103,20 +102,10 @@ fn line(pose: &Pose, names: &[String]) -> Result<String> {
 pub fn run(args: &Args) -> Result<()> {
     let mut motion = read_motion(&args.motion)?;
     // Another profile: the motion as that profile's tracker would give it, where it converts.
-    if let Some(p) = args.skeleton
-        && p != motion.profile
-    {
-        let Some(c) = Converter::new(motion.profile, p) else {
-            bail!(
-                "--skeleton {p}: {} holds {} frames, which cannot be played as {p} frames",
-                args.motion.display(),
-                motion.profile
-            );
-        };
-        for f in &mut motion.frames {
-            *f = c.convert(f);
-        }
-        motion.profile = p;
+    if let Some(p) = args.skeleton {
+        motion
+            .play_as(p)
+            .with_context(|| format!("--skeleton {p}"))?;
     }
     let overrides = Overrides {
         profile: Some(motion.profile),

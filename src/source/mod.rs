@@ -39,6 +39,30 @@ pub struct Motion {
     pub path: PathBuf,
 }
 
+impl Motion {
+    /// The frames as the `to` profile's tracker would give them (see
+    /// [`crate::skeleton::convert`]); an error naming the file where they do not convert.
+    pub fn play_as(&mut self, to: Profile) -> Result<(), MotionError> {
+        if to == self.profile {
+            return Ok(());
+        }
+        let c = crate::skeleton::convert::Converter::new(self.profile, to).ok_or_else(|| {
+            MotionError::Invalid {
+                path: self.path.clone(),
+                message: format!(
+                    "its {} frames cannot be played as {to} frames",
+                    self.profile
+                ),
+            }
+        })?;
+        for f in &mut self.frames {
+            *f = c.convert(f);
+        }
+        self.profile = to;
+        Ok(())
+    }
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum MotionError {
     #[error("{}: cannot read the motion: {source}", path.display())]
