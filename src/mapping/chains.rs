@@ -13,7 +13,15 @@
 //! skeleton's farthest-reaching chain: a human arm reaches about 4/5 as far as a leg, a
 //! face's brow a few hundredths, however many bones wind around the face to make it.
 //!
-//! The *trunk* of a tree is its root chain. A chain's *trunk position* is where the limb it
+//! The *trunk* of a tree is its root chain. It runs on through the limbs and toward the head:
+//! where a trunk bone has several children that could continue it, the only one carrying
+//! limbs (sided bones) does (a dolphin's spine, not its head, off the root); where none or
+//! several carry limbs, the one whose bones reach farthest toward the head does, whatever
+//! their count (a rat's body carries its tail, its neck and its hips, each without legs, and
+//! its seven-bone tail does not pass for the spine). Which way the head is comes with the
+//! armature ([`head_direction`]); the human skeleton's trunk needs no such rule.
+//!
+//! A chain's A chain's *trunk position* is where the limb it
 //! belongs to joins the trunk, from 0 at the trunk's root end to 1 at its far end, measured
 //! in bones and refined by where along the attaching bone the limb starts. Human arms join
 //! at about 2/3 (the top of the spine), legs at 0 (the hips). Trunks differ (a bird's runs on
@@ -22,7 +30,7 @@
 //! end, 1 for the farthest. Human legs are at 0 and arms at 1; so are a bird's legs and wings,
 //! a dog's back and front legs.
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 
 use super::graph::Graph;
 use crate::side::Side;
@@ -65,10 +73,18 @@ impl Chains {
         side: &[Option<Side>],
         head: &[Point3<f64>],
         tail: &[Point3<f64>],
+        toward_head: Option<Vector3<f64>>,
     ) -> Chains {
         let n = graph.len();
         let subtree = tree::subtree_sizes(&graph.parent, &graph.children);
-        let continuation = |i: usize| tree::continuation(i, &graph.children[i], side, &subtree);
+        let reach = toward_head.map(|h| reach_toward(graph, side, head, tail, h));
+        let continuation = |i: usize, trunk: bool| {
+            let by_head = match (&reach, trunk) {
+                (Some(r), true) => trunk_continuation(i, &graph.children[i], side, r, head[i]),
+                _ => None,
+            };
+            by_head.or_else(|| tree::continuation(i, &graph.children[i], side, &subtree))
+        };
         let mut chain_of = vec![usize::MAX; n];
         let mut chains: Vec<Chain> = Vec::new();
         // Chain starts, in order: roots first, then branches as found.
@@ -83,7 +99,7 @@ impl Chains {
             while let Some(i) = cur {
                 bones.push(i);
                 chain_of[i] = id;
-                let next = continuation(i);
+                let next = continuation(i, attach.is_none());
                 for &c in &graph.children[i] {
                     if Some(c) != next {
                         starts.push_back((c, Some(i)));
@@ -123,7 +139,14 @@ impl Chains {
             let (depth, trunk_pos) = if chains[parent_chain].attach.is_none() {
                 let trunk = &chains[parent_chain].bones;
                 let k = place[a] as f64;
-                let t = along(head[a], tail[a], head[chains[id].bones[0]]);
+                // Along the trunk: toward the next trunk bone, which the bone's own tail
+                // need not point at (a rat's body points down its tail).
+                let end = trunk
+                    .get(place[a] + 1)
+                    .map(|&b| head[b])
+                    .filter(|&e| (e - head[a]).norm() > 1e-9)
+                    .unwrap_or(tail[a]);
+                let t = along(head[a], end, head[chains[id].bones[0]]);
                 (1, Some((k + t) / trunk.len() as f64))
             } else {
                 (
@@ -228,6 +251,83 @@ impl Chains {
     }
 }
 
+/// Which way an armature's head is, as a unit vector in armature space: from the middle of its
+/// bones toward the bone named `head` (a word of its name, see [`super::helpers::words`]), or
+/// else the convention's forward and up together (+Z and +Y: glTF's, and Blender's turned
+/// upright), which points at a biped's head and a quadruped's, and away from their tails.
+pub fn head_direction(names: &[String], head: &[Point3<f64>], skip: &[bool]) -> Vector3<f64> {
+    let convention = Vector3::new(0.0, 1.0, 1.0).normalize();
+    let kept: Vec<usize> = (0..names.len()).filter(|&i| !skip[i]).collect();
+    if kept.is_empty() {
+        return convention;
+    }
+    let middle = kept.iter().map(|&i| head[i].coords).sum::<Vector3<f64>>() / kept.len() as f64;
+    kept.iter()
+        .find(|&&i| super::helpers::words(&names[i]).iter().any(|w| w == "head"))
+        .and_then(|&i| (head[i].coords - middle).try_normalize(1e-9))
+        .unwrap_or(convention)
+}
+
+/// What the trunk rule needs of each bone's subtree: how far it reaches along the head
+/// direction (over heads and tails), and whether it holds a sided bone.
+struct Reach {
+    toward: Vector3<f64>,
+    far: Vec<f64>,
+    sided: Vec<bool>,
+}
+
+fn reach_toward(
+    graph: &Graph,
+    side: &[Option<Side>],
+    head: &[Point3<f64>],
+    tail: &[Point3<f64>],
+    toward: Vector3<f64>,
+) -> Reach {
+    let mut far: Vec<f64> = (0..graph.len())
+        .map(|i| head[i].coords.dot(&toward).max(tail[i].coords.dot(&toward)))
+        .collect();
+    let mut sided: Vec<bool> = side.iter().map(Option::is_some).collect();
+    for i in tree::post_order(&graph.parent, &graph.children) {
+        if let Some(p) = graph.parent[i] {
+            far[p] = far[p].max(far[i]);
+            sided[p] |= sided[i];
+        }
+    }
+    Reach { toward, far, sided }
+}
+
+/// The child continuing trunk bone `i`, when it has several on its own side: the only one
+/// carrying limbs, else (of those carrying limbs, or of all when none does) the one reaching
+/// farthest toward the head beyond `i`'s head. `None` leaves the choice to
+/// [`tree::continuation`] (one child or none, or none reaching toward the head).
+fn trunk_continuation(
+    i: usize,
+    children: &[usize],
+    side: &[Option<Side>],
+    reach: &Reach,
+    from: Point3<f64>,
+) -> Option<usize> {
+    let same: Vec<usize> = children
+        .iter()
+        .copied()
+        .filter(|&c| side[c] == side[i])
+        .collect();
+    if same.len() < 2 {
+        return None;
+    }
+    let limbed: Vec<usize> = same.iter().copied().filter(|&c| reach.sided[c]).collect();
+    let candidates = match limbed.len() {
+        1 => return Some(limbed[0]),
+        0 => &same,
+        _ => &limbed,
+    };
+    let best = candidates
+        .iter()
+        .copied()
+        .max_by(|&a, &b| reach.far[a].total_cmp(&reach.far[b]))?;
+    (reach.far[best] > from.coords.dot(&reach.toward)).then_some(best)
+}
+
 /// Where `p` projects onto the segment head → tail, clamped to 0..=1.
 fn along(head: Point3<f64>, tail: Point3<f64>, p: Point3<f64>) -> f64 {
     let d = tail - head;
@@ -249,7 +349,7 @@ mod tests {
         let side: Vec<_> = s.bones.iter().map(|b| b.group.side()).collect();
         let head: Vec<_> = (0..s.bones.len()).map(|i| s.head(i)).collect();
         let tail: Vec<_> = (0..s.bones.len()).map(|i| s.tail(i)).collect();
-        (Chains::decompose(&g, &side, &head, &tail), s)
+        (Chains::decompose(&g, &side, &head, &tail, None), s)
     }
 
     fn names(c: &Chain, s: &crate::skeleton::HumanSkeleton) -> Vec<&'static str> {
@@ -284,7 +384,7 @@ mod tests {
             p(-0.6, 1.0),
             p(-1.0, 1.0),
         ];
-        let c = Chains::decompose(&g, &side, &head, &tail);
+        let c = Chains::decompose(&g, &side, &head, &tail, None);
         let (l, r) = (c.chain(1), c.chain(3));
         assert_eq!(l.trunk_pos, r.trunk_pos);
         assert!(
@@ -347,7 +447,13 @@ mod tests {
         // arm(0) → hand(1) → three one-bone fingers
         let g = Graph::from_parents(vec![None, Some(0), Some(1), Some(1), Some(1)]);
         let p = Point3::origin();
-        let c = Chains::decompose(&g, &[None; 5], &[p; 5], &[Point3::new(0.0, 1.0, 0.0); 5]);
+        let c = Chains::decompose(
+            &g,
+            &[None; 5],
+            &[p; 5],
+            &[Point3::new(0.0, 1.0, 0.0); 5],
+            None,
+        );
         assert_eq!(c.chains[0].bones, vec![0, 1]);
         assert_eq!(c.chains.len(), 4);
         assert!(

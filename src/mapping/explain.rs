@@ -116,9 +116,17 @@ pub fn explain(m: &Mapping, i: usize) -> String {
     let chain = a.chains.chain(i);
     let _ = writeln!(
         out,
-        "{}: side {}, {} rotational degrees of freedom, chain {:?} (bone {} of {}{})",
+        "{}: side {}{}, {} rotational degrees of freedom, chain {:?} (bone {} of {}{})",
         a.names[i],
         a.side[i].map_or("none", |s| s.letter()),
+        match a.side[i] {
+            Some(s) if a.side_overruled[i] => format!(
+                " (its name says {}, but it lies on the {} with its mirror twin across: where it lies wins)",
+                s.mirror().letter(),
+                s.letter()
+            ),
+            _ => String::new(),
+        },
         a.dof[i],
         a.names[chain.bones[0]],
         chain.bones.iter().position(|&b| b == i).unwrap_or(0) + 1,

@@ -13,7 +13,8 @@
 //!   something under it (the body hangs from it); or
 //! - it is in a small tree of its own: an armature of several root trees is one body and its
 //!   loose controls, so every tree but the largest that holds at most a quarter of the largest's
-//!   bones (and at most 8) is set aside, as IK chains exported as roots of their own are.
+//!   bones (and at most 8) is set aside, as IK chains exported as roots of their own are; or
+//! - it is a leaf hanging from a helper root beside the body (an IK foot parented to the root).
 
 use crate::armature::Armature;
 
@@ -106,10 +107,31 @@ impl Trees {
     }
 }
 
-/// Per bone, why it is a helper (`None`: a bone of the body).
+/// Per bone, why it is a helper (`None`: a bone of the body). Besides [`why`]'s rules, a leaf
+/// hanging from a helper root beside the body (any child of the root but the one carrying
+/// the most bones) is one too: an IK-driven foot or a target parented to the root follows
+/// its solver, not the limb it ends.
 pub fn helpers(arm: &Armature) -> Vec<Option<&'static str>> {
     let trees = Trees::of(arm);
-    (0..arm.bones.len()).map(|i| why(arm, &trees, i)).collect()
+    let mut out: Vec<Option<&'static str>> =
+        (0..arm.bones.len()).map(|i| why(arm, &trees, i)).collect();
+    let subtree = crate::tree::subtree_sizes(
+        &arm.bones.iter().map(|b| b.parent).collect::<Vec<_>>(),
+        &arm.children,
+    );
+    for (p, b) in arm.bones.iter().enumerate() {
+        if b.parent.is_some() || out[p].is_none() {
+            continue;
+        }
+        let body = arm.children[p].iter().copied().max_by_key(|&c| subtree[c]);
+        for &c in &arm.children[p] {
+            if Some(c) != body && arm.children[c].is_empty() && out[c].is_none() {
+                out[c] =
+                    Some("a loose end off the root beside the body (an IK-driven end or a target)");
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -289,7 +311,8 @@ mod tests {
         for b in &mut arm.bones {
             b.side = None;
         }
-        let sides = crate::mapping::sides(&arm);
+        let (sides, overruled) = crate::mapping::sides(&arm);
+        assert!(overruled.iter().all(|o| !o), "no name to overrule");
         let side_of = |name: &str| sides[arm.bone_index(name).unwrap()];
         use crate::side::Side::{Left, Right};
         for (bone, side) in [
@@ -305,6 +328,30 @@ mod tests {
         ] {
             assert_eq!(side_of(bone), side, "{bone}");
         }
+    }
+
+    #[test]
+    fn where_a_bone_lies_overrules_its_name() {
+        use crate::side::Side::{Left, Right};
+        // A leg copied to the right whose name kept `.L`: it lies at −X, its twin at +X.
+        let mut arm = rigged();
+        let copied = arm.bone_index("thigh.R").unwrap();
+        arm.bones[copied].side = Some(Left);
+        let (sides, overruled) = crate::mapping::sides(&arm);
+        assert_eq!(sides[copied], Some(Right));
+        assert!(overruled[copied]);
+        assert_eq!(overruled.iter().filter(|&&o| o).count(), 1);
+        // A rig facing −Z, its left at −X, every name right: the convention turns round,
+        // and no name is overruled.
+        let mut arm = rigged();
+        for b in &mut arm.bones {
+            b.head.x = -b.head.x;
+            b.tail.x = -b.tail.x;
+        }
+        let named: Vec<_> = arm.bones.iter().map(|b| b.side).collect();
+        let (sides, overruled) = crate::mapping::sides(&arm);
+        assert_eq!(sides, named);
+        assert!(overruled.iter().all(|o| !o));
     }
 
     #[test]

@@ -113,27 +113,33 @@ pub struct Choices {
     pub include: Vec<usize>,
 }
 
-/// A bone whose name gives no side, lying with all it carries this far to one side of the
-/// root (a fraction of the armature's width), is on that side.
+/// A bone lying with all it carries this far to one side of the root (a fraction of the
+/// armature's width) is on that side.
 const SIDE_OFFSET: f64 = 0.05;
 
-/// Each bone's side: from its name (see [`crate::side`]); where the name says none, from
-/// where it lies. Armature space has the character's left at +X (glTF's convention, and
-/// Blender's turned upright), so a bone whose tail and every descendant lie beyond
-/// [`SIDE_OFFSET`] of the width to one side of the root's head, and which has a mirror twin on
-/// the other side, is on that side: an unnamed arm and its collarbone go to one side, a spine
-/// carrying both arms to none, a tail curling to one side to none.
-pub fn sides(arm: &Armature) -> Vec<Option<Side>> {
+/// Each bone's side, from its name (see [`crate::side`]) and from where it lies, and whether
+/// where it lies overruled its name.
+///
+/// Armature space has the character's left at +X (glTF's convention, and Blender's turned
+/// upright), so a bone whose tail and every descendant lie beyond [`SIDE_OFFSET`] of the
+/// width to one side of the root's head, and which has a mirror twin on the other side, lies
+/// on that side: an unnamed arm and its collarbone go to one side, a spine carrying both arms
+/// to none, a tail curling to one side to none. Names are evidence, geometry decides: a bone
+/// named `.L` that lies on the right with its twin on the left is a right bone (a copied leg
+/// whose name was never fixed). An armature whose named bones mostly lie on the other side
+/// than the convention says (a rig facing −Z) has its convention turned round instead.
+pub fn sides(arm: &Armature) -> (Vec<Option<Side>>, Vec<bool>) {
     let n = arm.bones.len();
     let named: Vec<Option<Side>> = arm.bones.iter().map(|b| b.side).collect();
-    if named.iter().all(Option::is_some) || n == 0 {
-        return named;
+    let untouched = |named: Vec<Option<Side>>| (named, vec![false; n]);
+    if n == 0 {
+        return untouched(named);
     }
     let xs = arm.bones.iter().flat_map(|b| [b.head.x, b.tail.x]);
     let (lo, hi) = xs.fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x), hi.max(x)));
     let width = hi - lo;
     if !(width > 0.0 && width.is_finite()) {
-        return named;
+        return untouched(named);
     }
     let mid = arm
         .bones
@@ -153,12 +159,10 @@ pub fn sides(arm: &Armature) -> Vec<Option<Side>> {
         }
     }
     let margin = SIDE_OFFSET * width;
-    let lateral: Vec<Option<Side>> = (0..n)
+    let mut lateral: Vec<Option<Side>> = (0..n)
         .map(|i| {
             let (lo, hi) = range[i];
-            if named[i].is_some() {
-                None
-            } else if lo - mid > margin {
+            if lo - mid > margin {
                 Some(Side::Left)
             } else if mid - hi > margin {
                 Some(Side::Right)
@@ -167,11 +171,27 @@ pub fn sides(arm: &Armature) -> Vec<Option<Side>> {
             }
         })
         .collect();
-    // Only bones with a mirror twin take a side: an arm has one across the body, a tail that
-    // curls to one side has none.
+    let (agree, disagree) = (0..n).filter_map(|i| Some(named[i]? == lateral[i]?)).fold(
+        (0usize, 0usize),
+        |(a, d), same| {
+            if same { (a + 1, d) } else { (a, d + 1) }
+        },
+    );
+    if disagree > agree {
+        for l in lateral.iter_mut() {
+            *l = l.map(Side::mirror);
+        }
+    }
+    // Only bones with a mirror twin take a side from where they lie: an arm has one across
+    // the body, a tail that curls to one side has none.
     let candidates: Vec<usize> = (0..n).filter(|&i| lateral[i].is_some()).collect();
-    if candidates.len() > MAX_SIDE_CANDIDATES {
-        return named;
+    let open: Vec<usize> = candidates
+        .iter()
+        .copied()
+        .filter(|&i| named[i] != lateral[i])
+        .collect();
+    if open.is_empty() || candidates.len() > MAX_SIDE_CANDIDATES {
+        return untouched(named);
     }
     let mirrored = |i: usize, j: usize| {
         let (a, b) = (&arm.bones[i], &arm.bones[j]);
@@ -179,19 +199,21 @@ pub fn sides(arm: &Armature) -> Vec<Option<Side>> {
         (flip(&a.tail) - b.tail).norm() < 2.0 * margin
             && (flip(&a.head) - b.head).norm() < 2.0 * margin
     };
-    let mut side = named;
-    for &i in &candidates {
+    let mut side = named.clone();
+    let mut overruled = vec![false; n];
+    for &i in &open {
         let twin = candidates
             .iter()
             .any(|&j| lateral[j] != lateral[i] && mirrored(i, j));
         if twin {
             side[i] = lateral[i];
+            overruled[i] = named[i].is_some();
         }
     }
-    side
+    (side, overruled)
 }
 
-/// More unnamed bones off the midline than this, and no side is inferred (the twin search
+/// More bones off the midline than this, and no side is inferred (the twin search
 /// is quadratic in them).
 const MAX_SIDE_CANDIDATES: usize = 4096;
 
@@ -204,6 +226,8 @@ pub struct BoneSet {
     pub names: Vec<String>,
     pub graph: Graph,
     pub side: Vec<Option<Side>>,
+    /// Armature only: the bone's name says one side and where it lies the other, which won.
+    pub side_overruled: Vec<bool>,
     pub head: Vec<Point3<f64>>,
     pub tail: Vec<Point3<f64>>,
     pub dof: Vec<u8>,
@@ -219,14 +243,29 @@ pub struct BoneSet {
 }
 
 impl BoneSet {
-    pub fn from_armature(arm: &Armature) -> BoneSet {
+    /// The armature's bones; `include` lists helper bones the user maps anyway (they count
+    /// in chain positions like any other, where the rest of the helpers take no place).
+    pub fn from_armature(arm: &Armature, include: &[usize]) -> BoneSet {
         let graph = Graph::from_parents(arm.bones.iter().map(|b| b.parent).collect());
-        let side = sides(arm);
+        let (side, side_overruled) = sides(arm);
         let head: Vec<_> = arm.bones.iter().map(|b| b.head).collect();
         let tail: Vec<_> = arm.bones.iter().map(|b| b.tail).collect();
-        let chains = Chains::decompose(&graph, &side, &head, &tail);
+        let names: Vec<String> = arm.bones.iter().map(|b| b.name.clone()).collect();
+        let helper = helpers::helpers(arm);
+        let mut set_aside: Vec<bool> = helper.iter().map(Option::is_some).collect();
+        for &i in include {
+            if let Some(s) = set_aside.get_mut(i) {
+                *s = false;
+            }
+        }
+        let toward_head = chains::head_direction(&names, &head, &set_aside);
+        let chains = Chains::decompose(&graph, &side, &head, &tail, Some(toward_head));
         let kind: Vec<_> = arm.bones.iter().map(|b| b.motion.kind()).collect();
-        let movable: Vec<bool> = kind.iter().map(|&k| k == MotionKind::Rotates).collect();
+        // Positions along chains count the bones that move, helpers set aside (a root bone
+        // at the origin would push a trunk's count down a step).
+        let movable: Vec<bool> = (0..arm.bones.len())
+            .map(|i| kind[i] == MotionKind::Rotates && !set_aside[i])
+            .collect();
         // Counting from the root skips girdles, as the human's count does: the first bone of
         // a limb, if it is under half as long as the next (a clavicle, a pelvis half).
         let mut counted = movable.clone();
@@ -239,8 +278,9 @@ impl BoneSet {
             }
         }
         BoneSet {
-            names: arm.bones.iter().map(|b| b.name.clone()).collect(),
+            names,
             side,
+            side_overruled,
             head,
             tail,
             dof: arm.bones.iter().map(|b| b.motion.rotation_dof()).collect(),
@@ -251,7 +291,7 @@ impl BoneSet {
             graph,
             group: vec![None; arm.bones.len()],
             preference: vec![0.0; arm.bones.len()],
-            helper: helpers::helpers(arm),
+            helper,
         }
     }
 
@@ -260,13 +300,14 @@ impl BoneSet {
         let side: Vec<_> = s.bones.iter().map(|b| b.group.side()).collect();
         let head: Vec<_> = (0..s.bones.len()).map(|i| s.head(i)).collect();
         let tail: Vec<_> = (0..s.bones.len()).map(|i| s.tail(i)).collect();
-        let chains = Chains::decompose(&graph, &side, &head, &tail);
+        let chains = Chains::decompose(&graph, &side, &head, &tail, None);
         let mut pref: Vec<f64> = s.bones.iter().map(|b| b.preference).collect();
         for &(j, p) in preference {
             pref[j] = p;
         }
         BoneSet {
             names: s.bones.iter().map(|b| b.name.to_string()).collect(),
+            side_overruled: vec![false; side.len()],
             side,
             head,
             tail,
@@ -470,7 +511,7 @@ pub fn map(
     settings: &Settings,
     choices: &Choices,
 ) -> Mapping {
-    let a = BoneSet::from_armature(arm);
+    let a = BoneSet::from_armature(arm, &choices.include);
     let h = BoneSet::from_skeleton(skeleton, &choices.preference);
     let (n, m) = (a.len(), h.len());
 
@@ -627,7 +668,7 @@ pub(crate) mod tests {
     }
 
     pub fn set_of(arm: &Armature) -> BoneSet {
-        BoneSet::from_armature(arm)
+        BoneSet::from_armature(arm, &[])
     }
 
     pub fn human_set(p: Profile) -> BoneSet {
