@@ -69,11 +69,21 @@ fn human_gltf_rigs_follow_the_performer_in_match_mode() {
                     &settings(Mode::Match, filtered),
                     &Choices::default(),
                 );
+                // A human bone driving a run of bones (the trunk's spread) turns the run as a
+                // whole, not each bone along it (see a_spread_chain_turns_as_a_whole_...);
+                // every other driven bone, the limbs hanging past such runs included, points
+                // exactly where the performer's bone does.
+                let mut drives = vec![0usize; s.bones.len()];
+                for i in 0..r.pose().bones.len() {
+                    if let Some(h) = r.plan().human_of(i) {
+                        drives[h] += 1;
+                    }
+                }
                 let mut errors = Vec::new();
                 for frame in &motion.frames {
                     r.step(frame);
                     for (i, b) in r.pose().bones.iter().enumerate() {
-                        let Some(h) = r.plan().human_of(i) else {
+                        let Some(h) = r.plan().human_of(i).filter(|&h| drives[h] == 1) else {
                             continue;
                         };
                         let hb = &s.bones[h];

@@ -162,11 +162,13 @@ pub struct RawMapping {
     pub chain_tip_bonus: Option<Spanned<f64>>,
     pub attach_weight: Option<Spanned<f64>>,
     pub chain_length_weight: Option<Spanned<f64>>,
+    pub name_weight: Option<Spanned<f64>>,
     pub preference_weight: Option<Spanned<f64>>,
     pub symmetry_same: Option<Spanned<f64>>,
     pub symmetry_opposite: Option<Spanned<f64>>,
     pub exclusive_limbs: Option<bool>,
     pub spread: Option<bool>,
+    pub spread_trunk: Option<bool>,
     #[serde(default)]
     pub pin: BTreeMap<String, Spanned<String>>,
     #[serde(default)]
@@ -1011,7 +1013,7 @@ fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, Con
         }
         s.iterations = v as u32;
     }
-    let weights: [(&str, &Option<Spanned<f64>>, &mut f64); 9] = [
+    let weights: [(&str, &Option<Spanned<f64>>, &mut f64); 10] = [
         (
             "similarity_weight",
             &raw.similarity_weight,
@@ -1034,6 +1036,7 @@ fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, Con
             &raw.chain_length_weight,
             &mut s.chain_length_weight,
         ),
+        ("name_weight", &raw.name_weight, &mut s.name_weight),
         (
             "preference_weight",
             &raw.preference_weight,
@@ -1066,6 +1069,9 @@ fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, Con
     }
     if let Some(v) = raw.spread {
         s.spread = v;
+    }
+    if let Some(v) = raw.spread_trunk {
+        s.spread_trunk = v;
     }
     Ok(s)
 }

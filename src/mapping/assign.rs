@@ -193,6 +193,9 @@ pub fn assign(
     chain_order(a, h, &pinned, &mut human_of);
 
     let mut spread = vec![false; n];
+    if settings.spread_trunk {
+        spread_trunk(a, h, &mx.forbidden, &pinned, &mut human_of, &mut spread);
+    }
     spread_runs(
         a,
         settings,
@@ -373,6 +376,69 @@ fn chain_order(a: &BoneSet, h: &BoneSet, pinned: &[bool], human_of: &mut [Option
             humans.sort_unstable();
             for (&i, j) in bones.iter().zip(humans) {
                 human_of[i] = Some(j);
+            }
+        }
+    }
+}
+
+/// The trunk's spread (`spread_trunk`): a run of unmapped trunk bones between two bones
+/// driven by human trunk bones shares one of them, and so does the rest of the trunk past a
+/// bone named neck that the human neck drives (the head: "spread along the neck"). A run
+/// between shares the bone before it, so that the run and that bone together turn as its
+/// human bone does and the limbs on the run's far end hang as they hang on the performer
+/// (a human rig's two chest bones share `spine.001`, and its arms follow). Only a run after
+/// the trunk's first driven bone shares the bone after it instead: the first carries the
+/// performer's whole turn and the legs, which a share of it would leave behind.
+fn spread_trunk(
+    a: &BoneSet,
+    h: &BoneSet,
+    forbidden: &DMatrix<bool>,
+    pinned: &[bool],
+    human_of: &mut [Option<usize>],
+    spread: &mut [bool],
+) {
+    let body = |j: usize| h.group[j] == Some(Group::Body);
+    let neck = h
+        .chains
+        .chains
+        .iter()
+        .find(|c| c.attach.is_none())
+        .and_then(|c| c.bones.last().copied());
+    for chain in a.chains.chains.iter().filter(|c| c.attach.is_none()) {
+        let bones = &chain.bones;
+        let driven: Vec<usize> = (0..bones.len())
+            .filter(|&k| human_of[bones[k]].is_some_and(body))
+            .collect();
+        let free = |i: usize, human_of: &[Option<usize>], j: usize| {
+            human_of[i].is_none() && !pinned[i] && !forbidden[(i, j)]
+        };
+        for (w, pair) in driven.windows(2).enumerate() {
+            let (k1, k2) = (pair[0], pair[1]);
+            if k2 == k1 + 1 {
+                continue;
+            }
+            let shared = if w == 0 { bones[k2] } else { bones[k1] };
+            let j = human_of[shared].expect("driven");
+            let run = &bones[k1 + 1..k2];
+            if run.iter().all(|&i| free(i, human_of, j)) {
+                for &i in run {
+                    human_of[i] = Some(j);
+                    spread[i] = true;
+                }
+            }
+        }
+        if let Some(&last) = driven.last() {
+            let i = bones[last];
+            let j = human_of[i].expect("driven");
+            let named_neck = a.said[i].part == Some(super::names::Part::Neck);
+            if Some(j) == neck && named_neck {
+                for &k in &bones[last + 1..] {
+                    if !free(k, human_of, j) {
+                        break;
+                    }
+                    human_of[k] = Some(j);
+                    spread[k] = true;
+                }
             }
         }
     }

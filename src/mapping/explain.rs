@@ -11,6 +11,7 @@ pub struct Breakdown {
     pub similarity: f64,
     pub constraints: f64,
     pub chain: f64,
+    pub names: f64,
     pub symmetry: f64,
     pub preference: f64,
     pub final_: f64,
@@ -23,6 +24,7 @@ pub fn breakdown(m: &Mapping, i: usize, j: usize) -> Breakdown {
         similarity: f64::from(x.similarity[(i, j)]),
         constraints: m.constraint(i, j),
         chain: m.chain_term(i, j),
+        names: m.name_term(i, j),
         symmetry: x.symmetry[(i, j)],
         preference: x.preferences[(i, j)],
         final_: x.final_[(i, j)],
@@ -31,17 +33,19 @@ pub fn breakdown(m: &Mapping, i: usize, j: usize) -> Breakdown {
 }
 
 impl Breakdown {
-    /// `(similarity 0.50 + constraints -0.07 + chain 1.90) × 2 + preference 2.00`
+    /// `(similarity 0.500 + constraints -0.067 + chain 1.900 + names 0.500) × symmetry 2 +
+    /// preference 2.000`
     pub fn formula(&self) -> String {
         if self.forbidden {
             return "forbidden".into();
         }
         format!(
-            "(similarity {:.3} + constraints {:.3} + chain {:.3}) × symmetry {} + preference {:.3}",
+            "(similarity {:.3} + constraints {:.3} + chain {:.3} + names {:.3}) × symmetry {} + preference {:.3}",
             // + 0.0 prints -0.0 as 0.000
             self.similarity + 0.0,
             self.constraints + 0.0,
             self.chain + 0.0,
+            self.names + 0.0,
             self.symmetry,
             self.preference + 0.0
         )
@@ -70,8 +74,17 @@ pub fn table(m: &Mapping) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:<wa$}  {:<wh$}  {:<5}  {:>6}  {:>6}  {:>6}  {:>6}  {:>3}  {:>6}",
-        "armature bone", "human bone", "group", "score", "simil.", "constr", "chain", "sym", "pref"
+        "{:<wa$}  {:<wh$}  {:<5}  {:>6}  {:>6}  {:>6}  {:>6}  {:>6}  {:>3}  {:>6}",
+        "armature bone",
+        "human bone",
+        "group",
+        "score",
+        "simil.",
+        "constr",
+        "chain",
+        "names",
+        "sym",
+        "pref"
     );
     for i in 0..a.len() {
         let Some(p) = m.pair_of(i) else { continue };
@@ -85,7 +98,7 @@ pub fn table(m: &Mapping) -> String {
         }
         let _ = writeln!(
             out,
-            "{:<wa$}  {:<wh$}  {:<5}  {:>6.3}  {:>6.3}  {:>6.3}  {:>6.3}  {:>3}  {:>6.3}",
+            "{:<wa$}  {:<wh$}  {:<5}  {:>6.3}  {:>6.3}  {:>6.3}  {:>6.3}  {:>6.3}  {:>3}  {:>6.3}",
             a.names[i],
             human,
             h.group[j].map_or("", |g| g.name()),
@@ -93,6 +106,7 @@ pub fn table(m: &Mapping) -> String {
             b.similarity + 0.0,
             b.constraints + 0.0, // + 0.0 turns -0.0 into 0.0
             b.chain + 0.0,
+            b.names + 0.0,
             b.symmetry,
             b.preference + 0.0
         );

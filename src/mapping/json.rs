@@ -10,7 +10,7 @@
 //!   "unmapped": [{"armature_bone", "reason", "detail"}],
 //!   "armature_bones": [{"name", "parent", "side", "chain", "dof", "role"}],
 //!   "human_bones": [{"name", "parent", "group"}],
-//!   "matrices": {"similarity": M, "constraints": M, "chain": M, "symmetry": M,
+//!   "matrices": {"similarity": M, "constraints": M, "chain": M, "names": M, "symmetry": M,
 //!                "preferences": M, "final": M}
 //! }
 //! ```
@@ -48,11 +48,13 @@ struct SettingsDoc {
     chain_tip_bonus: f64,
     attach_weight: f64,
     chain_length_weight: f64,
+    name_weight: f64,
     preference_weight: f64,
     symmetry_same: f64,
     symmetry_opposite: f64,
     exclusive_limbs: bool,
     spread: bool,
+    spread_trunk: bool,
 }
 
 impl From<&Settings> for SettingsDoc {
@@ -65,11 +67,13 @@ impl From<&Settings> for SettingsDoc {
             chain_tip_bonus: s.chain_tip_bonus,
             attach_weight: s.attach_weight,
             chain_length_weight: s.chain_length_weight,
+            name_weight: s.name_weight,
             preference_weight: s.preference_weight,
             symmetry_same: s.symmetry_same,
             symmetry_opposite: s.symmetry_opposite,
             exclusive_limbs: s.exclusive_limbs,
             spread: s.spread,
+            spread_trunk: s.spread_trunk,
         }
     }
 }
@@ -150,6 +154,7 @@ struct MatricesDoc<'a> {
     similarity: MatrixDoc<'a, Cell<'a>>,
     constraints: MatrixDoc<'a, Cell<'a>>,
     chain: MatrixDoc<'a, Cell<'a>>,
+    names: MatrixDoc<'a, Cell<'a>>,
     symmetry: MatrixDoc<'a, Cell<'a>>,
     preferences: MatrixDoc<'a, Cell<'a>>,
     #[serde(rename = "final")]
@@ -284,6 +289,7 @@ pub fn write_json(
             similarity: matrix(m, |i, j| shortest(mx.similarity[(i, j)]), false),
             constraints: matrix(m, |i, j| m.constraint(i, j), true),
             chain: matrix(m, |i, j| m.chain_term(i, j), false),
+            names: matrix(m, |i, j| m.name_term(i, j), false),
             symmetry: matrix(m, |i, j| mx.symmetry[(i, j)], false),
             preferences: matrix(m, |i, j| mx.preferences[(i, j)], false),
             final_: matrix(m, |i, j| mx.final_[(i, j)], true),

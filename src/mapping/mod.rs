@@ -7,13 +7,14 @@
 //! 2. [`similarity`]: Zager's coupled node-edge similarity (`mapping.iterations` steps), scaled
 //!    so its largest entry is `similarity_weight`;
 //! 3. [`constraints`]: the degree-of-freedom penalty, and forbidden pairs;
-//! 4. [`chain_position`]: the chain-position bonus and the attachment term;
+//! 4. [`chain_position`]: the chain-position bonus and the attachment term; and, beyond the
+//!    paper, [`names`]: what a bone's name says it is, as a bonus;
 //! 5. [`symmetry`]: multipliers 0 / 1 / 2 by side;
 //! 6. [`preferences`]: what the performer should rather use;
 //! 7. [`assign`]: the Hungarian method on the final matrix, maximising the sum of squared
 //!    scores, then limb exclusivity and the second pass for bones still free, then spread.
 //!
-//! `final = (similarity + constraints + chain) × symmetry + preferences`, and forbidden pairs
+//! `final = (similarity + constraints + chain + names) × symmetry + preferences`, and forbidden pairs
 //! (by motion, or by the user's `[mapping.forbid]`) are −∞. The scorer keeps no state: [`map`]
 //! is a pure function of the armature, the profile, the settings and the user's choices.
 
@@ -25,6 +26,7 @@ pub mod explain;
 pub mod graph;
 pub mod helpers;
 pub mod json;
+pub mod names;
 pub mod preferences;
 pub mod similarity;
 pub mod svg;
@@ -56,6 +58,8 @@ pub struct Settings {
     pub attach_weight: f64,
     /// Weight of the chain-length term (chains of like physical length).
     pub chain_length_weight: f64,
+    /// Weight of the name term ([`names`]): a bone named for the human bone's part.
+    pub name_weight: f64,
     /// Weight of the human bones' preferences.
     pub preference_weight: f64,
     /// Multiplier for a sided bone against its own side.
@@ -68,6 +72,9 @@ pub struct Settings {
     /// Let runs of unmapped bones share a neighbouring mapped bone's human bone (per chain
     /// overrides in [`Choices::spread_chains`]).
     pub spread: bool,
+    /// Let the trunk's unmapped bones between two mapped ones, and a head past a bone named
+    /// neck, share a neighbour's human bone (see [`assign`]), whatever `spread` says.
+    pub spread_trunk: bool,
 }
 
 impl Default for Settings {
@@ -80,11 +87,13 @@ impl Default for Settings {
             chain_tip_bonus: 0.5,
             attach_weight: 1.5,
             chain_length_weight: 1.0,
+            name_weight: 0.5,
             preference_weight: 2.0,
             symmetry_same: 2.0,
             symmetry_opposite: 0.0,
             exclusive_limbs: true,
             spread: false,
+            spread_trunk: true,
         }
     }
 }
@@ -238,6 +247,10 @@ pub struct BoneSet {
     /// Human only: the bone's group and preference.
     pub group: Vec<Option<Group>>,
     pub preference: Vec<f64>,
+    /// Armature only: what its name says it is ([`names`]).
+    pub said: Vec<names::Said>,
+    /// Human only: the part of the body the bone is.
+    pub part: Vec<Option<names::Part>>,
     /// Armature only: why a bone is a helper ([`helpers`]), set aside from the mapping.
     pub helper: Vec<Option<&'static str>>,
 }
@@ -291,6 +304,8 @@ impl BoneSet {
             graph,
             group: vec![None; arm.bones.len()],
             preference: vec![0.0; arm.bones.len()],
+            said: arm.bones.iter().map(|b| names::said(&b.name)).collect(),
+            part: vec![None; arm.bones.len()],
             helper,
         }
     }
@@ -329,6 +344,14 @@ impl BoneSet {
             tip_pos: s.bones.iter().map(|b| b.tip_pos).collect(),
             group: s.bones.iter().map(|b| Some(b.group)).collect(),
             preference: pref,
+            said: vec![names::Said::default(); s.bones.len()],
+            part: {
+                let has_spine_001 = s.bones.iter().any(|b| b.name == "spine.001");
+                s.bones
+                    .iter()
+                    .map(|b| names::part_of(b.name, has_spine_001))
+                    .collect()
+            },
             helper: vec![None; s.bones.len()],
         }
     }
@@ -484,6 +507,11 @@ impl Mapping {
         chain_position::bonus(&self.armature, &self.human, &self.settings, i, j)
     }
 
+    /// The name term for armature bone `i` and human bone `j`.
+    pub fn name_term(&self, i: usize, j: usize) -> f64 {
+        name_term(&self.armature, &self.human, &self.settings, i, j)
+    }
+
     /// For every armature bone, the human bone driving it: one pass over the pairs, for
     /// callers that would otherwise ask [`Mapping::pair_of`] once per bone.
     pub fn human_bones(&self) -> Vec<Option<usize>> {
@@ -504,6 +532,11 @@ impl Mapping {
     }
 }
 
+/// The name term: `name_weight` × how far the armature bone's name says the human bone's part.
+fn name_term(a: &BoneSet, h: &BoneSet, settings: &Settings, i: usize, j: usize) -> f64 {
+    settings.name_weight * names::agreement(a.said[i], h.part[j], h.group[j])
+}
+
 /// Runs the scorer.
 pub fn map(
     arm: &Armature,
@@ -516,7 +549,7 @@ pub fn map(
     let (n, m) = (a.len(), h.len());
 
     // The final matrix is summed in place, in f64, in the order the paper's formula reads:
-    // ((similarity + constraints) + chain) × symmetry + preference. Only the similarity is
+    // (((similarity + constraints) + chain) + names) × symmetry + preference. Only the similarity is
     // kept beside it (in f32, for `--explain` and the JSON, which show three decimals), so an
     // armature of 10⁶ bones holds one n × m matrix of f64, not six.
     let x = similarity::similarity(&a.graph, &h.graph, settings.iterations);
@@ -564,13 +597,14 @@ pub fn map(
     for &(i, j) in &choices.forbid {
         forbidden[(i, j)] = true;
     }
-    // Constraints and chain, a pair at a time: neither is ever a matrix.
+    // Constraints, chain and names, a pair at a time: none is ever a matrix.
     for j in 0..m {
         for i in 0..n {
             let c = constraints::penalty(&a, &h, settings.dof_penalty, i, j);
             let ch = chain_position::bonus(&a, &h, settings, i, j);
+            let nm = name_term(&a, &h, settings, i, j);
             let v = &mut final_[(i, j)];
-            *v = (*v + c) + ch;
+            *v = ((*v + c) + ch) + nm;
         }
     }
     let sym = symmetry::symmetry(&a, &h, settings);
