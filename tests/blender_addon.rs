@@ -254,7 +254,8 @@ fn the_add_on_exports_what_rigmap_needs_and_previews_what_rigmap_sends() {
     )
     .unwrap();
     // Every driven bone, whatever its rotation mode, holds what rigmap sent last.
-    assert_eq!(last.len(), 13, "the driven bones: {:?}", last.keys());
+    // All 14: the head shares the neck's human bone (the trunk's spread along the neck).
+    assert_eq!(last.len(), 14, "the driven bones: {:?}", last.keys());
     for name in last.keys() {
         assert!(log.contains(&format!("bone {name} ")), "{log}");
     }
