@@ -162,6 +162,7 @@ pub struct RawMapping {
     pub chain_tip_bonus: Option<Spanned<f64>>,
     pub attach_weight: Option<Spanned<f64>>,
     pub chain_length_weight: Option<Spanned<f64>>,
+    pub hang_weight: Option<Spanned<f64>>,
     pub name_weight: Option<Spanned<f64>>,
     pub preference_weight: Option<Spanned<f64>>,
     pub symmetry_same: Option<Spanned<f64>>,
@@ -1013,7 +1014,7 @@ fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, Con
         }
         s.iterations = v as u32;
     }
-    let weights: [(&str, &Option<Spanned<f64>>, &mut f64); 10] = [
+    let weights: [(&str, &Option<Spanned<f64>>, &mut f64); 11] = [
         (
             "similarity_weight",
             &raw.similarity_weight,
@@ -1036,6 +1037,7 @@ fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, Con
             &raw.chain_length_weight,
             &mut s.chain_length_weight,
         ),
+        ("hang_weight", &raw.hang_weight, &mut s.hang_weight),
         ("name_weight", &raw.name_weight, &mut s.name_weight),
         (
             "preference_weight",

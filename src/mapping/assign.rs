@@ -148,6 +148,7 @@ pub fn assign(
     // Limb exclusivity and the second pass.
     let mut limb_taken: Vec<Option<(Group, usize)>> = vec![None; n];
     if settings.exclusive_limbs {
+        one_group_per_chain(a, h, fin, &pinned, &mut human_of, &mut col_used);
         // The chain that owns each human group used in the first pass.
         let mut owner: Vec<Option<usize>> = vec![None; Group::ALL.len()];
         for (g, group) in Group::ALL.into_iter().enumerate() {
@@ -157,7 +158,7 @@ pub fn assign(
             if members.is_empty() {
                 continue;
             }
-            let chain = owner_chain(a, fin, &human_of, &members);
+            let chain = owner_chain(a, fin, &human_of, &members, group == Group::Body);
             owner[g] = Some(chain);
             for &i in &members {
                 if a.chains.chain_of[i] != chain && !pinned[i] {
@@ -187,10 +188,11 @@ pub fn assign(
             col_used[j] = true;
             limb_taken[i] = None;
         }
+        one_group_per_chain(a, h, fin, &pinned, &mut human_of, &mut col_used);
     }
 
     one_run_per_side(a, h, fin, &pinned, &mut human_of);
-    chain_order(a, h, &pinned, &mut human_of);
+    chain_order(a, h, &mx.forbidden, &pinned, &mut human_of);
 
     let mut spread = vec![false; n];
     if settings.spread_trunk {
@@ -233,14 +235,62 @@ pub fn assign(
     (pairs, unmapped)
 }
 
+/// A limb chain drives one human group: of the groups its bones were placed on, it keeps the
+/// one holding most of them (ties to the larger score sum), and its bones elsewhere are
+/// unmapped (so a leg is never half on an arm). Pinned bones stay and do not count.
+fn one_group_per_chain(
+    a: &BoneSet,
+    h: &BoneSet,
+    fin: &DMatrix<f64>,
+    pinned: &[bool],
+    human_of: &mut [Option<usize>],
+    col_used: &mut [bool],
+) {
+    for chain in a.chains.chains.iter().filter(|c| c.attach.is_some()) {
+        let placed: Vec<(usize, Group)> = chain
+            .bones
+            .iter()
+            .filter(|&&i| !pinned[i])
+            .filter_map(|&i| Some((i, h.group[human_of[i]?]?)))
+            .collect();
+        let tally = |g: Group| {
+            placed
+                .iter()
+                .filter(|&&(_, x)| x == g)
+                .fold((0usize, 0.0f64), |(k, s), &(i, _)| {
+                    (k + 1, s + fin[(i, human_of[i].expect("placed"))])
+                })
+        };
+        let Some(keep) = Group::ALL
+            .into_iter()
+            .filter(|&g| tally(g).0 > 0)
+            .max_by(|&p, &q| {
+                let (tp, tq) = (tally(p), tally(q));
+                tp.0.cmp(&tq.0).then(tp.1.total_cmp(&tq.1))
+            })
+        else {
+            continue;
+        };
+        for &(i, g) in &placed {
+            if g != keep {
+                let j = human_of[i].take().expect("placed");
+                col_used[j] = false;
+            }
+        }
+    }
+}
+
 /// The chain that owns a human group: the one holding most of the group's bones, ties to the
-/// larger score sum.
+/// larger score sum; for the body (`trunk_first`), a trunk holding any of it before the rest (a
+/// two-bone tail does not take the body from a two-bone trunk).
 fn owner_chain(
     a: &BoneSet,
     fin: &DMatrix<f64>,
     human_of: &[Option<usize>],
     members: &[usize],
+    trunk_first: bool,
 ) -> usize {
+    let is_trunk = |c: usize| trunk_first && a.chains.chains[c].attach.is_none();
     let mut best: Option<(usize, usize, f64)> = None;
     for &i in members {
         let c = a.chains.chain_of[i];
@@ -255,7 +305,10 @@ fn owner_chain(
             .sum();
         let better = match best {
             None => true,
-            Some((_, count, s)) => in_chain.len() > count || (in_chain.len() == count && score > s),
+            Some((b, count, s)) => {
+                (is_trunk(c), in_chain.len()) > (is_trunk(b), count)
+                    || ((is_trunk(c), in_chain.len()) == (is_trunk(b), count) && score > s)
+            }
         };
         if better {
             best = Some((c, in_chain.len(), score));
@@ -356,7 +409,13 @@ fn one_run_per_side(
 
 /// Within each (armature chain, human group), armature bones earlier in their chain get the
 /// human bones nearer the group's root: chain order is kept.
-fn chain_order(a: &BoneSet, h: &BoneSet, pinned: &[bool], human_of: &mut [Option<usize>]) {
+fn chain_order(
+    a: &BoneSet,
+    h: &BoneSet,
+    forbidden: &DMatrix<bool>,
+    pinned: &[bool],
+    human_of: &mut [Option<usize>],
+) {
     for chain in &a.chains.chains {
         for group in Group::ALL {
             let bones: Vec<usize> = chain
@@ -374,6 +433,10 @@ fn chain_order(a: &BoneSet, h: &BoneSet, pinned: &[bool], human_of: &mut [Option
                 .map(|&i| human_of[i].expect("filtered"))
                 .collect();
             humans.sort_unstable();
+            // Never into a forbidden pair (the user's `[mapping.forbid]`).
+            if bones.iter().zip(&humans).any(|(&i, &j)| forbidden[(i, j)]) {
+                continue;
+            }
             for (&i, j) in bones.iter().zip(humans) {
                 human_of[i] = Some(j);
             }

@@ -23,6 +23,14 @@
 //! skeleton's farthest-reaching chain ([`super::chains`]). So a thirteen-bone chain winding
 //! round a face does not pass for an arm.
 
+//!
+//! Beyond the paper, the *hang* of a limb ([`hang`]): a limb chain scores `hang_weight ×
+//! hang_a × hang_h`, each chain's hang being how steeply it runs down from its first bone's
+//! head to its last bone's tail (0 level or rising, 1 straight down). Human legs hang, arms
+//! in the T-pose do not, so a body's long legs under short arms (a tyrannosaur's) stay legs,
+//! and a two-legged robot's legs go to the legs; a quadruped's front legs hang as its hind
+//! legs do, so between them the attachment term decides.
+
 use super::{BoneSet, Settings};
 
 /// One pair's chain term: position, attachment and length together.
@@ -63,6 +71,24 @@ pub fn attachment(arm: &BoneSet, human: &BoneSet, i: usize, j: usize) -> f64 {
         (Some(a), Some(h)) if ca.depth == ch.depth => (1.0 - (a - h).abs()).max(0.0),
         _ => 0.0,
     }
+}
+
+/// The hang term, 0..=1: how both limb chains hang down (see the module doc); 0 for trunks.
+pub fn hang(arm: &BoneSet, human: &BoneSet, i: usize, j: usize) -> f64 {
+    let of = |set: &BoneSet, b: usize| {
+        let c = set.chains.chain(b);
+        if c.depth == 0 {
+            return 0.0;
+        }
+        let d = set.tail[*c.bones.last().expect("a chain has bones")] - set.head[c.bones[0]];
+        let len = d.norm();
+        if len > 0.0 {
+            (-d.y / len).max(0.0)
+        } else {
+            0.0
+        }
+    };
+    of(arm, i) * of(human, j)
 }
 
 /// The length term, 0..=1: the shorter reach over the longer.

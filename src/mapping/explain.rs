@@ -11,6 +11,7 @@ pub struct Breakdown {
     pub similarity: f64,
     pub constraints: f64,
     pub chain: f64,
+    pub hang: f64,
     pub names: f64,
     pub symmetry: f64,
     pub preference: f64,
@@ -24,6 +25,7 @@ pub fn breakdown(m: &Mapping, i: usize, j: usize) -> Breakdown {
         similarity: f64::from(x.similarity[(i, j)]),
         constraints: m.constraint(i, j),
         chain: m.chain_term(i, j),
+        hang: m.hang_term(i, j),
         names: m.name_term(i, j),
         symmetry: x.symmetry[(i, j)],
         preference: x.preferences[(i, j)],
@@ -40,11 +42,12 @@ impl Breakdown {
             return "forbidden".into();
         }
         format!(
-            "(similarity {:.3} + constraints {:.3} + chain {:.3} + names {:.3}) × symmetry {} + preference {:.3}",
+            "(similarity {:.3} + constraints {:.3} + chain {:.3} + hang {:.3} + names {:.3}) × symmetry {} + preference {:.3}",
             // + 0.0 prints -0.0 as 0.000
             self.similarity + 0.0,
             self.constraints + 0.0,
             self.chain + 0.0,
+            self.hang + 0.0,
             self.names + 0.0,
             self.symmetry,
             self.preference + 0.0
@@ -74,7 +77,7 @@ pub fn table(m: &Mapping) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:<wa$}  {:<wh$}  {:<5}  {:>6}  {:>6}  {:>6}  {:>6}  {:>6}  {:>3}  {:>6}",
+        "{:<wa$}  {:<wh$}  {:<5}  {:>6}  {:>6}  {:>6}  {:>6}  {:>6}  {:>6}  {:>3}  {:>6}",
         "armature bone",
         "human bone",
         "group",
@@ -82,6 +85,7 @@ pub fn table(m: &Mapping) -> String {
         "simil.",
         "constr",
         "chain",
+        "hang",
         "names",
         "sym",
         "pref"
@@ -98,7 +102,7 @@ pub fn table(m: &Mapping) -> String {
         }
         let _ = writeln!(
             out,
-            "{:<wa$}  {:<wh$}  {:<5}  {:>6.3}  {:>6.3}  {:>6.3}  {:>6.3}  {:>6.3}  {:>3}  {:>6.3}",
+            "{:<wa$}  {:<wh$}  {:<5}  {:>6.3}  {:>6.3}  {:>6.3}  {:>6.3}  {:>6.3}  {:>6.3}  {:>3}  {:>6.3}",
             a.names[i],
             human,
             h.group[j].map_or("", |g| g.name()),
@@ -106,6 +110,7 @@ pub fn table(m: &Mapping) -> String {
             b.similarity + 0.0,
             b.constraints + 0.0, // + 0.0 turns -0.0 into 0.0
             b.chain + 0.0,
+            b.hang + 0.0,
             b.names + 0.0,
             b.symmetry,
             b.preference + 0.0

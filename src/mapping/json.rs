@@ -10,7 +10,7 @@
 //!   "unmapped": [{"armature_bone", "reason", "detail"}],
 //!   "armature_bones": [{"name", "parent", "side", "chain", "dof", "role"}],
 //!   "human_bones": [{"name", "parent", "group"}],
-//!   "matrices": {"similarity": M, "constraints": M, "chain": M, "names": M, "symmetry": M,
+//!   "matrices": {"similarity": M, "constraints": M, "chain": M, "hang": M, "names": M, "symmetry": M,
 //!                "preferences": M, "final": M}
 //! }
 //! ```
@@ -48,6 +48,7 @@ struct SettingsDoc {
     chain_tip_bonus: f64,
     attach_weight: f64,
     chain_length_weight: f64,
+    hang_weight: f64,
     name_weight: f64,
     preference_weight: f64,
     symmetry_same: f64,
@@ -67,6 +68,7 @@ impl From<&Settings> for SettingsDoc {
             chain_tip_bonus: s.chain_tip_bonus,
             attach_weight: s.attach_weight,
             chain_length_weight: s.chain_length_weight,
+            hang_weight: s.hang_weight,
             name_weight: s.name_weight,
             preference_weight: s.preference_weight,
             symmetry_same: s.symmetry_same,
@@ -154,6 +156,7 @@ struct MatricesDoc<'a> {
     similarity: MatrixDoc<'a, Cell<'a>>,
     constraints: MatrixDoc<'a, Cell<'a>>,
     chain: MatrixDoc<'a, Cell<'a>>,
+    hang: MatrixDoc<'a, Cell<'a>>,
     names: MatrixDoc<'a, Cell<'a>>,
     symmetry: MatrixDoc<'a, Cell<'a>>,
     preferences: MatrixDoc<'a, Cell<'a>>,
@@ -289,6 +292,7 @@ pub fn write_json(
             similarity: matrix(m, |i, j| shortest(mx.similarity[(i, j)]), false),
             constraints: matrix(m, |i, j| m.constraint(i, j), true),
             chain: matrix(m, |i, j| m.chain_term(i, j), false),
+            hang: matrix(m, |i, j| m.hang_term(i, j), false),
             names: matrix(m, |i, j| m.name_term(i, j), false),
             symmetry: matrix(m, |i, j| mx.symmetry[(i, j)], false),
             preferences: matrix(m, |i, j| mx.preferences[(i, j)], false),

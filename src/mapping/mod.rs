@@ -8,13 +8,14 @@
 //!    so its largest entry is `similarity_weight`;
 //! 3. [`constraints`]: the degree-of-freedom penalty, and forbidden pairs;
 //! 4. [`chain_position`]: the chain-position bonus and the attachment term; and, beyond the
-//!    paper, [`names`]: what a bone's name says it is, as a bonus;
+//!    paper, how a limb hangs ([`chain_position::hang`]) and what a bone's name says it is
+//!    ([`names`]), as bonuses;
 //! 5. [`symmetry`]: multipliers 0 / 1 / 2 by side;
 //! 6. [`preferences`]: what the performer should rather use;
 //! 7. [`assign`]: the Hungarian method on the final matrix, maximising the sum of squared
 //!    scores, then limb exclusivity and the second pass for bones still free, then spread.
 //!
-//! `final = (similarity + constraints + chain + names) × symmetry + preferences`, and forbidden pairs
+//! `final = (similarity + constraints + chain + hang + names) × symmetry + preferences`, and forbidden pairs
 //! (by motion, or by the user's `[mapping.forbid]`) are −∞. The scorer keeps no state: [`map`]
 //! is a pure function of the armature, the profile, the settings and the user's choices.
 
@@ -58,6 +59,8 @@ pub struct Settings {
     pub attach_weight: f64,
     /// Weight of the chain-length term (chains of like physical length).
     pub chain_length_weight: f64,
+    /// Weight of the hang term ([`chain_position::hang`]): a limb hanging down like a leg.
+    pub hang_weight: f64,
     /// Weight of the name term ([`names`]): a bone named for the human bone's part.
     pub name_weight: f64,
     /// Weight of the human bones' preferences.
@@ -87,6 +90,7 @@ impl Default for Settings {
             chain_tip_bonus: 0.5,
             attach_weight: 1.5,
             chain_length_weight: 1.0,
+            hang_weight: 1.0,
             name_weight: 0.5,
             preference_weight: 2.0,
             symmetry_same: 2.0,
@@ -507,6 +511,11 @@ impl Mapping {
         chain_position::bonus(&self.armature, &self.human, &self.settings, i, j)
     }
 
+    /// The hang term for armature bone `i` and human bone `j`.
+    pub fn hang_term(&self, i: usize, j: usize) -> f64 {
+        self.settings.hang_weight * chain_position::hang(&self.armature, &self.human, i, j)
+    }
+
     /// The name term for armature bone `i` and human bone `j`.
     pub fn name_term(&self, i: usize, j: usize) -> f64 {
         name_term(&self.armature, &self.human, &self.settings, i, j)
@@ -537,6 +546,20 @@ fn name_term(a: &BoneSet, h: &BoneSet, settings: &Settings, i: usize, j: usize) 
     settings.name_weight * names::agreement(a.said[i], h.part[j], h.group[j])
 }
 
+/// A single chain lying along the ground: its bones rise less than half as far as they reach
+/// across (a snake, an eel; not a lamp, a crane or a tentacle hanging down).
+fn lies_flat(a: &BoneSet) -> bool {
+    let points = || a.head.iter().chain(&a.tail);
+    let extent = |axis: usize| {
+        let (lo, hi) = points().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+            (lo.min(p[axis]), hi.max(p[axis]))
+        });
+        (hi - lo).max(0.0)
+    };
+    let across = extent(0).max(extent(2));
+    a.len() >= 3 && extent(1) < 0.5 * across
+}
+
 /// Runs the scorer.
 pub fn map(
     arm: &Armature,
@@ -549,7 +572,7 @@ pub fn map(
     let (n, m) = (a.len(), h.len());
 
     // The final matrix is summed in place, in f64, in the order the paper's formula reads:
-    // (((similarity + constraints) + chain) + names) × symmetry + preference. Only the similarity is
+    // ((((similarity + constraints) + chain) + hang) + names) × symmetry + preference. Only the similarity is
     // kept beside it (in f32, for `--explain` and the JSON, which show three decimals), so an
     // armature of 10⁶ bones holds one n × m matrix of f64, not six.
     let x = similarity::similarity(&a.graph, &h.graph, settings.iterations);
@@ -562,16 +585,30 @@ pub fn map(
     let similarity = final_.map(|v| v as f32);
     let mut forbidden = constraints::forbidden(&a, &h);
     // The trunk stays on the trunk: where the armature branches, the bones of its root
-    // chains take only the human's body bones (a limbless fish's spine, a snake's, not a leg),
-    // all but the last, which is often a head (free, as a head off the trunk is). A single
-    // chain (the lamp) has no trunk to tell from a limb and keeps every choice.
-    if a.chains.chains.len() > 1 {
+    // chains take only the human's body bones (a limbless fish's spine, not a leg), all but
+    // the last, which is often a head (free, as a head off the trunk is). So does a single
+    // chain lying along the ground (a snake's); one standing up (the lamp) has no trunk to
+    // tell from a limb and keeps every choice.
+    if a.chains.chains.len() > 1 || lies_flat(&a) {
         for c in a.chains.chains.iter().filter(|c| c.attach.is_none()) {
             for &i in &c.bones[..c.bones.len().saturating_sub(1)] {
                 for j in 0..m {
                     if h.group[j] != Some(Group::Body) {
                         forbidden[(i, j)] = true;
                     }
+                }
+            }
+        }
+    }
+    // On a body with sided limbs, an unsided bone (a tail, an antenna, a head at the trunk's
+    // tip) takes no sided human bone: one arm for the tail would leave its twin's mirror image
+    // to the other arm's chain, and the mapping lopsided. With `exclusive_limbs = false` the
+    // user asks for every chain mapped, and it may.
+    if settings.exclusive_limbs && a.side.iter().any(Option::is_some) {
+        for i in (0..n).filter(|&i| a.side[i].is_none()) {
+            for j in 0..m {
+                if h.side[j].is_some() {
+                    forbidden[(i, j)] = true;
                 }
             }
         }
@@ -597,14 +634,15 @@ pub fn map(
     for &(i, j) in &choices.forbid {
         forbidden[(i, j)] = true;
     }
-    // Constraints, chain and names, a pair at a time: none is ever a matrix.
+    // Constraints, chain, hang and names, a pair at a time: none is ever a matrix.
     for j in 0..m {
         for i in 0..n {
             let c = constraints::penalty(&a, &h, settings.dof_penalty, i, j);
             let ch = chain_position::bonus(&a, &h, settings, i, j);
+            let hg = settings.hang_weight * chain_position::hang(&a, &h, i, j);
             let nm = name_term(&a, &h, settings, i, j);
             let v = &mut final_[(i, j)];
-            *v = ((*v + c) + ch) + nm;
+            *v = (((*v + c) + ch) + hg) + nm;
         }
     }
     let sym = symmetry::symmetry(&a, &h, settings);
