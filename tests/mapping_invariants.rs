@@ -9,7 +9,8 @@
 //! - the trunk maps onto the trunk (limbless bodies included, a snake's single chain lying
 //!   along the ground too), from its root;
 //! - the pair of limbs nearest the trunk's root end goes to the legs and the farthest to the
-//!   arms, where the rig has pairs at more than one place.
+//!   arms, where the rig has pairs at more than one place that all hang down or all reach
+//!   sideways; and a body whose only limbs hang from the trunk's root end stands on the legs.
 //!
 //! `RIGMAP_FUZZ_CASES` sets the number of rigs (256 by default); failures are kept by proptest
 //! in `proptest-regressions/` and replayed first.
@@ -289,7 +290,9 @@ fn check(r: &Rig) -> Result<(), TestCaseError> {
         .map(|l| reach(l.bones, 0.2) / longest)
         .collect();
     let clear = relative.iter().all(|&x| !(0.2..0.3).contains(&x));
-    if r.limbs.len() >= 2 && clear && relative.iter().filter(|&&x| x >= 0.3).count() >= 2 {
+    let hanging = r.limbs.iter().filter(|l| l.hangs).count();
+    let alike = hanging == 0 || hanging == r.limbs.len();
+    if alike && r.limbs.len() >= 2 && clear && relative.iter().filter(|&&x| x >= 0.3).count() >= 2 {
         let limbs: Vec<usize> = (0..r.limbs.len()).filter(|&p| relative[p] >= 0.3).collect();
         let (low, high) = limbs.iter().map(|&p| (p, &r.limbs[p])).fold(
             (limbs[0], limbs[0]),
@@ -310,6 +313,21 @@ fn check(r: &Rig) -> Result<(), TestCaseError> {
                     if let Some(got) = group_of(&m, i) {
                         prop_assert_eq!(got, g, "{} on the wrong limb", name_of(i));
                     }
+                }
+            }
+        }
+    }
+    // A body whose only limbs hang from the trunk's root end (a two-legged robot) stands on
+    // the legs, not the arms.
+    if let [only] = &r.limbs[..]
+        && only.hangs
+        && only.at == 0
+    {
+        for (left, g) in [(true, Group::LegL), (false, Group::LegR)] {
+            for b in 0..only.bones {
+                let i = index(&limb_name(r.naming, 0, b, left));
+                if let Some(got) = group_of(&m, i) {
+                    prop_assert_eq!(got, g, "{} hangs like a leg", name_of(i));
                 }
             }
         }

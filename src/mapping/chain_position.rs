@@ -26,7 +26,8 @@
 //!
 //! Beyond the paper, the *hang* of a limb ([`hang`]): a limb chain scores `hang_weight ×
 //! hang_a × hang_h`, each chain's hang being how steeply it runs down from its first bone's
-//! head to its last bone's tail (0 level or rising, 1 straight down). Human legs hang, arms
+//! head to its last bone's tail: 0 at 37° from straight down or more (arms held out in an
+//! A-pose, level or rising chains), rising to 1 straight down. Human legs hang, arms
 //! in the T-pose do not, so a body's long legs under short arms (a tyrannosaur's) stay legs,
 //! and a two-legged robot's legs go to the legs; a quadruped's front legs hang as its hind
 //! legs do, so between them the attachment term decides.
@@ -73,6 +74,10 @@ pub fn attachment(arm: &BoneSet, human: &BoneSet, i: usize, j: usize) -> f64 {
     }
 }
 
+/// A chain hangs from this cosine of its angle to straight down (37°) and hangs fully at 0°:
+/// legs hang, and so do a quadruped's front legs, but arms held out in an A-pose (45°) do not.
+const HANG_FROM: f64 = 0.8;
+
 /// The hang term, 0..=1: how both limb chains hang down (see the module doc); 0 for trunks.
 pub fn hang(arm: &BoneSet, human: &BoneSet, i: usize, j: usize) -> f64 {
     let of = |set: &BoneSet, b: usize| {
@@ -83,7 +88,7 @@ pub fn hang(arm: &BoneSet, human: &BoneSet, i: usize, j: usize) -> f64 {
         let d = set.tail[*c.bones.last().expect("a chain has bones")] - set.head[c.bones[0]];
         let len = d.norm();
         if len > 0.0 {
-            (-d.y / len).max(0.0)
+            ((-d.y / len - HANG_FROM) / (1.0 - HANG_FROM)).clamp(0.0, 1.0)
         } else {
             0.0
         }

@@ -1,9 +1,14 @@
 #!/usr/bin/env python3
 """How rigmap's mapping does on real third-party rigs, against a plain lookup of bone names.
 
-    tools/rig-eval/eval.py [RIGS_DIR] [--rigmap PATH]
+    tools/rig-eval/eval.py [RIGS_DIR] [--truth FILE] [--anonymous] [--rigmap PATH]
 
-RIGS_DIR (default ../shared/data/gltf/rigs) holds the .glb rigs that truth.toml labels. For each
+RIGS_DIR (default ../shared/data/gltf/rigs) holds the .glb rigs that FILE (default truth.toml
+here; truth_rigify.toml labels Blender's Rigify metarigs, exported by
+tools/blender/export_rigify_metarigs.py) labels. `--anonymous` renames every node `b<index>`
+before mapping, so the scorer sees topology and geometry only: no side, no part in any name (and
+a mapping mirrored as a whole counts as right, since nothing then says which side is the rig's
+left). For each
 rig, and for the rigs held out and the rest: group precision (of the labelled bones mapped, the
 share mapped to their own group: body, arm.L/R, leg.L/R) and coverage (the share of labelled
 bones mapped at all). Free bones (heads, tails, fingers...) count in neither; helper bones
@@ -14,20 +19,50 @@ trunk words (hips, pelvis, spine, chest, torso, abdomen, waist, neck) to the bod
 """
 import json
 import re
+import struct
 import subprocess
 import sys
+import tempfile
 import tomllib
 from pathlib import Path
 
 here = Path(__file__).resolve().parent
-args = [a for a in sys.argv[1:] if not a.startswith("--")]
-rigmap = "rigmap"
-if "--rigmap" in sys.argv:
-    rigmap = sys.argv[sys.argv.index("--rigmap") + 1]
-    args = [a for a in args if a != rigmap]
+argv = sys.argv[1:]
+
+
+def option(name, default):
+    if name in argv:
+        k = argv.index(name)
+        value = argv[k + 1]
+        del argv[k : k + 2]
+        return value
+    return default
+
+
+rigmap = option("--rigmap", "rigmap")
+truth_file = Path(option("--truth", str(here / "truth.toml")))
+anonymous = "--anonymous" in argv
+args = [a for a in argv if not a.startswith("--")]
 rigs_dir = Path(args[0]) if args else here.parent.parent.parent / "shared/data/gltf/rigs"
-truth = tomllib.loads((here / "truth.toml").read_text())
+truth = tomllib.loads(truth_file.read_text())
 held_out = set(truth.pop("held_out"))
+
+
+def anonymised(glb, out):
+    """A copy of the .glb with every node named b<index>, and the old name of each new one."""
+    data = glb.read_bytes()
+    length = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20 : 20 + length])
+    names = {}
+    for k, node in enumerate(doc.get("nodes", [])):
+        names[f"b{k}"] = node.get("name", f"#{k}")
+        node["name"] = f"b{k}"
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    rest = data[20 + length :]
+    header = struct.pack("<III", 0x46546C67, 2, 12 + 8 + len(text) + len(rest))
+    out.write_bytes(header + struct.pack("<II", len(text), 0x4E4F534A) + text + rest)
+    return names
 
 GROUP = {"spine": "body", "spine.001": "body", "neck": "body"}
 
@@ -91,14 +126,26 @@ rows = []
 sums = {k: [0, 0, 0, 0, 0, 0, 0, 0] for k in ("tuned", "held out")}
 for rig, groups in truth.items():
     labels = {b: g for g, bones in groups.items() for b in bones}
-    out = subprocess.run([rigmap, "map", "--json", str(rigs_dir / f"{rig}.glb")], capture_output=True, text=True)
+    path = rigs_dir / f"{rig}.glb"
+    original = {}
+    if anonymous:
+        path = Path(tempfile.mkdtemp()) / f"{rig}.glb"
+        original = anonymised(rigs_dir / f"{rig}.glb", path)
+    out = subprocess.run([rigmap, "map", "--json", str(path)], capture_output=True, text=True)
     if out.returncode != 0:
         sys.exit(f"{rig}: {out.stderr}")
     doc = json.loads(out.stdout)
-    mapped = {p["armature_bone"]: human_group(p["human_bone"]) for p in doc["mapping"]}
-    names = {b["name"]: lookup(b["name"]) for b in doc["armature_bones"]}
+    named = lambda n: original.get(n, n)
+    mapped = {named(p["armature_bone"]): human_group(p["human_bone"]) for p in doc["mapping"]}
+    names = {named(b["name"]): lookup(named(b["name"])) for b in doc["armature_bones"]}
     by_name = {b: g for b, g in names.items() if g}
     r = score(labels, mapped)
+    if anonymous:
+        # Without names the rig's own convention is unknown: +X may be its left (glTF's) or
+        # its right (a rig named from the viewer's side). A whole mapping mirrored counts.
+        flip = {"arm.L": "arm.R", "arm.R": "arm.L", "leg.L": "leg.R", "leg.R": "leg.L"}
+        mirrored = score(labels, {b: flip.get(g, g) for b, g in mapped.items()})
+        r = max(r, mirrored, key=lambda t: t[0])
     n = score(labels, by_name)
     kind = "held out" if rig in held_out else "tuned"
     for k in range(4):
