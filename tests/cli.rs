@@ -111,6 +111,8 @@ fn json_document_has_the_documented_keys() {
         "similarity",
         "constraints",
         "chain",
+        "hang",
+        "names",
         "symmetry",
         "preferences",
         "final",
@@ -135,7 +137,7 @@ fn json_document_has_the_documented_keys() {
     assert!(
         unmapped
             .iter()
-            .any(|u| u["armature_bone"] == "head" && u["reason"] == "limb-taken")
+            .any(|u| u["armature_bone"] == "head" && u["reason"] == "unsided")
     );
 }
 

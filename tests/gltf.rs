@@ -97,6 +97,24 @@ fn chooses_a_skin_by_name() {
             .collect::<Vec<_>>(),
         ["b_root", "b_tip"]
     );
+    // Without a name, the skin with the most joints, wherever it is in the file.
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    doc["skins"].as_array_mut().unwrap().reverse();
+    let dir = std::env::temp_dir().join(format!("rigmap-skins-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let reversed = dir.join("two_skins_reversed.gltf");
+    std::fs::write(&reversed, doc.to_string()).unwrap();
+    let largest = Armature::load(&reversed, None).unwrap();
+    assert_eq!(largest.bones.len(), 3);
+    assert!(
+        largest
+            .notes
+            .iter()
+            .any(|n| n.contains("using \"first\", the one with the most joints (3")),
+        "{:?}",
+        largest.notes
+    );
     let err = Armature::load(&path, Some("third"))
         .unwrap_err()
         .to_string();

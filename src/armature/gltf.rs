@@ -1,7 +1,8 @@
 //! The glTF 2.0 loader (`.gltf` and `.glb`, what Blender exports): the joints of one skin
 //! become the bones, their node tree the bone tree, their rest transforms the rest pose.
 //!
-//! - The skin: the one named by `skin`, or else the first (noted when there are several).
+//! - The skin: the one named by `skin`, or else the one with the most joints, the first of
+//!   those (noted when there are several: a body and a prop, a character's LODs).
 //! - A joint's parent bone is its nearest ancestor node that is also a joint of the skin, so
 //!   the extra nodes exporters put above a skeleton (Blender's armature object, a `Z_UP`
 //!   correction) are not bones; their transforms still place the skeleton in the scene.
@@ -69,19 +70,26 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
             if skins.is_empty() {
                 return Err(ArmatureError::NoSkin { path: path.into() });
             }
+            // The largest skin is the body (the others a prop's, a level of detail's); the
+            // first of equals.
+            let largest = (0..skins.len())
+                .rev()
+                .max_by_key(|&i| skins[i].joints.len())
+                .expect("skins is not empty");
             if skins.len() > 1 {
                 notes.push(format!(
-                    "{}: the file has {} skins ({}); using {:?} (choose with armature.skin)",
+                    "{}: the file has {} skins ({}); using {:?}, the one with the most joints ({}; choose with armature.skin)",
                     path.display(),
                     skins.len(),
                     (0..skins.len())
                         .map(|i| format!("{:?}", label(i)))
                         .collect::<Vec<_>>()
                         .join(", "),
-                    label(0)
+                    label(largest),
+                    skins[largest].joints.len()
                 ));
             }
-            0
+            largest
         }
     };
     let mut root = root;

@@ -15,6 +15,7 @@
 //! iterations = 11                         # and every weight of mapping::Settings
 //! exclusive_limbs = true
 //! spread = false
+//! spread_trunk = true                     # the trunk's gaps and a head past a neck share
 //! include = ["IKFoot.L"]                  # helper bones to map anyway (see mapping::helpers)
 //! [mapping.pin]                           # forced pairs; "" leaves a bone unmapped
 //! "tail" = "neck"

@@ -18,7 +18,8 @@
 //! Each M is `{"rows": [armature bone names], "cols": [human bone names], "values": [[..]]}`
 //! (rows × cols); forbidden pairs are `null` in `constraints` and `final`. `side` is `"L"`,
 //! `"R"` or `null`; a group is one of `body`, `arm.L`, `arm.R`, `leg.L`, `leg.R`; `reason` is
-//! one of `pinned`, `incompatible`, `no-positive-score`, `limb-taken`, `outscored`, `helper`;
+//! one of `pinned`, `incompatible`, `no-positive-score`, `limb-taken`, `outscored`, `helper`,
+//! `unsided`;
 //! `role` is `helper` for a bone set aside as a helper (see [`super::helpers`]), else `body`.
 
 use serde::Serialize;
@@ -186,6 +187,16 @@ pub fn reason_text(mapping: &Mapping, reason: &Reason) -> (&'static str, String)
         Reason::Helper(why) => (
             "helper",
             format!("a helper bone, set aside: {why}; name it in [mapping] include to map it"),
+        ),
+        Reason::Unsided { trunk } => (
+            "unsided",
+            format!(
+                "it has no side, and on a body with sided limbs it takes only the human's trunk bones, which drive {}; exclusive_limbs = false maps it anyway",
+                match trunk {
+                    Some(k) => format!("the trunk from {:?}", a[*k]),
+                    None => "nothing it can take".into(),
+                }
+            ),
         ),
         Reason::Outscored { best, holder } => (
             "outscored",

@@ -480,6 +480,10 @@ pub enum Reason {
     Outscored { best: usize, holder: Option<usize> },
     /// A helper bone (an IK or pole target, a control, a root): set aside, and why.
     Helper(&'static str),
+    /// An unsided bone of a body with sided limbs takes only the human's unsided (trunk)
+    /// bones, and those drive other bones (`trunk`: the first of them), under
+    /// `exclusive_limbs`.
+    Unsided { trunk: Option<usize> },
 }
 
 /// The scorer's result.
@@ -604,7 +608,8 @@ pub fn map(
     // tip) takes no sided human bone: one arm for the tail would leave its twin's mirror image
     // to the other arm's chain, and the mapping lopsided. With `exclusive_limbs = false` the
     // user asks for every chain mapped, and it may.
-    if settings.exclusive_limbs && a.side.iter().any(Option::is_some) {
+    let unsided_rule = settings.exclusive_limbs && a.side.iter().any(Option::is_some);
+    if unsided_rule {
         for i in (0..n).filter(|&i| a.side[i].is_none()) {
             for j in 0..m {
                 if h.side[j].is_some() {
@@ -668,6 +673,15 @@ pub fn map(
     for (i, reason) in &mut unmapped {
         if let (Some(why), false) = (a.helper[*i], helper_kept[*i]) {
             *reason = Reason::Helper(why);
+        } else if unsided_rule
+            && a.side[*i].is_none()
+            && !matches!(reason, Reason::Pinned | Reason::Incompatible)
+        {
+            let trunk = (0..m)
+                .filter(|&j| h.side[j].is_none())
+                .find_map(|j| pairs.iter().find(|p| p.human_bone == j && !p.spread))
+                .map(|p| p.armature_bone);
+            *reason = Reason::Unsided { trunk };
         }
     }
     Mapping {
