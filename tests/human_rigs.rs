@@ -37,6 +37,33 @@ fn cesium_man() {
             ("leg_joint_R_3", "foot.R"),
         ],
     );
+    assert_neck_and_head(&m, "Skeleton_neck_joint_1", "Skeleton_neck_joint_2");
+}
+
+/// The human neck drives the rig's neck and, shared along it, its head; the chest bone the
+/// arms hang from shares `spine.001`.
+fn assert_neck_and_head(m: &rigmap::mapping::Mapping, neck: &str, head: &str) {
+    for bone in [neck, head] {
+        assert_eq!(
+            human(m, bone),
+            Some("neck"),
+            "{bone}; mapping:\n{}",
+            table(m)
+        );
+    }
+    let i = m.armature.index(head);
+    assert!(m.pair_of(i).unwrap().spread, "{}", table(m));
+    let trunk: Vec<&str> = m
+        .pairs
+        .iter()
+        .filter(|p| m.human.names[p.human_bone] == "spine.001")
+        .map(|p| m.armature.names[p.armature_bone].as_str())
+        .collect();
+    assert_eq!(
+        trunk.len(),
+        2,
+        "the two chest bones share spine.001: {trunk:?}"
+    );
 }
 
 #[test]
@@ -57,6 +84,7 @@ fn rigged_figure() {
             ("leg_joint_R_3", "foot.R"),
         ],
     );
+    assert_neck_and_head(&m, "neck_joint_1", "neck_joint_2");
 }
 
 #[test]
