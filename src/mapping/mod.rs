@@ -196,28 +196,43 @@ pub fn sides(arm: &Armature) -> (Vec<Option<Side>>, Vec<bool>) {
         }
     }
     // Only bones with a mirror twin take a side from where they lie: an arm has one across
-    // the body, a tail that curls to one side has none.
-    let candidates: Vec<usize> = (0..n).filter(|&i| lateral[i].is_some()).collect();
-    let open: Vec<usize> = candidates
-        .iter()
-        .copied()
-        .filter(|&i| named[i] != lateral[i])
+    // the body, a tail that curls to one side has none. Twins are looked up in a grid of
+    // cells as wide as the distance they may be apart, so the search is linear.
+    let open: Vec<usize> = (0..n)
+        .filter(|&i| lateral[i].is_some() && named[i] != lateral[i])
         .collect();
-    if open.is_empty() || candidates.len() > MAX_SIDE_CANDIDATES {
+    if open.is_empty() {
         return untouched(named);
     }
+    let reach = 2.0 * margin;
+    let cell = |p: &Point3<f64>| {
+        let c = |v: f64| (v / reach).floor() as i64;
+        (c(p.x), c(p.y), c(p.z))
+    };
+    let mut grid: std::collections::HashMap<(i64, i64, i64), Vec<usize>> =
+        std::collections::HashMap::new();
+    for i in (0..n).filter(|&i| lateral[i].is_some()) {
+        grid.entry(cell(&arm.bones[i].tail)).or_default().push(i);
+    }
+    let flip = |p: &Point3<f64>| Point3::new(2.0 * mid - p.x, p.y, p.z);
     let mirrored = |i: usize, j: usize| {
         let (a, b) = (&arm.bones[i], &arm.bones[j]);
-        let flip = |p: &Point3<f64>| Point3::new(2.0 * mid - p.x, p.y, p.z);
-        (flip(&a.tail) - b.tail).norm() < 2.0 * margin
-            && (flip(&a.head) - b.head).norm() < 2.0 * margin
+        (flip(&a.tail) - b.tail).norm() < reach && (flip(&a.head) - b.head).norm() < reach
     };
     let mut side = named.clone();
     let mut overruled = vec![false; n];
     for &i in &open {
-        let twin = candidates
-            .iter()
-            .any(|&j| lateral[j] != lateral[i] && mirrored(i, j));
+        let (x, y, z) = cell(&flip(&arm.bones[i].tail));
+        let twin = (-1..=1).any(|dx| {
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dz| {
+                    grid.get(&(x + dx, y + dy, z + dz)).is_some_and(|js| {
+                        js.iter()
+                            .any(|&j| lateral[j] != lateral[i] && mirrored(i, j))
+                    })
+                })
+            })
+        });
         if twin {
             side[i] = lateral[i];
             overruled[i] = named[i].is_some();
@@ -225,10 +240,6 @@ pub fn sides(arm: &Armature) -> (Vec<Option<Side>>, Vec<bool>) {
     }
     (side, overruled)
 }
-
-/// More bones off the midline than this, and no side is inferred (the twin search
-/// is quadratic in them).
-const MAX_SIDE_CANDIDATES: usize = 4096;
 
 /// A limb's first bone shorter than this fraction of the next is a girdle.
 const GIRDLE_RATIO: f64 = 0.5;
