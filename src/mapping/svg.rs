@@ -626,11 +626,15 @@ pub fn to_svg(m: &Mapping, title: &str) -> String {
         );
         k += 1;
     }
-    for (i, _) in &m.unmapped {
+    for (i, reason) in &m.unmapped {
         let (x, y) = (20.0 + col_w * (k % 3) as f64, y0 + 16.0 * (k / 3) as f64);
+        let what = match reason {
+            super::Reason::Helper(_) => "helper",
+            _ => "unmapped",
+        };
         let _ = writeln!(
             out,
-            r##"<rect x="{x}" y="{}" width="10" height="10" fill="{GREY}"/><text x="{}" y="{y}" font-size="12" fill="#666">{} (unmapped)</text>"##,
+            r##"<rect x="{x}" y="{}" width="10" height="10" fill="{GREY}"/><text x="{}" y="{y}" font-size="12" fill="#666">{} ({what})</text>"##,
             y - 9.0,
             x + 14.0,
             escape(&a.names[*i])
