@@ -1,5 +1,6 @@
 //! The glTF loader on real files: Khronos samples, Blender exports, and hand-written edge
-//! cases (no meshes, no inverse bind matrices, several skins, no skin).
+//! cases (no meshes, no inverse bind matrices, several skins, no skin, which bones carry
+//! weight).
 
 mod common;
 
@@ -160,4 +161,61 @@ fn clear_errors_for_bad_files() {
     let err = Armature::load(&other, None).unwrap_err().to_string();
     assert!(err.contains("unsupported armature format"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bones_that_deform_nothing_are_helpers_where_the_weights_can_be_read() {
+    use rigmap::mapping::{Choices, Reason, Settings, map};
+    let helper = |arm: &Armature, bone: &str| {
+        let m = map(
+            arm,
+            rigmap::skeleton::Profile::KinectV1.skeleton(),
+            &Settings::default(),
+            &Choices::default(),
+        );
+        let i = arm.bone_index(bone).unwrap();
+        m.unmapped.iter().any(|(k, r)| {
+            *k == i && matches!(r, Reason::Helper(w) if w.contains("deforms nothing"))
+        })
+    };
+    // The socket is listed with weight 0 only; every other joint carries a vertex.
+    let path = fixture("gltf/weights.gltf");
+    let arm = Armature::load(&path, None).unwrap();
+    assert_eq!(
+        arm.weighted.as_deref(),
+        Some(&[true, true, true, false][..]),
+        "hips, spine, arm.L, socket"
+    );
+    assert!(helper(&arm, "socket"));
+    assert!(!helper(&arm, "spine"));
+
+    // Where the weights cannot be read (the buffer missing, a compressed primitive), nothing
+    // is set aside for it, and the skeleton still loads.
+    let dir = std::env::temp_dir().join(format!("rigmap-weights-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let alone = dir.join("no_buffer.gltf");
+    std::fs::write(&alone, doc.to_string()).unwrap();
+    let mut draco = doc.clone();
+    draco["meshes"][0]["primitives"][0]["extensions"] =
+        serde_json::json!({"KHR_draco_mesh_compression": {"bufferView": 0, "attributes": {}}});
+    draco["extensionsUsed"] = serde_json::json!(["KHR_draco_mesh_compression"]);
+    let compressed = dir.join("draco.gltf");
+    std::fs::write(&compressed, draco.to_string()).unwrap();
+    std::fs::remove_file(dir.join("weights.bin")).ok();
+    for file in [&alone, &compressed] {
+        let arm = Armature::load(file, None).unwrap();
+        assert_eq!(arm.weighted, None, "{}", file.display());
+        assert!(!helper(&arm, "socket"), "{}", file.display());
+    }
+    // With its buffer beside it, the compressed primitive is still not read.
+    std::fs::copy(fixture("gltf/weights.bin"), dir.join("weights.bin")).unwrap();
+    let arm = Armature::load(&compressed, None).unwrap();
+    assert_eq!(arm.weighted, None);
+    assert!(
+        arm.notes
+            .iter()
+            .any(|n| n.contains("KHR_draco_mesh_compression"))
+    );
 }

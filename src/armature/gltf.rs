@@ -8,6 +8,7 @@
 //!   correction) are not bones; their transforms still place the skeleton in the scene.
 //! - Rest pose: each joint node's transform in the scene (its default TRS). Inverse bind
 //!   matrices are not needed, so skins without them load, and so do files without meshes.
+//! - Which joints carry weight, where the skinned meshes can be read ([`weighted_joints`]).
 //! - A bone runs from its joint to its main child joint: the only child, or the child that
 //!   continues its chain ([`crate::tree::continuation`]), or else the child most along the
 //!   joint's +Y axis. A
@@ -37,11 +38,14 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         at: Location::new(path, None),
         message,
     };
-    let root = parse(&bytes).map_err(|e| invalid(format!("not a valid glTF 2.0 file: {e}")))?;
+    let (root, bin) =
+        parse(&bytes).map_err(|e| invalid(format!("not a valid glTF 2.0 file: {e}")))?;
+    drop(bytes);
     let node_tree = NodeTree::of(&root).map_err(invalid)?;
     let mut notes = Vec::new();
     if !root.meshes.is_empty() {
-        // Meshes are never read: Draco, meshopt or unknown extensions cannot stop a skeleton.
+        // Meshes are read only for their weights (and leniently): Draco, meshopt or unknown
+        // extensions cannot stop a skeleton.
         let compressed: Vec<&str> = root
             .extensions_required
             .iter()
@@ -196,6 +200,14 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
 
     // Everything else read from the file goes before the bones are built: at 10⁶ nodes the
     // document and the world matrices are hundreds of megabytes.
+    let weighted = weighted_joints(
+        &root,
+        skin,
+        joints.len(),
+        bin.as_deref(),
+        path.parent().unwrap_or(Path::new(".")),
+    );
+    drop(bin);
     let skin_name = root.skins[skin].name.take();
     drop(root);
     drop(world);
@@ -220,6 +232,9 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
         "{}: glTF gives no degrees of freedom; every bone is assumed to rotate about all three axes",
         path.display()
     ));
+    // Which bones carry weight, by name: the armature puts its bones in an order of its own.
+    let weighted: Option<std::collections::HashMap<String, bool>> =
+        weighted.map(|w| names.iter().cloned().zip(w).collect());
     drop((names, heads, frames, tails, children, subtree, translated));
     let name = skin_name
         .as_deref()
@@ -231,7 +246,14 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
                 .map(str::to_string)
         })
         .unwrap_or_else(|| "armature".into());
-    Armature::from_specs(name, path, specs, notes)
+    let mut arm = Armature::from_specs(name, path, specs, notes)?;
+    arm.weighted = weighted.map(|w| {
+        arm.bones
+            .iter()
+            .map(|b| w.get(&b.name).copied().unwrap_or(false))
+            .collect()
+    });
+    Ok(arm)
 }
 
 /// A skin's name, or `#index` for an unnamed one.
@@ -250,10 +272,11 @@ const MESH_EXTENSIONS: [&str; 3] = [
 ];
 
 /// The parts of a glTF document a skeleton needs, as its JSON has them: nodes (names,
-/// children, rest transforms), skins, animation targets, and which extensions meshes use.
-/// Everything else (meshes, accessors, buffers, materials, ...) is skipped unread, so files
-/// whose meshes rigmap could not decode (Draco, meshopt) load, and so do files that the `gltf`
-/// crate's validation would panic on (it indexes accessors before checking them). rigmap
+/// children, rest transforms), skins, animation targets, which extensions meshes use, and
+/// (as loose JSON, for [`weighted_joints`]) meshes, accessors, buffer views and buffers.
+/// Everything else (materials, textures, ...) is skipped unread, so files whose meshes rigmap
+/// could not decode (Draco, meshopt) load, and so do files that the `gltf` crate's validation
+/// would panic on (it indexes accessors before checking them). rigmap
 /// checks the indices it follows itself, in [`NodeTree::of`] and the skin's joints. The
 /// document is also far smaller than `gltf_json::Root`: at 10⁶ nodes, hundreds of megabytes.
 #[derive(Debug, Default, Deserialize)]
@@ -262,7 +285,13 @@ struct Document {
     nodes: Vec<Node>,
     skins: Vec<Skin>,
     animations: Vec<Animation>,
-    meshes: Vec<serde::de::IgnoredAny>,
+    /// Meshes, accessors, buffer views and buffers are read leniently, as JSON values: they
+    /// only tell which joints carry weight ([`weighted_joints`]), and a malformed one makes
+    /// that unknown, never the file unreadable.
+    meshes: Vec<serde_json::Value>,
+    accessors: Vec<serde_json::Value>,
+    buffer_views: Vec<serde_json::Value>,
+    buffers: Vec<serde_json::Value>,
     extensions_used: Vec<String>,
     extensions_required: Vec<String>,
 }
@@ -278,6 +307,8 @@ struct Node {
     /// x, y, z, w.
     rotation: Option<[f32; 4]>,
     scale: Option<[f32; 3]>,
+    mesh: Option<u32>,
+    skin: Option<u32>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -307,14 +338,149 @@ struct Target {
 }
 
 /// The JSON of a `.gltf`, or the JSON chunk of a `.glb` (the `gltf` crate reads the binary
-/// container). serde_json bounds the nesting of the JSON (128 levels).
-fn parse(bytes: &[u8]) -> Result<Document, String> {
+/// container), with the `.glb`'s binary chunk. serde_json bounds the nesting of the JSON (128
+/// levels).
+fn parse(bytes: &[u8]) -> Result<(Document, Option<Vec<u8>>), String> {
     if bytes.starts_with(b"glTF") {
         let glb = gltf::binary::Glb::from_slice(bytes).map_err(|e| e.to_string())?;
-        serde_json::from_slice(&glb.json).map_err(|e| e.to_string())
+        let doc = serde_json::from_slice(&glb.json).map_err(|e| e.to_string())?;
+        Ok((doc, glb.bin.map(|b| b.into_owned())))
     } else {
-        serde_json::from_slice(bytes).map_err(|e| e.to_string())
+        Ok((
+            serde_json::from_slice(bytes).map_err(|e| e.to_string())?,
+            None,
+        ))
     }
+}
+
+/// Which joints of skin `skin` carry weight: per joint, whether some vertex of a skinned mesh
+/// (by this skin or another over the same joint nodes) weighs on it (`JOINTS_n` with a
+/// `WEIGHTS_n` above zero). `None` where rigmap cannot
+/// tell: no mesh uses the skin, or one of them is compressed (Draco, meshopt), sparse, kept in
+/// an embedded data URI, or out of its buffer's bounds.
+fn weighted_joints(
+    doc: &Document,
+    skin: usize,
+    joints: usize,
+    bin: Option<&[u8]>,
+    dir: &Path,
+) -> Option<Vec<bool>> {
+    use serde_json::Value;
+    let index = |v: &Value, key: &str| v.get(key).and_then(Value::as_u64).map(|x| x as usize);
+    // Every skinned mesh counts, whichever skin it uses: files often give each body part a
+    // skin of its own over the same joints.
+    let skinned: Vec<(&[u32], &Value)> = doc
+        .nodes
+        .iter()
+        .filter_map(|n| {
+            let skin = doc.skins.get(n.skin? as usize)?;
+            Some((skin.joints.as_slice(), doc.meshes.get(n.mesh? as usize)?))
+        })
+        .collect();
+    if skinned.is_empty() {
+        return None;
+    }
+    // The buffers: the .glb's binary chunk, or files beside the .gltf.
+    let files: Vec<Option<Vec<u8>>> = (0..doc.buffers.len())
+        .map(
+            |b| match doc.buffers[b].get("uri").and_then(Value::as_str) {
+                None if b == 0 => bin.map(<[u8]>::to_vec),
+                Some(uri) if !uri.starts_with("data:") && !uri.contains("://") => {
+                    std::fs::read(dir.join(uri)).ok()
+                }
+                _ => None,
+            },
+        )
+        .collect();
+    // One accessor's VEC4 elements, four numbers each.
+    let read = |a: usize| -> Option<Vec<[f64; 4]>> {
+        let acc = doc.accessors.get(a)?;
+        if acc.get("sparse").is_some() || acc.get("type").and_then(Value::as_str) != Some("VEC4") {
+            return None;
+        }
+        let count = index(acc, "count")?;
+        let normalized = acc
+            .get("normalized")
+            .and_then(Value::as_bool)
+            .unwrap_or(false);
+        let size = match index(acc, "componentType")? {
+            5121 => 1,
+            5123 => 2,
+            5126 => 4,
+            _ => return None,
+        };
+        let view = doc.buffer_views.get(index(acc, "bufferView")?)?;
+        let data = files.get(index(view, "buffer")?)?.as_deref()?;
+        let view_start = index(view, "byteOffset").unwrap_or(0);
+        let view_len = index(view, "byteLength")?;
+        let stride = index(view, "byteStride").unwrap_or(4 * size).max(4 * size);
+        let first = index(acc, "byteOffset").unwrap_or(0);
+        let span = match count {
+            0 => 0,
+            _ => first.checked_add((count - 1).checked_mul(stride)?)? + 4 * size,
+        };
+        if span > view_len || view_start.checked_add(view_len)? > data.len() {
+            return None;
+        }
+        let value = |at: usize| -> f64 {
+            let b = &data[at..at + size];
+            let raw = match size {
+                1 => f64::from(b[0]),
+                2 => f64::from(u16::from_le_bytes([b[0], b[1]])),
+                _ => f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+            };
+            match (size, normalized) {
+                (1, true) => raw / 255.0,
+                (2, true) => raw / 65535.0,
+                _ => raw,
+            }
+        };
+        Some(
+            (0..count)
+                .map(|i| {
+                    let at = view_start + first + i * stride;
+                    [0, 1, 2, 3].map(|c| value(at + c * size))
+                })
+                .collect(),
+        )
+    };
+    let mut weighted_node = vec![false; doc.nodes.len()];
+    let mut any = false;
+    for (skin_joints, mesh) in skinned {
+        for prim in mesh.get("primitives").and_then(Value::as_array)? {
+            if prim.get("extensions").is_some() {
+                // Draco, meshopt or another encoding: the attributes may not be what they say.
+                return None;
+            }
+            let attributes = prim.get("attributes")?;
+            for set in 0.. {
+                let (Some(j), Some(w)) = (
+                    index(attributes, &format!("JOINTS_{set}")),
+                    index(attributes, &format!("WEIGHTS_{set}")),
+                ) else {
+                    break;
+                };
+                for (js, ws) in read(j)?.iter().zip(read(w)?) {
+                    for c in 0..4 {
+                        let node = skin_joints.get(js[c] as usize).map(|&n| n as usize);
+                        if let Some(slot) = node.and_then(|n| weighted_node.get_mut(n))
+                            && ws[c] > 0.0
+                        {
+                            *slot = true;
+                        }
+                    }
+                }
+                any = true;
+            }
+        }
+    }
+    let ours = &doc.skins.get(skin)?.joints;
+    debug_assert_eq!(ours.len(), joints);
+    any.then(|| {
+        ours.iter()
+            .map(|&n| weighted_node.get(n as usize).copied().unwrap_or(false))
+            .collect()
+    })
 }
 
 /// The node hierarchy, checked: every child index names a node, no node has two parents, and

@@ -128,6 +128,9 @@ pub struct Armature {
     /// Notes from loading that are not errors (an assumed skin, inferred motion), for
     /// `rigmap map` and the logs.
     pub notes: Vec<String>,
+    /// Per bone, whether some vertex weighs on it, where the file tells (a glTF skin whose
+    /// meshes could be read); `None` where it does not.
+    pub weighted: Option<Vec<bool>>,
 }
 
 /// A bone as a loader read it, before validation.
@@ -242,6 +245,7 @@ impl Armature {
             bones,
             children,
             notes,
+            weighted: None,
         })
     }
 

@@ -14,7 +14,11 @@
 //! - it is in a small tree of its own: an armature of several root trees is one body and its
 //!   loose controls, so every tree but the largest that holds at most a quarter of the largest's
 //!   bones (and at most 8) is set aside, as IK chains exported as roots of their own are; or
-//! - it is a leaf hanging from a helper root beside the body (an IK foot parented to the root).
+//! - it is a leaf hanging from a helper root beside the body (an IK foot parented to the root);
+//!   or
+//! - it deforms nothing: where the file tells which bones carry weight (a glTF skin whose
+//!   meshes rigmap can read), no vertex weighs on it or on any bone below it (a weapon socket,
+//!   a bone kept for constraints).
 
 use crate::armature::Armature;
 
@@ -115,6 +119,22 @@ pub fn helpers(arm: &Armature) -> Vec<Option<&'static str>> {
     let trees = Trees::of(arm);
     let mut out: Vec<Option<&'static str>> =
         (0..arm.bones.len()).map(|i| why(arm, &trees, i)).collect();
+    // A bone that deforms nothing, and carries nothing that does, where the file tells.
+    if let Some(weighted) = &arm.weighted {
+        let mut deforms = weighted.clone();
+        for i in (0..arm.bones.len()).rev() {
+            if let Some(p) = arm.bones[i].parent {
+                deforms[p] |= deforms[i];
+            }
+        }
+        for (i, d) in deforms.iter().enumerate() {
+            if !d && out[i].is_none() {
+                out[i] = Some(
+                    "it deforms nothing: no vertex of the skin weighs on it or on a bone below it",
+                );
+            }
+        }
+    }
     let subtree = crate::tree::subtree_sizes(
         &arm.bones.iter().map(|b| b.parent).collect::<Vec<_>>(),
         &arm.children,
