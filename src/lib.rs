@@ -22,6 +22,7 @@ pub mod output;
 pub mod pipeline;
 pub mod report;
 pub mod retarget;
+pub mod rotation;
 pub mod service;
 pub mod side;
 pub mod skeleton;

@@ -18,7 +18,7 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
 use rigmap::armature::{Armature, AxisMotion, blender_to_armature};
 use rigmap::config::{Config, Overrides};
 use rigmap::pipeline::Pipeline;
-use rigmap::retarget::euler::EulerOrder;
+use rigmap::rotation::euler::EulerOrder;
 use rigmap::skeleton::Profile;
 use rigmap::source::bvh;
 

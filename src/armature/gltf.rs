@@ -24,7 +24,8 @@ use std::path::Path;
 use nalgebra::{Matrix3, Matrix4, Point3, Rotation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
-use super::{Armature, ArmatureError, BoneSpec, Location, Motion, align_y};
+use super::{Armature, ArmatureError, BoneSpec, Location, Motion};
+use crate::rotation::align_y;
 use crate::side::side_from_name;
 use crate::tree;
 

@@ -25,7 +25,7 @@ use serde::Serialize;
 
 pub use error::{ArmatureError, InvalidBone, Location};
 
-use crate::retarget::euler::EulerOrder;
+use crate::rotation::euler::EulerOrder;
 use crate::side::{Side, side_from_name};
 
 /// What a bone's joint may do about one local axis.
@@ -369,22 +369,6 @@ pub fn blender_to_armature() -> UnitQuaternion<f64> {
         0.0, -1.0, 0.0,
     ));
     UnitQuaternion::from_rotation_matrix(&m)
-}
-
-/// Turns a frame so that its +Y points along `direction` by the smallest rotation, keeping
-/// its X and Z as close as possible: how a joint node's orientation becomes a bone frame when
-/// the file's joint axes do not follow the bone.
-pub fn align_y(frame: &UnitQuaternion<f64>, direction: &Vector3<f64>) -> UnitQuaternion<f64> {
-    let y = frame * Vector3::y();
-    let dir = direction.normalize();
-    let turn = UnitQuaternion::rotation_between(&y, &dir).unwrap_or_else(|| {
-        // Opposite: turn half a revolution about the frame's own X.
-        UnitQuaternion::from_axis_angle(
-            &Unit::new_normalize(frame * Vector3::x()),
-            std::f64::consts::PI,
-        )
-    });
-    turn * frame
 }
 
 #[cfg(test)]

@@ -380,10 +380,10 @@ fn rotation_mode(
     b: &RawBone,
     path: &Path,
     at: Option<usize>,
-) -> Result<Option<crate::retarget::euler::EulerOrder>, ArmatureError> {
+) -> Result<Option<crate::rotation::euler::EulerOrder>, ArmatureError> {
     match b.rotation_mode.as_deref() {
         None | Some("QUATERNION" | "AXIS_ANGLE") => Ok(None),
-        Some(m) => crate::retarget::euler::EulerOrder::from_name(m).map(Some).ok_or_else(|| {
+        Some(m) => crate::rotation::euler::EulerOrder::from_name(m).map(Some).ok_or_else(|| {
             invalid(b, path, at, "rotation_mode", format!("{m:?}"), "expected QUATERNION, AXIS_ANGLE or an Euler order (XYZ, XZY, YXZ, YZX, ZXY, ZYX)")
         }),
     }
@@ -775,7 +775,7 @@ tail = [1.0, 0.0, 0.0]
         let a = parse(text).unwrap();
         assert_eq!(
             a.bones[0].euler,
-            Some(crate::retarget::euler::EulerOrder::Yzx)
+            Some(crate::rotation::euler::EulerOrder::Yzx)
         );
         assert_eq!(a.bones[1].euler, None);
         let err = parse(&text.replace("\"YZX\"", "\"ZZZ\""))

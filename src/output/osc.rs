@@ -36,7 +36,7 @@ use crate::armature::Armature;
 use crate::output::servo::channel::Axis;
 use crate::report;
 use crate::retarget::BonePose;
-use crate::retarget::euler::{nearest_triple, to_euler_deg};
+use crate::rotation::euler::{nearest_triple, to_euler_deg};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::SkeletonFrame;
 use crate::source::Event;
@@ -270,7 +270,7 @@ fn unwrap_deg(deg: f64, reference: f64) -> f64 {
 const REST: BonePose = BonePose {
     rotation: UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(1.0, 0.0, 0.0, 0.0)),
     euler_deg: [0.0; 3],
-    euler_order: crate::retarget::euler::EulerOrder::Xyz,
+    euler_order: crate::rotation::euler::EulerOrder::Xyz,
     head: Point3::new(0.0, 0.0, 0.0),
     tail: Point3::new(0.0, 0.0, 0.0),
     driven: false,

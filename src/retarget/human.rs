@@ -17,7 +17,7 @@
 use nalgebra::{Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 
 use super::filter::{OneEuro, OneEuroParams};
-use crate::armature::align_y;
+use crate::rotation::align_y;
 use crate::skeleton::frame::{MAX_JOINTS, SkeletonFrame};
 use crate::skeleton::{HumanSkeleton, Twist};
 

@@ -26,18 +26,18 @@
 //! rotation relative to their parent. Buffers are allocated when the retargeter is built; a
 //! step allocates nothing.
 
-pub mod euler;
 pub mod filter;
 pub mod human;
 pub mod options;
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 
-use crate::armature::{Armature, Motion, align_y};
+use crate::armature::{Armature, Motion};
 use crate::mapping::Mapping;
+use crate::rotation::align_y;
+use crate::rotation::euler::{EulerOrder, to_euler_deg};
 use crate::skeleton::HumanSkeleton;
 use crate::skeleton::frame::SkeletonFrame;
-use euler::{EulerOrder, to_euler_deg};
 use filter::{OneEuroParams, QuatFilter};
 use human::{HumanTracker, TrackerSettings};
 use options::BoneOptions;

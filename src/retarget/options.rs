@@ -16,8 +16,8 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-use super::euler::{EulerOrder, from_euler_deg, to_euler_deg};
 use crate::armature::{AxisMotion, Motion};
+use crate::rotation::euler::{EulerOrder, from_euler_deg, to_euler_deg};
 
 /// Validated options for one bone.
 #[derive(Debug, Clone, PartialEq)]

@@ -16,7 +16,7 @@
 //! outside the limits can reach a controller.
 
 use crate::retarget::BonePose;
-use crate::retarget::euler::nearest_triple;
+use crate::rotation::euler::nearest_triple;
 
 /// The angle a channel follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -512,7 +512,7 @@ mod tests {
 
     #[test]
     fn the_euler_triple_nearest_the_last_frame_is_followed() {
-        use crate::retarget::euler::{EulerOrder, to_euler_deg};
+        use crate::rotation::euler::{EulerOrder, to_euler_deg};
         // Tilted 30° about X, then turned about Y through 90°: the usual triple keeps y
         // within ±90° and flips x and z by half a turn there; x stays 30° in truth.
         let mut c = Channel::new(spec());
@@ -538,7 +538,7 @@ mod tests {
 
     #[test]
     fn the_other_solution_is_the_same_rotation() {
-        use crate::retarget::euler::{EulerOrder, from_euler_deg, other_solution, to_euler_deg};
+        use crate::rotation::euler::{EulerOrder, from_euler_deg, other_solution, to_euler_deg};
         let q = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0);
         for order in EulerOrder::ALL {
             let e = to_euler_deg(&q, order);
