@@ -8,10 +8,11 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rigmap::armature::synthetic::creature;
 use rigmap::mapping::{Choices, Settings as MapSettings, map};
 use rigmap::output::osc::{OscOutput, OscOutputSettings, Rotations};
-use rigmap::output::servo::channel::{Axis, Channel, ChannelSpec, Intent, Limits};
+use rigmap::output::servo::channel::{Axis, Channel, ChannelSpec, Limits};
 use rigmap::output::servo::protocol::{Controller, MaestroModel};
 use rigmap::output::{Output, OutputFrame};
 use rigmap::retarget::{Plan, Retargeter, Settings};
+use rigmap::safety::Intent;
 use rigmap::source::bvh;
 
 fn bench(c: &mut Criterion) {

@@ -13,6 +13,7 @@
 
 pub mod allow;
 pub mod armature;
+pub mod auth;
 pub mod cmd;
 pub mod config;
 pub mod guard;
@@ -23,6 +24,7 @@ pub mod pipeline;
 pub mod report;
 pub mod retarget;
 pub mod rotation;
+pub mod safety;
 pub mod service;
 pub mod side;
 pub mod skeleton;

@@ -125,8 +125,9 @@ fn stepping_the_retargeter_allocates_nothing() {
 
 #[test]
 fn the_frame_loop_with_its_outputs_allocates_nothing() {
-    use rigmap::output::{self, Intent, OutputFrame};
+    use rigmap::output::{self, OutputFrame};
     use rigmap::pipeline::Pipeline;
+    use rigmap::safety::Intent;
     use serialport::SerialPort;
 
     // An OSC sink (never read: the datagrams just queue or drop) and a Maestro on a pty.
@@ -213,7 +214,8 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
 
 #[test]
 fn the_service_loop_allocates_nothing_in_steady_state() {
-    use rigmap::service::{self, ConfigFrom, Signals};
+    use rigmap::config::ConfigFrom;
+    use rigmap::service::{self, Signals};
     use serialport::SerialPort;
     use std::sync::atomic::Ordering;
     use std::time::Duration;

@@ -12,10 +12,10 @@ use common::*;
 use nalgebra::Vector3;
 use rigmap::config::{Config, Overrides};
 use rigmap::mapping;
-use rigmap::output::Intent;
 use rigmap::output::OutputSettings;
 use rigmap::output::servo::channel::Channel;
 use rigmap::retarget::{Plan, Pose, Retargeter};
+use rigmap::safety::Intent;
 use rigmap::skeleton::Profile;
 use rigmap::skeleton::frame::SkeletonFrame;
 

@@ -12,9 +12,10 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use common::*;
 use rigmap::config::{Config, Overrides};
-use rigmap::output::{self, Intent, Output, OutputFrame};
+use rigmap::output::{self, Output, OutputFrame};
 use rigmap::pipeline::Pipeline;
 use rigmap::retarget::Pose;
+use rigmap::safety::Intent;
 use rigmap::source::Event;
 use rigmap::source::demo::pose_at;
 

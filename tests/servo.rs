@@ -15,8 +15,9 @@ use nalgebra::{Point3, UnitQuaternion};
 use rigmap::armature::Armature;
 use rigmap::config::{Config, Overrides};
 use rigmap::output::servo::{Budget, ServoOutput, ServoSettings};
-use rigmap::output::{Intent, Output, OutputFrame, OutputSettings};
+use rigmap::output::{Output, OutputFrame, OutputSettings};
 use rigmap::retarget::{BonePose, Pose};
+use rigmap::safety::Intent;
 use serialport::{SerialPort, TTYPort};
 
 use common::*;

@@ -12,11 +12,11 @@
 
 use anyhow::{Result, anyhow};
 
+use crate::config::ConfigFrom;
 use crate::mapping::explain;
 use crate::output::OutputSettings;
 use crate::output::servo::Budget;
 use crate::pipeline::Pipeline;
-use crate::service::ConfigFrom;
 
 pub fn run(args: &super::run::Args) -> Result<()> {
     let from = ConfigFrom::find(args.config.clone());

@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
 
+use crate::config::ConfigFrom;
 use crate::output::OutputSettings;
-use crate::service::ConfigFrom;
 use crate::source::SourceSettings;
 use crate::usb;
 

@@ -14,8 +14,9 @@ use std::path::PathBuf;
 
 use anyhow::{Result, anyhow};
 
+use crate::config::ConfigFrom;
 use crate::config::{Overrides, parse_source};
-use crate::service::{self, ConfigFrom, Signals};
+use crate::service::{self, Signals};
 use crate::skeleton::Profile;
 use crate::source::SourceSettings;
 

@@ -33,6 +33,8 @@
 pub mod output;
 pub mod service;
 
+pub use service::ServiceSettings;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -199,8 +201,8 @@ pub struct Config {
     pub source: SourceSettings,
     /// Every `[[output.osc]]`, then every `[[output.servo]]`.
     pub outputs: Vec<crate::output::OutputSettings>,
-    pub service: crate::service::ServiceSettings,
-    pub safety: crate::service::safety::SafetySettings,
+    pub service: ServiceSettings,
+    pub safety: crate::safety::SafetySettings,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -1077,6 +1079,48 @@ fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, Con
         s.spread_trunk = v;
     }
     Ok(s)
+}
+
+/// Where the config comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConfigFrom {
+    File(PathBuf),
+    /// `config/rigmap.toml` as built into the binary: the demo performer, the lamp, OSC to
+    /// 127.0.0.1:9000.
+    Builtin,
+}
+
+impl ConfigFrom {
+    /// `--config`, else `$RIGMAP_CONFIG`, else `/etc/rigmap/rigmap.toml` if it exists, else
+    /// the built-in default.
+    pub fn find(given: Option<PathBuf>) -> ConfigFrom {
+        if let Some(p) = given {
+            return ConfigFrom::File(p);
+        }
+        if let Some(p) = std::env::var_os("RIGMAP_CONFIG").filter(|p| !p.is_empty()) {
+            return ConfigFrom::File(p.into());
+        }
+        let etc = PathBuf::from("/etc/rigmap/rigmap.toml");
+        if etc.is_file() {
+            ConfigFrom::File(etc)
+        } else {
+            ConfigFrom::Builtin
+        }
+    }
+
+    pub fn load(&self, overrides: &Overrides) -> Result<Config, ConfigError> {
+        match self {
+            ConfigFrom::File(p) => Config::load(p, overrides),
+            ConfigFrom::Builtin => Config::builtin(overrides),
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            ConfigFrom::File(p) => p.display().to_string(),
+            ConfigFrom::Builtin => "the built-in default config".into(),
+        }
+    }
 }
 
 #[cfg(test)]

@@ -8,8 +8,45 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::{ConfigError, MakeInvalid};
-use crate::service::ServiceSettings;
-use crate::service::safety::{EstopMode, SafetySettings};
+use crate::allow::Allow;
+use crate::auth::Secret;
+use crate::safety::{EstopMode, SafetySettings};
+
+/// `[service]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServiceSettings {
+    /// Where to listen for control messages (e-stop); nowhere by default.
+    pub control: Option<SocketAddr>,
+    /// Who may send them (the loopback by default).
+    pub allow: Allow,
+    /// What authenticates a release of the e-stop; without it, only SIGUSR2 releases.
+    pub secret: Option<Secret>,
+    /// How far an authenticated message's stamp may be from the box's clock (zero: any).
+    pub auth_window: Duration,
+    /// Outputs are sent at least this often, frames or not.
+    pub idle_hz: f64,
+    /// Without a terminal: a status line in the log this often (zero: never).
+    pub status_every: Duration,
+    /// `/rigmap/status` to the OSC outputs once a second.
+    pub status_osc: bool,
+    /// The Kinect's LED shows the state.
+    pub led: bool,
+}
+
+impl Default for ServiceSettings {
+    fn default() -> ServiceSettings {
+        ServiceSettings {
+            control: None,
+            allow: Allow::loopback(),
+            secret: None,
+            auth_window: Duration::from_secs(30),
+            idle_hz: 30.0,
+            status_every: Duration::from_secs(10),
+            status_osc: false,
+            led: true,
+        }
+    }
+}
 
 /// `[service]` as written.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -66,7 +103,7 @@ fn secret_text<T>(
     key: &str,
     text: &str,
     invalid: &MakeInvalid<'_>,
-) -> Result<crate::service::control::Secret, ConfigError> {
+) -> Result<Secret, ConfigError> {
     let text = text.trim();
     if text.len() < 16 {
         return Err(invalid(
@@ -79,9 +116,7 @@ fn secret_text<T>(
             ),
         ));
     }
-    Ok(crate::service::control::Secret::new(
-        text.as_bytes().to_vec(),
-    ))
+    Ok(Secret::new(text.as_bytes().to_vec()))
 }
 
 /// A secret file's text, refused if others may read it.

@@ -11,9 +11,9 @@ pub mod servo;
 
 use crate::armature::Armature;
 use crate::retarget::Pose;
+use crate::safety::Intent;
 use crate::skeleton::frame::SkeletonFrame;
 use crate::source::Event;
-pub use servo::channel::Intent;
 
 /// One frame for the outputs.
 #[derive(Debug, Clone, Copy)]

@@ -31,12 +31,13 @@ use std::time::{Duration, Instant, SystemTime};
 use nalgebra::{Point3, UnitQuaternion};
 use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
 
-use super::{Intent, Output, OutputFrame};
+use super::{Output, OutputFrame};
 use crate::armature::Armature;
 use crate::output::servo::channel::Axis;
 use crate::report;
 use crate::retarget::BonePose;
 use crate::rotation::euler::{nearest_triple, to_euler_deg};
+use crate::safety::Intent;
 use crate::skeleton::Profile;
 use crate::skeleton::frame::SkeletonFrame;
 use crate::source::Event;

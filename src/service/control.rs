@@ -23,45 +23,11 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use hmac::{KeyInit, Mac};
 use rosc::{OscMessage, OscPacket, OscType};
 
 use crate::allow::Allow;
+use crate::auth::Secret;
 use crate::report;
-
-type HmacSha256 = hmac::Hmac<sha2::Sha256>;
-
-/// The shared secret that authenticates control messages. Never printed.
-#[derive(Clone, PartialEq, Eq)]
-pub struct Secret(Vec<u8>);
-
-impl Secret {
-    pub fn new(bytes: Vec<u8>) -> Secret {
-        Secret(bytes)
-    }
-
-    /// The MAC of a message, as the sender computes it.
-    pub fn sign(&self, address: &str, stamp_ms: i64) -> String {
-        let mut mac = HmacSha256::new_from_slice(&self.0).expect("HMAC takes any key length");
-        mac.update(format!("{address}\n{stamp_ms}").as_bytes());
-        hex::encode(mac.finalize().into_bytes())
-    }
-
-    fn verify(&self, address: &str, stamp_ms: i64, mac_hex: &str) -> bool {
-        let Ok(given) = hex::decode(mac_hex) else {
-            return false;
-        };
-        let mut mac = HmacSha256::new_from_slice(&self.0).expect("HMAC takes any key length");
-        mac.update(format!("{address}\n{stamp_ms}").as_bytes());
-        mac.verify_slice(&given).is_ok()
-    }
-}
-
-impl std::fmt::Debug for Secret {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("Secret(…)")
-    }
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Command {
@@ -242,17 +208,6 @@ fn truthy(a: &OscType) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// RFC 4231 test case 2: HMAC-SHA256 with key "Jefe".
-    #[test]
-    fn hmac_is_the_standard_one() {
-        let mut mac = HmacSha256::new_from_slice(b"Jefe").unwrap();
-        mac.update(b"what do ya want for nothing?");
-        assert_eq!(
-            hex::encode(mac.finalize().into_bytes()),
-            "5bdcc146bf60754e6a042426089575c75a003f089d2739839dec58b964ec3843"
-        );
-    }
 
     fn control(secret: Option<&[u8]>, window_s: u64) -> Control {
         Control::bind(

@@ -36,105 +36,23 @@
 
 pub mod control;
 pub mod notify;
-pub mod safety;
 pub mod status;
 
 use std::fmt::Write as _;
-use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use crate::allow::Allow;
-use crate::config::{Config, ConfigError, Overrides};
+use crate::config::{Config, ConfigFrom, Overrides, ServiceSettings};
 use crate::output::{self, Output, OutputFrame, OutputSettings};
 use crate::pipeline::Pipeline;
 use crate::report;
 use crate::retarget::{Plan, Retargeter};
+use crate::safety::{Phase, Safety};
 use crate::skeleton::frame::SkeletonFrame;
 use crate::source::{self, Event, Indicator, Source, SourceError, SourceSettings};
 use control::{Access, Command, Control};
 use notify::Notifier;
-use safety::{Phase, Safety};
-
-/// `[service]`, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ServiceSettings {
-    /// Where to listen for control messages (e-stop); nowhere by default.
-    pub control: Option<SocketAddr>,
-    /// Who may send them (the loopback by default).
-    pub allow: Allow,
-    /// What authenticates a release of the e-stop; without it, only SIGUSR2 releases.
-    pub secret: Option<control::Secret>,
-    /// How far an authenticated message's stamp may be from the box's clock (zero: any).
-    pub auth_window: Duration,
-    /// Outputs are sent at least this often, frames or not.
-    pub idle_hz: f64,
-    /// Without a terminal: a status line in the log this often (zero: never).
-    pub status_every: Duration,
-    /// `/rigmap/status` to the OSC outputs once a second.
-    pub status_osc: bool,
-    /// The Kinect's LED shows the state.
-    pub led: bool,
-}
-
-impl Default for ServiceSettings {
-    fn default() -> ServiceSettings {
-        ServiceSettings {
-            control: None,
-            allow: Allow::loopback(),
-            secret: None,
-            auth_window: Duration::from_secs(30),
-            idle_hz: 30.0,
-            status_every: Duration::from_secs(10),
-            status_osc: false,
-            led: true,
-        }
-    }
-}
-
-/// Where the config comes from.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ConfigFrom {
-    File(PathBuf),
-    /// `config/rigmap.toml` as built into the binary: the demo performer, the lamp, OSC to
-    /// 127.0.0.1:9000.
-    Builtin,
-}
-
-impl ConfigFrom {
-    /// `--config`, else `$RIGMAP_CONFIG`, else `/etc/rigmap/rigmap.toml` if it exists, else
-    /// the built-in default.
-    pub fn find(given: Option<PathBuf>) -> ConfigFrom {
-        if let Some(p) = given {
-            return ConfigFrom::File(p);
-        }
-        if let Some(p) = std::env::var_os("RIGMAP_CONFIG").filter(|p| !p.is_empty()) {
-            return ConfigFrom::File(p.into());
-        }
-        let etc = PathBuf::from("/etc/rigmap/rigmap.toml");
-        if etc.is_file() {
-            ConfigFrom::File(etc)
-        } else {
-            ConfigFrom::Builtin
-        }
-    }
-
-    pub fn load(&self, overrides: &Overrides) -> Result<Config, ConfigError> {
-        match self {
-            ConfigFrom::File(p) => Config::load(p, overrides),
-            ConfigFrom::Builtin => Config::builtin(overrides),
-        }
-    }
-
-    pub fn describe(&self) -> String {
-        match self {
-            ConfigFrom::File(p) => p.display().to_string(),
-            ConfigFrom::Builtin => "the built-in default config".into(),
-        }
-    }
-}
 
 /// The signals the service obeys, as flags the frame loop reads.
 #[derive(Debug, Clone, Default)]

@@ -17,6 +17,7 @@
 
 use crate::retarget::BonePose;
 use crate::rotation::euler::nearest_triple;
+use crate::safety::Intent;
 
 /// The angle a channel follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -224,17 +225,6 @@ impl ChannelSpec {
 fn bound(x: f64, lo: f64, hi: f64) -> f64 {
     let x = if x.is_nan() { 0.0 } else { x };
     x.max(lo).min(hi)
-}
-
-/// What the channels should do this frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Intent {
-    /// Follow the pose.
-    Follow,
-    /// Ease to neutral at the safe speed.
-    Neutral,
-    /// Stay where they are.
-    Hold,
 }
 
 /// A channel's moving state.

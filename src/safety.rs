@@ -15,7 +15,17 @@
 
 use std::time::{Duration, Instant};
 
-use crate::output::Intent;
+/// What the channels should do this frame: the safety layer's decision, which every output
+/// carries out its own way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Intent {
+    /// Follow the pose.
+    Follow,
+    /// Ease to neutral at the safe speed.
+    Neutral,
+    /// Stay where they are.
+    Hold,
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EstopMode {
