@@ -14,6 +14,7 @@
 pub mod allow;
 pub mod armature;
 pub mod auth;
+pub mod backoff;
 pub mod cmd;
 pub mod config;
 pub mod guard;

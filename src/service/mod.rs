@@ -43,6 +43,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use crate::backoff::Backoff;
 use crate::config::{Config, ConfigFrom, Overrides, ServiceSettings};
 use crate::output::{self, Output, OutputFrame, OutputSettings};
 use crate::pipeline::Pipeline;
@@ -82,8 +83,8 @@ struct SourceSlot {
     settings: SourceSettings,
     source: Option<Box<dyn Source>>,
     name: String,
-    retry_at: Instant,
-    backoff: Duration,
+    /// 0.5 s doubling to 10 s.
+    backoff: Backoff,
     /// A replay without loop that came to its end: not reopened.
     finished: bool,
     /// Counts openings, so that a reopened device is told the state again (its LED).
@@ -97,8 +98,11 @@ impl SourceSlot {
             name: source.name(),
             settings,
             source: Some(source),
-            retry_at: Instant::now(),
-            backoff: Duration::from_millis(500),
+            backoff: Backoff::new(
+                Duration::from_millis(500),
+                Duration::from_secs(10),
+                Instant::now(),
+            ),
             finished: false,
             generation: 1,
         })
@@ -106,12 +110,11 @@ impl SourceSlot {
 
     fn fail(&mut self, now: Instant) {
         self.source = None;
-        self.retry_at = now + self.backoff;
-        self.backoff = (self.backoff * 2).min(Duration::from_secs(10));
+        self.backoff.failed(now);
     }
 
     fn retry(&mut self, now: Instant) {
-        if self.source.is_some() || self.finished || now < self.retry_at {
+        if self.source.is_some() || self.finished || !self.backoff.due(now) {
             return;
         }
         match source::open(&self.settings) {
@@ -119,13 +122,13 @@ impl SourceSlot {
                 report::info(format_args!("source: {} open again", s.name()));
                 self.name = s.name();
                 self.source = Some(s);
-                self.backoff = Duration::from_millis(500);
+                self.backoff.succeeded();
                 self.generation += 1;
             }
             Err(e) => {
                 report::warn(format_args!(
                     "source: {e}; trying again in {:.1} s",
-                    self.backoff.as_secs_f64()
+                    self.backoff.delay().as_secs_f64()
                 ));
                 self.fail(now);
             }
@@ -251,7 +254,7 @@ impl Running {
                     self.source.generation = generation + 1;
                 }
                 Err(e) => {
-                    self.source.retry_at = Instant::now();
+                    self.source.backoff.now(Instant::now());
                     self.source.retry(Instant::now());
                     return Err(e.to_string());
                 }

@@ -21,6 +21,7 @@ use std::time::{Duration, Instant};
 
 use super::channel::{ChannelSpec, Pulse};
 use super::protocol::{Controller, maestro_errors};
+use crate::backoff::Backoff;
 use crate::report;
 
 /// Where the controller is.
@@ -366,7 +367,11 @@ fn supervise_with(
     run: impl Fn(PortSettings, Option<Vec<Pulse>>, &Shared),
 ) {
     let mut first = first;
-    let mut backoff = Duration::from_millis(100);
+    let mut backoff = Backoff::new(
+        Duration::from_millis(100),
+        Duration::from_secs(5),
+        Instant::now(),
+    );
     loop {
         let s = settings.clone();
         let name = format!("servo {} writer", settings.name);
@@ -384,10 +389,10 @@ fn supervise_with(
         report::warn(format_args!(
             "servo {}: writer restarting in {:.1} s",
             settings.name,
-            backoff.as_secs_f64()
+            backoff.delay().as_secs_f64()
         ));
-        std::thread::sleep(backoff);
-        backoff = (backoff * 2).min(Duration::from_secs(5));
+        backoff.failed(Instant::now());
+        std::thread::sleep(backoff.wait(Instant::now()));
     }
 }
 
@@ -400,8 +405,12 @@ fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
     let mut sent = vec![Pulse::default(); n];
     let mut changed = vec![false; n];
     let mut port: Option<Port> = None;
-    let mut backoff = Duration::from_millis(250);
-    let mut retry_at = Instant::now();
+    // Reopening: 0.25 s doubling to 5 s.
+    let mut backoff = Backoff::new(
+        Duration::from_millis(250),
+        Duration::from_secs(5),
+        Instant::now(),
+    );
     let mut seen_seq = 0;
     let mut last_sent = Instant::now();
     let mut last_full = Instant::now();
@@ -413,7 +422,7 @@ fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
         let (exit, off, fresh) = {
             let mut s = shared.slot.lock().unwrap_or_else(|p| p.into_inner());
             let wait = if port.is_none() {
-                retry_at.saturating_duration_since(Instant::now())
+                backoff.wait(Instant::now())
             } else {
                 settings
                     .keepalive
@@ -440,7 +449,7 @@ fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
             (s.exit, s.off, fresh)
         };
         if port.is_none() && exit.is_none() {
-            if Instant::now() < retry_at {
+            if !backoff.due(Instant::now()) {
                 continue;
             }
             match connect(&settings, first.as_deref(), &mut out) {
@@ -460,7 +469,7 @@ fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
                         }
                     ));
                     port = Some(p);
-                    backoff = Duration::from_millis(250);
+                    backoff.succeeded();
                     match first.take() {
                         Some(f) => sent.copy_from_slice(&f),
                         None => {
@@ -479,8 +488,7 @@ fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
                     if status.fail(&e) {
                         report::warn(format_args!("servo {}: {e}; trying again", settings.name));
                     }
-                    retry_at = Instant::now() + backoff;
-                    backoff = (backoff * 2).min(Duration::from_secs(5));
+                    backoff.failed(Instant::now());
                 }
             }
             continue;
@@ -576,7 +584,7 @@ fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
                 report::warn(format_args!("servo {}: {why}", settings.name));
             }
             port = None;
-            retry_at = Instant::now() + backoff;
+            backoff.lost(Instant::now());
         }
     }
     status.connected.store(false, Ordering::Relaxed);
