@@ -12,7 +12,7 @@ use std::time::Instant;
 use criterion::{BenchmarkId, Criterion, criterion_group};
 use rigmap::armature::Armature;
 use rigmap::armature::synthetic::{Shape, gltf_file, toml_file};
-use rigmap::mapping::{Choices, Settings, map};
+use rigmap::mapping::{Choices, MappingSettings, map};
 use rigmap::retarget::{self, Plan};
 use rigmap::skeleton::Profile;
 
@@ -33,7 +33,7 @@ fn load_and_map(path: &Path) -> (Armature, rigmap::mapping::Mapping) {
     let m = map(
         &arm,
         Profile::KinectV1.skeleton(),
-        &Settings::default(),
+        &MappingSettings::default(),
         &Choices::default(),
     );
     (arm, m)
@@ -42,7 +42,7 @@ fn load_and_map(path: &Path) -> (Armature, rigmap::mapping::Mapping) {
 /// What `rigmap check` and `run` add: the retargeting plan.
 fn load_map_and_plan(path: &Path) -> usize {
     let (arm, m) = load_and_map(path);
-    Plan::new(&arm, &m, &retarget::Settings::default(), &[]).len()
+    Plan::new(&arm, &m, &retarget::RetargetSettings::default(), &[]).len()
 }
 
 fn peak_rss_mb() -> f64 {
@@ -114,7 +114,7 @@ fn one(path: &Path) {
     let (arm, m) = load_and_map(path);
     let (took, peak) = (t.elapsed().as_secs_f64(), peak_rss_mb());
     let t = Instant::now();
-    let n = Plan::new(&arm, &m, &retarget::Settings::default(), &[]).len();
+    let n = Plan::new(&arm, &m, &retarget::RetargetSettings::default(), &[]).len();
     println!(
         "{took:.2} s, peak memory {peak:.0} MiB; the plan of {n} bones {:.2} s more, peak {:.0} MiB",
         t.elapsed().as_secs_f64(),

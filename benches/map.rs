@@ -3,12 +3,12 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rigmap::armature::synthetic::creature;
-use rigmap::mapping::{Choices, Settings, map};
+use rigmap::mapping::{Choices, MappingSettings, map};
 use rigmap::skeleton::Profile;
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("map");
-    let settings = Settings::default();
+    let settings = MappingSettings::default();
     let choices = Choices::default();
     let skeleton = Profile::KinectV1.skeleton();
     for bones in [10, 100, 1000, 2000] {

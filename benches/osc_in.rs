@@ -71,7 +71,9 @@ fn bench(c: &mut Criterion) {
     for (name, format, bytes) in [
         (
             "osceleton_15",
-            Format::OsCeleton { millimetres: false },
+            Format::OsCeleton {
+                coordinates: rigmap::protocol::osceleton::Coordinates::Normalized,
+            },
             &osceleton,
         ),
         ("kinectv2_25", Format::KinectV2, &v2),

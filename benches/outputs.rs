@@ -6,12 +6,12 @@ use std::path::Path;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rigmap::armature::synthetic::creature;
-use rigmap::mapping::{Choices, Settings as MapSettings, map};
+use rigmap::mapping::{Choices, MappingSettings, map};
 use rigmap::output::osc::{OscOutput, OscOutputSettings, Rotations};
 use rigmap::output::servo::channel::{Axis, Channel, ChannelSpec, Limits};
 use rigmap::output::servo::protocol::{Controller, MaestroModel};
 use rigmap::output::{Output, OutputFrame};
-use rigmap::retarget::{Plan, Retargeter, Settings};
+use rigmap::retarget::{Plan, RetargetSettings, Retargeter};
 use rigmap::safety::Intent;
 use rigmap::source::bvh;
 
@@ -26,13 +26,13 @@ fn bench(c: &mut Criterion) {
     let m = map(
         &arm,
         walk.profile.skeleton(),
-        &MapSettings {
+        &MappingSettings {
             spread: true,
-            ..MapSettings::default()
+            ..MappingSettings::default()
         },
         &Choices::default(),
     );
-    let mut r = Retargeter::new(Plan::new(&arm, &m, &Settings::default(), &[]));
+    let mut r = Retargeter::new(Plan::new(&arm, &m, &RetargetSettings::default(), &[]));
     let poses: Vec<_> = walk
         .frames
         .iter()

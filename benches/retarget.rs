@@ -6,8 +6,8 @@ use std::path::Path;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rigmap::armature::synthetic::creature;
-use rigmap::mapping::{Choices, Settings as MapSettings, map};
-use rigmap::retarget::{Mode, Plan, Retargeter, Settings};
+use rigmap::mapping::{Choices, MappingSettings, map};
+use rigmap::retarget::{Mode, Plan, RetargetSettings, Retargeter};
 use rigmap::source::bvh;
 
 fn bench(c: &mut Criterion) {
@@ -17,9 +17,9 @@ fn bench(c: &mut Criterion) {
         bvh::Units::Auto,
     )
     .expect("the CMU walk in tests/data");
-    let map_settings = MapSettings {
+    let map_settings = MappingSettings {
         spread: true,
-        ..MapSettings::default()
+        ..MappingSettings::default()
     };
     let mut group = c.benchmark_group("retarget");
     for mode in [Mode::Transfer, Mode::Match] {
@@ -31,9 +31,9 @@ fn bench(c: &mut Criterion) {
                 &map_settings,
                 &Choices::default(),
             );
-            let settings = Settings {
+            let settings = RetargetSettings {
                 mode,
-                ..Settings::default()
+                ..RetargetSettings::default()
             };
             let mut r = Retargeter::new(Plan::new(&arm, &m, &settings, &[]));
             let mut k = 0;

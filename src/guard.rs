@@ -4,7 +4,7 @@
 //! failed is reopened, a writer restarts from the pulses it was given, a reload fails and the
 //! old configuration stays, a frame is dropped). The release profile unwinds (`panic =
 //! "unwind"`, Cargo's default) so that this works; stack overflows are not panics, which is why
-//! every decoder bounds its own nesting before anything recurses (see `osc_wire`).
+//! every decoder bounds its own nesting before anything recurses (see `protocol::osc`).
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 

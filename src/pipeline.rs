@@ -18,7 +18,7 @@ impl Pipeline {
         let mapping = mapping::map(
             &config.armature,
             config.profile.skeleton(),
-            &config.settings,
+            &config.mapping,
             &config.choices,
         );
         let plan = Plan::new(

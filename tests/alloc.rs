@@ -87,7 +87,7 @@ fn stepping_the_retargeter_allocates_nothing() {
         let m = mapping::map(
             &c.armature,
             motion.profile.skeleton(),
-            &c.settings,
+            &c.mapping,
             &c.choices,
         );
         let mut r = Retargeter::new(Plan::new(&c.armature, &m, &c.retarget, &c.bone_options));
@@ -116,7 +116,7 @@ fn stepping_the_retargeter_allocates_nothing() {
     let m = mapping::map(
         &puppet.armature,
         walk.profile.skeleton(),
-        &puppet.settings,
+        &puppet.mapping,
         &puppet.choices,
     );
     let _plan = Plan::new(&puppet.armature, &m, &puppet.retarget, &puppet.bone_options);

@@ -8,7 +8,7 @@ mod common;
 use common::*;
 use rigmap::skeleton::Profile;
 use rigmap::skeleton::frame::SkeletonFrame;
-use rigmap::source::read_motion;
+use rigmap::source::read_take;
 
 fn at(f: &SkeletonFrame, name: &str) -> nalgebra::Point3<f64> {
     let s = Profile::KinectV1.skeleton();
@@ -26,7 +26,7 @@ fn every_clip_stands_upright_with_its_left_at_plus_x() {
     clips.sort();
     assert!(clips.len() >= 3, "{clips:?}");
     for clip in clips {
-        let m = read_motion(&clip).unwrap_or_else(|e| panic!("{e}"));
+        let m = read_take(&clip).unwrap_or_else(|e| panic!("{e}"));
         let name = clip.file_name().unwrap().to_string_lossy().to_string();
         let f = &m.frames[0];
         let height = at(f, "Head").y - at(f, "AnkleLeft").y.min(at(f, "AnkleRight").y);
@@ -52,7 +52,7 @@ fn every_clip_stands_upright_with_its_left_at_plus_x() {
 
 #[test]
 fn the_waving_clip_raises_the_right_hand() {
-    let m = read_motion(&third_party("bvh/animdrawings_fair1_wave_hello.bvh")).unwrap();
+    let m = read_take(&third_party("bvh/animdrawings_fair1_wave_hello.bvh")).unwrap();
     let above = |wrist: &str, shoulder: &str| {
         m.frames
             .iter()

@@ -17,7 +17,7 @@ fn dog_with(mapping: &str) -> Mapping {
         &Overrides::default(),
     )
     .unwrap();
-    rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.settings, &c.choices)
+    rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.mapping, &c.choices)
 }
 
 #[test]
@@ -62,7 +62,7 @@ fn preferences_can_be_replaced() {
         &Overrides::default(),
     )
     .unwrap();
-    let m = rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.settings, &c.choices);
+    let m = rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.mapping, &c.choices);
     assert_invariants(&m);
     assert!(
         m.pairs

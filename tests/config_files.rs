@@ -26,15 +26,15 @@ fn the_default_config_maps_the_lamp() {
     let c = Config::load(&root().join("config/rigmap.toml"), &Overrides::default()).unwrap();
     assert_eq!(c.armature.name, "lamp");
     assert_eq!(
-        c.settings,
-        rigmap::mapping::Settings::default(),
+        c.mapping,
+        rigmap::mapping::MappingSettings::default(),
         "the file spells out the defaults"
     );
     assert_eq!(
         c.retarget,
-        rigmap::retarget::Settings::default(),
+        rigmap::retarget::RetargetSettings::default(),
         "the file spells out the defaults"
     );
-    let m = rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.settings, &c.choices);
+    let m = rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.mapping, &c.choices);
     assert_eq!(m.pairs.len(), 5);
 }

@@ -126,7 +126,7 @@ fn drive(
     osc: usize,
     profile: &str,
 ) -> (Vec<Vec<(u8, f64)>>, Messages) {
-    let seconds = rigmap::source::read_motion(clip)
+    let seconds = rigmap::source::read_take(clip)
         .unwrap()
         .frames
         .last()

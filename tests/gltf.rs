@@ -165,12 +165,12 @@ fn clear_errors_for_bad_files() {
 
 #[test]
 fn bones_that_deform_nothing_are_helpers_where_the_weights_can_be_read() {
-    use rigmap::mapping::{Choices, Reason, Settings, map};
+    use rigmap::mapping::{Choices, MappingSettings, Reason, map};
     let helper = |arm: &Armature, bone: &str| {
         let m = map(
             arm,
             rigmap::skeleton::Profile::KinectV1.skeleton(),
-            &Settings::default(),
+            &MappingSettings::default(),
             &Choices::default(),
         );
         let i = arm.bone_index(bone).unwrap();

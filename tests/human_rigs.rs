@@ -6,7 +6,7 @@
 mod common;
 
 use common::*;
-use rigmap::mapping::Settings;
+use rigmap::mapping::MappingSettings;
 use rigmap::skeleton::{Group, Profile};
 
 fn assert_exact(m: &rigmap::mapping::Mapping, pairs: &[(&str, &str)]) {
@@ -185,7 +185,7 @@ fn bird_wings_on_arms_legs_on_legs() {
 fn other_profiles_keep_limbs_on_limbs() {
     for profile in [Profile::Nite, Profile::KinectV2] {
         for rig in ["blender/biped.glb", "blender/mixamo.glb"] {
-            let m = map_with(&fixture(rig), profile, &Settings::default());
+            let m = map_with(&fixture(rig), profile, &MappingSettings::default());
             assert_invariants(&m);
             let arm = if rig.contains("mixamo") {
                 "mixamorig:LeftArm"
@@ -210,7 +210,7 @@ fn other_profiles_keep_limbs_on_limbs() {
                 table(&m)
             );
         }
-        let m = map_with(&armature("dog.toml"), profile, &Settings::default());
+        let m = map_with(&armature("dog.toml"), profile, &MappingSettings::default());
         assert_invariants(&m);
         assert_eq!(
             group_of(&m, "front_leg.L"),

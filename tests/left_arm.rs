@@ -56,7 +56,7 @@ fn frame(profile: Profile, left_deg: f64, t: f64) -> SkeletonFrame {
 /// The example's poses: arms down (held a second, which is also the calibration), then the
 /// left arm raised (held two seconds).
 fn poses(c: &Config) -> (Retargeter, Vec<(f64, Pose)>) {
-    let m = mapping::map(&c.armature, c.profile.skeleton(), &c.settings, &c.choices);
+    let m = mapping::map(&c.armature, c.profile.skeleton(), &c.mapping, &c.choices);
     let plan = Plan::new(&c.armature, &m, &c.retarget, &c.bone_options);
     let mut r = Retargeter::new(plan);
     let mut out = Vec::new();

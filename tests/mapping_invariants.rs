@@ -21,7 +21,7 @@ use nalgebra::{Point3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 use rigmap::armature::{Armature, BoneSpec, Motion};
-use rigmap::mapping::{Choices, Mapping, Settings, map};
+use rigmap::mapping::{Choices, Mapping, MappingSettings, map};
 use rigmap::skeleton::{Group, Profile};
 
 fn cases() -> u32 {
@@ -222,7 +222,7 @@ fn check(r: &Rig) -> Result<(), TestCaseError> {
     let m = map(
         &arm,
         Profile::KinectV1.skeleton(),
-        &Settings::default(),
+        &MappingSettings::default(),
         &Choices::default(),
     );
     let a = &m.armature;

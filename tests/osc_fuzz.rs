@@ -60,8 +60,12 @@ fn packet() -> impl Strategy<Value = OscPacket> {
 
 fn format() -> impl Strategy<Value = Format> {
     prop_oneof![
-        Just(Format::OsCeleton { millimetres: false }),
-        Just(Format::OsCeleton { millimetres: true }),
+        Just(Format::OsCeleton {
+            coordinates: rigmap::protocol::osceleton::Coordinates::Normalized,
+        }),
+        Just(Format::OsCeleton {
+            coordinates: rigmap::protocol::osceleton::Coordinates::Millimetres,
+        }),
         Just(Format::NiMate {
             metres_per_unit: 1.0
         }),

@@ -32,7 +32,9 @@ fn oscsend_loose_messages_make_frames() {
     let Some(oscsend) = peer("oscsend", "apt-get install liblo-tools") else {
         return;
     };
-    let mut s = open(Format::OsCeleton { millimetres: false });
+    let mut s = open(Format::OsCeleton {
+        coordinates: rigmap::protocol::osceleton::Coordinates::Normalized,
+    });
     let port = s.local_addr().port().to_string();
     let send = |args: &[&str]| {
         let o = Command::new(&oscsend)
@@ -93,7 +95,9 @@ fn python_osc_bundles_several_users_and_one_lost() {
     let Some(python) = python_with("pythonosc", "pip install python-osc") else {
         return;
     };
-    let mut s = open(Format::OsCeleton { millimetres: false });
+    let mut s = open(Format::OsCeleton {
+        coordinates: rigmap::protocol::osceleton::Coordinates::Normalized,
+    });
     let script = root().join("tests/peers/osc_send.py");
     // Read while it sends, as the frame loop would.
     let mut sender = Command::new(&python)
@@ -208,7 +212,9 @@ fn a_flood_of_ten_thousand_packets_a_second_neither_grows_nor_lags() {
     let Some(python) = python_with("pythonosc", "pip install python-osc") else {
         return;
     };
-    let mut s = open(Format::OsCeleton { millimetres: false });
+    let mut s = open(Format::OsCeleton {
+        coordinates: rigmap::protocol::osceleton::Coordinates::Normalized,
+    });
     let script = root().join("tests/peers/osc_send.py");
     let mut sender = Command::new(&python)
         .arg(&script)

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use rigmap::mapping::Settings;
+use rigmap::mapping::MappingSettings;
 use rigmap::skeleton::Group;
 
 #[test]
@@ -76,9 +76,9 @@ fn dog_spine_on_spine_front_legs_on_arms_back_legs_on_legs_head_and_tail_unmappe
 
 #[test]
 fn dog_head_and_tail_are_mapped_when_the_user_asks() {
-    let settings = Settings {
+    let settings = MappingSettings {
         exclusive_limbs: false,
-        ..Settings::default()
+        ..MappingSettings::default()
     };
     let m = map_with(
         &armature("dog.toml"),
@@ -103,5 +103,5 @@ fn dog_head_and_tail_are_mapped_when_the_user_asks() {
 
 #[test]
 fn the_paper_iteration_count_is_the_default() {
-    assert_eq!(Settings::default().iterations, 11);
+    assert_eq!(MappingSettings::default().iterations, 11);
 }

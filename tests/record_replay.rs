@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use common::*;
 use rigmap::source::replay::{ReplaySettings, ReplaySource};
-use rigmap::source::{Event, Source, SourceError, read_motion, recording};
+use rigmap::source::{Event, Source, SourceError, read_take, recording};
 
 fn rigmap(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_rigmap"))
@@ -141,7 +141,7 @@ fn bvh_and_kinect_captures_replay_their_frames() {
         third_party("bvh/cmu_131_03_start_hop_stop.bvh"),
         third_party("kinect-v2/Ges04_comehere.csv"),
     ] {
-        let motion = read_motion(&file).unwrap();
+        let motion = read_take(&file).unwrap();
         let mut r = ReplaySource::open(&ReplaySettings {
             file: file.clone(),
             speed: 0.0,

@@ -10,15 +10,15 @@ use rigmap::armature::{Armature, AxisMotion};
 use rigmap::config::{Config, Overrides};
 use rigmap::mapping::{self, Choices, Pin};
 use rigmap::retarget::options::BoneOptions;
-use rigmap::retarget::{Mode, Plan, Pose, Retargeter, Settings};
+use rigmap::retarget::{Mode, Plan, Pose, RetargetSettings, Retargeter};
 use rigmap::skeleton::Profile;
 use rigmap::skeleton::frame::{JointSample, SkeletonFrame};
-use rigmap::source::{Motion, bvh, kinect_csv};
+use rigmap::source::{Take, bvh, kinect_csv};
 
-fn settings(mode: Mode, filtered: bool) -> Settings {
-    let mut s = Settings {
+fn settings(mode: Mode, filtered: bool) -> RetargetSettings {
+    let mut s = RetargetSettings {
         mode,
-        ..Settings::default()
+        ..RetargetSettings::default()
     };
     if !filtered {
         s.tracker.filter = None;
@@ -29,19 +29,19 @@ fn settings(mode: Mode, filtered: bool) -> Settings {
 fn retargeter(
     arm: &Armature,
     profile: Profile,
-    settings: &Settings,
+    settings: &RetargetSettings,
     choices: &Choices,
 ) -> Retargeter {
     let m = mapping::map(
         arm,
         profile.skeleton(),
-        &rigmap::mapping::Settings::default(),
+        &rigmap::mapping::MappingSettings::default(),
         choices,
     );
     Retargeter::new(Plan::new(arm, &m, settings, &[]))
 }
 
-fn clips() -> Vec<Motion> {
+fn clips() -> Vec<Take> {
     [
         "bvh/cmu_131_01_start_walk_stop.bvh",
         "bvh/cmu_131_03_start_hop_stop.bvh",
@@ -297,11 +297,11 @@ fn limits_are_never_exceeded_on_real_motion() {
         let m = mapping::map(
             &c.armature,
             motion.profile.skeleton(),
-            &c.settings,
+            &c.mapping,
             &c.choices,
         );
         for mode in [Mode::Transfer, Mode::Match] {
-            let s = Settings {
+            let s = RetargetSettings {
                 mode,
                 ..c.retarget.clone()
             };
@@ -340,7 +340,7 @@ fn remap_spreads_the_performers_range_over_the_bones() {
     let m = mapping::map(
         &c.armature,
         motion.profile.skeleton(),
-        &c.settings,
+        &c.mapping,
         &c.choices,
     );
     let i = c.armature.bone_index("front_leg.L.001").unwrap();
@@ -377,9 +377,9 @@ fn remap_spreads_the_performers_range_over_the_bones() {
 fn bad_joints_never_reach_the_output() {
     let motion = &clips()[1];
     let arm = load(&armature("dog.toml"));
-    let s = Settings {
+    let s = RetargetSettings {
         rotation_filter: Some(Default::default()),
-        ..Settings::default()
+        ..RetargetSettings::default()
     };
     let mut r = retargeter(&arm, Profile::KinectV1, &s, &Choices::default());
     let mut rng = 12345u64;

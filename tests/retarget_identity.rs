@@ -6,8 +6,8 @@ mod common;
 
 use common::third_party;
 use rigmap::armature::Armature;
-use rigmap::mapping::{self, Choices, Pin, Settings as MapSettings};
-use rigmap::retarget::{Mode, Plan, Retargeter, Settings};
+use rigmap::mapping::{self, Choices, MappingSettings, Pin};
+use rigmap::retarget::{Mode, Plan, RetargetSettings, Retargeter};
 use rigmap::skeleton::Profile;
 use rigmap::source::bvh;
 
@@ -23,10 +23,10 @@ fn identity(mode: Mode) -> (Armature, Retargeter) {
             .collect(),
         ..Choices::default()
     };
-    let m = mapping::map(&arm, s, &MapSettings::default(), &choices);
-    let mut settings = Settings {
+    let m = mapping::map(&arm, s, &MappingSettings::default(), &choices);
+    let mut settings = RetargetSettings {
         mode,
-        ..Settings::default()
+        ..RetargetSettings::default()
     };
     settings.tracker.filter = None;
     let plan = Plan::new(&arm, &m, &settings, &[]);
@@ -40,7 +40,7 @@ fn the_scorer_maps_the_skeleton_onto_itself() {
     let m = mapping::map(
         &arm,
         profile.skeleton(),
-        &MapSettings::default(),
+        &MappingSettings::default(),
         &Choices::default(),
     );
     for (i, b) in arm.bones.iter().enumerate() {

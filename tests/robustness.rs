@@ -21,8 +21,7 @@ fn try_load(dir: &Path, name: &str, bytes: &[u8]) {
     std::fs::write(&path, bytes).unwrap();
     match Config::load(&path, &Overrides::default()) {
         Ok(c) => {
-            let m =
-                rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.settings, &c.choices);
+            let m = rigmap::mapping::map(&c.armature, c.profile.skeleton(), &c.mapping, &c.choices);
             assert_invariants(&m);
         }
         Err(e) => assert!(e.to_string().contains(name), "{e}"),

@@ -5,7 +5,7 @@ mod common;
 
 use common::assert_invariants;
 use rigmap::armature::synthetic::creature;
-use rigmap::mapping::{Choices, Settings, map};
+use rigmap::mapping::{Choices, MappingSettings, map};
 use rigmap::skeleton::Profile;
 
 #[test]
@@ -14,7 +14,7 @@ fn maps_a_2000_bone_armature() {
     let m = map(
         &arm,
         Profile::KinectV1.skeleton(),
-        &Settings::default(),
+        &MappingSettings::default(),
         &Choices::default(),
     );
     assert_invariants(&m);
@@ -32,7 +32,7 @@ fn every_size_and_profile_keeps_the_invariants() {
                 let m = map(
                     &arm,
                     profile.skeleton(),
-                    &Settings::default(),
+                    &MappingSettings::default(),
                     &Choices::default(),
                 );
                 assert_invariants(&m);
@@ -44,9 +44,9 @@ fn every_size_and_profile_keeps_the_invariants() {
 #[test]
 fn spread_fills_long_chains_from_their_mapped_bones() {
     let arm = creature(300, 5);
-    let settings = Settings {
+    let settings = MappingSettings {
         spread: true,
-        ..Settings::default()
+        ..MappingSettings::default()
     };
     let m = map(
         &arm,

@@ -11,14 +11,14 @@ use std::process::Command;
 use common::*;
 use rigmap::armature::{Armature, synthetic};
 use rigmap::mapping::svg::{self, BONE_RADIUS, Layout};
-use rigmap::mapping::{Choices, Mapping, Settings, map};
+use rigmap::mapping::{Choices, Mapping, MappingSettings, map};
 use rigmap::skeleton::Profile;
 
 fn mapped(arm: &Armature) -> Mapping {
     map(
         arm,
         Profile::KinectV1.skeleton(),
-        &Settings::default(),
+        &MappingSettings::default(),
         &Choices::default(),
     )
 }

@@ -16,9 +16,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Result, bail};
 
 use crate::config::ConfigFrom;
+use crate::devices;
 use crate::output::OutputSettings;
 use crate::source::SourceSettings;
-use crate::usb;
 
 struct Report {
     problems: usize,
@@ -180,8 +180,8 @@ pub fn run(args: &super::run::Args) -> Result<()> {
             "NiTE2 data folder NiTE2/ in the working directory",
             "copy NiTE's Redist/NiTE2 folder into rigmap's working directory (the unit's WorkingDirectory)",
         );
-        let devices = usb::list(Path::new(usb::SYSFS_USB));
-        let parts = usb::kinect_parts(&devices);
+        let devices = devices::list(Path::new(devices::SYSFS_USB));
+        let parts = devices::kinect_parts(&devices);
         match parts.iter().find(|(d, _)| d.product == 0x02ae) {
             None => r.problem("Kinect v1 camera (045e:02ae) on USB", "plug the Kinect in, with its own power supply (a Kinect v1 needs 12 V from its adapter)"),
             Some((d, _)) => {

@@ -66,7 +66,7 @@ pub fn run(args: &Args) -> Result<()> {
     let m = mapping::map(
         &config.armature,
         config.profile.skeleton(),
-        &config.settings,
+        &config.mapping,
         &config.choices,
     );
     let explained = match &args.explain {

@@ -15,12 +15,12 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use crate::usb;
+use crate::devices;
 
 #[derive(Debug, clap::Args, Default)]
 pub struct Args {
     /// Where Linux lists serial ports (for tests).
-    #[arg(long, hide = true, default_value = usb::SYSFS_TTY)]
+    #[arg(long, hide = true, default_value = devices::SYSFS_TTY)]
     pub sysfs_tty: String,
     /// Where udev puts the stable names (for tests).
     #[arg(long, hide = true, default_value = "/dev/serial/by-id")]
@@ -28,7 +28,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let ports = usb::serial_ports(Path::new(&args.sysfs_tty), Path::new(&args.by_id));
+    let ports = devices::serial_ports(Path::new(&args.sysfs_tty), Path::new(&args.by_id));
     if ports.is_empty() {
         println!(
             "no serial ports on USB: plug the controller in (and check `dmesg | tail` for what the kernel saw)"
@@ -52,7 +52,7 @@ pub fn run(args: &Args) -> Result<()> {
         }
         let guess = p
             .usb
-            .and_then(|(v, pid)| usb::controller_guess(v, pid, p.interface));
+            .and_then(|(v, pid)| devices::controller_guess(v, pid, p.interface));
         match (guess, p.usb) {
             (Some(g), _) => println!("    looks like: {g}"),
             (None, Some(_)) => println!("    looks like: a USB serial device rigmap does not know"),

@@ -23,7 +23,7 @@ use anyhow::{Context, Result, bail};
 use crate::config::{Config, Overrides};
 use crate::output::OutputSettings;
 use crate::output::servo::channel::{Channel, ChannelSpec};
-use crate::source::read_motion;
+use crate::source::read_take;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -89,7 +89,7 @@ fn quantile(sorted: &[f64], p: f64) -> f64 {
 
 /// Learns every servo channel's range from `motion`.
 pub fn learn(config: &Config, motion: &Path) -> Result<Vec<Learned>> {
-    let mut m = read_motion(motion)?;
+    let mut m = read_take(motion)?;
     m.play_as(config.profile)
         .with_context(|| format!("the profile of {}", config.path.display()))?;
     let mut retargeter = crate::pipeline::Pipeline::new(config).retargeter;

@@ -34,7 +34,7 @@ use crate::config::{Config, Overrides};
 use crate::mapping;
 use crate::retarget::{Mode, Plan, Pose, Retargeter};
 use crate::skeleton::Profile;
-use crate::source::read_motion;
+use crate::source::read_take;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -100,7 +100,7 @@ fn line(pose: &Pose, names: &[String]) -> Result<String> {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let mut motion = read_motion(&args.motion)?;
+    let mut motion = read_take(&args.motion)?;
     // Another profile: the motion as that profile's tracker would give it, where it converts.
     if let Some(p) = args.skeleton {
         motion
@@ -126,7 +126,7 @@ pub fn run(args: &Args) -> Result<()> {
     let m = mapping::map(
         &config.armature,
         motion.profile.skeleton(),
-        &config.settings,
+        &config.mapping,
         &config.choices,
     );
     let mut settings = config.retarget.clone();

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::usb;
+use crate::devices;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -39,8 +39,8 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let devices = usb::list(std::path::Path::new(usb::SYSFS_USB));
-    let parts = usb::kinect_parts(&devices);
+    let devices = devices::list(std::path::Path::new(devices::SYSFS_USB));
+    let parts = devices::kinect_parts(&devices);
     if parts.is_empty() {
         println!(
             "usb: no Kinect v1 (045e:02ae camera, 045e:02b0 motor) among {} USB devices",

@@ -12,7 +12,7 @@
 //! # ...or the armature inline: name, up, [[armature.bone]] (see armature::toml)
 //!
 //! [mapping]
-//! iterations = 11                         # and every weight of mapping::Settings
+//! iterations = 11                         # and every weight of mapping::MappingSettings
 //! exclusive_limbs = true
 //! spread = false
 //! spread_trunk = true                     # the trunk's gaps and a head past a neck share
@@ -44,7 +44,8 @@ use toml::Spanned;
 use crate::armature::AxisMotion;
 use crate::armature::toml::{RawArmature, line_of};
 use crate::armature::{self, Armature, ArmatureError, Location};
-use crate::mapping::{Choices, Pin, Settings};
+use crate::mapping::{Choices, MappingSettings, Pin};
+use crate::protocol::osceleton::Coordinates;
 use crate::retarget::filter::OneEuroParams;
 use crate::retarget::options::{BoneOptions, parse_axes};
 use crate::retarget::{self, Mode};
@@ -193,9 +194,10 @@ pub struct Config {
     pub path: PathBuf,
     pub profile: Profile,
     pub armature: Armature,
-    pub settings: Settings,
+    /// `[mapping]`: the scorer's weights and switches, and the user's choices.
+    pub mapping: MappingSettings,
     pub choices: Choices,
-    pub retarget: retarget::Settings,
+    pub retarget: retarget::RetargetSettings,
     /// Per-bone options by armature bone index.
     pub bone_options: Vec<(usize, BoneOptions)>,
     pub source: SourceSettings,
@@ -222,7 +224,7 @@ pub enum ConfigError {
     Armature(#[from] ArmatureError),
     /// A replay's file, read for its profile.
     #[error(transparent)]
-    Motion(#[from] crate::source::MotionError),
+    Take(#[from] crate::source::TakeError),
 }
 
 /// A key whose value is wrong: where, which key, the value, and why.
@@ -370,17 +372,13 @@ impl Config {
     }
 
     /// Parses and validates config text; `path` names it in errors and anchors relative paths.
-    pub fn from_str(
-        source: &str,
-        path: &Path,
-        overrides: &Overrides,
-    ) -> Result<Config, ConfigError> {
+    pub fn from_str(text: &str, path: &Path, overrides: &Overrides) -> Result<Config, ConfigError> {
         let edited;
-        let source = if overrides.sets.is_empty() && overrides.osc_out.is_empty() {
-            source
+        let text = if overrides.sets.is_empty() && overrides.osc_out.is_empty() {
+            text
         } else {
             edited =
-                service::apply(source, &overrides.sets, &overrides.osc_out).map_err(|message| {
+                service::apply(text, &overrides.sets, &overrides.osc_out).map_err(|message| {
                     ConfigError::Parse {
                         at: Location::new(path, None),
                         message,
@@ -395,33 +393,33 @@ impl Config {
             "output.servo.channel",
             "armature.bone",
         ];
-        if let Some((line, message)) = armature::toml::table_for_list(source, &LISTS) {
+        if let Some((line, message)) = armature::toml::table_for_list(text, &LISTS) {
             return Err(ConfigError::Parse {
                 at: Location::new(path, Some(line)),
                 message,
             });
         }
-        let parsed = armature::toml::parse_bones_apart(source, |c: &mut RawConfig| {
+        let parsed = armature::toml::parse_bones_apart(text, |c: &mut RawConfig| {
             c.armature.as_mut().map(|a| &mut a.bone)
         })
         .map_err(|e| ConfigError::Parse {
-            at: Location::new(path, e.offset.map(|o| line_of(source, o))),
+            at: Location::new(path, e.offset.map(|o| line_of(text, o))),
             message: e.message,
         })
-        .and_then(|raw| Config::from_raw(raw, source, path, overrides));
+        .and_then(|raw| Config::from_raw(raw, text, path, overrides));
         // A value that came from --set is reported as the --set it came from: the user never
         // saw the line of the edited text it landed on.
-        parsed.map_err(|e| blame_set(e, source, &overrides.sets))
+        parsed.map_err(|e| blame_set(e, text, &overrides.sets))
     }
 
     fn from_raw(
         mut raw: RawConfig,
-        source: &str,
+        text: &str,
         path: &Path,
         overrides: &Overrides,
     ) -> Result<Config, ConfigError> {
         let at =
-            |span: std::ops::Range<usize>| Location::new(path, Some(line_of(source, span.start)));
+            |span: std::ops::Range<usize>| Location::new(path, Some(line_of(text, span.start)));
         let invalid = |span: std::ops::Range<usize>, key: &str, value: String, reason: String| {
             ConfigError::Invalid(Box::new(InvalidValue {
                 at: at(span),
@@ -432,14 +430,14 @@ impl Config {
         };
 
         let base = path.parent().unwrap_or(Path::new("."));
-        let mut performer = match (&overrides.source, &raw.source) {
+        let mut source = match (&overrides.source, &raw.source) {
             (Some(s), _) => s.clone(),
             (None, None) => SourceSettings::Demo,
             (None, Some(raw)) => source_settings(raw, base, &invalid)?,
         };
-        // A source fixes its profile (a replay's is its file's); [skeleton] may only agree.
-        let source_profile = match &performer {
-            SourceSettings::Replay(r) => Some(crate::source::motion_profile(&r.file)?),
+        // A text fixes its profile (a replay's is its file's); [skeleton] may only agree.
+        let source_profile = match &source {
+            SourceSettings::Replay(r) => Some(crate::source::take_profile(&r.file)?),
             s => s.profile(),
         };
         let profile = match (&overrides.profile, &raw.skeleton.profile) {
@@ -456,24 +454,24 @@ impl Config {
                 })?;
                 if let Some(sp) = source_profile
                     && sp != named
-                    && !plays_as(&performer, sp, named)
+                    && !plays_as(&source, sp, named)
                 {
                     return Err(invalid(
                         name.span(),
                         "skeleton.profile",
                         format!("{:?}", name.get_ref()),
-                        format!("the source ({}) delivers {sp} frames", performer.kind()),
+                        format!("the source ({}) delivers {sp} frames", source.kind()),
                     ));
                 }
                 named
             }
         };
         // A replay of another profile's file plays as the profile named, where it converts.
-        if let (SourceSettings::Replay(r), Some(sp)) = (&mut performer, source_profile)
+        if let (SourceSettings::Replay(r), Some(sp)) = (&mut source, source_profile)
             && sp != profile
         {
             if Converter::new(sp, profile).is_none() {
-                return Err(crate::source::MotionError::Invalid {
+                return Err(crate::source::TakeError::Invalid {
                     path: r.file.clone(),
                     message: format!("its {sp} frames cannot be played as {profile} frames"),
                 }
@@ -499,11 +497,11 @@ impl Config {
                     let base = path.parent().unwrap_or(Path::new("."));
                     Armature::load(&find_armature(base, file.get_ref()), a.skin.as_deref())?
                 }
-                None => armature::toml::from_raw(a, source, path)?,
+                None => armature::toml::from_raw(a, text, path)?,
             },
         };
 
-        let settings = settings(&raw.mapping, &invalid)?;
+        let mapping = mapping_settings(&raw.mapping, &invalid)?;
         let skeleton = profile.skeleton();
         let human = |s: &Spanned<String>, key: &str| -> Result<usize, ConfigError> {
             skeleton.bone_index(s.get_ref()).ok_or_else(|| {
@@ -582,8 +580,8 @@ impl Config {
         let service_settings = service::service(&raw.service, path, &invalid)?;
         let safety = service::safety(&raw.safety, &invalid)?;
         // Frames over OSC are taken from the loopback and from the hosts trusted with control,
-        // unless `[source] allow` says otherwise.
-        if let SourceSettings::Osc(o) = &mut performer
+        // unless `[text] allow` says otherwise.
+        if let SourceSettings::Osc(o) = &mut source
             && o.allow.is_none()
         {
             o.allow = Some(crate::allow::Allow::loopback().and(&service_settings.allow));
@@ -592,11 +590,11 @@ impl Config {
             path: path.into(),
             profile,
             armature,
-            settings,
+            mapping,
             choices,
             retarget,
             bone_options,
-            source: performer,
+            source,
             outputs,
             service: service_settings,
             safety,
@@ -608,8 +606,8 @@ fn retarget_settings(
     raw: &RawRetarget,
     armature: &Armature,
     invalid: &MakeInvalid<'_>,
-) -> Result<(retarget::Settings, Vec<(usize, BoneOptions)>), ConfigError> {
-    let mut s = retarget::Settings::default();
+) -> Result<(retarget::RetargetSettings, Vec<(usize, BoneOptions)>), ConfigError> {
+    let mut s = retarget::RetargetSettings::default();
     if let Some(m) = &raw.mode {
         s.mode = Mode::from_name(m.get_ref()).ok_or_else(|| {
             invalid(
@@ -903,29 +901,16 @@ fn source_settings(
                     )
                 })?;
             }
-            let millimetres = match raw
-                .coordinates
-                .as_ref()
-                .map(|c| (c.get_ref().as_str(), c.span()))
-            {
-                None | Some(("normalized" | "normalised", _)) => false,
-                Some(("millimetres" | "millimeters", _)) => true,
-                Some((other, span)) => {
-                    return Err(invalid(
-                        span,
-                        "source.coordinates",
-                        format!("{other:?}"),
-                        "expected \"normalized\" or \"millimetres\"".into(),
-                    ));
-                }
-            };
+            let coordinates =
+                coordinates(raw.coordinates.as_ref(), "source.coordinates", &invalid)?
+                    .unwrap_or_default();
             let scale = positive(&raw.scale, "source.scale", 1e-6, 1e6)?.unwrap_or(1.0);
             o.format = match raw
                 .format
                 .as_ref()
                 .map(|f| (f.get_ref().as_str(), f.span()))
             {
-                None | Some(("osceleton", _)) => Format::OsCeleton { millimetres },
+                None | Some(("osceleton", _)) => Format::OsCeleton { coordinates },
                 Some(("nimate", _)) => Format::NiMate {
                     metres_per_unit: scale,
                 },
@@ -991,6 +976,25 @@ pub fn builtin_text() -> String {
 type MakeInvalid<'a> = dyn Fn(std::ops::Range<usize>, &str, String, String) -> ConfigError + 'a;
 
 /// A replay whose file has `from` frames can be played as `to` frames.
+/// OSCeleton's coordinates as a config writes them (`key` names them in the error).
+pub(crate) fn coordinates(
+    raw: Option<&Spanned<String>>,
+    key: &str,
+    invalid: &MakeInvalid<'_>,
+) -> Result<Option<Coordinates>, ConfigError> {
+    raw.map(|c| {
+        Coordinates::from_name(c.get_ref()).ok_or_else(|| {
+            invalid(
+                c.span(),
+                key,
+                format!("{:?}", c.get_ref()),
+                Coordinates::EXPECTED.into(),
+            )
+        })
+    })
+    .transpose()
+}
+
 fn plays_as(performer: &SourceSettings, from: Profile, to: Profile) -> bool {
     matches!(performer, SourceSettings::Replay(_)) && Converter::new(from, to).is_some()
 }
@@ -1003,8 +1007,11 @@ fn profile_names() -> String {
         .join(", ")
 }
 
-fn settings(raw: &RawMapping, invalid: &MakeInvalid<'_>) -> Result<Settings, ConfigError> {
-    let mut s = Settings::default();
+fn mapping_settings(
+    raw: &RawMapping,
+    invalid: &MakeInvalid<'_>,
+) -> Result<MappingSettings, ConfigError> {
+    let mut s = MappingSettings::default();
     if let Some(it) = &raw.iterations {
         let v = *it.get_ref();
         if !(1..=10_000).contains(&v) {
@@ -1147,7 +1154,7 @@ length = 1.0
     fn defaults() {
         let c = load(LAMP).unwrap();
         assert_eq!(c.profile, Profile::KinectV1);
-        assert_eq!(c.settings, Settings::default());
+        assert_eq!(c.mapping, MappingSettings::default());
         assert_eq!(c.armature.bones.len(), 2);
     }
 
@@ -1158,8 +1165,8 @@ length = 1.0
         ))
         .unwrap();
         let s = Profile::KinectV1.skeleton();
-        assert_eq!(c.settings.iterations, 12);
-        assert!(!c.settings.exclusive_limbs);
+        assert_eq!(c.mapping.iterations, 12);
+        assert!(!c.mapping.exclusive_limbs);
         assert_eq!(
             c.choices.pins,
             vec![

@@ -389,22 +389,11 @@ fn osc(
         return Err(address_error("with several bones the address needs {bone}"));
     }
     if raw.passthrough.as_ref().is_some_and(|p| *p.get_ref()) {
-        let mm = match &raw.passthrough_coordinates {
-            None => false,
-            Some(c) => match c.get_ref().as_str() {
-                "normalized" | "normalised" => false,
-                "millimetres" | "millimeters" => true,
-                other => {
-                    return Err(invalid(
-                        c.span(),
-                        &format!("{at}.passthrough_coordinates"),
-                        format!("{other:?}"),
-                        "expected \"normalized\" or \"millimetres\"".into(),
-                    ));
-                }
-            },
-        };
-        s.passthrough = Some(mm);
+        let key = format!("{at}.passthrough_coordinates");
+        s.passthrough = Some(
+            super::coordinates(raw.passthrough_coordinates.as_ref(), &key, invalid)?
+                .unwrap_or_default(),
+        );
     }
     if let Some(m) = &raw.max_packet_bytes {
         let v = *m.get_ref();

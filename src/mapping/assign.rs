@@ -23,7 +23,7 @@ use nalgebra::DMatrix;
 use pathfinding::kuhn_munkres::kuhn_munkres;
 use pathfinding::matrix::Matrix;
 
-use super::{BoneSet, Choices, Matrices, Pair, Pin, Reason, Settings};
+use super::{BoneSet, Choices, MappingSettings, Matrices, Pair, Pin, Reason};
 use crate::skeleton::Group;
 
 /// Above this many rows per column, [`hungarian`] first keeps only the rows that can be in an
@@ -121,7 +121,7 @@ pub fn assign(
     a: &BoneSet,
     h: &BoneSet,
     mx: &Matrices,
-    settings: &Settings,
+    settings: &MappingSettings,
     choices: &Choices,
 ) -> (Vec<Pair>, Vec<(usize, Reason)>) {
     let (n, m) = (a.len(), h.len());
@@ -509,7 +509,7 @@ fn spread_trunk(
 
 fn spread_runs(
     a: &BoneSet,
-    settings: &Settings,
+    settings: &MappingSettings,
     choices: &Choices,
     forbidden: &DMatrix<bool>,
     pinned: &[bool],

@@ -32,10 +32,16 @@
 //! and a two-legged robot's legs go to the legs; a quadruped's front legs hang as its hind
 //! legs do, so between them the attachment term decides.
 
-use super::{BoneSet, Settings};
+use super::{BoneSet, MappingSettings};
 
 /// One pair's chain term: position, attachment and length together.
-pub fn bonus(arm: &BoneSet, human: &BoneSet, settings: &Settings, i: usize, j: usize) -> f64 {
+pub fn bonus(
+    arm: &BoneSet,
+    human: &BoneSet,
+    settings: &MappingSettings,
+    i: usize,
+    j: usize,
+) -> f64 {
     position(arm, human, settings, i, j)
         + settings.attach_weight * attachment(arm, human, i, j)
         + settings.chain_length_weight * length(arm, human, i, j)
@@ -43,7 +49,13 @@ pub fn bonus(arm: &BoneSet, human: &BoneSet, settings: &Settings, i: usize, j: u
 
 /// The position bonus: the same place counted from the chains' root ends, or back from
 /// their tips; the larger bonus where both hold.
-pub fn position(arm: &BoneSet, human: &BoneSet, settings: &Settings, i: usize, j: usize) -> f64 {
+pub fn position(
+    arm: &BoneSet,
+    human: &BoneSet,
+    settings: &MappingSettings,
+    i: usize,
+    j: usize,
+) -> f64 {
     let same = |a: Option<u8>, h: Option<u8>| a.is_some() && a == h;
     let mut bonus: f64 = 0.0;
     if same(arm.root_pos[i], human.root_pos[j]) {
@@ -114,7 +126,7 @@ mod tests {
 
     #[test]
     fn lamp_bones_meet_arm_bones_at_both_ends() {
-        let s = Settings::default();
+        let s = MappingSettings::default();
         let lamp = lamp_set(5);
         let human = human_set(Profile::KinectV1);
         let c = |i: usize, h: &str| position(&lamp, &human, &s, i, human.index(h));
@@ -170,7 +182,7 @@ mod tests {
 
     #[test]
     fn limbs_attach_where_human_limbs_attach() {
-        let s = Settings::default();
+        let s = MappingSettings::default();
         let dog = crate::mapping::tests::set_of(&crate::mapping::tests::load("dog.toml"));
         let human = human_set(Profile::KinectV1);
         let c = |i, j| bonus(&dog, &human, &s, i, j);

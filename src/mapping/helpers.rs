@@ -158,7 +158,7 @@ pub fn helpers(arm: &Armature) -> Vec<Option<&'static str>> {
 mod tests {
     use super::*;
     use crate::armature::{BoneSpec, Motion};
-    use crate::mapping::{Choices, Reason, Settings, map};
+    use crate::mapping::{Choices, MappingSettings, Reason, map};
     use crate::skeleton::Profile;
     use nalgebra::{Point3, UnitQuaternion};
 
@@ -249,7 +249,7 @@ mod tests {
         let m = map(
             &arm,
             Profile::KinectV1.skeleton(),
-            &Settings::default(),
+            &MappingSettings::default(),
             &Choices::default(),
         );
         for i in (0..arm.bones.len()).filter(|&i| h[i].is_some()) {
@@ -277,7 +277,7 @@ mod tests {
         let m = map(
             &arm,
             Profile::KinectV1.skeleton(),
-            &Settings::default(),
+            &MappingSettings::default(),
             &choices,
         );
         assert!(
@@ -309,7 +309,7 @@ mod tests {
         let m = map(
             &arm,
             Profile::KinectV1.skeleton(),
-            &Settings::default(),
+            &MappingSettings::default(),
             &Choices::default(),
         );
         for b in ["s0", "s1", "s2", "s3", "s4"] {

@@ -24,7 +24,7 @@
 
 use serde::Serialize;
 
-use super::{Mapping, Reason, Settings};
+use super::{Mapping, MappingSettings, Reason};
 use crate::side::Side;
 use crate::skeleton::Group;
 
@@ -59,8 +59,8 @@ struct SettingsDoc {
     spread_trunk: bool,
 }
 
-impl From<&Settings> for SettingsDoc {
-    fn from(s: &Settings) -> SettingsDoc {
+impl From<&MappingSettings> for SettingsDoc {
+    fn from(s: &MappingSettings) -> SettingsDoc {
         SettingsDoc {
             iterations: s.iterations,
             similarity_weight: s.similarity_weight,

@@ -44,7 +44,7 @@ use graph::Graph;
 /// The scorer's weights, validated (`[mapping]` in the TOML). The defaults reproduce the
 /// paper's lamp, fish and dog with one set of weights.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Settings {
+pub struct MappingSettings {
     /// Steps of the similarity iteration (the paper's 11).
     pub iterations: u32,
     /// The largest similarity entry after scaling.
@@ -80,9 +80,9 @@ pub struct Settings {
     pub spread_trunk: bool,
 }
 
-impl Default for Settings {
-    fn default() -> Settings {
-        Settings {
+impl Default for MappingSettings {
+    fn default() -> MappingSettings {
+        MappingSettings {
             iterations: 11,
             similarity_weight: 0.5,
             dof_penalty: 0.2,
@@ -501,7 +501,7 @@ pub enum Reason {
 #[derive(Debug, Clone)]
 pub struct Mapping {
     pub profile: Profile,
-    pub settings: Settings,
+    pub settings: MappingSettings,
     pub armature: BoneSet,
     pub human: BoneSet,
     pub matrices: Matrices,
@@ -557,7 +557,7 @@ impl Mapping {
 }
 
 /// The name term: `name_weight` × how far the armature bone's name says the human bone's part.
-fn name_term(a: &BoneSet, h: &BoneSet, settings: &Settings, i: usize, j: usize) -> f64 {
+fn name_term(a: &BoneSet, h: &BoneSet, settings: &MappingSettings, i: usize, j: usize) -> f64 {
     settings.name_weight * names::agreement(a.said[i], h.part[j], h.group[j])
 }
 
@@ -579,7 +579,7 @@ fn lies_flat(a: &BoneSet) -> bool {
 pub fn map(
     arm: &Armature,
     skeleton: &HumanSkeleton,
-    settings: &Settings,
+    settings: &MappingSettings,
     choices: &Choices,
 ) -> Mapping {
     let a = BoneSet::from_armature(arm, &choices.include);

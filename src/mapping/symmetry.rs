@@ -4,10 +4,10 @@
 //! group of its side, `symmetry_opposite` (0) against the other side, and 1 wherever either
 //! has no side.
 
-use super::{BoneSet, BySide, Settings};
+use super::{BoneSet, BySide, MappingSettings};
 use crate::side::Side;
 
-pub fn symmetry(arm: &BoneSet, human: &BoneSet, settings: &Settings) -> BySide {
+pub fn symmetry(arm: &BoneSet, human: &BoneSet, settings: &MappingSettings) -> BySide {
     let row = |side: Option<Side>| -> Vec<f64> {
         (0..human.len())
             .map(|j| match (side, human.side[j]) {
@@ -33,7 +33,7 @@ mod tests {
     fn zero_one_two() {
         let fish = set_of(&crate::mapping::tests::load("fish.toml"));
         let human = human_set(Profile::KinectV1);
-        let s = symmetry(&fish, &human, &Settings::default());
+        let s = symmetry(&fish, &human, &MappingSettings::default());
         let fin_r = fish.index("fin.R");
         let body = fish.index("body");
         assert_eq!(s[(fin_r, human.index("upper_arm.R"))], 2.0);

@@ -34,6 +34,7 @@ use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
 use super::{Output, OutputFrame};
 use crate::armature::Armature;
 use crate::output::servo::channel::Axis;
+use crate::protocol::osceleton::{self, Coordinates};
 use crate::report;
 use crate::retarget::BonePose;
 use crate::rotation::euler::{nearest_triple, to_euler_deg};
@@ -41,12 +42,11 @@ use crate::safety::Intent;
 use crate::skeleton::Profile;
 use crate::skeleton::frame::SkeletonFrame;
 use crate::source::Event;
-use crate::source::osc_in::OSCELETON_NAMES;
 
 /// For each OSCeleton joint, the profile's joint standing for it.
 fn osceleton_sources(profile: Profile) -> [&'static str; 15] {
     match profile {
-        Profile::Nite => OSCELETON_NAMES.map(|(_, nite)| nite),
+        Profile::Nite => osceleton::JOINTS.map(|(_, nite)| nite),
         Profile::KinectV1 => [
             "Head",
             "ShoulderCenter",
@@ -129,8 +129,8 @@ pub struct OscOutputSettings {
     /// Armature bone indices; `None`: every driven bone.
     pub bones: Option<Vec<usize>>,
     pub params: Vec<Param>,
-    /// OSCeleton passthrough: `Some(millimetres)`.
-    pub passthrough: Option<bool>,
+    /// OSCeleton passthrough, in these coordinates.
+    pub passthrough: Option<Coordinates>,
     pub max_packet_bytes: usize,
 }
 
@@ -279,7 +279,7 @@ const REST: BonePose = BonePose {
 };
 
 struct Passthrough {
-    millimetres: bool,
+    coordinates: Coordinates,
     /// `/joint` messages, one per OSCeleton joint, and the profile each was set up for.
     joints: Vec<OscPacket>,
     profile: Option<Profile>,
@@ -417,9 +417,9 @@ impl OscOutput {
             }));
             fills.push(fill);
         }
-        let passthrough = settings.passthrough.map(|millimetres| Passthrough {
-            millimetres,
-            joints: OSCELETON_NAMES
+        let passthrough = settings.passthrough.map(|coordinates| Passthrough {
+            coordinates,
+            joints: osceleton::JOINTS
                 .iter()
                 .map(|(j, _)| {
                     OscPacket::Message(OscMessage {
@@ -580,17 +580,6 @@ fn timetag() -> OscTime {
 fn set_floats(args: &mut [OscType], values: &[f64]) {
     for (a, v) in args.iter_mut().zip(values) {
         *a = OscType::Float(if v.is_finite() { *v as f32 } else { 0.0 });
-    }
-}
-
-/// OSCeleton's normalised coordinates from performer space (the inverse of what rigmap reads).
-fn osceleton_coordinates(p: &nalgebra::Point3<f64>, millimetres: bool) -> [f64; 3] {
-    // Performer space to the sensor's millimetres: (x, y, z) → (−x, y, −z) · 1000.
-    let (x, y, z) = (-p.x * 1000.0, p.y * 1000.0, -p.z * 1000.0);
-    if millimetres {
-        [x, y, z]
-    } else {
-        [(1280.0 - x) / 2560.0, (1280.0 - y) / 2560.0, z / 1280.0]
     }
 }
 
@@ -779,7 +768,7 @@ fn encode_passthrough(
         }
         if let OscPacket::Message(msg) = m {
             msg.args[1] = OscType::Int(human.user as i32);
-            let c = osceleton_coordinates(&j.position, pt.millimetres);
+            let c = osceleton::from_performer(&j.position, pt.coordinates);
             set_floats(&mut msg.args[2..], &c);
         }
         let at = buf.len();
@@ -824,12 +813,8 @@ mod tests {
     }
 
     #[test]
-    fn osceleton_coordinates_invert_what_rigmap_reads() {
-        // The sensor's (300, 500, 2000) mm is performer space (−0.3, 0.5, −2.0).
-        let c = osceleton_coordinates(&nalgebra::Point3::new(-0.3, 0.5, -2.0), false);
-        assert!((c[0] - (1280.0 - 300.0) / 2560.0).abs() < 1e-12);
-        assert!((c[1] - (1280.0 - 500.0) / 2560.0).abs() < 1e-12);
-        assert!((c[2] - 2000.0 / 1280.0).abs() < 1e-12);
+    fn osceleton_sources_are_joints_of_every_profile() {
+        // (Its coordinates, the inverse of what rigmap reads: protocol::osceleton's tests.)
         for p in Profile::ALL {
             let joints = &p.skeleton().joints;
             for name in osceleton_sources(p) {

@@ -70,7 +70,7 @@ impl Mode {
 
 /// `[retarget]`, validated.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Settings {
+pub struct RetargetSettings {
     pub mode: Mode,
     /// Take the first fully tracked frame as the performer's rest pose.
     pub calibrate: bool,
@@ -81,9 +81,9 @@ pub struct Settings {
     pub euler: EulerOrder,
 }
 
-impl Default for Settings {
-    fn default() -> Settings {
-        Settings {
+impl Default for RetargetSettings {
+    fn default() -> RetargetSettings {
+        RetargetSettings {
             mode: Mode::Transfer,
             calibrate: false,
             tracker: TrackerSettings::default(),
@@ -117,7 +117,7 @@ struct PlanBone {
 #[derive(Debug, Clone)]
 pub struct Plan {
     pub skeleton: &'static HumanSkeleton,
-    pub settings: Settings,
+    pub settings: RetargetSettings,
     pub names: Vec<String>,
     bones: Vec<PlanBone>,
     options: Vec<BoneOptions>,
@@ -128,7 +128,7 @@ impl Plan {
     pub fn new(
         arm: &Armature,
         mapping: &Mapping,
-        settings: &Settings,
+        settings: &RetargetSettings,
         options: &[(usize, BoneOptions)],
     ) -> Plan {
         let skeleton = mapping.profile.skeleton();
@@ -434,18 +434,18 @@ impl Retargeter {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mapping::{Choices, Settings as MapSettings, map};
+    use crate::mapping::{Choices, MappingSettings, map};
     use crate::skeleton::Profile;
 
     fn lamp() -> Armature {
         crate::mapping::tests::load("lamp.toml")
     }
 
-    fn plan(arm: &Armature, settings: &Settings) -> Plan {
+    fn plan(arm: &Armature, settings: &RetargetSettings) -> Plan {
         let m = map(
             arm,
             Profile::KinectV1.skeleton(),
-            &MapSettings::default(),
+            &MappingSettings::default(),
             &Choices::default(),
         );
         Plan::new(arm, &m, settings, &[])
@@ -454,7 +454,7 @@ mod tests {
     #[test]
     fn references_follow_the_human_skeleton() {
         let arm = lamp();
-        let p = plan(&arm, &Settings::default());
+        let p = plan(&arm, &RetargetSettings::default());
         let s = Profile::KinectV1.skeleton();
         let name = |h: Option<usize>| h.map(|h| s.bones[h].name);
         // The lamp's third bone hangs from the second (left forearm) but is driven by the
@@ -471,12 +471,12 @@ mod tests {
     #[test]
     fn the_rest_pose_is_the_rest_pose_and_calibration_moves_it() {
         let arm = lamp();
-        let settings = Settings {
+        let settings = RetargetSettings {
             tracker: TrackerSettings {
                 filter: None,
                 ..TrackerSettings::default()
             },
-            ..Settings::default()
+            ..RetargetSettings::default()
         };
         let mut r = Retargeter::new(plan(&arm, &settings));
         let rest = SkeletonFrame::rest(Profile::KinectV1);

@@ -123,7 +123,7 @@ impl Control {
                 self.refuse("the host is not in [service] allow", from.ip());
                 continue;
             }
-            let Ok(packet) = crate::osc_wire::decode(&self.buf[..n]) else {
+            let Ok(packet) = crate::protocol::osc::decode(&self.buf[..n]) else {
                 self.refuse("not OSC", from.ip());
                 continue;
             };

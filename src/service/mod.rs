@@ -408,7 +408,7 @@ fn prepare(from: &ConfigFrom, overrides: &Overrides, old: &Config) -> Result<Pre
     let new = from.load(overrides).map_err(|e| e.to_string())?;
     let remap = new.profile != old.profile
         || new.armature != old.armature
-        || new.settings != old.settings
+        || new.mapping != old.mapping
         || new.choices != old.choices;
     let pipeline = remap.then(|| Pipeline::new(&new));
     Ok(Prepared {

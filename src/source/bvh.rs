@@ -37,7 +37,7 @@ use std::path::Path;
 
 use nalgebra::{Matrix4, Point3, Rotation3, Translation3, Vector3};
 
-use super::{Motion, MotionError};
+use super::{Take, TakeError};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{JointSample, SkeletonFrame};
 
@@ -116,14 +116,14 @@ impl<'a> Tokens<'a> {
 
 impl Bvh {
     /// Parses BVH text; `path` names it in errors.
-    pub fn parse(text: &str, path: &Path) -> Result<Bvh, MotionError> {
+    pub fn parse(text: &str, path: &Path) -> Result<Bvh, TakeError> {
         let mut t = Tokens::new(text);
-        let err = |t: &Tokens, message: String| MotionError::Parse {
+        let err = |t: &Tokens, message: String| TakeError::Parse {
             path: path.into(),
             line: t.line(),
             message,
         };
-        let expect = |t: &mut Tokens, word: &str| -> Result<(), MotionError> {
+        let expect = |t: &mut Tokens, word: &str| -> Result<(), TakeError> {
             match t.next() {
                 Some(w) if w.eq_ignore_ascii_case(word) => Ok(()),
                 other => {
@@ -138,7 +138,7 @@ impl Bvh {
                 }
             }
         };
-        let number = |t: &mut Tokens, what: &str| -> Result<f64, MotionError> {
+        let number = |t: &mut Tokens, what: &str| -> Result<f64, TakeError> {
             let w = t.next();
             match w.map(str::parse::<f64>) {
                 Some(Ok(v)) if v.is_finite() => Ok(v),
@@ -498,8 +498,8 @@ fn scale(bvh: &Bvh, picks: &[Pick], units: Units) -> f64 {
 }
 
 /// Reads a BVH file as kinect-v1 frames at the file's frame rate.
-pub fn read(path: &Path, units: Units) -> Result<Motion, MotionError> {
-    let text = std::fs::read_to_string(path).map_err(|source| MotionError::Io {
+pub fn read(path: &Path, units: Units) -> Result<Take, TakeError> {
+    let text = std::fs::read_to_string(path).map_err(|source| TakeError::Io {
         path: path.into(),
         source,
     })?;
@@ -508,8 +508,8 @@ pub fn read(path: &Path, units: Units) -> Result<Motion, MotionError> {
 }
 
 /// Turns a parsed BVH into kinect-v1 frames.
-pub fn frames(bvh: &Bvh, path: &Path, units: Units) -> Result<Motion, MotionError> {
-    let picks = picks(bvh).map_err(|message| MotionError::Invalid {
+pub fn frames(bvh: &Bvh, path: &Path, units: Units) -> Result<Take, TakeError> {
+    let picks = picks(bvh).map_err(|message| TakeError::Invalid {
         path: path.into(),
         message,
     })?;
@@ -526,7 +526,7 @@ pub fn frames(bvh: &Bvh, path: &Path, units: Units) -> Result<Motion, MotionErro
             frame
         })
         .collect();
-    Ok(Motion {
+    Ok(Take {
         profile: Profile::KinectV1,
         frames,
         path: path.into(),

@@ -15,7 +15,7 @@ use std::path::Path;
 
 use nalgebra::Point3;
 
-use super::{Motion, MotionError};
+use super::{Take, TakeError};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{INFERRED, JointSample, NOT_TRACKED, SkeletonFrame, TRACKED};
 
@@ -53,15 +53,15 @@ pub fn camera_to_performer(x: f64, y: f64, z: f64) -> Point3<f64> {
     Point3::new(-x, y, -z)
 }
 
-pub fn read(path: &Path) -> Result<Motion, MotionError> {
-    let text = std::fs::read_to_string(path).map_err(|source| MotionError::Io {
+pub fn read(path: &Path) -> Result<Take, TakeError> {
+    let text = std::fs::read_to_string(path).map_err(|source| TakeError::Io {
         path: path.into(),
         source,
     })?;
     parse(&text, path)
 }
 
-pub fn parse(text: &str, path: &Path) -> Result<Motion, MotionError> {
+pub fn parse(text: &str, path: &Path) -> Result<Take, TakeError> {
     let skeleton = Profile::KinectV2.skeleton();
     let index: Vec<usize> = CSV_ORDER
         .iter()
@@ -80,7 +80,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Motion, MotionError> {
         if line.is_empty() {
             continue;
         }
-        let err = |message: String| MotionError::Parse {
+        let err = |message: String| TakeError::Parse {
             path: path.into(),
             line: n + 1,
             message,
@@ -108,7 +108,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Motion, MotionError> {
             SkeletonFrame::empty(Profile::KinectV2, tick.saturating_sub(t0) as f64 * 1e-7, 1);
         for (k, &joint) in index.iter().enumerate() {
             let f = &fields[1 + 4 * k..5 + 4 * k];
-            let num = |s: &str, what: &str| -> Result<f64, MotionError> {
+            let num = |s: &str, what: &str| -> Result<f64, TakeError> {
                 s.parse::<f64>()
                     .ok()
                     .filter(|v| v.is_finite())
@@ -135,12 +135,12 @@ pub fn parse(text: &str, path: &Path) -> Result<Motion, MotionError> {
         frames.push(frame);
     }
     if frames.is_empty() {
-        return Err(MotionError::Invalid {
+        return Err(TakeError::Invalid {
             path: path.into(),
             message: "no frames".into(),
         });
     }
-    Ok(Motion {
+    Ok(Take {
         profile: Profile::KinectV2,
         frames,
         path: path.into(),

@@ -7,7 +7,7 @@
 //! - [`osc_in`]: OSCeleton, NI mate and KinectV2-OSC over the network;
 //! - `kinect` (cargo feature `kinect`): a sensor through OpenNI2 and NiTE2.
 //!
-//! Motion files can also be read whole ([`read_motion`]), for tests and `rigmap retarget`.
+//! Take files can also be read whole ([`read_take`]), for tests and `rigmap retarget`.
 
 pub mod bvh;
 pub mod demo;
@@ -32,22 +32,22 @@ use crate::skeleton::frame::SkeletonFrame;
 
 /// A recorded performance: frames in time order, all of one profile.
 #[derive(Debug, Clone)]
-pub struct Motion {
+pub struct Take {
     pub profile: Profile,
     pub frames: Vec<SkeletonFrame>,
     /// Where it came from, for messages.
     pub path: PathBuf,
 }
 
-impl Motion {
+impl Take {
     /// The frames as the `to` profile's tracker would give them (see
     /// [`crate::skeleton::convert`]); an error naming the file where they do not convert.
-    pub fn play_as(&mut self, to: Profile) -> Result<(), MotionError> {
+    pub fn play_as(&mut self, to: Profile) -> Result<(), TakeError> {
         if to == self.profile {
             return Ok(());
         }
         let c = crate::skeleton::convert::Converter::new(self.profile, to).ok_or_else(|| {
-            MotionError::Invalid {
+            TakeError::Invalid {
                 path: self.path.clone(),
                 message: format!(
                     "its {} frames cannot be played as {to} frames",
@@ -64,7 +64,7 @@ impl Motion {
 }
 
 #[derive(Debug, thiserror::Error)]
-pub enum MotionError {
+pub enum TakeError {
     #[error("{}: cannot read the motion: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -84,7 +84,7 @@ pub enum MotionError {
 
 /// Reads a motion file, choosing the reader by extension: `.bvh` (as kinect-v1 frames),
 /// `.csv` (a Kinect v2 capture, kinect-v2 frames) or `.jsonl` (a rigmap recording).
-pub fn read_motion(path: &Path) -> Result<Motion, MotionError> {
+pub fn read_take(path: &Path) -> Result<Take, TakeError> {
     match path
         .extension()
         .and_then(|e| e.to_str())
@@ -93,14 +93,14 @@ pub fn read_motion(path: &Path) -> Result<Motion, MotionError> {
     {
         Some("bvh") => bvh::read(path, bvh::Units::Auto),
         Some("csv") => kinect_csv::read(path),
-        Some("jsonl") => recording::read(path).map(|r| r.motion()),
-        _ => Err(MotionError::UnsupportedFormat { path: path.into() }),
+        Some("jsonl") => recording::read(path).map(|r| r.take()),
+        _ => Err(TakeError::UnsupportedFormat { path: path.into() }),
     }
 }
 
 /// The profile of a motion file's frames, without reading the frames: BVH is kinect-v1, a
 /// Kinect v2 CSV kinect-v2, a recording what its header says.
-pub fn motion_profile(path: &Path) -> Result<Profile, MotionError> {
+pub fn take_profile(path: &Path) -> Result<Profile, TakeError> {
     match path
         .extension()
         .and_then(|e| e.to_str())
@@ -110,7 +110,7 @@ pub fn motion_profile(path: &Path) -> Result<Profile, MotionError> {
         Some("bvh") => Ok(Profile::KinectV1),
         Some("csv") => Ok(Profile::KinectV2),
         Some("jsonl") => recording::profile_of(path),
-        _ => Err(MotionError::UnsupportedFormat { path: path.into() }),
+        _ => Err(TakeError::UnsupportedFormat { path: path.into() }),
     }
 }
 
@@ -153,16 +153,9 @@ impl SourceSettings {
             ),
             SourceSettings::Osc(o) => {
                 let (format, extra) = match o.format {
-                    osc_in::Format::OsCeleton { millimetres } => (
+                    osc_in::Format::OsCeleton { coordinates } => (
                         "osceleton",
-                        format!(
-                            ", coordinates = \"{}\"",
-                            if millimetres {
-                                "millimetres"
-                            } else {
-                                "normalized"
-                            }
-                        ),
+                        format!(", coordinates = \"{}\"", coordinates.name()),
                     ),
                     osc_in::Format::NiMate { metres_per_unit } => {
                         ("nimate", format!(", scale = {metres_per_unit}"))
@@ -289,7 +282,7 @@ pub enum SourceError {
         message: String,
     },
     #[error(transparent)]
-    Motion(#[from] MotionError),
+    Take(#[from] TakeError),
     /// The source has nothing more to give (a replay played to its end).
     #[error("{0}: finished")]
     Finished(String),

@@ -45,13 +45,14 @@ use super::follow::Follower;
 pub use super::follow::{Follow, MAX_USERS};
 use super::mailbox::Mailbox;
 use super::{Event, Source, SourceError};
+use crate::protocol::osceleton::{self, Coordinates, sensor_to_performer};
 use crate::report;
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{INFERRED, JointSample, NOT_TRACKED, SkeletonFrame, TRACKED};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Format {
-    OsCeleton { millimetres: bool },
+    OsCeleton { coordinates: Coordinates },
     NiMate { metres_per_unit: f64 },
     KinectV2,
 }
@@ -82,7 +83,9 @@ impl Default for OscSettings {
     fn default() -> OscSettings {
         OscSettings {
             bind: "127.0.0.1:7110".parse().expect("address"),
-            format: Format::OsCeleton { millimetres: false },
+            format: Format::OsCeleton {
+                coordinates: Coordinates::Normalized,
+            },
             follow: Follow::First,
             mirror: false,
             lost_after_s: 1.0,
@@ -164,38 +167,6 @@ pub struct Assembler {
     names: &'static [(&'static str, &'static str)],
 }
 
-/// OSCeleton's joint names and the nite profile's joints they are, in OSCeleton's order.
-pub const OSCELETON_NAMES: [(&str, &str); 15] = [
-    ("head", "head"),
-    ("neck", "neck"),
-    ("torso", "torso"),
-    ("l_shoulder", "left_shoulder"),
-    ("l_elbow", "left_elbow"),
-    ("l_hand", "left_hand"),
-    ("r_shoulder", "right_shoulder"),
-    ("r_elbow", "right_elbow"),
-    ("r_hand", "right_hand"),
-    ("l_hip", "left_hip"),
-    ("l_knee", "left_knee"),
-    ("l_foot", "left_foot"),
-    ("r_hip", "right_hip"),
-    ("r_knee", "right_knee"),
-    ("r_foot", "right_foot"),
-];
-
-/// OSCeleton joints the NiTE skeleton does not have: accepted and ignored.
-const OSCELETON_EXTRA: [&str; 9] = [
-    "l_collar",
-    "r_collar",
-    "l_wrist",
-    "r_wrist",
-    "l_fingertip",
-    "r_fingertip",
-    "waist",
-    "l_ankle",
-    "r_ankle",
-];
-
 const NIMATE_NAMES: [(&str, &str); 15] = [
     ("head", "head"),
     ("neck", "neck"),
@@ -213,11 +184,6 @@ const NIMATE_NAMES: [(&str, &str); 15] = [
     ("right_knee", "right_knee"),
     ("right_foot", "right_foot"),
 ];
-
-/// A sensor's real-world point (metres, +X the sensor's left, +Z away) in performer space.
-pub fn sensor_to_performer(x: f64, y: f64, z: f64) -> Point3<f64> {
-    Point3::new(-x, y, -z)
-}
 
 /// The index of the joint on the other side (`left_hand` ↔ `right_hand`), for `mirror`.
 fn mirrored(profile: Profile, joint: usize) -> usize {
@@ -262,7 +228,7 @@ fn int(arg: &OscType) -> Option<i64> {
 impl Assembler {
     pub fn new(settings: OscSettings, stats: Arc<OscStats>) -> Assembler {
         let names: &'static [(&'static str, &'static str)] = match settings.format {
-            Format::OsCeleton { .. } => &OSCELETON_NAMES,
+            Format::OsCeleton { .. } => &osceleton::JOINTS,
             Format::NiMate { .. } => &NIMATE_NAMES,
             Format::KinectV2 => &[],
         };
@@ -293,7 +259,7 @@ impl Assembler {
     /// One UDP datagram.
     pub fn packet(&mut self, bytes: &[u8], now_s: f64, out: &mut dyn FnMut(Event)) {
         OscStats::add(&self.stats.packets);
-        match crate::osc_wire::decode(bytes) {
+        match crate::protocol::osc::decode(bytes) {
             Ok(packet) => {
                 let mut touched: heapless::Vec<u32, MAX_USERS> = heapless::Vec::new();
                 let in_bundle = matches!(packet, OscPacket::Bundle(_));
@@ -319,8 +285,8 @@ impl Assembler {
     ) {
         match p {
             OscPacket::Message(m) => self.message(m, now_s, in_bundle, touched, out),
-            // osc_wire refused deeper nests before decoding; this bound is the second line.
-            OscPacket::Bundle(b) if depth < crate::osc_wire::MAX_DEPTH => {
+            // protocol::osc refused deeper nests before decoding; this bound is the second line.
+            OscPacket::Bundle(b) if depth < crate::protocol::osc::MAX_DEPTH => {
                 for c in &b.content {
                     self.walk(c, now_s, in_bundle, touched, out, depth + 1);
                 }
@@ -339,7 +305,7 @@ impl Assembler {
     ) {
         let args = &m.args;
         match (self.settings.format, m.addr.as_str()) {
-            (Format::OsCeleton { millimetres }, "/joint") => {
+            (Format::OsCeleton { coordinates }, "/joint") => {
                 let parsed = match args.as_slice() {
                     [OscType::String(name), id, x, y, z, ..] => int(id)
                         .zip(float(x))
@@ -352,17 +318,12 @@ impl Assembler {
                     return OscStats::add(&self.stats.bad_arguments);
                 };
                 let Some(joint) = self.joint_index(name) else {
-                    if !OSCELETON_EXTRA.contains(&name.as_str()) {
+                    if !osceleton::EXTRA_JOINTS.contains(&name.as_str()) {
                         OscStats::add(&self.stats.unknown);
                     }
                     return;
                 };
-                let (xm, ym, zm) = if millimetres {
-                    (x, y, z)
-                } else {
-                    (1280.0 - 2560.0 * x, 1280.0 - 2560.0 * y, 1280.0 * z)
-                };
-                let p = sensor_to_performer(xm / 1000.0, ym / 1000.0, zm / 1000.0);
+                let p = osceleton::to_performer(x, y, z, coordinates);
                 self.joint(
                     id,
                     joint,
@@ -822,7 +783,9 @@ mod tests {
     #[test]
     fn loose_messages_make_a_frame_when_a_joint_repeats() {
         let mut a = assembler(OscSettings {
-            format: Format::OsCeleton { millimetres: true },
+            format: Format::OsCeleton {
+                coordinates: Coordinates::Millimetres,
+            },
             ..OscSettings::default()
         });
         let out = run(
@@ -884,7 +847,9 @@ mod tests {
     fn nearest_follows_the_performer_on_the_centre_line() {
         let mut a = assembler(OscSettings {
             follow: Follow::Nearest,
-            format: Format::OsCeleton { millimetres: true },
+            format: Format::OsCeleton {
+                coordinates: Coordinates::Millimetres,
+            },
             ..OscSettings::default()
         });
         run(
@@ -970,7 +935,9 @@ mod tests {
     fn mirror_swaps_sides() {
         let mut a = assembler(OscSettings {
             mirror: true,
-            format: Format::OsCeleton { millimetres: true },
+            format: Format::OsCeleton {
+                coordinates: Coordinates::Millimetres,
+            },
             ..OscSettings::default()
         });
         let out = run(

@@ -32,7 +32,7 @@ use std::path::Path;
 use nalgebra::{Point3, Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
-use super::{Event, Motion, MotionError};
+use super::{Event, Take, TakeError};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{JointSample, SkeletonFrame};
 
@@ -79,8 +79,8 @@ pub struct Recording {
 
 impl Recording {
     /// The frames alone.
-    pub fn motion(self) -> Motion {
-        Motion {
+    pub fn take(self) -> Take {
+        Take {
             profile: self.profile,
             frames: self
                 .entries
@@ -184,8 +184,8 @@ impl<W: Write> Writer<W> {
     }
 }
 
-pub fn read(path: &Path) -> Result<Recording, MotionError> {
-    let text = std::fs::read_to_string(path).map_err(|source| MotionError::Io {
+pub fn read(path: &Path) -> Result<Recording, TakeError> {
+    let text = std::fs::read_to_string(path).map_err(|source| TakeError::Io {
         path: path.into(),
         source,
     })?;
@@ -193,8 +193,8 @@ pub fn read(path: &Path) -> Result<Recording, MotionError> {
 }
 
 /// The profile a recording's header line (line `n`, from 0) names, the header checked.
-fn check_header(first: &str, n: usize, path: &Path) -> Result<(Profile, Header), MotionError> {
-    let err = |line: usize, message: String| MotionError::Parse {
+fn check_header(first: &str, n: usize, path: &Path) -> Result<(Profile, Header), TakeError> {
+    let err = |line: usize, message: String| TakeError::Parse {
         path: path.into(),
         line: line + 1,
         message,
@@ -232,14 +232,14 @@ fn check_header(first: &str, n: usize, path: &Path) -> Result<(Profile, Header),
 }
 
 /// The profile of the recording at `path`, from its header alone.
-pub fn profile_of(path: &Path) -> Result<Profile, MotionError> {
+pub fn profile_of(path: &Path) -> Result<Profile, TakeError> {
     use std::io::BufRead;
-    let file = std::fs::File::open(path).map_err(|source| MotionError::Io {
+    let file = std::fs::File::open(path).map_err(|source| TakeError::Io {
         path: path.into(),
         source,
     })?;
     for (n, line) in std::io::BufReader::new(file).lines().enumerate() {
-        let line = line.map_err(|source| MotionError::Io {
+        let line = line.map_err(|source| TakeError::Io {
             path: path.into(),
             source,
         })?;
@@ -247,23 +247,23 @@ pub fn profile_of(path: &Path) -> Result<Profile, MotionError> {
             return check_header(&line, n, path).map(|(p, _)| p);
         }
     }
-    Err(MotionError::Invalid {
+    Err(TakeError::Invalid {
         path: path.into(),
         message: "empty: no header".into(),
     })
 }
 
-pub fn parse(text: &str, path: &Path) -> Result<Recording, MotionError> {
+pub fn parse(text: &str, path: &Path) -> Result<Recording, TakeError> {
     let mut lines = text
         .lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty());
-    let err = |line: usize, message: String| MotionError::Parse {
+    let err = |line: usize, message: String| TakeError::Parse {
         path: path.into(),
         line: line + 1,
         message,
     };
-    let (n, first) = lines.next().ok_or_else(|| MotionError::Invalid {
+    let (n, first) = lines.next().ok_or_else(|| TakeError::Invalid {
         path: path.into(),
         message: "empty: no header".into(),
     })?;

@@ -11,7 +11,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use super::{Event, MotionError, Source, SourceError, read_motion, recording};
+use super::{Event, Source, SourceError, TakeError, read_take, recording};
 use crate::skeleton::Profile;
 use crate::skeleton::convert::Converter;
 
@@ -46,7 +46,7 @@ impl ReplaySource {
     pub fn open(settings: &ReplaySettings) -> Result<ReplaySource, SourceError> {
         let (mut profile, mut entries) = load(&settings.file)?;
         if let Some(to) = settings.profile.filter(|&to| to != profile) {
-            let c = Converter::new(profile, to).ok_or_else(|| MotionError::Invalid {
+            let c = Converter::new(profile, to).ok_or_else(|| TakeError::Invalid {
                 path: settings.file.clone(),
                 message: format!("its {profile} frames cannot be played as {to} frames"),
             })?;
@@ -58,7 +58,7 @@ impl ReplaySource {
             profile = to;
         }
         if !entries.iter().any(|(_, e)| matches!(e, Event::Frame(_))) {
-            return Err(MotionError::Invalid {
+            return Err(TakeError::Invalid {
                 path: settings.file.clone(),
                 message: "no frames to replay".into(),
             }
@@ -89,7 +89,7 @@ fn load(path: &Path) -> Result<(Profile, Vec<(f64, Event)>), SourceError> {
         let r = recording::read(path)?;
         return Ok((r.profile, r.entries));
     }
-    let m = read_motion(path)?;
+    let m = read_take(path)?;
     let mut entries = Vec::with_capacity(m.frames.len() + 1);
     if let Some(f) = m.frames.first() {
         entries.push((f.time_s, Event::UserFound(f.user)));

@@ -7,7 +7,7 @@ pub mod board;
 pub mod run;
 
 use rigmap::armature::Armature;
-use rigmap::mapping::{self, Choices, Mapping, Settings};
+use rigmap::mapping::{self, Choices, Mapping, MappingSettings};
 use rigmap::skeleton::{Group, Profile};
 
 /// A program the tests talk to (oscsend, blender, ...), found on PATH. Where it is missing the
@@ -78,7 +78,7 @@ pub fn load(path: &Path) -> Armature {
     Armature::load(path, None).unwrap_or_else(|e| panic!("{e}"))
 }
 
-pub fn map_with(path: &Path, profile: Profile, settings: &Settings) -> Mapping {
+pub fn map_with(path: &Path, profile: Profile, settings: &MappingSettings) -> Mapping {
     mapping::map(
         &load(path),
         profile.skeleton(),
@@ -88,7 +88,7 @@ pub fn map_with(path: &Path, profile: Profile, settings: &Settings) -> Mapping {
 }
 
 pub fn map(path: &Path) -> Mapping {
-    map_with(path, Profile::KinectV1, &Settings::default())
+    map_with(path, Profile::KinectV1, &MappingSettings::default())
 }
 
 /// The human bone driving `bone`, or None.

@@ -46,8 +46,8 @@ impl PortSpec {
                 product,
                 serial,
                 interface,
-            } => crate::usb::find_tty(
-                std::path::Path::new(crate::usb::SYSFS_TTY),
+            } => crate::devices::find_tty(
+                std::path::Path::new(crate::devices::SYSFS_TTY),
                 *vendor,
                 *product,
                 serial.as_deref(),

@@ -11,9 +11,7 @@ use std::ptr;
 
 use libusb1_sys::*;
 
-pub const MICROSOFT: u16 = 0x045e;
-pub const KINECT_MOTOR: u16 = 0x02b0;
-pub const KINECT_CAMERA: u16 = 0x02ae;
+use crate::devices::{KINECT_MOTOR, MICROSOFT};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Led {

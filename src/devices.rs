@@ -60,11 +60,16 @@ pub fn list(root: &Path) -> Vec<UsbDevice> {
     out
 }
 
+/// Microsoft's USB vendor id.
+pub const MICROSOFT: u16 = 0x045e;
+/// The Kinect v1's motor (model 1414), which drives its tilt and LED.
+pub const KINECT_MOTOR: u16 = 0x02b0;
+
 /// Kinect for Xbox 360 parts: (vendor, product, what it is).
 pub const KINECT_V1: [(u16, u16, &str); 3] = [
-    (0x045e, 0x02ae, "Kinect v1 camera"),
-    (0x045e, 0x02b0, "Kinect v1 motor (model 1414)"),
-    (0x045e, 0x02ad, "Kinect v1 audio"),
+    (MICROSOFT, 0x02ae, "Kinect v1 camera"),
+    (MICROSOFT, KINECT_MOTOR, "Kinect v1 motor (model 1414)"),
+    (MICROSOFT, 0x02ad, "Kinect v1 audio"),
 ];
 
 /// The Kinect v1 parts among `devices`, each with what it is.
