@@ -5,11 +5,12 @@
 //! Sanna et al., INTETAIN 2013), and then drives the character from a performer. This library
 //! holds everything; the `rigmap` binary only parses arguments and calls into it.
 //!
-//! - [`skeleton`]: human skeleton profiles (kinect-v1, nite, kinect-v2).
-//! - [`armature`]: the character armature and its loaders (TOML, glTF).
-//! - [`mapping`]: the scorer, step by step, and the assignment.
-//! - [`config`]: the TOML schema, in two stages (as written, then validated).
-//! - [`cmd`]: the subcommands.
+//! `docs/ARCHITECTURE.md` maps the crate: the data path from source to output in module names,
+//! what each module owns, and the layers its dependencies keep to, from the foundations
+//! ([`side`], [`tree`], [`rotation`], [`protocol`], [`safety`], ...) through the models
+//! ([`skeleton`], [`armature`]), the scorer ([`mapping`]), the motion ([`retarget`]), input and
+//! output ([`source`], [`output`]), the configuration ([`config`]) and its assembly
+//! ([`pipeline`]), to the service ([`service`]) and the subcommands ([`cmd`]).
 
 pub mod allow;
 pub mod armature;

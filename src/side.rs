@@ -2,7 +2,7 @@
 //! bone name.
 //!
 //! The paper reads Blender's `.L`/`.R` suffixes. Real rigs spell sides in many more ways, so
-//! [`side_from_name`] accepts every convention listed in DESIGN §3: `.L`/`.R`, `_L`/`_R`,
+//! [`side_from_name`] accepts every convention rigs use: `.L`/`.R`, `_L`/`_R`,
 //! `-L`/`-R`, lower-case `.l`/`.r`, `Left`/`Right` (or `left`/`right`) anywhere in the name
 //! (`b_LeftUpperArm_09`, `mixamorig:LeftArm`), `L_`/`R_` and `L.`/`R.` prefixes, and any of
 //! these followed by numbers (`ear.L.001`, `f_palm.01.L`, `leg_joint_L_1`). `.T`, `.B`, `.Top`,

@@ -5,7 +5,7 @@
 //! human graph from it. Bones are the edges of the joint tree, named in Blender/Rigify style so
 //! that users can write them in TOML. A bone's parent is the bone that ends where it starts;
 //! the bones leaving the root joint (the hips) other than the first trunk bone are children of
-//! that first trunk bone, as a Blender human rig parents the thighs to the pelvis (DESIGN §2).
+//! that first trunk bone, as a Blender human rig parents the thighs to the pelvis.
 //!
 //! Coordinates are in rigmap's *performer space*: right-handed, metres, +Y up, +X to the
 //! performer's left, +Z the way the performer faces (this is also glTF's convention for a
@@ -246,7 +246,7 @@ impl HumanSkeleton {
         for (i, t) in twists {
             bones[i].twist = t;
         }
-        // The bone tree (DESIGN §2): a bone's parent is the bone that ends where it starts.
+        // The bone tree: a bone's parent is the bone that ends where it starts.
         // Bones leaving the root joint have none; the first of them (the first trunk bone)
         // becomes the root bone and the others its children.
         let root_bone = bones
