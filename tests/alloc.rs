@@ -125,7 +125,7 @@ fn stepping_the_retargeter_allocates_nothing() {
 
 #[test]
 fn the_frame_loop_with_its_outputs_allocates_nothing() {
-    use rigmap::output::{self, OutputFrame};
+    use rigmap::output::{self, Output, OutputFrame};
     use rigmap::pipeline::Pipeline;
     use rigmap::safety::Intent;
     use serialport::SerialPort;
@@ -167,7 +167,7 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
     .unwrap();
     let mut p = Pipeline::new(&c);
     let mut outputs = output::open(&c.outputs, &c.armature, &p.driven).unwrap();
-    let mut step = |frame, outputs: &mut Vec<Box<dyn output::Output>>| {
+    let mut step = |frame, outputs: &mut Vec<output::AnyOutput>| {
         let pose = p.retargeter.step(frame);
         for o in outputs.iter_mut() {
             o.send(&OutputFrame {
@@ -193,13 +193,13 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
         "570 frames through OSC and servo outputs allocated"
     );
     // And they did their work.
-    let osc = outputs[0].status_line();
+    let osc = status_line(&outputs[0]);
     // 600 frames, each two rotation bundles (split at 1472 bytes) and a passthrough bundle.
     assert!(
         osc.contains(&format!("127.0.0.1:{port} 1800 sent 0 failed")),
         "{osc}"
     );
-    let servo = outputs[1].status_line();
+    let servo = status_line(&outputs[1]);
     assert!(
         servo.contains(": connected,") && !servo.contains(" 0 frames"),
         "{servo}"

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use common::*;
 use rigmap::config::{Config, Overrides};
-use rigmap::output::{self, Output, OutputFrame};
+use rigmap::output::{self, AnyOutput, Output, OutputFrame};
 use rigmap::pipeline::Pipeline;
 use rigmap::retarget::Pose;
 use rigmap::safety::Intent;
@@ -30,7 +30,7 @@ fn config(outputs: &str) -> Config {
 }
 
 /// Drives the outputs with `frames` demo frames, `gap` apart; returns the poses sent.
-fn drive(c: &Config, outputs: &mut [Box<dyn Output>], frames: usize, gap: Duration) -> Vec<Pose> {
+fn drive(c: &Config, outputs: &mut [AnyOutput], frames: usize, gap: Duration) -> Vec<Pose> {
     let mut p = Pipeline::new(c);
     let mut poses = Vec::new();
     for o in outputs.iter_mut() {
@@ -354,7 +354,7 @@ fn a_destination_without_a_listener_is_counted_and_the_others_still_get_every_fr
     let p = Pipeline::new(&c);
     let mut outputs = output::open(&c.outputs, &c.armature, &p.driven).unwrap();
     drive(&c, &mut outputs, 30, Duration::from_millis(5));
-    let status = outputs[0].status_line();
+    let status = status_line(&outputs[0]);
     let lines = rx.collect(Duration::from_millis(300));
     assert_eq!(lines.len(), 30, "{lines:?}");
     // Linux reports the ICMP "port unreachable" on the next send to that destination.

@@ -394,7 +394,7 @@ fn firmata_without_an_answer_writes_nothing_but_version_requests() {
         send(&mut out, &pose(&c.armature, &[("base", 45.0)]), 0.05);
         std::thread::sleep(Duration::from_millis(25));
     }
-    let status = out.status_line();
+    let status = status_line(&out);
     out.finish();
     let got = recorder.join().unwrap();
     assert!(got.iter().all(|&b| b == 0xF9), "{got:02x?}");
@@ -501,7 +501,7 @@ fn a_vanished_port_is_reopened_and_the_puppet_eases_back_from_neutral() {
     send(&mut out, &up, 0.1);
     let got = read_n(&mut board, 4, Duration::from_secs(2));
     assert_eq!(got, [0x84, 0x00, 0x33, 0x2F], "{got:02x?}");
-    assert!(out.status_line().contains("connected"));
+    assert!(status_line(&out).contains("connected"));
     out.finish();
     std::fs::remove_dir_all(&dir).unwrap();
 }

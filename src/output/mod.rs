@@ -29,38 +29,92 @@ pub struct OutputFrame<'a> {
     pub pulses_off: bool,
 }
 
+/// What every output does. What only one kind does (OSC's user events and status messages, a
+/// servo output's easing to a stop and its hand-over on a reload) is [`AnyOutput`]'s.
 pub trait Output: Send {
     fn name(&self) -> &str;
     /// One frame. Never blocks, never allocates in steady state.
     fn send(&mut self, frame: &OutputFrame<'_>);
-    /// A source event (user found or lost).
-    fn event(&mut self, _event: &Event) {}
     /// Its state and counters, for the status line, appended to `out` (which, reused, spares
     /// an allocation).
     fn status(&self, out: &mut String);
-    /// [`Output::status`] as a new string.
-    fn status_line(&self) -> String {
-        let mut s = String::new();
-        self.status(&mut s);
-        s
+}
+
+/// One of the outputs a config opens.
+pub enum AnyOutput {
+    Osc(Box<osc::OscOutput>),
+    Servo(servo::ServoOutput),
+}
+
+impl AnyOutput {
+    fn output(&self) -> &dyn Output {
+        match self {
+            AnyOutput::Osc(o) => o.as_ref(),
+            AnyOutput::Servo(s) => s,
+        }
     }
-    /// At neutral, for a stop that eases there first.
-    fn settled(&self) -> bool {
-        true
+
+    /// A source event (user found or lost): OSC sends `/new_user` and `/lost_user`.
+    pub fn event(&mut self, event: &Event) {
+        if let AnyOutput::Osc(o) = self {
+            o.event(event);
+        }
     }
+
     /// The service's state, once a second (OSC: `/rigmap/status` where asked for).
-    fn service_status(&mut self, _phase: &str, _user: Option<u32>, _fps: f64) {}
-    /// Servo outputs: each channel's number and the pulse last commanded (for a reload to
-    /// start from).
-    fn pulses(&self) -> Vec<(u8, servo::channel::Pulse)> {
-        Vec::new()
+    pub fn service_status(&mut self, phase: &str, user: Option<u32>, fps: f64) {
+        if let AnyOutput::Osc(o) = self {
+            o.service_status(phase, user, fps);
+        }
     }
+
+    /// At neutral, for a stop that eases there first (OSC always is).
+    pub fn settled(&self) -> bool {
+        match self {
+            AnyOutput::Osc(_) => true,
+            AnyOutput::Servo(s) => s.settled(),
+        }
+    }
+
+    /// Servo outputs: each channel's number and the pulse last commanded, for a reload to
+    /// start from.
+    pub fn channel_pulses(&self) -> Vec<(u8, servo::channel::Pulse)> {
+        match self {
+            AnyOutput::Osc(_) => Vec::new(),
+            AnyOutput::Servo(s) => s.channel_pulses(),
+        }
+    }
+
     /// Let go for a reload: stop without the at-exit action (servos keep their pulses).
-    fn close(&mut self) {
-        self.finish();
+    pub fn close(&mut self) {
+        if let AnyOutput::Servo(s) = self {
+            s.close();
+        }
     }
+
     /// Leave things as configured for exit (servos: pulses off, home or hold) and stop.
-    fn finish(&mut self) {}
+    pub fn finish(&mut self) {
+        if let AnyOutput::Servo(s) = self {
+            s.finish();
+        }
+    }
+}
+
+impl Output for AnyOutput {
+    fn name(&self) -> &str {
+        self.output().name()
+    }
+
+    fn send(&mut self, frame: &OutputFrame<'_>) {
+        match self {
+            AnyOutput::Osc(o) => o.send(frame),
+            AnyOutput::Servo(s) => s.send(frame),
+        }
+    }
+
+    fn status(&self, out: &mut String) {
+        self.output().status(out)
+    }
 }
 
 /// An output as configured.
@@ -76,12 +130,14 @@ pub fn open(
     settings: &[OutputSettings],
     armature: &Armature,
     driven: &[bool],
-) -> Result<Vec<Box<dyn Output>>, String> {
-    let mut outputs: Vec<Box<dyn Output>> = Vec::new();
+) -> Result<Vec<AnyOutput>, String> {
+    let mut outputs = Vec::new();
     for s in settings {
         outputs.push(match s {
-            OutputSettings::Osc(o) => Box::new(osc::OscOutput::open(o, armature, driven)?),
-            OutputSettings::Servo(s) => Box::new(servo::ServoOutput::open(s)?),
+            OutputSettings::Osc(o) => {
+                AnyOutput::Osc(Box::new(osc::OscOutput::open(o, armature, driven)?))
+            }
+            OutputSettings::Servo(s) => AnyOutput::Servo(servo::ServoOutput::open(s)?),
         });
     }
     Ok(outputs)

@@ -583,6 +583,56 @@ fn set_floats(args: &mut [OscType], values: &[f64]) {
     }
 }
 
+impl OscOutput {
+    pub fn event(&mut self, event: &Event) {
+        let Some(pt) = self.passthrough.as_mut() else {
+            return;
+        };
+        let (first, last) = match event {
+            Event::UserFound(_) => (0, 2),
+            Event::UserLost(_) => (2, 3),
+            _ => return,
+        };
+        let user = match event {
+            Event::UserFound(u) | Event::UserLost(u) => *u,
+            _ => return,
+        };
+        let now = Instant::now();
+        let all = [true; 16];
+        let n = self.destinations.len().min(16);
+        for m in &mut pt.events[first..last] {
+            if let OscPacket::Message(msg) = m {
+                msg.args[0] = OscType::Int(user as i32);
+            }
+            self.buf.clear();
+            let _ = rosc::encoder::encode_into(m, &mut self.buf);
+            Self::send_buf(&self.buf, &mut self.destinations[..n], now, &all[..n]);
+        }
+    }
+
+    /// `/rigmap/status s i f`: the service's phase (`waiting`, `following`, `holding`,
+    /// `resting`, `stopping`, `estop`), the user (0 for none) and the frame rate.
+    pub fn service_status(&mut self, phase: &str, user: Option<u32>, fps: f64) {
+        let m = OscPacket::Message(OscMessage {
+            addr: "/rigmap/status".into(),
+            args: vec![
+                OscType::String(phase.into()),
+                OscType::Int(user.map_or(0, |u| u as i32)),
+                OscType::Float(fps as f32),
+            ],
+        });
+        self.buf.clear();
+        let _ = rosc::encoder::encode_into(&m, &mut self.buf);
+        let n = self.destinations.len().min(16);
+        Self::send_buf(
+            &self.buf,
+            &mut self.destinations[..n],
+            Instant::now(),
+            &[true; 16][..n],
+        );
+    }
+}
+
 impl Output for OscOutput {
     fn name(&self) -> &str {
         &self.name
@@ -649,54 +699,6 @@ impl Output for OscOutput {
                 Self::send_buf(&self.buf, &mut self.destinations, now, &due);
             }
         }
-    }
-
-    fn event(&mut self, event: &Event) {
-        let Some(pt) = self.passthrough.as_mut() else {
-            return;
-        };
-        let (first, last) = match event {
-            Event::UserFound(_) => (0, 2),
-            Event::UserLost(_) => (2, 3),
-            _ => return,
-        };
-        let user = match event {
-            Event::UserFound(u) | Event::UserLost(u) => *u,
-            _ => return,
-        };
-        let now = Instant::now();
-        let all = [true; 16];
-        let n = self.destinations.len().min(16);
-        for m in &mut pt.events[first..last] {
-            if let OscPacket::Message(msg) = m {
-                msg.args[0] = OscType::Int(user as i32);
-            }
-            self.buf.clear();
-            let _ = rosc::encoder::encode_into(m, &mut self.buf);
-            Self::send_buf(&self.buf, &mut self.destinations[..n], now, &all[..n]);
-        }
-    }
-
-    /// `/rigmap/status s i f`: the service's phase (`waiting`, `following`, `holding`,
-    /// `resting`, `stopping`, `estop`), the user (0 for none) and the frame rate.
-    fn service_status(&mut self, phase: &str, user: Option<u32>, fps: f64) {
-        let m = OscPacket::Message(OscMessage {
-            addr: "/rigmap/status".into(),
-            args: vec![
-                OscType::String(phase.into()),
-                OscType::Int(user.map_or(0, |u| u as i32)),
-                OscType::Float(fps as f32),
-            ],
-        });
-        self.buf.clear();
-        let _ = rosc::encoder::encode_into(&m, &mut self.buf);
-        let n = self.destinations.len().min(16);
-        Self::send_buf(
-            &self.buf,
-            &mut self.destinations[..n],
-            Instant::now(),
-            &[true; 16][..n],
-        );
     }
 
     fn status(&self, out: &mut String) {

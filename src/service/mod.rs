@@ -45,7 +45,7 @@ use std::time::{Duration, Instant};
 
 use crate::backoff::Backoff;
 use crate::config::{Config, ConfigFrom, Overrides, ServiceSettings};
-use crate::output::{self, Output, OutputFrame, OutputSettings};
+use crate::output::{self, AnyOutput, Output, OutputFrame, OutputSettings};
 use crate::pipeline::Pipeline;
 use crate::report;
 use crate::retarget::{Plan, Retargeter};
@@ -141,7 +141,7 @@ struct Running {
     config: Config,
     pipeline: Pipeline,
     source: SourceSlot,
-    outputs: Vec<Box<dyn Output>>,
+    outputs: Vec<AnyOutput>,
     control: Option<Control>,
 }
 
@@ -228,12 +228,12 @@ impl Running {
                     }
             })
             .collect();
-        let mut opened_osc: Vec<Option<Box<dyn Output>>> = Vec::new();
+        let mut opened_osc: Vec<Option<AnyOutput>> = Vec::new();
         for (s, keep) in new.outputs.iter().zip(&keep) {
             opened_osc.push(match s {
-                OutputSettings::Osc(o) if !keep => Some(Box::new(
+                OutputSettings::Osc(o) if !keep => Some(AnyOutput::Osc(Box::new(
                     crate::output::osc::OscOutput::open(o, &new.armature, driven)?,
-                )),
+                ))),
                 _ => None,
             });
         }
@@ -276,7 +276,7 @@ impl Running {
                 &new.bone_options,
             ));
         }
-        let mut old_outputs: Vec<Option<Box<dyn Output>>> = std::mem::take(&mut self.outputs)
+        let mut old_outputs: Vec<Option<AnyOutput>> = std::mem::take(&mut self.outputs)
             .into_iter()
             .map(Some)
             .collect();
@@ -290,17 +290,17 @@ impl Running {
             // hands on its pulses, so the new one starts where the servos are, not at neutral.
             let resume = match old_outputs.get_mut(k).and_then(Option::take) {
                 Some(mut gone) => {
-                    let pulses = gone.pulses();
+                    let pulses = gone.channel_pulses();
                     gone.close();
                     pulses
                 }
                 None => Vec::new(),
             };
-            let o: Box<dyn Output> = match (s, osc) {
+            let o = match (s, osc) {
                 (_, Some(o)) => o,
                 (OutputSettings::Servo(servo), None) => {
                     match crate::output::servo::ServoOutput::open_resuming(servo, &resume) {
-                        Ok(o) => Box::new(o),
+                        Ok(o) => AnyOutput::Servo(o),
                         Err(e) => {
                             report::error(format_args!("reload: {e}"));
                             continue;

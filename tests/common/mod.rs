@@ -169,3 +169,10 @@ pub fn assert_invariants(m: &Mapping) {
     }
     assert_eq!(m.pairs.len() + m.unmapped.len(), m.armature.len());
 }
+
+/// An output's status, as the status line shows it.
+pub fn status_line(o: &dyn rigmap::output::Output) -> String {
+    let mut s = String::new();
+    o.status(&mut s);
+    s
+}

@@ -133,6 +133,29 @@ impl ServoOutput {
     }
 }
 
+impl ServoOutput {
+    pub fn channel_pulses(&self) -> Vec<(u8, Pulse)> {
+        self.channels
+            .iter()
+            .map(|c| (c.spec.channel, c.pulse()))
+            .collect()
+    }
+
+    pub fn settled(&self) -> bool {
+        self.channels
+            .iter()
+            .all(|c| c.pulse() == c.spec.limits.clamp(c.spec.neutral_us))
+    }
+
+    pub fn close(&mut self) {
+        self.writer.finish_with(port::AtExit::Hold);
+    }
+
+    pub fn finish(&mut self) {
+        self.writer.finish();
+    }
+}
+
 impl Output for ServoOutput {
     fn name(&self) -> &str {
         &self.name
@@ -201,26 +224,5 @@ impl Output for ServoOutput {
         {
             let _ = write!(out, " (last: {last})");
         }
-    }
-
-    fn pulses(&self) -> Vec<(u8, Pulse)> {
-        self.channels
-            .iter()
-            .map(|c| (c.spec.channel, c.pulse()))
-            .collect()
-    }
-
-    fn settled(&self) -> bool {
-        self.channels
-            .iter()
-            .all(|c| c.pulse() == c.spec.limits.clamp(c.spec.neutral_us))
-    }
-
-    fn close(&mut self) {
-        self.writer.finish_with(port::AtExit::Hold);
-    }
-
-    fn finish(&mut self) {
-        self.writer.finish();
     }
 }
