@@ -85,7 +85,7 @@ fn main() -> std::process::ExitCode {
         // do.
         Err(e) if broken_pipe(&e) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("rigmap: {e:#}");
+            eprintln!("rigmap: {}", rigmap::report::one_line(e.as_ref()));
             std::process::ExitCode::FAILURE
         }
     }

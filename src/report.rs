@@ -50,3 +50,42 @@ pub fn warn(args: fmt::Arguments<'_>) {
 pub fn info(args: fmt::Arguments<'_>) {
     emit(Level::Info, args);
 }
+
+/// An error and its causes on one line, each said once: a cause whose words its error already
+/// says (`x.glb: cannot read the armature: No such file or directory`) is not repeated.
+pub fn one_line(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !out.contains(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+        cause = c.source();
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_error_says_each_cause_once() {
+        let io = std::io::Error::from(std::io::ErrorKind::NotFound);
+        let e = crate::armature::ArmatureError::Io {
+            path: "rig.glb".into(),
+            source: io,
+        };
+        let line = one_line(&e);
+        assert_eq!(line.matches("not found").count(), 1, "{line}");
+        let wrapped = anyhow::Error::from(e).context("loading the config");
+        let line = one_line(wrapped.as_ref());
+        assert!(
+            line.starts_with("loading the config: rig.glb: cannot read"),
+            "{line}"
+        );
+        assert_eq!(line.matches("not found").count(), 1, "{line}");
+    }
+}

@@ -67,5 +67,5 @@ impl Args {
 pub fn run(args: &Args) -> Result<()> {
     let signals = Signals::register().map_err(|e| anyhow!("cannot handle signals: {e}"))?;
     let from = ConfigFrom::find(args.config.clone());
-    service::run(&from, &args.overrides(), &signals).map_err(|e| anyhow!(e))
+    service::run(&from, &args.overrides(), &signals).map_err(anyhow::Error::from)
 }

@@ -117,6 +117,29 @@ impl Output for AnyOutput {
     }
 }
 
+/// Why an output could not open.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// No UDP socket for an OSC destination.
+    #[error("{addr}: cannot open a UDP socket: {source}")]
+    Bind {
+        addr: std::net::SocketAddr,
+        source: std::io::Error,
+    },
+    /// The socket would not take its destination or its non-blocking mode.
+    #[error("{addr}: {source}")]
+    Socket {
+        addr: std::net::SocketAddr,
+        source: std::io::Error,
+    },
+    /// A servo output's writer thread would not start.
+    #[error("servo {name}: cannot start its writer: {source}")]
+    Writer {
+        name: String,
+        source: std::io::Error,
+    },
+}
+
 /// An output as configured.
 #[derive(Debug, Clone, PartialEq)]
 pub enum OutputSettings {
@@ -130,7 +153,7 @@ pub fn open(
     settings: &[OutputSettings],
     armature: &Armature,
     driven: &[bool],
-) -> Result<Vec<AnyOutput>, String> {
+) -> Result<Vec<AnyOutput>, OutputError> {
     let mut outputs = Vec::new();
     for s in settings {
         outputs.push(match s {

@@ -31,7 +31,7 @@ use std::time::{Duration, Instant, SystemTime};
 use nalgebra::{Point3, UnitQuaternion};
 use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
 
-use super::{Output, OutputFrame};
+use super::{Output, OutputError, OutputFrame};
 use crate::armature::Armature;
 use crate::output::servo::channel::Axis;
 use crate::protocol::osceleton::{self, Coordinates};
@@ -304,7 +304,7 @@ impl OscOutput {
         settings: &OscOutputSettings,
         armature: &Armature,
         driven: &[bool],
-    ) -> Result<OscOutput, String> {
+    ) -> Result<OscOutput, OutputError> {
         let mut destinations = Vec::new();
         for &addr in &settings.destinations {
             let local: SocketAddr = if addr.is_ipv4() {
@@ -314,16 +314,15 @@ impl OscOutput {
             }
             .parse()
             .expect("address");
-            let socket = UdpSocket::bind(local)
-                .map_err(|e| format!("{addr}: cannot open a UDP socket: {e}"))?;
+            let socket =
+                UdpSocket::bind(local).map_err(|source| OutputError::Bind { addr, source })?;
             if addr.is_ipv4() {
                 // Harmless for unicast, needed for a subnet's broadcast address.
                 let _ = socket.set_broadcast(true);
             }
-            socket.connect(addr).map_err(|e| format!("{addr}: {e}"))?;
-            socket
-                .set_nonblocking(true)
-                .map_err(|e| format!("{addr}: {e}"))?;
+            let socket_error = |source| OutputError::Socket { addr, source };
+            socket.connect(addr).map_err(socket_error)?;
+            socket.set_nonblocking(true).map_err(socket_error)?;
             destinations.push(Destination {
                 addr,
                 socket,

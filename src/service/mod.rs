@@ -44,8 +44,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::backoff::Backoff;
-use crate::config::{Config, ConfigFrom, Overrides, ServiceSettings};
-use crate::output::{self, AnyOutput, Output, OutputFrame, OutputSettings};
+use crate::config::{Config, ConfigError, ConfigFrom, Overrides, ServiceSettings};
+use crate::output::{self, AnyOutput, Output, OutputError, OutputFrame, OutputSettings};
 use crate::pipeline::Pipeline;
 use crate::report;
 use crate::retarget::{Plan, Retargeter};
@@ -153,17 +153,37 @@ fn access(s: &ServiceSettings) -> Access {
     }
 }
 
-fn open_control(s: &ServiceSettings) -> Result<Option<Control>, String> {
+/// Why the service could not start, or a reload could not take.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error("service.control {addr}: cannot listen: {source}")]
+    Control {
+        addr: std::net::SocketAddr,
+        source: std::io::Error,
+    },
+    /// A reload's loader or scorer panicked (the message), or its worker vanished.
+    #[error("the new config crashed its loader: {0}")]
+    Crashed(String),
+    #[error("its worker stopped without an answer")]
+    WorkerGone,
+}
+
+fn open_control(s: &ServiceSettings) -> Result<Option<Control>, ServiceError> {
     s.control
         .map(|addr| {
-            Control::bind(addr, access(s))
-                .map_err(|e| format!("service.control {addr}: cannot listen: {e}"))
+            Control::bind(addr, access(s)).map_err(|source| ServiceError::Control { addr, source })
         })
         .transpose()
 }
 
 impl Running {
-    fn boot(config: Config) -> Result<Running, String> {
+    fn boot(config: Config) -> Result<Running, ServiceError> {
         let pipeline = Pipeline::new(&config);
         let mapped = pipeline.mapping.pairs.len();
         report::info(format_args!(
@@ -173,7 +193,7 @@ impl Running {
             config.armature.bones.len(),
             config.retarget.mode.name()
         ));
-        let source = SourceSlot::open(config.source.clone()).map_err(|e| e.to_string())?;
+        let source = SourceSlot::open(config.source.clone())?;
         report::info(format_args!("source: {}", source.name));
         let outputs = output::open(&config.outputs, &config.armature, &pipeline.driven)?;
         if outputs.is_empty() {
@@ -204,7 +224,7 @@ impl Running {
     /// the module's Reload section). What can fail (opening OSC outputs, binding a new control
     /// address, opening a changed source) is done first; on a failure the running
     /// configuration is left as it was.
-    fn reload(&mut self, prepared: Prepared) -> Result<(), String> {
+    fn reload(&mut self, prepared: Prepared) -> Result<(), ServiceError> {
         let Prepared {
             config: new,
             pipeline,
@@ -256,7 +276,7 @@ impl Running {
                 Err(e) => {
                     self.source.backoff.now(Instant::now());
                     self.source.retry(Instant::now());
-                    return Err(e.to_string());
+                    return Err(e.into());
                 }
             }
         }
@@ -404,8 +424,12 @@ struct Prepared {
 
 /// Reads, validates and maps the config for a reload: everything slow (a 40,000-bone glTF, the
 /// scorer) and everything that could panic happens here, on a worker thread.
-fn prepare(from: &ConfigFrom, overrides: &Overrides, old: &Config) -> Result<Prepared, String> {
-    let new = from.load(overrides).map_err(|e| e.to_string())?;
+fn prepare(
+    from: &ConfigFrom,
+    overrides: &Overrides,
+    old: &Config,
+) -> Result<Prepared, ServiceError> {
+    let new = from.load(overrides)?;
     let remap = new.profile != old.profile
         || new.armature != old.armature
         || new.mapping != old.mapping
@@ -422,7 +446,10 @@ fn prepare(from: &ConfigFrom, overrides: &Overrides, old: &Config) -> Result<Pre
 /// done (the file may have changed again).
 #[derive(Default)]
 struct Reloader {
-    pending: Option<(std::sync::mpsc::Receiver<Result<Prepared, String>>, Instant)>,
+    pending: Option<(
+        std::sync::mpsc::Receiver<Result<Prepared, ServiceError>>,
+        Instant,
+    )>,
     again: bool,
 }
 
@@ -439,9 +466,7 @@ impl Reloader {
             .spawn(move || {
                 // A panic in a loader or the scorer fails this reload, never the service.
                 let result = crate::guard::catch("reload", || prepare(&from, &overrides, &old))
-                    .unwrap_or_else(|panic| {
-                        Err(format!("the new config crashed its loader: {panic}"))
-                    });
+                    .unwrap_or_else(|panic| Err(ServiceError::Crashed(panic)));
                 let _ = tx.send(result);
             });
         match spawned {
@@ -453,14 +478,12 @@ impl Reloader {
     }
 
     /// The prepared configuration once the worker is done, with the time it took. Never blocks.
-    fn poll(&mut self) -> Option<(Result<Prepared, String>, Duration)> {
+    fn poll(&mut self) -> Option<(Result<Prepared, ServiceError>, Duration)> {
         let (rx, started) = self.pending.as_ref()?;
         let result = match rx.try_recv() {
             Ok(r) => r,
             Err(std::sync::mpsc::TryRecvError::Empty) => return None,
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                Err("its worker stopped without an answer".into())
-            }
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => Err(ServiceError::WorkerGone),
         };
         let took = started.elapsed();
         self.pending = None;
@@ -469,13 +492,17 @@ impl Reloader {
 }
 
 /// Runs until stopped. Returns an error only at boot.
-pub fn run(from: &ConfigFrom, overrides: &Overrides, signals: &Signals) -> Result<(), String> {
+pub fn run(
+    from: &ConfigFrom,
+    overrides: &Overrides,
+    signals: &Signals,
+) -> Result<(), ServiceError> {
     report::info(format_args!(
         "rigmap {} starting with {}",
         env!("CARGO_PKG_VERSION"),
         from.describe()
     ));
-    let config = from.load(overrides).map_err(|e| e.to_string())?;
+    let config = from.load(overrides)?;
     let mut r = Running::boot(config)?;
     let mut notifier = Notifier::from_env();
     let mut safety = Safety::new(r.config.safety.clone(), Instant::now());

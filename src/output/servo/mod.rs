@@ -15,7 +15,7 @@ use std::sync::atomic::Ordering;
 use channel::{Channel, Pulse};
 use port::{PortSettings, Writer};
 
-use super::{Output, OutputFrame};
+use super::{Output, OutputError, OutputFrame};
 use crate::report;
 
 /// The speed channels ease at on start, after a reopening, and to neutral, at most.
@@ -69,7 +69,7 @@ pub struct ServoOutput {
 }
 
 impl ServoOutput {
-    pub fn open(settings: &ServoSettings) -> Result<ServoOutput, String> {
+    pub fn open(settings: &ServoSettings) -> Result<ServoOutput, OutputError> {
         ServoOutput::open_resuming(settings, &[])
     }
 
@@ -78,7 +78,7 @@ impl ServoOutput {
     pub fn open_resuming(
         settings: &ServoSettings,
         resume: &[(u8, Pulse)],
-    ) -> Result<ServoOutput, String> {
+    ) -> Result<ServoOutput, OutputError> {
         let p = &settings.port;
         let budget = Budget::of(p);
         // A Maestro's USB command port is not limited by the baud rate.
@@ -109,8 +109,10 @@ impl ServoOutput {
             .collect();
         let pulses: Vec<Pulse> = channels.iter().map(Channel::pulse).collect();
         let first = (!resume.is_empty()).then(|| pulses.clone());
-        let writer = Writer::start_at(p.clone(), first)
-            .map_err(|e| format!("servo {}: cannot start its writer: {e}", p.name))?;
+        let writer = Writer::start_at(p.clone(), first).map_err(|source| OutputError::Writer {
+            name: p.name.clone(),
+            source,
+        })?;
         Ok(ServoOutput {
             name: format!("servo {} ({} on {})", p.name, p.controller.name(), p.port),
             channels,
