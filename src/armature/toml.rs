@@ -63,7 +63,7 @@ pub struct RawBone {
     pub lock: Option<String>,
     pub dof: Option<u8>,
     /// Boxed: most bones have none, and a big file holds every bone as written for a while.
-    pub limits_deg: Option<Box<RawLimits>>,
+    pub limits_deg: Option<Box<RawPerAxis>>,
     pub translate: Option<bool>,
     /// Blender's rotation mode: `XYZ` ... `ZYX`, `QUATERNION`, `AXIS_ANGLE`.
     pub rotation_mode: Option<String>,
@@ -71,7 +71,8 @@ pub struct RawBone {
 
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RawLimits {
+/// A range of degrees per axis, as `limits_deg` and `[retarget.bone] remap_deg` write them.
+pub struct RawPerAxis {
     pub x: Option<[f64; 2]>,
     pub y: Option<[f64; 2]>,
     pub z: Option<[f64; 2]>,

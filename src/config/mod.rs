@@ -2,6 +2,12 @@
 //! keys are errors, every key has a default), and [`Config`] is the validated, typed result
 //! that the commands use. `rigmap map` and `rigmap check` run exactly this loader.
 //!
+//! One file per table, each with its table as written and its reader: [`source`],
+//! [`mapping`], [`retarget`], [`output`], [`service`] (with `[safety]` and the command line's
+//! `--set`); `[skeleton]` and `[armature]` are read here. Every reader checks its values through
+//! one [`Check`] (numbers within a range, one of some names, bones of the armature or of the
+//! human skeleton), so each kind of error is worded once.
+//!
 //! ```toml
 //! [skeleton]
 //! profile = "kinect-v1"                   # kinect-v1 | nite | kinect-v2
@@ -30,31 +36,32 @@
 //! Errors name the file, the line and the offending value:
 //! `dog.toml:12: mapping.pin.tail = "nek": not a bone of the kinect-v1 skeleton (...)`.
 
+mod check;
+pub mod mapping;
 pub mod output;
+pub mod retarget;
 pub mod service;
+pub mod source;
+
+pub use check::Check;
+pub use mapping::RawMapping;
+pub use retarget::{RawBoneOptions, RawFilter, RawRetarget};
+pub use source::{RawSource, parse_source};
 
 pub use service::ServiceSettings;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::armature::AxisMotion;
 use crate::armature::toml::{RawArmature, line_of};
 use crate::armature::{self, Armature, ArmatureError, Location};
 use crate::mapping::{Choices, MappingSettings, Pin};
-use crate::protocol::osceleton::Coordinates;
-use crate::retarget::filter::OneEuroParams;
-use crate::retarget::options::{BoneOptions, parse_axes};
-use crate::retarget::{self, Mode};
-use crate::rotation::euler::EulerOrder;
+use crate::retarget::options::BoneOptions;
 use crate::skeleton::Profile;
 use crate::skeleton::convert::Converter;
-use crate::source::osc_in::{Follow, Format, OscSettings};
-use crate::source::replay::ReplaySettings;
-use crate::source::{KinectSettings, SourceSettings};
+use crate::source::SourceSettings;
 
 /// The config file as written.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -76,115 +83,10 @@ pub struct RawConfig {
     pub safety: service::RawSafety,
 }
 
-/// `[source]` as written: `kind` and the keys of that kind.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawSource {
-    pub kind: Spanned<String>,
-    // replay
-    pub file: Option<Spanned<String>>,
-    pub speed: Option<Spanned<f64>>,
-    #[serde(rename = "loop")]
-    pub looping: Option<Spanned<bool>>,
-    // osc
-    pub bind: Option<Spanned<String>>,
-    pub format: Option<Spanned<String>>,
-    pub coordinates: Option<Spanned<String>>,
-    pub scale: Option<Spanned<f64>>,
-    pub lost_after_ms: Option<Spanned<f64>>,
-    pub allow: Option<Spanned<Vec<String>>>,
-    // osc and kinect
-    pub follow: Option<Spanned<toml::Value>>,
-    pub mirror: Option<Spanned<bool>>,
-    // kinect
-    pub nite: Option<Spanned<String>>,
-    pub device: Option<Spanned<String>>,
-    pub tilt_deg: Option<Spanned<f64>>,
-    pub orientations: Option<Spanned<bool>>,
-}
-
-/// `[retarget]` as written.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawRetarget {
-    pub mode: Option<Spanned<String>>,
-    pub calibrate: Option<bool>,
-    pub confidence_min: Option<Spanned<f64>>,
-    pub hold_ms: Option<Spanned<f64>>,
-    pub straight_deg: Option<Spanned<f64>>,
-    pub euler: Option<Spanned<String>>,
-    #[serde(default)]
-    pub filter: RawFilter,
-    #[serde(default)]
-    pub bone: BTreeMap<String, Spanned<RawBoneOptions>>,
-}
-
-/// `[retarget.filter]` as written.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawFilter {
-    pub positions: Option<bool>,
-    pub rotations: Option<bool>,
-    pub min_cutoff_hz: Option<Spanned<f64>>,
-    pub beta: Option<Spanned<f64>>,
-    pub d_cutoff_hz: Option<Spanned<f64>>,
-}
-
-/// `[retarget.bone."NAME"]` as written.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawBoneOptions {
-    pub axes: Option<String>,
-    pub scale: Option<f64>,
-    pub offset_deg: Option<[f64; 3]>,
-    pub remap_deg: Option<RawRemap>,
-    pub clamp: Option<bool>,
-    pub euler: Option<String>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawRemap {
-    pub x: Option<[f64; 2]>,
-    pub y: Option<[f64; 2]>,
-    pub z: Option<[f64; 2]>,
-}
-
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSkeleton {
     pub profile: Option<Spanned<String>>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawMapping {
-    pub iterations: Option<Spanned<i64>>,
-    pub similarity_weight: Option<Spanned<f64>>,
-    pub dof_penalty: Option<Spanned<f64>>,
-    pub chain_root_bonus: Option<Spanned<f64>>,
-    pub chain_tip_bonus: Option<Spanned<f64>>,
-    pub attach_weight: Option<Spanned<f64>>,
-    pub chain_length_weight: Option<Spanned<f64>>,
-    pub hang_weight: Option<Spanned<f64>>,
-    pub name_weight: Option<Spanned<f64>>,
-    pub preference_weight: Option<Spanned<f64>>,
-    pub symmetry_same: Option<Spanned<f64>>,
-    pub symmetry_opposite: Option<Spanned<f64>>,
-    pub exclusive_limbs: Option<bool>,
-    pub spread: Option<bool>,
-    pub spread_trunk: Option<bool>,
-    #[serde(default)]
-    pub pin: BTreeMap<String, Spanned<String>>,
-    #[serde(default)]
-    pub forbid: BTreeMap<String, Spanned<Vec<String>>>,
-    #[serde(default)]
-    pub spread_chain: BTreeMap<String, Spanned<bool>>,
-    #[serde(default)]
-    pub preference: BTreeMap<String, Spanned<f64>>,
-    /// Helper bones to map anyway.
-    #[serde(default)]
-    pub include: Vec<Spanned<String>>,
 }
 
 /// A validated configuration.
@@ -197,7 +99,7 @@ pub struct Config {
     /// `[mapping]`: the scorer's weights and switches, and the user's choices.
     pub mapping: MappingSettings,
     pub choices: Choices,
-    pub retarget: retarget::RetargetSettings,
+    pub retarget: crate::retarget::RetargetSettings,
     /// Per-bone options by armature bone index.
     pub bone_options: Vec<(usize, BoneOptions)>,
     pub source: SourceSettings,
@@ -309,35 +211,6 @@ fn blame_set(e: ConfigError, edited: &str, sets: &[(String, String)]) -> ConfigE
     }
 }
 
-/// Parses `--source demo|osc[:PORT]|replay:FILE|kinect`.
-pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
-    let (kind, rest) = s.split_once(':').map_or((s, None), |(k, r)| (k, Some(r)));
-    match (kind, rest) {
-        ("demo", None) => Ok(SourceSettings::Demo),
-        ("kinect", None) => Ok(SourceSettings::Kinect(KinectSettings::default())),
-        // From the command line a replay plays once at its own rate (`--speed`, `--loop`).
-        ("replay", Some(file)) if !file.is_empty() => Ok(SourceSettings::Replay(ReplaySettings {
-            file: file.into(),
-            speed: 1.0,
-            looping: false,
-            profile: None,
-        })),
-        ("osc", port) => {
-            let mut o = OscSettings::default();
-            if let Some(port) = port {
-                let port: u16 = port
-                    .parse()
-                    .map_err(|_| format!("osc:{port}: not a port number"))?;
-                o.bind.set_port(port);
-            }
-            Ok(SourceSettings::Osc(o))
-        }
-        _ => Err(format!(
-            "{s:?}: expected demo, osc, osc:PORT, replay:FILE or kinect"
-        )),
-    }
-}
-
 impl Config {
     /// Loads a config, or an armature file on its own (a `.toml` holding only `[armature]`,
     /// or a `.gltf`/`.glb`), with defaults for everything else.
@@ -418,24 +291,16 @@ impl Config {
         path: &Path,
         overrides: &Overrides,
     ) -> Result<Config, ConfigError> {
-        let at =
-            |span: std::ops::Range<usize>| Location::new(path, Some(line_of(text, span.start)));
-        let invalid = |span: std::ops::Range<usize>, key: &str, value: String, reason: String| {
-            ConfigError::Invalid(Box::new(InvalidValue {
-                at: at(span),
-                key: key.into(),
-                value,
-                reason,
-            }))
-        };
+        let check = Check::new(path, text);
+        let check = &check;
 
         let base = path.parent().unwrap_or(Path::new("."));
         let mut source = match (&overrides.source, &raw.source) {
             (Some(s), _) => s.clone(),
             (None, None) => SourceSettings::Demo,
-            (None, Some(raw)) => source_settings(raw, base, &invalid)?,
+            (None, Some(raw)) => source::source_settings(raw, base, check)?,
         };
-        // A text fixes its profile (a replay's is its file's); [skeleton] may only agree.
+        // A source fixes its profile (a replay's is its file's); [skeleton] may only agree.
         let source_profile = match &source {
             SourceSettings::Replay(r) => Some(crate::source::take_profile(&r.file)?),
             s => s.profile(),
@@ -445,7 +310,7 @@ impl Config {
             (None, None) => source_profile.unwrap_or(Profile::KinectV1),
             (None, Some(name)) => {
                 let named = Profile::from_name(name.get_ref()).ok_or_else(|| {
-                    invalid(
+                    check.invalid(
                         name.span(),
                         "skeleton.profile",
                         format!("{:?}", name.get_ref()),
@@ -454,9 +319,9 @@ impl Config {
                 })?;
                 if let Some(sp) = source_profile
                     && sp != named
-                    && !plays_as(&source, sp, named)
+                    && !source::plays_as(&source, sp, named)
                 {
-                    return Err(invalid(
+                    return Err(check.invalid(
                         name.span(),
                         "skeleton.profile",
                         format!("{:?}", name.get_ref()),
@@ -486,7 +351,7 @@ impl Config {
             (None, Some(a)) => match &a.file {
                 Some(file) => {
                     if !a.bone.is_empty() {
-                        return Err(invalid(
+                        return Err(check.invalid(
                             file.span(),
                             "armature.file",
                             format!("{:?}", file.get_ref()),
@@ -501,32 +366,13 @@ impl Config {
             },
         };
 
-        let mapping = mapping_settings(&raw.mapping, &invalid)?;
+        let mapping = mapping::mapping_settings(&raw.mapping, check)?;
         let skeleton = profile.skeleton();
-        let human = |s: &Spanned<String>, key: &str| -> Result<usize, ConfigError> {
-            skeleton.bone_index(s.get_ref()).ok_or_else(|| {
-                invalid(
-                    s.span(),
-                    key,
-                    format!("{:?}", s.get_ref()),
-                    format!(
-                        "not a bone of the {profile} skeleton ({})",
-                        skeleton.bone_names().collect::<Vec<_>>().join(", ")
-                    ),
-                )
-            })
+        let human =
+            |s: &Spanned<String>, key: &str| check.human_bone(skeleton, s.get_ref(), s.span(), key);
+        let bone = |name: &str, span: std::ops::Range<usize>, key: &str| {
+            check.armature_bone(&armature, name, span, key)
         };
-        let bone =
-            |name: &str, span: std::ops::Range<usize>, key: &str| -> Result<usize, ConfigError> {
-                armature.bone_index(name).ok_or_else(|| {
-                    invalid(
-                        span,
-                        key,
-                        format!("{name:?}"),
-                        format!("{name:?} is not a bone of the armature {:?}", armature.name),
-                    )
-                })
-            };
         let mut choices = Choices::default();
         for (name, target) in &raw.mapping.pin {
             let key = format!("mapping.pin.{name}");
@@ -543,7 +389,7 @@ impl Config {
             let i = bone(name, targets.span(), &key)?;
             for t in targets.get_ref() {
                 let j = skeleton.bone_index(t).ok_or_else(|| {
-                    invalid(
+                    check.invalid(
                         targets.span(),
                         &key,
                         format!("{t:?}"),
@@ -566,7 +412,7 @@ impl Config {
             let j = human(&Spanned::new(value.span(), name.clone()), &key)?;
             let v = *value.get_ref();
             if !(v.is_finite() && v >= 0.0) {
-                return Err(invalid(
+                return Err(check.invalid(
                     value.span(),
                     &key,
                     v.to_string(),
@@ -575,12 +421,13 @@ impl Config {
             }
             choices.preference.push((j, v));
         }
-        let (retarget, bone_options) = retarget_settings(&raw.retarget, &armature, &invalid)?;
-        let outputs = output::outputs(&raw.output, &armature, &invalid)?;
-        let service_settings = service::service(&raw.service, path, &invalid)?;
-        let safety = service::safety(&raw.safety, &invalid)?;
+        let (retarget, bone_options) =
+            retarget::retarget_settings(&raw.retarget, &armature, check)?;
+        let outputs = output::outputs(&raw.output, &armature, check)?;
+        let service_settings = service::service(&raw.service, path, check)?;
+        let safety = service::safety(&raw.safety, check)?;
         // Frames over OSC are taken from the loopback and from the hosts trusted with control,
-        // unless `[text] allow` says otherwise.
+        // unless `[source] allow` says otherwise.
         if let SourceSettings::Osc(o) = &mut source
             && o.allow.is_none()
         {
@@ -602,362 +449,6 @@ impl Config {
     }
 }
 
-fn retarget_settings(
-    raw: &RawRetarget,
-    armature: &Armature,
-    invalid: &MakeInvalid<'_>,
-) -> Result<(retarget::RetargetSettings, Vec<(usize, BoneOptions)>), ConfigError> {
-    let mut s = retarget::RetargetSettings::default();
-    if let Some(m) = &raw.mode {
-        s.mode = Mode::from_name(m.get_ref()).ok_or_else(|| {
-            invalid(
-                m.span(),
-                "retarget.mode",
-                format!("{:?}", m.get_ref()),
-                "expected \"transfer\" or \"match\"".into(),
-            )
-        })?;
-    }
-    if let Some(c) = raw.calibrate {
-        s.calibrate = c;
-    }
-    let number = |v: &Option<Spanned<f64>>,
-                  key: &str,
-                  lo: f64,
-                  hi: f64|
-     -> Result<Option<f64>, ConfigError> {
-        match v {
-            None => Ok(None),
-            Some(v) => {
-                let x = *v.get_ref();
-                if x.is_finite() && (lo..=hi).contains(&x) {
-                    Ok(Some(x))
-                } else {
-                    Err(invalid(
-                        v.span(),
-                        key,
-                        x.to_string(),
-                        format!("must be between {lo} and {hi}"),
-                    ))
-                }
-            }
-        }
-    };
-    if let Some(c) = number(&raw.confidence_min, "retarget.confidence_min", 0.0, 1.0)? {
-        s.tracker.confidence_min = c as f32;
-    }
-    if let Some(h) = number(&raw.hold_ms, "retarget.hold_ms", 0.0, 600_000.0)? {
-        s.tracker.hold_s = h / 1000.0;
-    }
-    if let Some(d) = number(&raw.straight_deg, "retarget.straight_deg", 0.0, 90.0)? {
-        s.tracker.straight_deg = d;
-    }
-    let order = |e: &str, span: std::ops::Range<usize>, key: &str| {
-        EulerOrder::from_name(e).ok_or_else(|| {
-            invalid(
-                span,
-                key,
-                format!("{e:?}"),
-                "expected one of XYZ, XZY, YXZ, YZX, ZXY, ZYX".into(),
-            )
-        })
-    };
-    if let Some(e) = &raw.euler {
-        s.euler = order(e.get_ref(), e.span(), "retarget.euler")?;
-    }
-    let f = &raw.filter;
-    let mut params = OneEuroParams::default();
-    if let Some(v) = number(
-        &f.min_cutoff_hz,
-        "retarget.filter.min_cutoff_hz",
-        0.001,
-        1000.0,
-    )? {
-        params.min_cutoff_hz = v;
-    }
-    if let Some(v) = number(&f.beta, "retarget.filter.beta", 0.0, 1000.0)? {
-        params.beta = v;
-    }
-    if let Some(v) = number(&f.d_cutoff_hz, "retarget.filter.d_cutoff_hz", 0.001, 1000.0)? {
-        params.d_cutoff_hz = v;
-    }
-    s.tracker.filter = f.positions.unwrap_or(true).then_some(params);
-    s.rotation_filter = f.rotations.unwrap_or(false).then_some(params);
-
-    let mut options = Vec::new();
-    for (name, raw) in &raw.bone {
-        let span = raw.span();
-        let key = |k: &str| format!("retarget.bone.{name}.{k}");
-        let i = armature.bone_index(name).ok_or_else(|| {
-            invalid(
-                span.clone(),
-                &format!("retarget.bone.{name}"),
-                format!("{name:?}"),
-                format!("not a bone of the armature {:?}", armature.name),
-            )
-        })?;
-        let r = raw.get_ref();
-        let mut o = BoneOptions {
-            euler: armature.bones[i].euler.unwrap_or(s.euler),
-            ..BoneOptions::default()
-        };
-        if let Some(a) = &r.axes {
-            o.axes = parse_axes(a)
-                .map_err(|e| invalid(span.clone(), &key("axes"), format!("{a:?}"), e))?;
-        }
-        if let Some(x) = r.scale {
-            if !(x.is_finite() && x.abs() <= 100.0) {
-                return Err(invalid(
-                    span.clone(),
-                    &key("scale"),
-                    x.to_string(),
-                    "must be a number between -100 and 100".into(),
-                ));
-            }
-            o.scale = x;
-        }
-        if let Some(off) = r.offset_deg {
-            if !off.iter().all(|v| v.is_finite() && v.abs() <= 360.0) {
-                return Err(invalid(
-                    span.clone(),
-                    &key("offset_deg"),
-                    format!("{off:?}"),
-                    "must be three angles within ±360 degrees".into(),
-                ));
-            }
-            o.offset_deg = off;
-        }
-        if let Some(c) = r.clamp {
-            o.clamp = c;
-        }
-        if let Some(e) = &r.euler {
-            o.euler = order(e, span.clone(), &key("euler"))?;
-        }
-        if let Some(remap) = &r.remap_deg {
-            let motion = armature.bones[i].motion;
-            for (k, (axis, v)) in [("x", remap.x), ("y", remap.y), ("z", remap.z)]
-                .into_iter()
-                .enumerate()
-            {
-                let Some([a, b]) = v else { continue };
-                let key = key(&format!("remap_deg.{axis}"));
-                let value = format!("[{a}, {b}]");
-                if !(a.is_finite() && b.is_finite()) || (a - b).abs() < 1e-9 {
-                    return Err(invalid(
-                        span.clone(),
-                        &key,
-                        value,
-                        "needs two different finite angles".into(),
-                    ));
-                }
-                if !matches!(motion.rotation[k], AxisMotion::Limited { .. }) {
-                    return Err(invalid(
-                        span.clone(),
-                        &key,
-                        value,
-                        format!("bone {name:?} has no limits_deg.{axis} to map onto"),
-                    ));
-                }
-                o.remap_deg[k] = Some((a, b));
-            }
-        }
-        options.push((i, o));
-    }
-    Ok((s, options))
-}
-
-fn source_settings(
-    raw: &RawSource,
-    base: &Path,
-    invalid: &MakeInvalid<'_>,
-) -> Result<SourceSettings, ConfigError> {
-    let kind = raw.kind.get_ref().as_str();
-    // Keys of other kinds are mistakes worth naming.
-    let allowed: &[&str] = match kind {
-        "demo" => &[],
-        "replay" => &["file", "speed", "loop"],
-        "osc" => &[
-            "bind",
-            "format",
-            "coordinates",
-            "scale",
-            "lost_after_ms",
-            "allow",
-            "follow",
-            "mirror",
-        ],
-        "kinect" => &[
-            "nite",
-            "device",
-            "follow",
-            "mirror",
-            "tilt_deg",
-            "orientations",
-        ],
-        other => {
-            return Err(invalid(
-                raw.kind.span(),
-                "source.kind",
-                format!("{other:?}"),
-                "expected \"demo\", \"replay\", \"osc\" or \"kinect\"".into(),
-            ));
-        }
-    };
-    let given: [(&str, Option<std::ops::Range<usize>>); 15] = [
-        ("allow", raw.allow.as_ref().map(|v| v.span())),
-        ("file", raw.file.as_ref().map(|v| v.span())),
-        ("speed", raw.speed.as_ref().map(|v| v.span())),
-        ("loop", raw.looping.as_ref().map(|v| v.span())),
-        ("bind", raw.bind.as_ref().map(|v| v.span())),
-        ("format", raw.format.as_ref().map(|v| v.span())),
-        ("coordinates", raw.coordinates.as_ref().map(|v| v.span())),
-        ("scale", raw.scale.as_ref().map(|v| v.span())),
-        (
-            "lost_after_ms",
-            raw.lost_after_ms.as_ref().map(|v| v.span()),
-        ),
-        ("follow", raw.follow.as_ref().map(|v| v.span())),
-        ("mirror", raw.mirror.as_ref().map(|v| v.span())),
-        ("nite", raw.nite.as_ref().map(|v| v.span())),
-        ("device", raw.device.as_ref().map(|v| v.span())),
-        ("tilt_deg", raw.tilt_deg.as_ref().map(|v| v.span())),
-        ("orientations", raw.orientations.as_ref().map(|v| v.span())),
-    ];
-    for (key, span) in given {
-        if let Some(span) = span
-            && !allowed.contains(&key)
-        {
-            return Err(invalid(
-                span,
-                &format!("source.{key}"),
-                "…".into(),
-                format!("is not a setting of a {kind} source"),
-            ));
-        }
-    }
-    let follow = |v: &Option<Spanned<toml::Value>>| -> Result<Follow, ConfigError> {
-        match v {
-            None => Ok(Follow::First),
-            Some(v) => match v.get_ref() {
-                toml::Value::String(s) if s == "first" => Ok(Follow::First),
-                toml::Value::String(s) if s == "nearest" => Ok(Follow::Nearest),
-                toml::Value::Integer(i) if (0..=i64::from(u32::MAX)).contains(i) => {
-                    Ok(Follow::User(*i as u32))
-                }
-                other => Err(invalid(
-                    v.span(),
-                    "source.follow",
-                    other.to_string(),
-                    "expected \"first\", \"nearest\" or a user id".into(),
-                )),
-            },
-        }
-    };
-    let positive = |v: &Option<Spanned<f64>>,
-                    key: &str,
-                    lo: f64,
-                    hi: f64|
-     -> Result<Option<f64>, ConfigError> {
-        match v {
-            None => Ok(None),
-            Some(v) if v.get_ref().is_finite() && (lo..=hi).contains(v.get_ref()) => {
-                Ok(Some(*v.get_ref()))
-            }
-            Some(v) => Err(invalid(
-                v.span(),
-                key,
-                v.get_ref().to_string(),
-                format!("must be between {lo} and {hi}"),
-            )),
-        }
-    };
-    Ok(match kind {
-        "demo" => SourceSettings::Demo,
-        "replay" => {
-            let file = raw.file.as_ref().ok_or_else(|| {
-                invalid(
-                    raw.kind.span(),
-                    "source.file",
-                    "(missing)".into(),
-                    "a replay needs the file to play".into(),
-                )
-            })?;
-            SourceSettings::Replay(ReplaySettings {
-                file: base.join(file.get_ref()),
-                speed: positive(&raw.speed, "source.speed", 0.0, 100.0)?.unwrap_or(1.0),
-                looping: raw.looping.as_ref().is_none_or(|l| *l.get_ref()),
-                profile: None,
-            })
-        }
-        "osc" => {
-            let mut o = OscSettings::default();
-            if let Some(b) = &raw.bind {
-                o.bind = b.get_ref().parse().map_err(|_| {
-                    invalid(
-                        b.span(),
-                        "source.bind",
-                        format!("{:?}", b.get_ref()),
-                        "expected an address and port such as \"0.0.0.0:7110\"".into(),
-                    )
-                })?;
-            }
-            let coordinates =
-                coordinates(raw.coordinates.as_ref(), "source.coordinates", &invalid)?
-                    .unwrap_or_default();
-            let scale = positive(&raw.scale, "source.scale", 1e-6, 1e6)?.unwrap_or(1.0);
-            o.format = match raw
-                .format
-                .as_ref()
-                .map(|f| (f.get_ref().as_str(), f.span()))
-            {
-                None | Some(("osceleton", _)) => Format::OsCeleton { coordinates },
-                Some(("nimate", _)) => Format::NiMate {
-                    metres_per_unit: scale,
-                },
-                Some(("kinectv2", _)) => Format::KinectV2,
-                Some((other, span)) => {
-                    return Err(invalid(
-                        span,
-                        "source.format",
-                        format!("{other:?}"),
-                        "expected \"osceleton\", \"nimate\" or \"kinectv2\"".into(),
-                    ));
-                }
-            };
-            o.follow = follow(&raw.follow)?;
-            o.mirror = raw.mirror.as_ref().is_some_and(|m| *m.get_ref());
-            if let Some(ms) = positive(&raw.lost_after_ms, "source.lost_after_ms", 1.0, 600_000.0)?
-            {
-                o.lost_after_s = ms / 1000.0;
-            }
-            if let Some(a) = &raw.allow {
-                o.allow = Some(crate::allow::Allow::parse(a.get_ref()).map_err(|bad| {
-                    invalid(
-                        a.span(),
-                        "source.allow",
-                        format!("{bad:?}"),
-                        "expected hosts or networks, such as [\"192.168.1.20\", \"10.0.0.0/24\"]"
-                            .into(),
-                    )
-                })?);
-            }
-            SourceSettings::Osc(o)
-        }
-        _ => {
-            let mut k = KinectSettings::default();
-            if let Some(n) = &raw.nite {
-                k.nite = base.join(n.get_ref());
-            }
-            k.device = raw.device.as_ref().map(|d| d.get_ref().clone());
-            k.follow = follow(&raw.follow)?;
-            k.mirror = raw.mirror.as_ref().is_some_and(|m| *m.get_ref());
-            k.tilt_deg = positive(&raw.tilt_deg, "source.tilt_deg", -31.0, 31.0)?;
-            k.orientations = raw.orientations.as_ref().is_some_and(|o| *o.get_ref());
-            SourceSettings::Kinect(k)
-        }
-    })
-}
-
 /// What the built-in config is called in messages.
 pub const BUILTIN_PATH: &str = "rigmap.toml (built in)";
 
@@ -972,120 +463,12 @@ pub fn builtin_text() -> String {
     format!("{text}\n{LAMP}")
 }
 
-/// Builds the error for a bad value: (span, key, value, reason).
-type MakeInvalid<'a> = dyn Fn(std::ops::Range<usize>, &str, String, String) -> ConfigError + 'a;
-
-/// A replay whose file has `from` frames can be played as `to` frames.
-/// OSCeleton's coordinates as a config writes them (`key` names them in the error).
-pub(crate) fn coordinates(
-    raw: Option<&Spanned<String>>,
-    key: &str,
-    invalid: &MakeInvalid<'_>,
-) -> Result<Option<Coordinates>, ConfigError> {
-    raw.map(|c| {
-        Coordinates::from_name(c.get_ref()).ok_or_else(|| {
-            invalid(
-                c.span(),
-                key,
-                format!("{:?}", c.get_ref()),
-                Coordinates::EXPECTED.into(),
-            )
-        })
-    })
-    .transpose()
-}
-
-fn plays_as(performer: &SourceSettings, from: Profile, to: Profile) -> bool {
-    matches!(performer, SourceSettings::Replay(_)) && Converter::new(from, to).is_some()
-}
-
 fn profile_names() -> String {
     Profile::ALL
         .iter()
         .map(|p| format!("{:?}", p.name()))
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-fn mapping_settings(
-    raw: &RawMapping,
-    invalid: &MakeInvalid<'_>,
-) -> Result<MappingSettings, ConfigError> {
-    let mut s = MappingSettings::default();
-    if let Some(it) = &raw.iterations {
-        let v = *it.get_ref();
-        if !(1..=10_000).contains(&v) {
-            return Err(invalid(
-                it.span(),
-                "mapping.iterations",
-                v.to_string(),
-                "must be between 1 and 10000".into(),
-            ));
-        }
-        s.iterations = v as u32;
-    }
-    let weights: [(&str, &Option<Spanned<f64>>, &mut f64); 11] = [
-        (
-            "similarity_weight",
-            &raw.similarity_weight,
-            &mut s.similarity_weight,
-        ),
-        ("dof_penalty", &raw.dof_penalty, &mut s.dof_penalty),
-        (
-            "chain_root_bonus",
-            &raw.chain_root_bonus,
-            &mut s.chain_root_bonus,
-        ),
-        (
-            "chain_tip_bonus",
-            &raw.chain_tip_bonus,
-            &mut s.chain_tip_bonus,
-        ),
-        ("attach_weight", &raw.attach_weight, &mut s.attach_weight),
-        (
-            "chain_length_weight",
-            &raw.chain_length_weight,
-            &mut s.chain_length_weight,
-        ),
-        ("hang_weight", &raw.hang_weight, &mut s.hang_weight),
-        ("name_weight", &raw.name_weight, &mut s.name_weight),
-        (
-            "preference_weight",
-            &raw.preference_weight,
-            &mut s.preference_weight,
-        ),
-        ("symmetry_same", &raw.symmetry_same, &mut s.symmetry_same),
-        (
-            "symmetry_opposite",
-            &raw.symmetry_opposite,
-            &mut s.symmetry_opposite,
-        ),
-    ];
-    for (key, value, slot) in weights {
-        if let Some(v) = value {
-            let x = *v.get_ref();
-            // Weights beyond 1000 would only push the integer assignment towards overflow.
-            if !(x.is_finite() && (0.0..=1000.0).contains(&x)) {
-                return Err(invalid(
-                    v.span(),
-                    &format!("mapping.{key}"),
-                    x.to_string(),
-                    "must be a number between 0 and 1000".into(),
-                ));
-            }
-            *slot = x;
-        }
-    }
-    if let Some(v) = raw.exclusive_limbs {
-        s.exclusive_limbs = v;
-    }
-    if let Some(v) = raw.spread {
-        s.spread = v;
-    }
-    if let Some(v) = raw.spread_trunk {
-        s.spread_trunk = v;
-    }
-    Ok(s)
 }
 
 /// Where the config comes from.
@@ -1133,6 +516,9 @@ impl ConfigFrom {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::retarget::Mode;
+    use crate::rotation::euler::EulerOrder;
+    use crate::source::osc_in::{Follow, Format};
 
     fn load(text: &str) -> Result<Config, ConfigError> {
         Config::from_str(text, Path::new("c.toml"), &Overrides::default())
@@ -1197,7 +583,7 @@ length = 1.0
             .unwrap_err()
             .to_string();
         assert!(
-            err.contains("mapping.pin.zz = \"zz\": \"zz\" is not a bone of the armature \"stick\""),
+            err.contains("mapping.pin.zz = \"zz\": not a bone of the armature \"stick\""),
             "{err}"
         );
 

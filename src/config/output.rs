@@ -11,7 +11,7 @@ use std::time::Duration;
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::{ConfigError, MakeInvalid};
+use super::{Check, ConfigError};
 use crate::armature::Armature;
 use crate::output::OutputSettings;
 use crate::output::osc::{OscOutputSettings, Param, Rotations, TrackingLost};
@@ -136,7 +136,7 @@ fn limit(
     default: Option<f64>,
     key: &str,
     hi: f64,
-    invalid: &MakeInvalid<'_>,
+    check: &Check<'_>,
 ) -> Result<Option<f64>, ConfigError> {
     let Some(v) = v else {
         return Ok(default);
@@ -144,13 +144,13 @@ fn limit(
     match v.get_ref() {
         Limit::Number(x) if x.is_finite() && (1.0..=hi).contains(x) => Ok(Some(*x)),
         Limit::Word(w) if w == "unlimited" => Ok(None),
-        Limit::Number(x) => Err(invalid(
+        Limit::Number(x) => Err(check.invalid(
             v.span(),
             key,
             x.to_string(),
             format!("must be between 1 and {hi}, or \"unlimited\""),
         )),
-        Limit::Word(w) => Err(invalid(
+        Limit::Word(w) => Err(check.invalid(
             v.span(),
             key,
             format!("{w:?}"),
@@ -159,51 +159,11 @@ fn limit(
     }
 }
 
-fn number(
-    v: &Spanned<f64>,
-    key: &str,
-    lo: f64,
-    hi: f64,
-    invalid: &MakeInvalid<'_>,
-) -> Result<f64, ConfigError> {
-    let x = *v.get_ref();
-    if x.is_finite() && (lo..=hi).contains(&x) {
-        Ok(x)
-    } else {
-        Err(invalid(
-            v.span(),
-            key,
-            x.to_string(),
-            format!("must be between {lo} and {hi}"),
-        ))
-    }
-}
-
-fn bone_index(
-    armature: &Armature,
-    name: &Spanned<String>,
-    key: &str,
-    invalid: &MakeInvalid<'_>,
-) -> Result<usize, ConfigError> {
-    armature.bone_index(name.get_ref()).ok_or_else(|| {
-        invalid(
-            name.span(),
-            key,
-            format!("{:?}", name.get_ref()),
-            format!("not a bone of the armature {:?}", armature.name),
-        )
-    })
-}
-
-fn axis(
-    v: &Option<Spanned<String>>,
-    key: &str,
-    invalid: &MakeInvalid<'_>,
-) -> Result<Axis, ConfigError> {
+fn axis(v: &Option<Spanned<String>>, key: &str, check: &Check<'_>) -> Result<Axis, ConfigError> {
     match v {
         None => Ok(Axis::X),
         Some(a) => Axis::from_name(a.get_ref()).ok_or_else(|| {
-            invalid(
+            check.invalid(
                 a.span(),
                 key,
                 format!("{:?}", a.get_ref()),
@@ -216,7 +176,7 @@ fn axis(
 fn angle_range(
     v: &Option<Spanned<[f64; 2]>>,
     key: &str,
-    invalid: &MakeInvalid<'_>,
+    check: &Check<'_>,
 ) -> Result<[f64; 2], ConfigError> {
     let Some(v) = v else {
         return Ok(DEFAULT_ANGLE_DEG);
@@ -227,7 +187,7 @@ fn angle_range(
         || a[0].abs() > 360.0
         || a[1].abs() > 360.0
     {
-        return Err(invalid(
+        return Err(check.invalid(
             v.span(),
             key,
             pair(a),
@@ -240,7 +200,7 @@ fn angle_range(
 pub fn outputs(
     raw: &RawOutput,
     armature: &Armature,
-    invalid: &MakeInvalid<'_>,
+    check: &Check<'_>,
 ) -> Result<Vec<OutputSettings>, ConfigError> {
     let mut out = Vec::new();
     for (k, o) in raw.osc.iter().enumerate() {
@@ -248,11 +208,11 @@ pub fn outputs(
             o,
             &format!("output.osc[{k}]"),
             armature,
-            invalid,
+            check,
         )?));
     }
     for (k, s) in raw.servo.iter().enumerate() {
-        out.push(OutputSettings::Servo(servo(s, k, armature, invalid)?));
+        out.push(OutputSettings::Servo(servo(s, k, armature, check)?));
     }
     Ok(out)
 }
@@ -261,7 +221,7 @@ fn osc(
     raw: &RawOsc,
     at: &str,
     armature: &Armature,
-    invalid: &MakeInvalid<'_>,
+    check: &Check<'_>,
 ) -> Result<OscOutputSettings, ConfigError> {
     let mut s = OscOutputSettings::default();
     if let Some(d) = &raw.destinations {
@@ -269,7 +229,7 @@ fn osc(
         for text in d.get_ref() {
             let addr: Option<SocketAddr> = text.to_socket_addrs().ok().and_then(|mut a| a.next());
             let addr = addr.ok_or_else(|| {
-                invalid(
+                check.invalid(
                     d.span(),
                     &format!("{at}.destinations"),
                     format!("{text:?}"),
@@ -280,7 +240,7 @@ fn osc(
             destinations.push(addr);
         }
         if destinations.is_empty() || destinations.len() > 16 {
-            return Err(invalid(
+            return Err(check.invalid(
                 d.span(),
                 &format!("{at}.destinations"),
                 format!("{} addresses", destinations.len()),
@@ -294,7 +254,7 @@ fn osc(
         s.rate_hz = Some(if *r.get_ref() == 0.0 {
             f64::INFINITY
         } else {
-            number(r, &format!("{at}.rate_hz"), 1.0, 1000.0, invalid)?
+            check.within(r, &format!("{at}.rate_hz"), 1.0..=1000.0)?
         });
     }
     if let Some(t) = &raw.tracking_lost {
@@ -303,7 +263,7 @@ fn osc(
             "hold" => TrackingLost::Hold,
             "last" => TrackingLost::Last,
             other => {
-                return Err(invalid(
+                return Err(check.invalid(
                     t.span(),
                     &format!("{at}.tracking_lost"),
                     format!("{other:?}"),
@@ -314,7 +274,7 @@ fn osc(
         };
     }
     if let Some(r) = &raw.rest_speed_deg_s {
-        s.rest_speed_deg_s = number(r, &format!("{at}.rest_speed_deg_s"), 1.0, 3600.0, invalid)?;
+        s.rest_speed_deg_s = check.within(r, &format!("{at}.rest_speed_deg_s"), 1.0..=3600.0)?;
     }
     if let Some(r) = &raw.rotation {
         s.rotations = match r.get_ref().as_str() {
@@ -335,7 +295,7 @@ fn osc(
                 euler: false,
             },
             other => {
-                return Err(invalid(
+                return Err(check.invalid(
                     r.span(),
                     &format!("{at}.rotation"),
                     format!("{other:?}"),
@@ -354,7 +314,7 @@ fn osc(
         .or(raw.rotation.as_ref().map(|r| r.span()))
         .unwrap_or(0..0);
     let address_error = |why: &str| {
-        invalid(
+        check.invalid(
             address_span.clone(),
             &format!("{at}.address"),
             format!("{:?}", s.address),
@@ -372,14 +332,7 @@ fn osc(
     if let Some(b) = &raw.bones {
         let mut bones = Vec::new();
         for name in b.get_ref() {
-            let i = armature.bone_index(name).ok_or_else(|| {
-                invalid(
-                    b.span(),
-                    &format!("{at}.bones"),
-                    format!("{name:?}"),
-                    format!("not a bone of the armature {:?}", armature.name),
-                )
-            })?;
+            let i = check.armature_bone(armature, name, b.span(), &format!("{at}.bones"))?;
             bones.push(i);
         }
         s.bones = Some(bones);
@@ -391,14 +344,14 @@ fn osc(
     if raw.passthrough.as_ref().is_some_and(|p| *p.get_ref()) {
         let key = format!("{at}.passthrough_coordinates");
         s.passthrough = Some(
-            super::coordinates(raw.passthrough_coordinates.as_ref(), &key, invalid)?
+            super::source::coordinates(raw.passthrough_coordinates.as_ref(), &key, check)?
                 .unwrap_or_default(),
         );
     }
     if let Some(m) = &raw.max_packet_bytes {
         let v = *m.get_ref();
         if !(512..=65507).contains(&v) {
-            return Err(invalid(
+            return Err(check.invalid(
                 m.span(),
                 &format!("{at}.max_packet_bytes"),
                 v.to_string(),
@@ -410,7 +363,7 @@ fn osc(
     for (k, p) in raw.param.iter().enumerate() {
         let key = |name: &str| format!("{at}.param[{k}].{name}");
         if !p.address.get_ref().starts_with('/') {
-            return Err(invalid(
+            return Err(check.invalid(
                 p.address.span(),
                 &key("address"),
                 format!("{:?}", p.address.get_ref()),
@@ -422,7 +375,7 @@ fn osc(
             Some(r) => {
                 let v = *r.get_ref();
                 if !(v[0].is_finite() && v[1].is_finite()) {
-                    return Err(invalid(
+                    return Err(check.invalid(
                         r.span(),
                         &key("range"),
                         pair(v),
@@ -434,9 +387,9 @@ fn osc(
         };
         s.params.push(Param {
             address: p.address.get_ref().clone(),
-            bone: bone_index(armature, &p.bone, &key("bone"), invalid)?,
-            axis: axis(&p.axis, &key("axis"), invalid)?,
-            angle_deg: angle_range(&p.angle_deg, &key("angle_deg"), invalid)?,
+            bone: check.armature_bone(armature, p.bone.get_ref(), p.bone.span(), &key("bone"))?,
+            axis: axis(&p.axis, &key("axis"), check)?,
+            angle_deg: angle_range(&p.angle_deg, &key("angle_deg"), check)?,
             range,
         });
     }
@@ -447,7 +400,7 @@ fn servo(
     raw: &RawServo,
     k: usize,
     armature: &Armature,
-    invalid: &MakeInvalid<'_>,
+    check: &Check<'_>,
 ) -> Result<ServoSettings, ConfigError> {
     let at = format!("output.servo[{k}]");
     let key = |name: &str| format!("{at}.{name}");
@@ -457,7 +410,7 @@ fn servo(
             let model = match &raw.model {
                 None => MaestroModel::Micro6,
                 Some(m) => MaestroModel::from_name(m.get_ref()).ok_or_else(|| {
-                    invalid(
+                    check.invalid(
                         m.span(),
                         &key("model"),
                         format!("{:?}", m.get_ref()),
@@ -469,7 +422,7 @@ fn servo(
                 None => None,
                 Some(d) if (0..=127).contains(d.get_ref()) => Some(*d.get_ref() as u8),
                 Some(d) => {
-                    return Err(invalid(
+                    return Err(check.invalid(
                         d.span(),
                         &key("device"),
                         d.get_ref().to_string(),
@@ -482,7 +435,7 @@ fn servo(
         "ssc32" => Controller::Ssc32,
         "firmata" => Controller::Firmata,
         other => {
-            return Err(invalid(
+            return Err(check.invalid(
                 c.span(),
                 &key("controller"),
                 format!("{other:?}"),
@@ -496,7 +449,7 @@ fn servo(
             ("device", raw.device.as_ref().map(|d| d.span())),
         ] {
             if let Some(span) = span {
-                return Err(invalid(
+                return Err(check.invalid(
                     span,
                     &key(name),
                     "…".into(),
@@ -515,7 +468,7 @@ fn servo(
                 ))
             });
             let Some((vendor, product)) = ids else {
-                return Err(invalid(
+                return Err(check.invalid(
                     u.span(),
                     &key("usb"),
                     format!("{:?}", u.get_ref()),
@@ -526,7 +479,7 @@ fn servo(
                 None => None,
                 Some(i) if (0..=255).contains(i.get_ref()) => Some(*i.get_ref() as u8),
                 Some(i) => {
-                    return Err(invalid(
+                    return Err(check.invalid(
                         i.span(),
                         &key("interface"),
                         i.get_ref().to_string(),
@@ -542,7 +495,7 @@ fn servo(
             }
         }
         (Some(p), Some(_)) => {
-            return Err(invalid(
+            return Err(check.invalid(
                 p.span(),
                 &key("port"),
                 format!("{:?}", p.get_ref()),
@@ -550,7 +503,7 @@ fn servo(
             ));
         }
         (None, None) => {
-            return Err(invalid(
+            return Err(check.invalid(
                 c.span(),
                 &key("port"),
                 "(missing)".into(),
@@ -565,7 +518,7 @@ fn servo(
             .map(|s| s.span())
             .or(raw.interface.as_ref().map(|i| i.span())),
     ) {
-        return Err(invalid(
+        return Err(check.invalid(
             s,
             &key("serial"),
             "…".into(),
@@ -576,7 +529,7 @@ fn servo(
         None => controller.default_baud(),
         Some(b) if (300..=4_000_000).contains(b.get_ref()) => *b.get_ref() as u32,
         Some(b) => {
-            return Err(invalid(
+            return Err(check.invalid(
                 b.span(),
                 &key("baud"),
                 b.get_ref().to_string(),
@@ -587,19 +540,19 @@ fn servo(
     let rate_hz = raw
         .rate_hz
         .as_ref()
-        .map(|r| number(r, &key("rate_hz"), 1.0, 500.0, invalid))
+        .map(|r| check.within(r, &key("rate_hz"), 1.0..=500.0))
         .transpose()?
         .unwrap_or(50.0);
     let keepalive_ms = raw
         .keepalive_ms
         .as_ref()
-        .map(|r| number(r, &key("keepalive_ms"), 10.0, 60_000.0, invalid))
+        .map(|r| check.within(r, &key("keepalive_ms"), 10.0..=60_000.0))
         .transpose()?
         .unwrap_or(1000.0);
     let errors_every = match &raw.errors_every_ms {
         _ if !matches!(controller, Controller::Maestro { .. }) => {
             if let Some(e) = &raw.errors_every_ms {
-                return Err(invalid(
+                return Err(check.invalid(
                     e.span(),
                     &key("errors_every_ms"),
                     "…".into(),
@@ -609,7 +562,7 @@ fn servo(
             None
         }
         None => Some(Duration::from_secs(1)),
-        Some(e) => match number(e, &key("errors_every_ms"), 0.0, 600_000.0, invalid)? {
+        Some(e) => match check.within(e, &key("errors_every_ms"), 0.0..=600_000.0)? {
             0.0 => None,
             ms => Some(Duration::from_secs_f64(ms / 1000.0)),
         },
@@ -621,7 +574,7 @@ fn servo(
             ("hold", _) => AtExit::Hold,
             ("home", Controller::Maestro { .. }) => AtExit::Home,
             ("home", _) => {
-                return Err(invalid(
+                return Err(check.invalid(
                     a.span(),
                     &key("at_exit"),
                     "\"home\"".into(),
@@ -629,7 +582,7 @@ fn servo(
                 ));
             }
             (other, _) => {
-                return Err(invalid(
+                return Err(check.invalid(
                     a.span(),
                     &key("at_exit"),
                     format!("{other:?}"),
@@ -641,13 +594,13 @@ fn servo(
     let safe_speed_deg_s = raw
         .safe_speed_deg_s
         .as_ref()
-        .map(|r| number(r, &key("safe_speed_deg_s"), 1.0, 360.0, invalid))
+        .map(|r| check.within(r, &key("safe_speed_deg_s"), 1.0..=360.0))
         .transpose()?
         .unwrap_or(SAFE_SPEED_DEG_S);
     let handshake_ms = raw
         .handshake_ms
         .as_ref()
-        .map(|r| number(r, &key("handshake_ms"), 100.0, 60_000.0, invalid))
+        .map(|r| check.within(r, &key("handshake_ms"), 100.0..=60_000.0))
         .transpose()?
         .unwrap_or(5000.0);
 
@@ -657,7 +610,7 @@ fn servo(
         let key = |name: &str| format!("{at}.channel[{j}].{name}");
         let n = *ch.channel.get_ref();
         if !(0..i64::from(controller.channels())).contains(&n) {
-            return Err(invalid(
+            return Err(check.invalid(
                 ch.channel.span(),
                 &key("channel"),
                 n.to_string(),
@@ -669,7 +622,7 @@ fn servo(
             ));
         }
         if channels.iter().any(|c| i64::from(c.channel) == n) {
-            return Err(invalid(
+            return Err(check.invalid(
                 ch.channel.span(),
                 &key("channel"),
                 n.to_string(),
@@ -684,7 +637,7 @@ fn servo(
                     || v[0] == v[1]
                     || v.iter().any(|x| !(min_us..=max_us).contains(x))
                 {
-                    return Err(invalid(
+                    return Err(check.invalid(
                         p.span(),
                         &key("pulse_us"),
                         pair(v),
@@ -696,11 +649,13 @@ fn servo(
         };
         let limits = match &ch.limits_us {
             None => Limits::new(pulse_us[0].min(pulse_us[1]), pulse_us[0].max(pulse_us[1]))
-                .map_err(|e| invalid(ch.channel.span(), &key("limits_us"), pair(pulse_us), e))?,
+                .map_err(|e| {
+                    check.invalid(ch.channel.span(), &key("limits_us"), pair(pulse_us), e)
+                })?,
             Some(l) => {
                 let v = *l.get_ref();
                 if v[0] < v[1] && (v[0] < min_us || v[1] > max_us) {
-                    return Err(invalid(
+                    return Err(check.invalid(
                         l.span(),
                         &key("limits_us"),
                         pair(v),
@@ -708,7 +663,7 @@ fn servo(
                     ));
                 }
                 Limits::new(v[0], v[1]).map_err(|e| {
-                    invalid(
+                    check.invalid(
                         l.span(),
                         &key("limits_us"),
                         pair(v),
@@ -720,7 +675,7 @@ fn servo(
         let trim_us = ch
             .trim_us
             .as_ref()
-            .map(|t| number(t, &key("trim_us"), -500.0, 500.0, invalid))
+            .map(|t| check.within(t, &key("trim_us"), -500.0..=500.0))
             .transpose()?
             .unwrap_or(0.0);
         let kinetic = match &ch.range {
@@ -729,7 +684,7 @@ fn servo(
                 "angle" => false,
                 "kinetic" => true,
                 other => {
-                    return Err(invalid(
+                    return Err(check.invalid(
                         r.span(),
                         &key("range"),
                         format!("{other:?}"),
@@ -741,10 +696,10 @@ fn servo(
         let mut spec = ChannelSpec {
             channel: n as u8,
             kinetic,
-            bone: bone_index(armature, &ch.bone, &key("bone"), invalid)?,
+            bone: check.armature_bone(armature, ch.bone.get_ref(), ch.bone.span(), &key("bone"))?,
             bone_name: ch.bone.get_ref().clone(),
-            axis: axis(&ch.axis, &key("axis"), invalid)?,
-            angle_deg: angle_range(&ch.angle_deg, &key("angle_deg"), invalid)?,
+            axis: axis(&ch.axis, &key("axis"), check)?,
+            angle_deg: angle_range(&ch.angle_deg, &key("angle_deg"), check)?,
             pulse_us,
             invert: ch.invert.unwrap_or(false),
             trim_us,
@@ -755,14 +710,14 @@ fn servo(
                 Some(DEFAULT_SPEED_DEG_S),
                 &key("speed_deg_s"),
                 5000.0,
-                invalid,
+                check,
             )?,
             accel_deg_s2: limit(
                 &ch.accel_deg_s2,
                 Some(DEFAULT_ACCEL_DEG_S2),
                 &key("accel_deg_s2"),
                 100_000.0,
-                invalid,
+                check,
             )?,
         };
         spec.neutral_us = match &ch.neutral_us {
@@ -770,7 +725,7 @@ fn servo(
             Some(v) => {
                 let x = *v.get_ref();
                 if !(x.is_finite() && (limits.min_us()..=limits.max_us()).contains(&x)) {
-                    return Err(invalid(
+                    return Err(check.invalid(
                         v.span(),
                         &key("neutral_us"),
                         x.to_string(),

@@ -7,7 +7,7 @@ use std::time::Duration;
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::{ConfigError, MakeInvalid};
+use super::{Check, ConfigError};
 use crate::allow::Allow;
 use crate::auth::Secret;
 use crate::safety::{EstopMode, SafetySettings};
@@ -81,14 +81,14 @@ fn ms(
     lo: f64,
     hi: f64,
     default_ms: f64,
-    invalid: &MakeInvalid<'_>,
+    check: &Check<'_>,
 ) -> Result<Duration, ConfigError> {
     match v {
         None => Ok(Duration::from_secs_f64(default_ms / 1000.0)),
         Some(v) if v.get_ref().is_finite() && (lo..=hi).contains(v.get_ref()) => {
             Ok(Duration::from_secs_f64(v.get_ref() / 1000.0))
         }
-        Some(v) => Err(invalid(
+        Some(v) => Err(check.invalid(
             v.span(),
             key,
             v.get_ref().to_string(),
@@ -102,11 +102,11 @@ fn secret_text<T>(
     at: &Spanned<T>,
     key: &str,
     text: &str,
-    invalid: &MakeInvalid<'_>,
+    check: &Check<'_>,
 ) -> Result<Secret, ConfigError> {
     let text = text.trim();
     if text.len() < 16 {
-        return Err(invalid(
+        return Err(check.invalid(
             at.span(),
             key,
             "(hidden)".into(),
@@ -136,7 +136,7 @@ fn read_secret_file(file: &std::path::Path) -> Result<String, String> {
 pub fn service(
     raw: &RawService,
     config_path: &std::path::Path,
-    invalid: &MakeInvalid<'_>,
+    check: &Check<'_>,
 ) -> Result<ServiceSettings, ConfigError> {
     let mut s = ServiceSettings::default();
     if let Some(c) = &raw.control {
@@ -146,7 +146,7 @@ pub fn service(
             .ok()
             .and_then(|mut a| a.next());
         s.control = Some(addr.ok_or_else(|| {
-            invalid(
+            check.invalid(
                 c.span(),
                 "service.control",
                 format!("{:?}", c.get_ref()),
@@ -156,7 +156,7 @@ pub fn service(
     }
     if let Some(a) = &raw.allow {
         s.allow = crate::allow::Allow::parse(a.get_ref()).map_err(|bad| {
-            invalid(
+            check.invalid(
                 a.span(),
                 "service.allow",
                 format!("{bad:?}"),
@@ -166,38 +166,33 @@ pub fn service(
     }
     s.secret = match (&raw.secret, &raw.secret_file) {
         (Some(_), Some(f)) => {
-            return Err(invalid(
+            return Err(check.invalid(
                 f.span(),
                 "service.secret_file",
                 format!("{:?}", f.get_ref()),
                 "give the secret inline or in a file, not both".into(),
             ));
         }
-        (Some(text), None) => Some(secret_text(
-            text,
-            "service.secret",
-            text.get_ref(),
-            invalid,
-        )?),
+        (Some(text), None) => Some(secret_text(text, "service.secret", text.get_ref(), check)?),
         (None, Some(f)) => {
             let base = config_path.parent().unwrap_or(std::path::Path::new("."));
             let file = base.join(f.get_ref());
             let text = read_secret_file(&file).map_err(|why| {
-                invalid(
+                check.invalid(
                     f.span(),
                     "service.secret_file",
                     format!("{:?}", f.get_ref()),
                     why,
                 )
             })?;
-            Some(secret_text(f, "service.secret_file", &text, invalid)?)
+            Some(secret_text(f, "service.secret_file", &text, check)?)
         }
         (None, None) => None,
     };
     if let Some(w) = &raw.auth_window_s {
         let v = *w.get_ref();
         if !(v.is_finite() && (0.0..=86_400.0).contains(&v)) {
-            return Err(invalid(
+            return Err(check.invalid(
                 w.span(),
                 "service.auth_window_s",
                 v.to_string(),
@@ -209,7 +204,7 @@ pub fn service(
     if let Some(h) = &raw.idle_hz {
         let v = *h.get_ref();
         if !(v.is_finite() && (1.0..=240.0).contains(&v)) {
-            return Err(invalid(
+            return Err(check.invalid(
                 h.span(),
                 "service.idle_hz",
                 v.to_string(),
@@ -221,7 +216,7 @@ pub fn service(
     if let Some(e) = &raw.status_every_s {
         let v = *e.get_ref();
         if !(v.is_finite() && (0.0..=3600.0).contains(&v)) {
-            return Err(invalid(
+            return Err(check.invalid(
                 e.span(),
                 "service.status_every_s",
                 v.to_string(),
@@ -235,7 +230,7 @@ pub fn service(
     Ok(s)
 }
 
-pub fn safety(raw: &RawSafety, invalid: &MakeInvalid<'_>) -> Result<SafetySettings, ConfigError> {
+pub fn safety(raw: &RawSafety, check: &Check<'_>) -> Result<SafetySettings, ConfigError> {
     let d = SafetySettings::default();
     Ok(SafetySettings {
         lost_after: ms(
@@ -244,7 +239,7 @@ pub fn safety(raw: &RawSafety, invalid: &MakeInvalid<'_>) -> Result<SafetySettin
             50.0,
             60_000.0,
             d.lost_after.as_secs_f64() * 1000.0,
-            invalid,
+            check,
         )?,
         hold: ms(
             &raw.hold_ms,
@@ -252,7 +247,7 @@ pub fn safety(raw: &RawSafety, invalid: &MakeInvalid<'_>) -> Result<SafetySettin
             0.0,
             600_000.0,
             d.hold.as_secs_f64() * 1000.0,
-            invalid,
+            check,
         )?,
         stop_within: ms(
             &raw.stop_ms,
@@ -260,7 +255,7 @@ pub fn safety(raw: &RawSafety, invalid: &MakeInvalid<'_>) -> Result<SafetySettin
             0.0,
             60_000.0,
             d.stop_within.as_secs_f64() * 1000.0,
-            invalid,
+            check,
         )?,
         estop: match &raw.estop {
             None => d.estop,
@@ -268,7 +263,7 @@ pub fn safety(raw: &RawSafety, invalid: &MakeInvalid<'_>) -> Result<SafetySettin
                 "hold" => EstopMode::Hold,
                 "off" => EstopMode::Off,
                 other => {
-                    return Err(invalid(
+                    return Err(check.invalid(
                         e.span(),
                         "safety.estop",
                         format!("{other:?}"),
