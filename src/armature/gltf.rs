@@ -8,7 +8,7 @@
 //!   correction) are not bones; their transforms still place the skeleton in the scene.
 //! - Rest pose: each joint node's transform in the scene (its default TRS). Inverse bind
 //!   matrices are not needed, so skins without them load, and so do files without meshes.
-//! - Which joints carry weight, where the skinned meshes can be read ([`weighted_joints`]).
+//! - Which joints carry weight, where the skinned meshes can be read (`weighted_joints`).
 //! - A bone runs from its joint to its main child joint: the only child, or the child that
 //!   continues its chain ([`crate::tree::continuation`]), or else the child most along the
 //!   joint's +Y axis. A
