@@ -491,6 +491,356 @@ impl Reloader {
     }
 }
 
+/// The running service: what a configuration made ([`Running`]), and the state the frame loop
+/// keeps between turns. Each turn takes the signals and control messages, reads the source,
+/// sends the outputs, and shows the state.
+struct Daemon {
+    r: Running,
+    notifier: Notifier,
+    safety: Safety,
+    status: status::Status,
+    /// The status line, built in place (no allocation per turn).
+    status_buf: String,
+    /// The last frame retargeted.
+    frame: Option<SkeletonFrame>,
+    user: Option<u32>,
+    /// systemd has been told the service is ready.
+    ready: bool,
+    stopping: bool,
+    last_send: Instant,
+    /// The next idle send, when no frame comes.
+    next_tick: Instant,
+    next_watchdog: Instant,
+    next_systemd_status: Instant,
+    next_osc_status: Instant,
+    /// The phase last logged.
+    phase: Phase,
+    /// What the source's LED was last told, and for which opening of the source.
+    indicated: Option<(u64, Indicator)>,
+    reloader: Reloader,
+    estop: Estop,
+}
+
+impl Daemon {
+    fn boot(config: Config) -> Result<Daemon, ServiceError> {
+        let r = Running::boot(config)?;
+        let safety = Safety::new(r.config.safety.clone(), Instant::now());
+        let now = Instant::now();
+        Ok(Daemon {
+            notifier: Notifier::from_env(),
+            status: status::Status::new(r.config.service.status_every),
+            status_buf: String::with_capacity(512),
+            frame: None,
+            user: None,
+            ready: false,
+            stopping: false,
+            last_send: now,
+            next_tick: now,
+            next_watchdog: now,
+            next_systemd_status: now,
+            next_osc_status: now,
+            phase: safety.phase(),
+            indicated: None,
+            reloader: Reloader::default(),
+            estop: Estop::default(),
+            safety,
+            r,
+        })
+    }
+
+    /// Signals (stop, reload, e-stop, release), a reload that is ready, and control messages.
+    fn take_signals(
+        &mut self,
+        now: Instant,
+        from: &ConfigFrom,
+        overrides: &Overrides,
+        signals: &Signals,
+    ) {
+        if signals.stop.swap(false, Ordering::Relaxed) && !self.stopping {
+            self.stopping = true;
+            self.notifier.stopping();
+            report::info(format_args!(
+                "stopping: easing to neutral (at most {:.1} s)",
+                self.safety.settings.stop_within.as_secs_f64()
+            ));
+            self.safety.stop(now);
+        }
+        if signals.reload.swap(false, Ordering::Relaxed) && !self.stopping {
+            self.notifier.reloading();
+            self.reloader.start(from, overrides, &self.r.config);
+        }
+        // Once stopping, a reload still being prepared is left unapplied: the stop sequence
+        // runs on the configuration it started with.
+        if let Some((prepared, took)) = self.reloader.poll().filter(|_| !self.stopping) {
+            // Swapped in between two frames: the loop never waited for the worker.
+            match prepared.and_then(|p| self.r.reload(p)) {
+                Ok(()) => {
+                    self.safety.settings = self.r.config.safety.clone();
+                    self.status.every = self.r.config.service.status_every;
+                    report::info(format_args!(
+                        "reload: {} applied (prepared in {:.0} ms)",
+                        from.describe(),
+                        took.as_secs_f64() * 1000.0
+                    ));
+                }
+                Err(e) => report::error(format_args!(
+                    "reload: {e}; still running the configuration loaded before"
+                )),
+            }
+            if std::mem::take(&mut self.reloader.again) && !self.stopping {
+                self.reloader.start(from, overrides, &self.r.config);
+            } else {
+                self.notifier.ready();
+            }
+        }
+        // The e-stop: engaged by anyone allowed; released locally, or over the network with
+        // the secret and only if it was engaged over the network.
+        if signals.estop.swap(false, Ordering::Relaxed) {
+            self.estop.engage(Origin::Local, &mut self.safety);
+        }
+        if signals.release.swap(false, Ordering::Relaxed) {
+            self.estop.release(Origin::Local, &mut self.safety);
+        }
+        if let Some(c) = self.r.control.as_mut() {
+            while let Some(req) = c.poll() {
+                match (req.command, req.authenticated) {
+                    (Command::Estop, _) => self.estop.engage(Origin::Network, &mut self.safety),
+                    (Command::Release, true) => {
+                        self.estop.release(Origin::Network, &mut self.safety)
+                    }
+                    (Command::Release, false) => self.estop.refuse(),
+                }
+            }
+        }
+    }
+
+    /// The source's next event, waiting at most until the next idle send (and never long:
+    /// an e-stop must not wait on the source). Whether a frame was retargeted, and when the
+    /// event came.
+    fn read_source(&mut self, now: Instant) -> (bool, Instant) {
+        self.r.source.retry(now);
+        // Never wait long on the source: signals and the control socket are read once per
+        // turn, and an e-stop must cut the pulses within milliseconds, not a frame later.
+        let wait = self
+            .next_tick
+            .saturating_duration_since(now)
+            .min(CONTROL_EVERY);
+        let mut fresh = false;
+        let event = match self.r.source.source.as_mut() {
+            Some(s) => s.next(wait),
+            None => {
+                std::thread::sleep(wait.min(Duration::from_millis(50)));
+                Ok(None)
+            }
+        };
+        let received = Instant::now();
+        match event {
+            Ok(Some(Event::Frame(f))) => {
+                if crate::guard::catch("retargeting", || self.r.pipeline.retargeter.step(&f))
+                    .is_ok()
+                {
+                    if f.joints.iter().any(|j| j.confidence > 0.0) {
+                        self.safety.frame(received);
+                    }
+                    self.frame = Some(f);
+                    fresh = true;
+                } else {
+                    // A bug on this frame: drop it, start the retargeter afresh from its plan,
+                    // and treat the performer as lost (hold, then ease to neutral) until frames
+                    // retarget again.
+                    self.safety.lost(received);
+                    self.r.pipeline.retargeter = Retargeter::new(Plan::new(
+                        &self.r.config.armature,
+                        &self.r.pipeline.mapping,
+                        &self.r.config.retarget,
+                        &self.r.config.bone_options,
+                    ));
+                }
+            }
+            Ok(Some(e @ (Event::UserFound(_) | Event::UserLost(_)))) => {
+                match e {
+                    Event::UserFound(u) => {
+                        self.user = Some(u);
+                        report::info(format_args!("user {u} found"));
+                    }
+                    Event::UserLost(u) => {
+                        self.user = None;
+                        self.safety.lost(received);
+                        report::info(format_args!("user {u} lost"));
+                    }
+                    _ => {}
+                }
+                for o in &mut self.r.outputs {
+                    o.event(&e);
+                }
+            }
+            Ok(Some(Event::DeviceLost(why))) => {
+                report::warn(format_args!("source: {why}; reopening"));
+                self.safety.lost(received);
+                self.user = None;
+                self.r.source.fail(received);
+            }
+            Ok(None) => {}
+            Err(SourceError::Finished { .. }) => {
+                report::info(format_args!(
+                    "source: {} came to its end",
+                    self.r.source.name
+                ));
+                self.safety.lost(received);
+                self.r.source.source = None;
+                self.r.source.finished = true;
+            }
+            Err(e) => {
+                report::warn(format_args!("source: {e}; reopening"));
+                self.safety.lost(received);
+                self.r.source.fail(received);
+            }
+        }
+        (fresh, received)
+    }
+
+    /// The outputs: on a fresh frame, or at the idle tick. Returns the time it sent at.
+    fn send_outputs(&mut self, fresh: bool, received: Instant) -> Instant {
+        let now = Instant::now();
+        if fresh || now >= self.next_tick {
+            let (intent, pulses_off) = self.safety.tick(now);
+            let dt_s = now.duration_since(self.last_send).as_secs_f64();
+            self.last_send = now;
+            let out = OutputFrame {
+                pose: self.r.pipeline.retargeter.pose(),
+                human: if fresh { self.frame.as_ref() } else { None },
+                dt_s,
+                intent,
+                pulses_off,
+            };
+            // An output that hits a bug is closed (its `at_exit`: pulses off by default) and
+            // dropped; the others go on.
+            let mut broken = None;
+            for (k, o) in self.r.outputs.iter_mut().enumerate() {
+                if crate::guard::catch("output", || o.send(&out)).is_err() {
+                    broken = Some(k);
+                }
+            }
+            if let Some(k) = broken {
+                let mut gone = self.r.outputs.remove(k);
+                report::error(format_args!(
+                    "output {} stopped after a bug; closed as its at_exit says",
+                    gone.name()
+                ));
+                let _ = crate::guard::catch("output", || gone.finish());
+            }
+            self.next_tick = now + Duration::from_secs_f64(1.0 / self.r.config.service.idle_hz);
+            if fresh {
+                self.status.frame(Instant::now().duration_since(received));
+            }
+            if !self.ready {
+                self.ready = true;
+                self.notifier.ready();
+                report::info(format_args!("running"));
+            }
+        }
+        now
+    }
+
+    /// The stop has eased every output to neutral, or run out of time.
+    fn stopped(&self, now: Instant) -> bool {
+        self.stopping
+            && self
+                .safety
+                .stop_done(now, self.r.outputs.iter().all(|o| o.settled()))
+    }
+
+    /// The state, for people and for systemd: the phase, the LED, the watchdog, the status
+    /// line and `/rigmap/status`.
+    fn show_state(&mut self, now: Instant) {
+        if self.safety.phase() != self.phase {
+            self.phase = self.safety.phase();
+            if self.phase != Phase::Stopping {
+                report::info(format_args!("{}", self.phase.name()));
+            }
+        }
+        if self.r.config.service.led {
+            let want = match (self.r.source.source.is_some(), self.phase) {
+                (false, _) => Indicator::Error,
+                (true, Phase::Following) => Indicator::Tracking,
+                (true, _) => Indicator::Searching,
+            };
+            if self.indicated != Some((self.r.source.generation, want)) {
+                self.indicated = Some((self.r.source.generation, want));
+                if let Some(s) = self.r.source.source.as_mut() {
+                    s.indicate(want);
+                }
+            }
+        }
+        if let Some(every) = self.notifier.watchdog_every()
+            && now >= self.next_watchdog
+        {
+            self.notifier.watchdog();
+            self.next_watchdog = now + every;
+        }
+        let fps = self.status.fps(now);
+        if self.notifier.enabled() && now >= self.next_systemd_status {
+            self.next_systemd_status = now + Duration::from_secs(1);
+            self.notifier.status(format_args!(
+                "{} | {} | {} | {fps:.1} fps{}",
+                self.r.source.name,
+                self.user.map_or(0, |u| u),
+                self.phase.name(),
+                if self.safety.estopped() {
+                    " | E-STOP"
+                } else {
+                    ""
+                }
+            ));
+        }
+        if self.r.config.service.status_osc && now >= self.next_osc_status {
+            self.next_osc_status = now + Duration::from_secs(1);
+            for o in &mut self.r.outputs {
+                o.service_status(
+                    if self.safety.estopped() {
+                        "estop"
+                    } else {
+                        self.phase.name()
+                    },
+                    self.user,
+                    fps,
+                );
+            }
+        }
+        if self.status.due(now) {
+            self.status_buf.clear();
+            let _ = match self.user {
+                Some(u) => write!(self.status_buf, "{} | user {u}", self.r.source.name),
+                None => write!(self.status_buf, "{} | no user", self.r.source.name),
+            };
+            let _ = write!(
+                self.status_buf,
+                " | {}{} | {fps:.1} fps | {:.2} ms",
+                self.phase.name(),
+                if self.safety.estopped() {
+                    " E-STOP"
+                } else {
+                    ""
+                },
+                self.status.latency_ms()
+            );
+            for o in &self.r.outputs {
+                self.status_buf.push_str(" | ");
+                o.status(&mut self.status_buf);
+            }
+            self.status.show(&self.status_buf, now);
+        }
+    }
+
+    fn finish(mut self) {
+        self.status.clear();
+        for o in &mut self.r.outputs {
+            o.finish();
+        }
+        report::info(format_args!("stopped"));
+    }
+}
+
 /// Runs until stopped. Returns an error only at boot.
 pub fn run(
     from: &ConfigFrom,
@@ -502,273 +852,17 @@ pub fn run(
         env!("CARGO_PKG_VERSION"),
         from.describe()
     ));
-    let config = from.load(overrides)?;
-    let mut r = Running::boot(config)?;
-    let mut notifier = Notifier::from_env();
-    let mut safety = Safety::new(r.config.safety.clone(), Instant::now());
-    let mut status = status::Status::new(r.config.service.status_every);
-    let mut status_buf = String::with_capacity(512);
-    let mut frame: Option<SkeletonFrame> = None;
-    let mut user: Option<u32> = None;
-    let mut ready = false;
-    let mut stopping = false;
-    let mut last_send = Instant::now();
-    let mut next_tick = Instant::now();
-    let mut next_watchdog = Instant::now();
-    let mut next_systemd_status = Instant::now();
-    let mut next_osc_status = Instant::now();
-    let mut phase = safety.phase();
-    let mut indicated = None;
-    let mut reloader = Reloader::default();
-    let mut estop = Estop::default();
+    let mut d = Daemon::boot(from.load(overrides)?)?;
     loop {
         let now = Instant::now();
-        // Signals and control.
-        if signals.stop.swap(false, Ordering::Relaxed) && !stopping {
-            stopping = true;
-            notifier.stopping();
-            report::info(format_args!(
-                "stopping: easing to neutral (at most {:.1} s)",
-                safety.settings.stop_within.as_secs_f64()
-            ));
-            safety.stop(now);
-        }
-        if signals.reload.swap(false, Ordering::Relaxed) && !stopping {
-            notifier.reloading();
-            reloader.start(from, overrides, &r.config);
-        }
-        // Once stopping, a reload still being prepared is left unapplied: the stop sequence
-        // runs on the configuration it started with.
-        if let Some((prepared, took)) = reloader.poll().filter(|_| !stopping) {
-            // Swapped in between two frames: the loop never waited for the worker.
-            match prepared.and_then(|p| r.reload(p)) {
-                Ok(()) => {
-                    safety.settings = r.config.safety.clone();
-                    status.every = r.config.service.status_every;
-                    report::info(format_args!(
-                        "reload: {} applied (prepared in {:.0} ms)",
-                        from.describe(),
-                        took.as_secs_f64() * 1000.0
-                    ));
-                }
-                Err(e) => report::error(format_args!(
-                    "reload: {e}; still running the configuration loaded before"
-                )),
-            }
-            if std::mem::take(&mut reloader.again) && !stopping {
-                reloader.start(from, overrides, &r.config);
-            } else {
-                notifier.ready();
-            }
-        }
-        // The e-stop: engaged by anyone allowed; released locally, or over the network with
-        // the secret and only if it was engaged over the network.
-        if signals.estop.swap(false, Ordering::Relaxed) {
-            estop.engage(Origin::Local, &mut safety);
-        }
-        if signals.release.swap(false, Ordering::Relaxed) {
-            estop.release(Origin::Local, &mut safety);
-        }
-        if let Some(c) = r.control.as_mut() {
-            while let Some(req) = c.poll() {
-                match (req.command, req.authenticated) {
-                    (Command::Estop, _) => estop.engage(Origin::Network, &mut safety),
-                    (Command::Release, true) => estop.release(Origin::Network, &mut safety),
-                    (Command::Release, false) => estop.refuse(),
-                }
-            }
-        }
-
-        // The source.
-        r.source.retry(now);
-        // Never wait long on the source: signals and the control socket are read once per
-        // turn, and an e-stop must cut the pulses within milliseconds, not a frame later.
-        let wait = next_tick.saturating_duration_since(now).min(CONTROL_EVERY);
-        let mut fresh = false;
-        let event = match r.source.source.as_mut() {
-            Some(s) => s.next(wait),
-            None => {
-                std::thread::sleep(wait.min(Duration::from_millis(50)));
-                Ok(None)
-            }
-        };
-        let received = Instant::now();
-        match event {
-            Ok(Some(Event::Frame(f))) => {
-                if crate::guard::catch("retargeting", || r.pipeline.retargeter.step(&f)).is_ok() {
-                    if f.joints.iter().any(|j| j.confidence > 0.0) {
-                        safety.frame(received);
-                    }
-                    frame = Some(f);
-                    fresh = true;
-                } else {
-                    // A bug on this frame: drop it, start the retargeter afresh from its plan,
-                    // and treat the performer as lost (hold, then ease to neutral) until frames
-                    // retarget again.
-                    safety.lost(received);
-                    r.pipeline.retargeter = Retargeter::new(Plan::new(
-                        &r.config.armature,
-                        &r.pipeline.mapping,
-                        &r.config.retarget,
-                        &r.config.bone_options,
-                    ));
-                }
-            }
-            Ok(Some(e @ (Event::UserFound(_) | Event::UserLost(_)))) => {
-                match e {
-                    Event::UserFound(u) => {
-                        user = Some(u);
-                        report::info(format_args!("user {u} found"));
-                    }
-                    Event::UserLost(u) => {
-                        user = None;
-                        safety.lost(received);
-                        report::info(format_args!("user {u} lost"));
-                    }
-                    _ => {}
-                }
-                for o in &mut r.outputs {
-                    o.event(&e);
-                }
-            }
-            Ok(Some(Event::DeviceLost(why))) => {
-                report::warn(format_args!("source: {why}; reopening"));
-                safety.lost(received);
-                user = None;
-                r.source.fail(received);
-            }
-            Ok(None) => {}
-            Err(SourceError::Finished { .. }) => {
-                report::info(format_args!("source: {} came to its end", r.source.name));
-                safety.lost(received);
-                r.source.source = None;
-                r.source.finished = true;
-            }
-            Err(e) => {
-                report::warn(format_args!("source: {e}; reopening"));
-                safety.lost(received);
-                r.source.fail(received);
-            }
-        }
-
-        // The outputs: on a frame, or at the idle tick.
-        let now = Instant::now();
-        if fresh || now >= next_tick {
-            let (intent, pulses_off) = safety.tick(now);
-            let dt_s = now.duration_since(last_send).as_secs_f64();
-            last_send = now;
-            let out = OutputFrame {
-                pose: r.pipeline.retargeter.pose(),
-                human: if fresh { frame.as_ref() } else { None },
-                dt_s,
-                intent,
-                pulses_off,
-            };
-            // An output that hits a bug is closed (its `at_exit`: pulses off by default) and
-            // dropped; the others go on.
-            let mut broken = None;
-            for (k, o) in r.outputs.iter_mut().enumerate() {
-                if crate::guard::catch("output", || o.send(&out)).is_err() {
-                    broken = Some(k);
-                }
-            }
-            if let Some(k) = broken {
-                let mut gone = r.outputs.remove(k);
-                report::error(format_args!(
-                    "output {} stopped after a bug; closed as its at_exit says",
-                    gone.name()
-                ));
-                let _ = crate::guard::catch("output", || gone.finish());
-            }
-            next_tick = now + Duration::from_secs_f64(1.0 / r.config.service.idle_hz);
-            if fresh {
-                status.frame(Instant::now().duration_since(received));
-            }
-            if !ready {
-                ready = true;
-                notifier.ready();
-                report::info(format_args!("running"));
-            }
-        }
-        if stopping && safety.stop_done(now, r.outputs.iter().all(|o| o.settled())) {
+        d.take_signals(now, from, overrides, signals);
+        let (fresh, received) = d.read_source(now);
+        let now = d.send_outputs(fresh, received);
+        if d.stopped(now) {
             break;
         }
-
-        // The state, for people and for systemd.
-        if safety.phase() != phase {
-            phase = safety.phase();
-            if phase != Phase::Stopping {
-                report::info(format_args!("{}", phase.name()));
-            }
-        }
-        if r.config.service.led {
-            let want = match (r.source.source.is_some(), phase) {
-                (false, _) => Indicator::Error,
-                (true, Phase::Following) => Indicator::Tracking,
-                (true, _) => Indicator::Searching,
-            };
-            if indicated != Some((r.source.generation, want)) {
-                indicated = Some((r.source.generation, want));
-                if let Some(s) = r.source.source.as_mut() {
-                    s.indicate(want);
-                }
-            }
-        }
-        if let Some(every) = notifier.watchdog_every()
-            && now >= next_watchdog
-        {
-            notifier.watchdog();
-            next_watchdog = now + every;
-        }
-        let fps = status.fps(now);
-        if notifier.enabled() && now >= next_systemd_status {
-            next_systemd_status = now + Duration::from_secs(1);
-            notifier.status(format_args!(
-                "{} | {} | {} | {fps:.1} fps{}",
-                r.source.name,
-                user.map_or(0, |u| u),
-                phase.name(),
-                if safety.estopped() { " | E-STOP" } else { "" }
-            ));
-        }
-        if r.config.service.status_osc && now >= next_osc_status {
-            next_osc_status = now + Duration::from_secs(1);
-            for o in &mut r.outputs {
-                o.service_status(
-                    if safety.estopped() {
-                        "estop"
-                    } else {
-                        phase.name()
-                    },
-                    user,
-                    fps,
-                );
-            }
-        }
-        if status.due(now) {
-            status_buf.clear();
-            let _ = match user {
-                Some(u) => write!(status_buf, "{} | user {u}", r.source.name),
-                None => write!(status_buf, "{} | no user", r.source.name),
-            };
-            let _ = write!(
-                status_buf,
-                " | {}{} | {fps:.1} fps | {:.2} ms",
-                phase.name(),
-                if safety.estopped() { " E-STOP" } else { "" },
-                status.latency_ms()
-            );
-            for o in &r.outputs {
-                status_buf.push_str(" | ");
-                o.status(&mut status_buf);
-            }
-            status.show(&status_buf, now);
-        }
+        d.show_state(now);
     }
-    status.clear();
-    for o in &mut r.outputs {
-        o.finish();
-    }
-    report::info(format_args!("stopped"));
+    d.finish();
     Ok(())
 }
