@@ -31,7 +31,7 @@ fn forbidden_pairs_are_never_chosen() {
         Some(rigmap::skeleton::Group::ArmL)
     );
     let i = m.armature.index("front_leg.L");
-    assert!(m.matrices.final_[(i, m.human.index("upper_arm.L"))].is_infinite());
+    assert!(m.matrices.scores[(i, m.human.index("upper_arm.L"))].is_infinite());
 }
 
 #[test]

@@ -18,7 +18,7 @@ fn maps_a_2000_bone_armature() {
         &Choices::default(),
     );
     assert_invariants(&m);
-    assert_eq!(m.matrices.final_.shape(), (2000, 19));
+    assert_eq!(m.matrices.scores.shape(), (2000, 19));
     // The human skeleton is the short side: most of its movable bones find a partner.
     assert!(m.pairs.len() >= 12, "{}", m.pairs.len());
 }

@@ -341,7 +341,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::output::servo::channel::Axis;
+    use crate::retarget::Axis;
 
     fn spec() -> ChannelSpec {
         ChannelSpec {

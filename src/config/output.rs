@@ -15,10 +15,11 @@ use super::{Check, ConfigError};
 use crate::armature::Armature;
 use crate::output::OutputSettings;
 use crate::output::osc::{OscOutputSettings, Param, Rotations, TrackingLost};
-use crate::output::servo::channel::{Axis, ChannelSpec, Limits};
+use crate::output::servo::channel::{ChannelSpec, Limits};
 use crate::output::servo::port::{AtExit, PortSettings, PortSpec};
 use crate::output::servo::protocol::{Controller, MaestroModel};
 use crate::output::servo::{SAFE_SPEED_DEG_S, ServoSettings};
+use crate::retarget::Axis;
 
 /// `[output]` as written.
 #[derive(Debug, Clone, Default, Deserialize)]

@@ -120,12 +120,12 @@ pub fn hungarian(
 pub fn assign(
     a: &BoneSet,
     h: &BoneSet,
-    mx: &Matrices,
+    matrices: &Matrices,
     settings: &MappingSettings,
     choices: &Choices,
 ) -> (Vec<Pair>, Vec<(usize, Reason)>) {
     let (n, m) = (a.len(), h.len());
-    let fin = &mx.final_;
+    let scores = &matrices.scores;
     let mut human_of: Vec<Option<usize>> = vec![None; n];
     let mut pinned = vec![false; n];
     let mut col_used = vec![false; m];
@@ -140,7 +140,7 @@ pub fn assign(
     // First pass.
     let rows: Vec<usize> = (0..n).filter(|&i| !pinned[i]).collect();
     let cols: Vec<usize> = (0..m).filter(|&j| !col_used[j]).collect();
-    for (i, j) in hungarian(|i, j| fin[(i, j)], &rows, &cols) {
+    for (i, j) in hungarian(|i, j| scores[(i, j)], &rows, &cols) {
         human_of[i] = Some(j);
         col_used[j] = true;
     }
@@ -148,7 +148,7 @@ pub fn assign(
     // Limb exclusivity and the second pass.
     let mut limb_taken: Vec<Option<(Group, usize)>> = vec![None; n];
     if settings.exclusive_limbs {
-        one_group_per_chain(a, h, fin, &pinned, &mut human_of, &mut col_used);
+        one_group_per_chain(a, h, scores, &pinned, &mut human_of, &mut col_used);
         // The chain that owns each human group used in the first pass.
         let mut owner: Vec<Option<usize>> = vec![None; Group::ALL.len()];
         for (g, group) in Group::ALL.into_iter().enumerate() {
@@ -158,7 +158,7 @@ pub fn assign(
             if members.is_empty() {
                 continue;
             }
-            let chain = owner_chain(a, fin, &human_of, &members, group == Group::Body);
+            let chain = owner_chain(a, scores, &human_of, &members, group == Group::Body);
             owner[g] = Some(chain);
             for &i in &members {
                 if a.chains.chain_of[i] != chain && !pinned[i] {
@@ -177,7 +177,7 @@ pub fn assign(
         let owners: Vec<Option<usize>> = (0..m).map(group_owner).collect();
         let masked = |i: usize, j: usize| match owners[j] {
             Some(c) if c != a.chains.chain_of[i] => f64::NEG_INFINITY,
-            _ => fin[(i, j)],
+            _ => scores[(i, j)],
         };
         let rows: Vec<usize> = (0..n)
             .filter(|&i| !pinned[i] && human_of[i].is_none())
@@ -188,21 +188,28 @@ pub fn assign(
             col_used[j] = true;
             limb_taken[i] = None;
         }
-        one_group_per_chain(a, h, fin, &pinned, &mut human_of, &mut col_used);
+        one_group_per_chain(a, h, scores, &pinned, &mut human_of, &mut col_used);
     }
 
-    one_run_per_side(a, h, fin, &pinned, &mut human_of);
-    chain_order(a, h, &mx.forbidden, &pinned, &mut human_of);
+    one_run_per_side(a, h, scores, &pinned, &mut human_of);
+    chain_order(a, h, &matrices.forbidden, &pinned, &mut human_of);
 
     let mut spread = vec![false; n];
     if settings.spread_trunk {
-        spread_trunk(a, h, &mx.forbidden, &pinned, &mut human_of, &mut spread);
+        spread_trunk(
+            a,
+            h,
+            &matrices.forbidden,
+            &pinned,
+            &mut human_of,
+            &mut spread,
+        );
     }
     spread_runs(
         a,
         settings,
         choices,
-        &mx.forbidden,
+        &matrices.forbidden,
         &pinned,
         &mut human_of,
         &mut spread,
@@ -222,13 +229,20 @@ pub fn assign(
             Some(j) => pairs.push(Pair {
                 armature_bone: i,
                 human_bone: j,
-                score: fin[(i, j)],
+                score: scores[(i, j)],
                 spread: spread[i],
                 pinned: pinned[i],
             }),
             None => unmapped.push((
                 i,
-                reason(i, fin, &mx.forbidden, pinned[i], limb_taken[i], &holder),
+                reason(
+                    i,
+                    scores,
+                    &matrices.forbidden,
+                    pinned[i],
+                    limb_taken[i],
+                    &holder,
+                ),
             )),
         }
     }
@@ -241,7 +255,7 @@ pub fn assign(
 fn one_group_per_chain(
     a: &BoneSet,
     h: &BoneSet,
-    fin: &DMatrix<f64>,
+    scores: &DMatrix<f64>,
     pinned: &[bool],
     human_of: &mut [Option<usize>],
     col_used: &mut [bool],
@@ -258,7 +272,7 @@ fn one_group_per_chain(
                 .iter()
                 .filter(|&&(_, x)| x == g)
                 .fold((0usize, 0.0f64), |(k, s), &(i, _)| {
-                    (k + 1, s + fin[(i, human_of[i].expect("placed"))])
+                    (k + 1, s + scores[(i, human_of[i].expect("placed"))])
                 })
         };
         let Some(keep) = Group::ALL
@@ -285,7 +299,7 @@ fn one_group_per_chain(
 /// two-bone tail does not take the body from a two-bone trunk).
 fn owner_chain(
     a: &BoneSet,
-    fin: &DMatrix<f64>,
+    scores: &DMatrix<f64>,
     human_of: &[Option<usize>],
     members: &[usize],
     trunk_first: bool,
@@ -301,7 +315,7 @@ fn owner_chain(
             .collect();
         let score: f64 = in_chain
             .iter()
-            .map(|&k| human_of[k].map_or(0.0, |j| fin[(k, j)].max(0.0)))
+            .map(|&k| human_of[k].map_or(0.0, |j| scores[(k, j)].max(0.0)))
             .sum();
         let better = match best {
             None => true,
@@ -337,7 +351,7 @@ fn mirror(h: &BoneSet, j: usize) -> Option<usize> {
 fn one_run_per_side(
     a: &BoneSet,
     h: &BoneSet,
-    fin: &DMatrix<f64>,
+    scores: &DMatrix<f64>,
     pinned: &[bool],
     human_of: &mut [Option<usize>],
 ) {
@@ -392,7 +406,7 @@ fn one_run_per_side(
                 return false;
             }
             // Only ever trade a bone for its exact mirror image.
-            if (fin[(i, want)] - fin[(i, j)]).abs() > 1e-9 * fin[(i, j)].abs().max(1.0) {
+            if (scores[(i, want)] - scores[(i, j)]).abs() > 1e-9 * scores[(i, j)].abs().max(1.0) {
                 return false;
             }
             taken.push(want);
@@ -555,7 +569,7 @@ fn spread_runs(
 
 fn reason(
     i: usize,
-    fin: &DMatrix<f64>,
+    scores: &DMatrix<f64>,
     forbidden: &DMatrix<bool>,
     pinned: bool,
     limb_taken: Option<(Group, usize)>,
@@ -564,7 +578,7 @@ fn reason(
     if pinned {
         return Reason::Pinned;
     }
-    let m = fin.ncols();
+    let m = scores.ncols();
     if (0..m).all(|j| forbidden[(i, j)]) {
         return Reason::Incompatible;
     }
@@ -573,9 +587,9 @@ fn reason(
     }
     let best = (0..m)
         .filter(|&j| !forbidden[(i, j)])
-        .max_by(|&p, &q| fin[(i, p)].total_cmp(&fin[(i, q)]))
+        .max_by(|&p, &q| scores[(i, p)].total_cmp(&scores[(i, q)]))
         .expect("some pair is allowed");
-    if fin[(i, best)] <= 0.0 {
+    if scores[(i, best)] <= 0.0 {
         return Reason::NoPositiveScore;
     }
     Reason::Outscored {

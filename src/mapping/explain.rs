@@ -15,7 +15,8 @@ pub struct Breakdown {
     pub names: f64,
     pub symmetry: f64,
     pub preference: f64,
-    pub final_: f64,
+    /// The pair's final score.
+    pub total: f64,
     pub forbidden: bool,
 }
 
@@ -29,7 +30,7 @@ pub fn breakdown(m: &Mapping, i: usize, j: usize) -> Breakdown {
         names: m.name_term(i, j),
         symmetry: x.symmetry[(i, j)],
         preference: x.preferences[(i, j)],
-        final_: x.final_[(i, j)],
+        total: x.scores[(i, j)],
         forbidden: x.forbidden[(i, j)],
     }
 }
@@ -130,7 +131,7 @@ pub fn table(m: &Mapping) -> String {
 pub fn explain(m: &Mapping, i: usize) -> String {
     let a = &m.armature;
     let h = &m.human;
-    let fin = &m.matrices.final_;
+    let scores = &m.matrices.scores;
     let mut out = String::new();
     let chain = a.chains.chain(i);
     let _ = writeln!(
@@ -156,7 +157,7 @@ pub fn explain(m: &Mapping, i: usize) -> String {
         }
     );
     let mut order: Vec<usize> = (0..h.len()).collect();
-    order.sort_by(|&p, &q| fin[(i, q)].total_cmp(&fin[(i, p)]));
+    order.sort_by(|&p, &q| scores[(i, q)].total_cmp(&scores[(i, p)]));
     let holder = |j: usize| {
         m.pairs
             .iter()
@@ -177,7 +178,7 @@ pub fn explain(m: &Mapping, i: usize) -> String {
                 "  → {} ({}), final score {:.3}{how}\n    = {}",
                 h.names[j],
                 h.group[j].map_or("", |g| g.name()),
-                fin[(i, j)],
+                scores[(i, j)],
                 breakdown(m, i, j).formula()
             );
             if let Some(&r) = order
@@ -189,7 +190,7 @@ pub fn explain(m: &Mapping, i: usize) -> String {
                         "it drives {:?}, where it scores {:.3}",
                         a.names[o.armature_bone], o.score
                     ),
-                    None if fin[(i, r)] < fin[(i, j)] => "it scores lower".into(),
+                    None if scores[(i, r)] < scores[(i, j)] => "it scores lower".into(),
                     None => "taking it would lower the total of the whole assignment".into(),
                 };
                 let _ = writeln!(
@@ -197,7 +198,7 @@ pub fn explain(m: &Mapping, i: usize) -> String {
                     "  runner-up: {} ({}), final score {:.3}; not chosen because {why}\n    = {}",
                     h.names[r],
                     h.group[r].map_or("", |g| g.name()),
-                    fin[(i, r)],
+                    scores[(i, r)],
                     breakdown(m, i, r).formula()
                 );
             }
@@ -219,7 +220,7 @@ pub fn explain(m: &Mapping, i: usize) -> String {
             out,
             "    {:<14} {:>8.3}  {}{taken}",
             h.names[j],
-            fin[(i, j)],
+            scores[(i, j)],
             breakdown(m, i, j).formula()
         );
     }

@@ -162,7 +162,7 @@ struct MatricesDoc<'a> {
     symmetry: MatrixDoc<'a, Cell<'a>>,
     preferences: MatrixDoc<'a, Cell<'a>>,
     #[serde(rename = "final")]
-    final_: MatrixDoc<'a, Cell<'a>>,
+    scores: MatrixDoc<'a, Cell<'a>>,
 }
 
 /// Short machine-readable name of a reason, and a sentence for people.
@@ -249,7 +249,7 @@ pub fn write_json(
 ) -> serde_json::Result<()> {
     let a = &m.armature;
     let h = &m.human;
-    let mx = &m.matrices;
+    let matrices = &m.matrices;
     let doc = Doc {
         profile: m.profile.name(),
         armature: armature_name,
@@ -300,14 +300,14 @@ pub fn write_json(
             })
             .collect(),
         matrices: MatricesDoc {
-            similarity: matrix(m, |i, j| shortest(mx.similarity[(i, j)]), false),
+            similarity: matrix(m, |i, j| shortest(matrices.similarity[(i, j)]), false),
             constraints: matrix(m, |i, j| m.constraint(i, j), true),
             chain: matrix(m, |i, j| m.chain_term(i, j), false),
             hang: matrix(m, |i, j| m.hang_term(i, j), false),
             names: matrix(m, |i, j| m.name_term(i, j), false),
-            symmetry: matrix(m, |i, j| mx.symmetry[(i, j)], false),
-            preferences: matrix(m, |i, j| mx.preferences[(i, j)], false),
-            final_: matrix(m, |i, j| mx.final_[(i, j)], true),
+            symmetry: matrix(m, |i, j| matrices.symmetry[(i, j)], false),
+            preferences: matrix(m, |i, j| matrices.preferences[(i, j)], false),
+            scores: matrix(m, |i, j| matrices.scores[(i, j)], true),
         },
     };
     serde_json::to_writer_pretty(out, &doc)

@@ -456,8 +456,8 @@ pub struct Matrices {
     pub similarity: DMatrix<f32>,
     pub symmetry: BySide,
     pub preferences: BySide,
-    /// The matrix the assignment maximises over; −∞ where forbidden.
-    pub final_: DMatrix<f64>,
+    /// The final matrix, the one the assignment maximises over; −∞ where forbidden.
+    pub scores: DMatrix<f64>,
     pub forbidden: DMatrix<bool>,
 }
 
@@ -592,12 +592,12 @@ pub fn map(
     // armature of 10⁶ bones holds one n × m matrix of f64, not six.
     let x = similarity::similarity(&a.graph, &h.graph, settings.iterations);
     let max = x.max();
-    let mut final_ = if max > 0.0 {
+    let mut scores = if max > 0.0 {
         x * (settings.similarity_weight / max)
     } else {
         DMatrix::zeros(n, m)
     };
-    let similarity = final_.map(|v| v as f32);
+    let similarity = scores.map(|v| v as f32);
     let mut forbidden = constraints::forbidden(&a, &h);
     // The trunk stays on the trunk: where the armature branches, the bones of its root
     // chains take only the human's body bones (a limbless fish's spine, not a leg), all but
@@ -657,7 +657,7 @@ pub fn map(
             let ch = chain_position::bonus(&a, &h, settings, i, j);
             let hg = settings.hang_weight * chain_position::hang(&a, &h, i, j);
             let nm = name_term(&a, &h, settings, i, j);
-            let v = &mut final_[(i, j)];
+            let v = &mut scores[(i, j)];
             *v = (((*v + c) + ch) + hg) + nm;
         }
     }
@@ -665,7 +665,7 @@ pub fn map(
     let pref = preferences::preferences(&h.preference, &sym, settings.preference_weight);
     for j in 0..m {
         for i in 0..n {
-            let v = &mut final_[(i, j)];
+            let v = &mut scores[(i, j)];
             *v = if forbidden[(i, j)] {
                 f64::NEG_INFINITY
             } else {
@@ -677,7 +677,7 @@ pub fn map(
         similarity,
         symmetry: sym,
         preferences: pref,
-        final_,
+        scores,
         forbidden,
     };
     let (pairs, mut unmapped) = assign::assign(&a, &h, &matrices, settings, choices);

@@ -33,9 +33,9 @@ use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
 
 use super::{Output, OutputError, OutputFrame};
 use crate::armature::Armature;
-use crate::output::servo::channel::Axis;
 use crate::protocol::osceleton::{self, Coordinates};
 use crate::report;
+use crate::retarget::Axis;
 use crate::retarget::BonePose;
 use crate::rotation::euler::{nearest_triple, to_euler_deg};
 use crate::safety::Intent;

@@ -320,7 +320,7 @@ impl Retargeter {
             last_time_s: None,
             plan,
         };
-        r.forward(&[]);
+        r.forward(None);
         r
     }
 
@@ -365,13 +365,13 @@ impl Retargeter {
         }
         self.pose.time_s = frame.time_s;
         self.pose.user = frame.user;
-        self.forward(&[dt]);
+        self.forward(Some(dt));
         &self.pose
     }
 
-    /// Computes every bone's rotation and forward kinematics, parents first. `dt` is empty
-    /// for the rest pose at construction.
-    fn forward(&mut self, dt: &[f64]) {
+    /// Computes every bone's rotation and forward kinematics, parents first: for a frame
+    /// `dt` seconds after the last, or with `None` the rest pose (at construction).
+    fn forward(&mut self, dt: Option<f64>) {
         let mode = self.plan.settings.mode;
         for i in 0..self.plan.bones.len() {
             let b = &self.plan.bones[i];
@@ -385,7 +385,7 @@ impl Retargeter {
             };
             let mut local = UnitQuaternion::identity();
             let mut tracked = false;
-            if let (Some(h), false) = (b.human, dt.is_empty()) {
+            if let (Some(h), true) = (b.human, dt.is_some()) {
                 tracked = self.tracker.live(h);
                 if b.run_head == i {
                     let g_h = self.tracker.world_delta(h);
@@ -407,7 +407,7 @@ impl Retargeter {
                 let share = if b.weight == 1.0 { q } else { q.powf(b.weight) };
                 local = self.plan.options[b.options as usize]
                     .apply(b.rest.inverse() * share * b.rest, &b.motion);
-                if let (Some(&dt), Some(_)) = (dt.first(), self.plan.settings.rotation_filter) {
+                if let (Some(dt), Some(_)) = (dt, self.plan.settings.rotation_filter) {
                     local = self.filters[i].filter(local, dt);
                 }
             }
@@ -427,6 +427,65 @@ impl Retargeter {
             out.tail = head + world * Vector3::new(0.0, b.length, 0.0);
             out.driven = b.human.is_some();
             out.tracked = tracked;
+        }
+    }
+}
+
+/// Which angle of a bone an output follows: one of its Euler angles (in the bone's order), or
+/// its twist about its own axis. Servo channels and OSC parameters both take one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+    Twist,
+}
+
+impl Axis {
+    /// As the TOML writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+            Axis::Z => "z",
+            Axis::Twist => "twist",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Axis> {
+        Some(match s {
+            "x" => Axis::X,
+            "y" => Axis::Y,
+            "z" => Axis::Z,
+            "twist" => Axis::Twist,
+            _ => return None,
+        })
+    }
+
+    /// The bone's angle about this axis, degrees.
+    pub fn angle_deg(self, bone: &BonePose) -> f64 {
+        match self {
+            Axis::X => bone.euler_deg[0],
+            Axis::Y => bone.euler_deg[1],
+            Axis::Z => bone.euler_deg[2],
+            Axis::Twist => {
+                // The twist part of q about the bone's axis (+Y): (w, 0, y, 0) normalised.
+                let q = bone.rotation.quaternion();
+                let (w, y) = (q.w, q.j);
+                if w.abs() + y.abs() < 1e-12 {
+                    0.0
+                } else {
+                    let t = 2.0 * y.atan2(w).to_degrees();
+                    // Into (−180, 180].
+                    if t > 180.0 {
+                        t - 360.0
+                    } else if t <= -180.0 {
+                        t + 360.0
+                    } else {
+                        t
+                    }
+                }
+            }
         }
     }
 }

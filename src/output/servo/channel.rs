@@ -15,67 +15,9 @@
 //! in (NaN, infinities, a filter's overshoot, a config whose ranges exceed the limits), no pulse
 //! outside the limits can reach a controller.
 
-use crate::retarget::BonePose;
+use crate::retarget::{Axis, BonePose};
 use crate::rotation::euler::nearest_triple;
 use crate::safety::Intent;
-
-/// The angle a channel follows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Axis {
-    X,
-    Y,
-    Z,
-    Twist,
-}
-
-impl Axis {
-    /// As the TOML writes it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Axis::X => "x",
-            Axis::Y => "y",
-            Axis::Z => "z",
-            Axis::Twist => "twist",
-        }
-    }
-
-    pub fn from_name(s: &str) -> Option<Axis> {
-        Some(match s {
-            "x" => Axis::X,
-            "y" => Axis::Y,
-            "z" => Axis::Z,
-            "twist" => Axis::Twist,
-            _ => return None,
-        })
-    }
-
-    /// The bone's angle about this axis, degrees.
-    pub fn angle_deg(self, bone: &BonePose) -> f64 {
-        match self {
-            Axis::X => bone.euler_deg[0],
-            Axis::Y => bone.euler_deg[1],
-            Axis::Z => bone.euler_deg[2],
-            Axis::Twist => {
-                // The twist part of q about the bone's axis (+Y): (w, 0, y, 0) normalised.
-                let q = bone.rotation.quaternion();
-                let (w, y) = (q.w, q.j);
-                if w.abs() + y.abs() < 1e-12 {
-                    0.0
-                } else {
-                    let t = 2.0 * y.atan2(w).to_degrees();
-                    // Into (−180, 180].
-                    if t > 180.0 {
-                        t - 360.0
-                    } else if t <= -180.0 {
-                        t + 360.0
-                    } else {
-                        t
-                    }
-                }
-            }
-        }
-    }
-}
 
 /// The widest pulse any supported controller takes, µs (the Maestro's 14-bit target in
 /// quarter-microseconds).
