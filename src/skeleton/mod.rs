@@ -181,6 +181,9 @@ pub struct HumanSkeleton {
     pub profile: Profile,
     pub joints: Vec<Joint>,
     pub bones: Vec<HumanBone>,
+    /// Each joint's mirror image: the same joint on the other side (`left_hand` ↔
+    /// `right_hand`, `HandLeft` ↔ `HandRight`), itself on the midline.
+    mirror: Vec<usize>,
 }
 
 impl HumanSkeleton {
@@ -261,11 +264,35 @@ impl HumanSkeleton {
                 None => Some(root_bone),
             };
         }
+        let mirror = (0..joints.len())
+            .map(|k| {
+                let name = joints[k].name;
+                let other = if let Some(r) = name.strip_prefix("left_") {
+                    format!("right_{r}")
+                } else if let Some(r) = name.strip_prefix("right_") {
+                    format!("left_{r}")
+                } else if let Some(r) = name.strip_suffix("Left") {
+                    format!("{r}Right")
+                } else if let Some(r) = name.strip_suffix("Right") {
+                    format!("{r}Left")
+                } else {
+                    return k;
+                };
+                joints.iter().position(|j| j.name == other).unwrap_or(k)
+            })
+            .collect();
         HumanSkeleton {
             profile,
             joints,
             bones,
+            mirror,
         }
+    }
+
+    /// The joint on the other side of `joint` (itself on the midline): what a mirrored
+    /// performer moves.
+    pub fn mirror_of(&self, joint: usize) -> usize {
+        self.mirror[joint]
     }
 
     /// Index of the bone with this name.
@@ -292,6 +319,26 @@ impl HumanSkeleton {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_mirror_table_swaps_sides_and_keeps_the_midline() {
+        for p in Profile::ALL {
+            let s = p.skeleton();
+            for (k, j) in s.joints.iter().enumerate() {
+                let m = s.mirror_of(k);
+                assert_eq!(s.mirror_of(m), k, "{p}: {}", j.name);
+                let sided = j.name.contains("left") || j.name.contains("Left");
+                let right = j.name.contains("right") || j.name.contains("Right");
+                assert_eq!(m != k, sided || right, "{p}: {}", j.name);
+                // Mirror images sit across the midline.
+                assert!(
+                    (s.joints[m].rest.x + j.rest.x).abs() < 1e-9,
+                    "{p}: {}",
+                    j.name
+                );
+            }
+        }
+    }
 
     #[test]
     fn counts_match_design() {

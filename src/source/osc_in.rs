@@ -185,27 +185,6 @@ const NIMATE_NAMES: [(&str, &str); 15] = [
     ("right_foot", "right_foot"),
 ];
 
-/// The index of the joint on the other side (`left_hand` ↔ `right_hand`), for `mirror`.
-fn mirrored(profile: Profile, joint: usize) -> usize {
-    let s = profile.skeleton();
-    let name = s.joints[joint].name;
-    let other = if let Some(r) = name.strip_prefix("left_") {
-        format!("right_{r}")
-    } else if let Some(r) = name.strip_prefix("right_") {
-        format!("left_{r}")
-    } else if let Some(r) = name.strip_suffix("Left") {
-        format!("{r}Right")
-    } else if let Some(r) = name.strip_suffix("Right") {
-        format!("{r}Left")
-    } else {
-        return joint;
-    };
-    s.joints
-        .iter()
-        .position(|j| j.name == other)
-        .unwrap_or(joint)
-}
-
 fn float(arg: &OscType) -> Option<f64> {
     match *arg {
         OscType::Float(f) => Some(f64::from(f)),
@@ -475,7 +454,7 @@ impl Assembler {
             return;
         };
         let joint = if self.settings.mirror {
-            mirrored(self.profile, joint)
+            self.profile.skeleton().mirror_of(joint)
         } else {
             joint
         };

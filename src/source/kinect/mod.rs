@@ -65,18 +65,13 @@ pub fn frame_of(
     // Half a revolution about +Y: sensor axes to performer axes.
     let turn = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::PI);
     for (k, j) in user.skeleton.joints.iter().enumerate() {
-        let name = nite::JOINTS[k];
-        let name = match (
-            mirror,
-            name.strip_prefix("left_"),
-            name.strip_prefix("right_"),
-        ) {
-            (true, Some(r), _) => format!("right_{r}"),
-            (true, _, Some(r)) => format!("left_{r}"),
-            _ => name.to_string(),
-        };
-        let Some(i) = joints.iter().position(|x| x.name == name) else {
+        let Some(i) = joints.iter().position(|x| x.name == nite::JOINTS[k]) else {
             continue;
+        };
+        let i = if mirror {
+            profile.skeleton().mirror_of(i)
+        } else {
+            i
         };
         let p = j.position;
         let x = if mirror {
