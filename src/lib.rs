@@ -33,3 +33,4 @@ pub mod side;
 pub mod skeleton;
 pub mod source;
 pub mod tree;
+pub mod worker;

@@ -49,6 +49,7 @@ use crate::protocol::osceleton::{self, Coordinates, sensor_to_performer};
 use crate::report;
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{INFERRED, JointSample, NOT_TRACKED, SkeletonFrame, TRACKED};
+use crate::worker::Worker;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Format {
@@ -540,8 +541,8 @@ pub struct OscSource {
     local: SocketAddr,
     mailbox: Arc<Mailbox>,
     stats: Arc<OscStats>,
-    stop: Arc<AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
+    /// The receiving thread, stopped when the source is dropped.
+    _worker: Worker,
 }
 
 impl OscSource {
@@ -563,29 +564,25 @@ impl OscSource {
         })?;
         let stats = Arc::new(OscStats::default());
         let mailbox = Arc::new(Mailbox::new());
-        let stop = Arc::new(AtomicBool::new(false));
         let profile = settings.format.profile();
-        let thread = {
-            let (stats, mailbox, stop) = (stats.clone(), mailbox.clone(), stop.clone());
-            std::thread::Builder::new()
-                .name("rigmap-osc-in".into())
-                .spawn(move || {
-                    mailbox.guard("osc input", || {
-                        receive(socket, settings, stats, &mailbox, stop)
-                    })
+        let worker = {
+            let (stats, mailbox) = (stats.clone(), mailbox.clone());
+            Worker::spawn("rigmap-osc-in", move |stop| {
+                mailbox.guard("osc input", || {
+                    receive(socket, settings, stats, &mailbox, stop)
                 })
-                .map_err(|e| SourceError::Open {
-                    source_name: "osc".into(),
-                    message: e.to_string(),
-                })?
+            })
+            .map_err(|e| SourceError::Open {
+                source_name: "osc".into(),
+                message: e.to_string(),
+            })?
         };
         Ok(OscSource {
             profile,
             local,
             mailbox,
             stats,
-            stop,
-            thread: Some(thread),
+            _worker: worker,
         })
     }
 
@@ -672,15 +669,6 @@ impl Source for OscSource {
                 source_name: "osc".into(),
                 message,
             })
-    }
-}
-
-impl Drop for OscSource {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
     }
 }
 

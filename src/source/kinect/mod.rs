@@ -27,6 +27,7 @@ use super::mailbox::Mailbox;
 use super::{Event, KinectSettings, Source, SourceError};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{JointSample, SkeletonFrame};
+use crate::worker::Worker;
 
 fn open_error(message: String) -> SourceError {
     SourceError::Open {
@@ -48,8 +49,8 @@ pub struct KinectSource {
     name: String,
     motor: Option<usb::Motor>,
     mailbox: Arc<Mailbox>,
-    stop: Arc<AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
+    /// The reading thread, stopped when the source is dropped.
+    _worker: Worker,
 }
 
 /// A NiTE user's skeleton as a frame.
@@ -144,26 +145,22 @@ impl KinectSource {
         }
         let name = format!("kinect {} ({})", dev.name(), dev.uri());
         let mailbox = Arc::new(Mailbox::new());
-        let stop = Arc::new(AtomicBool::new(false));
         let settings = settings.clone();
-        let thread = {
-            let (mailbox, stop) = (mailbox.clone(), stop.clone());
+        let worker = {
+            let mailbox = mailbox.clone();
             let tracker = TrackerPtr(tracker);
-            std::thread::Builder::new()
-                .name("rigmap-kinect".into())
-                .spawn(move || {
-                    mailbox.guard("kinect", || {
-                        track(nite, dev, tracker, settings, &mailbox, stop)
-                    })
+            Worker::spawn("rigmap-kinect", move |stop| {
+                mailbox.guard("kinect", || {
+                    track(nite, dev, tracker, settings, &mailbox, stop)
                 })
-                .map_err(|e| open_error(e.to_string()))?
+            })
+            .map_err(|e| open_error(e.to_string()))?
         };
         Ok(KinectSource {
             name,
             motor: None,
             mailbox,
-            stop,
-            thread: Some(thread),
+            _worker: worker,
         })
     }
 }
@@ -272,15 +269,6 @@ impl Source for KinectSource {
 
     fn next(&mut self, timeout: Duration) -> Result<Option<Event>, SourceError> {
         self.mailbox.next(timeout).map_err(open_error)
-    }
-}
-
-impl Drop for KinectSource {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
     }
 }
 
