@@ -1,134 +1,25 @@
-//! Skeletons from other trackers over OSC.
-//!
-//! # Formats
-//!
-//! - **OSCeleton** (`format = "osceleton"`, the NiTE skeleton, profile `nite`):
-//!   `/joint s i f f f` (joint name, user id, x, y, z), `/new_user i`, `/new_skel i`,
-//!   `/lost_user i`, one bundle per user per frame (loose messages work too). Coordinates are
-//!   OSCeleton's normalised ones by default, `x, y ∈ 0..1`, `z ∈ 0..7.8`, which it makes from
-//!   OpenNI's millimetres as `(1280 − X)/2560`, `(1280 − Y)/2560`, `Z/1280`, so rigmap turns
-//!   them back into millimetres exactly; with `coordinates = "millimetres"` they are taken as
-//!   OpenNI's real-world millimetres (OSCeleton's `-xr`). OSCeleton sends only joints it is
-//!   sure of; a joint missing from a frame is untracked in that frame.
-//! - **NI mate** (`format = "nimate"`, profile `nite`): one message per joint, the address
-//!   its name (`/Left_Hand f f f`, also `/left_hand`), then `/NI_mate_sync` at the end of a
-//!   frame; positions in metres (or `scale` metres per unit), one user.
-//! - **KinectV2-OSC** (`format = "kinectv2"`, profile `kinect-v2`):
-//!   `/bodies/{id}/joints/{JointType} f f f s`, camera space in metres, the state
-//!   `Tracked`, `Inferred` or `NotTracked`.
-//!
-//! Sensor coordinates (+X the sensor's left, +Y up, +Z away from the sensor, as OpenNI and
-//! the Kinect SDK have them) become performer space by half a revolution about +Y. If left
-//! and right come out exchanged (a tracker set to mirror), `mirror = true` swaps them back.
-//!
-//! # Users
-//!
-//! Several performers may be tracked at once; one is followed (`follow`): `"first"`, the one
-//! tracked longest; `"nearest"`, the one nearest the sensor's centre line (switching only when
-//! another is nearer by 0.25 m, so two performers side by side do not flicker); or a user id.
-//! A user is lost on `/lost_user`, or after `lost_after_ms` without a frame.
-//!
-//! Malformed packets (truncated, wrong argument types, non-finite numbers, unknown addresses)
-//! are counted in [`OscStats`] and dropped, never fatal. At most [`MAX_USERS`] users are kept,
-//! so a flood of user ids cannot grow memory. The receiving thread keeps only the newest frame:
-//! a consumer that reads slowly gets the latest pose, never a backlog.
+//! The assembler: OSC datagrams in, skeleton frames and user events out. It walks bundles,
+//! hands each message to its format ([`formats`]), gathers joints per user until a
+//! frame is whole (a bundle's end, a joint repeating, NI mate's sync), and follows the user
+//! the settings say.
 
-use std::net::{SocketAddr, UdpSocket};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::{Duration, Instant};
 
 use nalgebra::Point3;
 use rosc::{OscMessage, OscPacket, OscType};
 
-use super::follow::Follower;
-pub use super::follow::{Follow, MAX_USERS};
-use super::mailbox::Mailbox;
-use super::{Event, Source, SourceError};
-use crate::protocol::osceleton::{self, Coordinates, sensor_to_performer};
-use crate::report;
+use super::{Format, MAX_USERS, OscSettings, OscStats};
+use crate::protocol::osceleton;
 use crate::skeleton::Profile;
-use crate::skeleton::frame::{INFERRED, JointSample, NOT_TRACKED, SkeletonFrame, TRACKED};
-use crate::worker::Worker;
+use crate::skeleton::frame::{JointSample, NOT_TRACKED, SkeletonFrame};
+use crate::source::Event;
+use crate::source::follow::Follower;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Format {
-    OsCeleton { coordinates: Coordinates },
-    NiMate { metres_per_unit: f64 },
-    KinectV2,
-}
-
-impl Format {
-    pub fn profile(self) -> Profile {
-        match self {
-            Format::OsCeleton { .. } | Format::NiMate { .. } => Profile::Nite,
-            Format::KinectV2 => Profile::KinectV2,
-        }
-    }
-}
-
-/// `[source]` for OSC input, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct OscSettings {
-    pub bind: SocketAddr,
-    pub format: Format,
-    pub follow: Follow,
-    pub mirror: bool,
-    pub lost_after_s: f64,
-    /// Whose frames are taken; `None` until the config resolves its default (the loopback
-    /// and `[service] allow`), and the loopback alone if it never does.
-    pub allow: Option<crate::allow::Allow>,
-}
-
-impl Default for OscSettings {
-    fn default() -> OscSettings {
-        OscSettings {
-            bind: "127.0.0.1:7110".parse().expect("address"),
-            format: Format::OsCeleton {
-                coordinates: Coordinates::Normalized,
-            },
-            follow: Follow::First,
-            mirror: false,
-            lost_after_s: 1.0,
-            allow: None,
-        }
-    }
-}
-
-/// Counters, shared with the receiving thread.
-#[derive(Debug, Default)]
-pub struct OscStats {
-    pub packets: AtomicU64,
-    pub frames: AtomicU64,
-    /// Not OSC at all, or truncated.
-    pub malformed: AtomicU64,
-    /// OSC, but with the wrong arguments for its address.
-    pub bad_arguments: AtomicU64,
-    /// Arguments that are NaN or infinite.
-    pub non_finite: AtomicU64,
-    /// Addresses no format of ours uses.
-    pub unknown: AtomicU64,
-    /// Users beyond [`MAX_USERS`], ignored.
-    pub too_many_users: AtomicU64,
-    /// Datagrams from hosts outside `[source] allow`, dropped unread.
-    pub refused: AtomicU64,
-    /// Datagrams whose handling hit a bug (a panic), dropped.
-    pub panics: AtomicU64,
-}
-
-impl OscStats {
-    fn add(c: &AtomicU64) {
-        c.fetch_add(1, Ordering::Relaxed);
-    }
-
-    pub fn get(c: &AtomicU64) -> u64 {
-        c.load(Ordering::Relaxed)
-    }
-}
+mod formats;
 
 /// How joints make frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Assembly {
+pub(super) enum Assembly {
     /// A bundle is a frame.
     Bundle,
     /// Loose messages: a frame ends when a joint repeats or every joint has come.
@@ -186,7 +77,7 @@ const NIMATE_NAMES: [(&str, &str); 15] = [
     ("right_foot", "right_foot"),
 ];
 
-fn float(arg: &OscType) -> Option<f64> {
+pub(super) fn float(arg: &OscType) -> Option<f64> {
     match *arg {
         OscType::Float(f) => Some(f64::from(f)),
         OscType::Double(d) => Some(d),
@@ -196,7 +87,7 @@ fn float(arg: &OscType) -> Option<f64> {
     }
 }
 
-fn int(arg: &OscType) -> Option<i64> {
+pub(super) fn int(arg: &OscType) -> Option<i64> {
     match *arg {
         OscType::Int(i) => Some(i64::from(i)),
         OscType::Long(l) => Some(l),
@@ -283,127 +174,14 @@ impl Assembler {
         touched: &mut heapless::Vec<u32, MAX_USERS>,
         out: &mut dyn FnMut(Event),
     ) {
-        let args = &m.args;
-        match (self.settings.format, m.addr.as_str()) {
-            (Format::OsCeleton { coordinates }, "/joint") => {
-                let parsed = match args.as_slice() {
-                    [OscType::String(name), id, x, y, z, ..] => int(id)
-                        .zip(float(x))
-                        .zip(float(y))
-                        .zip(float(z))
-                        .map(|(((id, x), y), z)| (name, id, x, y, z)),
-                    _ => None,
-                };
-                let Some((name, id, x, y, z)) = parsed else {
-                    return OscStats::add(&self.stats.bad_arguments);
-                };
-                let Some(joint) = self.joint_index(name) else {
-                    if !osceleton::EXTRA_JOINTS.contains(&name.as_str()) {
-                        OscStats::add(&self.stats.unknown);
-                    }
-                    return;
-                };
-                let p = osceleton::to_performer(x, y, z, coordinates);
-                self.joint(
-                    id,
-                    joint,
-                    p,
-                    TRACKED,
-                    now_s,
-                    Assembly::of(in_bundle),
-                    touched,
-                    out,
-                );
+        match self.settings.format {
+            Format::OsCeleton { coordinates } => {
+                self.osceleton(m, now_s, in_bundle, touched, out, coordinates)
             }
-            (Format::OsCeleton { .. }, "/new_user" | "/new_skel") => {
-                match args.first().and_then(int) {
-                    Some(id) => {
-                        self.user(id, now_s, out);
-                    }
-                    None => OscStats::add(&self.stats.bad_arguments),
-                }
+            Format::NiMate { metres_per_unit } => {
+                self.nimate(m, now_s, touched, out, metres_per_unit)
             }
-            (Format::OsCeleton { .. }, "/lost_user") => match args.first().and_then(int) {
-                Some(id) => self.lose(id, out),
-                None => OscStats::add(&self.stats.bad_arguments),
-            },
-            (Format::NiMate { .. }, "/NI_mate_sync") => self.finish(1, now_s, out),
-            (Format::NiMate { metres_per_unit }, addr) => {
-                let Some(joint) = self.joint_index(addr.trim_start_matches('/')) else {
-                    return OscStats::add(&self.stats.unknown);
-                };
-                let xyz = match args.as_slice() {
-                    [x, y, z, ..] => float(x).zip(float(y)).zip(float(z)),
-                    _ => None,
-                };
-                let Some(((x, y), z)) = xyz else {
-                    return OscStats::add(&self.stats.bad_arguments);
-                };
-                let p = sensor_to_performer(
-                    x * metres_per_unit,
-                    y * metres_per_unit,
-                    z * metres_per_unit,
-                );
-                // NI mate's sync message ends its frames; until then joints accumulate.
-                self.joint(
-                    1,
-                    joint,
-                    p,
-                    TRACKED,
-                    now_s,
-                    Assembly::UntilSync,
-                    touched,
-                    out,
-                );
-            }
-            (Format::KinectV2, addr) if addr.starts_with("/bodies/") => {
-                let mut parts = addr.split('/').skip(2);
-                let (Some(id), Some("joints"), Some(name), None) =
-                    (parts.next(), parts.next(), parts.next(), parts.next())
-                else {
-                    return OscStats::add(&self.stats.unknown);
-                };
-                // Body ids are 64-bit tracking ids; keep them as given, folded into u32.
-                let Ok(id) = id.parse::<u64>() else {
-                    return OscStats::add(&self.stats.bad_arguments);
-                };
-                let Some(joint) = self
-                    .profile
-                    .skeleton()
-                    .joints
-                    .iter()
-                    .position(|j| j.name == name)
-                else {
-                    return OscStats::add(&self.stats.unknown);
-                };
-                let parsed = match args.as_slice() {
-                    [x, y, z, rest @ ..] => float(x)
-                        .zip(float(y))
-                        .zip(float(z))
-                        .map(|((x, y), z)| (x, y, z, rest.first())),
-                    _ => None,
-                };
-                let Some((x, y, z, state)) = parsed else {
-                    return OscStats::add(&self.stats.bad_arguments);
-                };
-                let confidence = match state {
-                    Some(OscType::String(s)) if s == "Inferred" => INFERRED,
-                    Some(OscType::String(s)) if s == "NotTracked" => NOT_TRACKED,
-                    _ => TRACKED,
-                };
-                let id = (id ^ (id >> 32)) as u32;
-                self.joint(
-                    id as i64,
-                    joint,
-                    sensor_to_performer(x, y, z),
-                    confidence,
-                    now_s,
-                    Assembly::of(in_bundle),
-                    touched,
-                    out,
-                );
-            }
-            _ => OscStats::add(&self.stats.unknown),
+            Format::KinectV2 => self.kinect_v2(m, now_s, in_bundle, touched, out),
         }
     }
 
@@ -535,146 +313,12 @@ impl Assembler {
     }
 }
 
-/// The OSC source: a UDP socket and a thread running an [`Assembler`].
-pub struct OscSource {
-    profile: Profile,
-    local: SocketAddr,
-    mailbox: Arc<Mailbox>,
-    stats: Arc<OscStats>,
-    /// The receiving thread, stopped when the source is dropped.
-    _worker: Worker,
-}
-
-impl OscSource {
-    /// Binds and starts receiving.
-    pub fn open(settings: OscSettings) -> Result<OscSource, SourceError> {
-        let socket = UdpSocket::bind(settings.bind).map_err(|e| SourceError::Open {
-            source_name: "osc".into(),
-            message: format!("cannot listen on {}: {e}", settings.bind),
-        })?;
-        socket
-            .set_read_timeout(Some(Duration::from_millis(50)))
-            .map_err(|e| SourceError::Open {
-                source_name: "osc".into(),
-                message: e.to_string(),
-            })?;
-        let local = socket.local_addr().map_err(|e| SourceError::Open {
-            source_name: "osc".into(),
-            message: e.to_string(),
-        })?;
-        let stats = Arc::new(OscStats::default());
-        let mailbox = Arc::new(Mailbox::new());
-        let profile = settings.format.profile();
-        let worker = {
-            let (stats, mailbox) = (stats.clone(), mailbox.clone());
-            Worker::spawn("rigmap-osc-in", move |stop| {
-                mailbox.guard("osc input", || {
-                    receive(socket, settings, stats, &mailbox, stop)
-                })
-            })
-            .map_err(|e| SourceError::Open {
-                source_name: "osc".into(),
-                message: e.to_string(),
-            })?
-        };
-        Ok(OscSource {
-            profile,
-            local,
-            mailbox,
-            stats,
-            _worker: worker,
-        })
-    }
-
-    /// The address actually bound (port 0 in the settings picks a free one).
-    pub fn local_addr(&self) -> SocketAddr {
-        self.local
-    }
-
-    pub fn stats(&self) -> &OscStats {
-        &self.stats
-    }
-}
-
-fn receive(
-    socket: UdpSocket,
-    settings: OscSettings,
-    stats: Arc<OscStats>,
-    mailbox: &Mailbox,
-    stop: Arc<AtomicBool>,
-) {
-    let allow = settings
-        .allow
-        .clone()
-        .unwrap_or_else(crate::allow::Allow::loopback);
-    let mut assembler = Assembler::new(settings.clone(), stats.clone());
-    // The largest UDP payload: nothing larger can arrive, so nothing is cut short.
-    let mut buf = vec![0u8; 65_536];
-    let start = Instant::now();
-    let mut reported: Option<Instant> = None;
-    while !stop.load(Ordering::Relaxed) {
-        let now = start.elapsed().as_secs_f64();
-        let mut deliver = |e: Event| mailbox.deliver(e);
-        match socket.recv_from(&mut buf) {
-            Ok((_, from)) if !allow.contains(from.ip()) => {
-                OscStats::add(&stats.refused);
-                if reported.is_none_or(|r| r.elapsed() >= Duration::from_secs(10)) {
-                    reported = Some(Instant::now());
-                    report::warn(format_args!(
-                        "osc input: ignored frames from {} (not in [source] allow; {} ignored so far)",
-                        from.ip(),
-                        OscStats::get(&stats.refused)
-                    ));
-                }
-            }
-            Ok((n, _from)) => {
-                let handled = crate::guard::catch("osc input", || {
-                    assembler.packet(&buf[..n], now, &mut deliver)
-                });
-                if handled.is_err() {
-                    // Its state may be half-updated: start afresh; users are found again from
-                    // the next frames.
-                    OscStats::add(&stats.panics);
-                    assembler = Assembler::new(settings.clone(), stats.clone());
-                }
-            }
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                assembler.tick(now, &mut deliver)
-            }
-            // Other errors (an ICMP refusal echoed back) are not fatal for a listener.
-            Err(_) => {}
-        }
-    }
-}
-
-impl Source for OscSource {
-    fn profile(&self) -> Profile {
-        self.profile
-    }
-
-    fn name(&self) -> String {
-        format!("osc {}", self.local)
-    }
-
-    fn next(&mut self, timeout: Duration) -> Result<Option<Event>, SourceError> {
-        // The receiving thread never fails: a socket error is not fatal for a listener.
-        self.mailbox
-            .next(timeout)
-            .map_err(|message| SourceError::Open {
-                source_name: "osc".into(),
-                message,
-            })
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::protocol::osceleton::Coordinates;
+    use crate::skeleton::frame::{INFERRED, TRACKED};
+    use crate::source::osc_in::Follow;
     use rosc::{OscBundle, OscTime};
 
     fn msg(addr: &str, args: Vec<OscType>) -> OscPacket {
