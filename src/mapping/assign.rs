@@ -10,14 +10,19 @@
 //!    chain holding most of its bones; other bones placed in that group are unmapped, and
 //!    the group's remaining bones are kept for the chain that owns it. A second pass assigns
 //!    the bones still free to the free bones of groups no chain uses, and of groups their own
-//!    chain owns.
+//!    chain owns. Before the owners are chosen and after the second pass, a limb chain keeps
+//!    only the group holding most of its bones (a leg is never half on an arm), and the body
+//!    belongs to the trunk whenever the trunk holds any of it.
 //! 4. Tidying, which never lowers the score of a chain by more than a mirror's rounding:
 //!    an unsided chain laid over both arms (or both legs) is rearranged into one run per
 //!    side, its root end on the performer's left (a lamp: bones 1–2 left, 3–5 right); and the
-//!    bones of one chain within one group are put back in chain order.
-//! 5. Spread (`spread`, per chain `[mapping.spread_chain]`): a run of unmapped bones next to a
-//!    mapped bone in its chain shares that bone's human bone, so one human bone drives a chain
-//!    of several armature bones.
+//!    bones of one chain within one group are put back in chain order, unless that would make
+//!    a forbidden pair.
+//! 5. Spread. The trunk's (`spread_trunk`, on by default): its gaps
+//!    between driven bones, and a head past a bone named neck. Then any chain's (`spread`, per
+//!    chain `[mapping.spread_chain]`): a run of unmapped bones next to a mapped bone in its
+//!    chain shares that bone's human bone, so one human bone drives a chain of several
+//!    armature bones.
 
 use nalgebra::DMatrix;
 use pathfinding::kuhn_munkres::kuhn_munkres;
