@@ -520,6 +520,11 @@ mod tests {
     use crate::rotation::euler::EulerOrder;
     use crate::source::osc_in::{Follow, Format};
 
+    /// The error a config text makes, as the technician reads it.
+    fn error(text: &str) -> String {
+        load(text).unwrap_err().to_string()
+    }
+
     fn load(text: &str) -> Result<Config, ConfigError> {
         Config::from_str(text, Path::new("c.toml"), &Overrides::default())
     }
@@ -569,9 +574,7 @@ length = 1.0
 
     #[test]
     fn errors_name_line_key_and_value() {
-        let err = load(&format!("{LAMP}\n[mapping.pin]\na = \"nek\"\n"))
-            .unwrap_err()
-            .to_string();
+        let err = error(&format!("{LAMP}\n[mapping.pin]\na = \"nek\"\n"));
         assert!(
             err.starts_with(
                 "c.toml:13: mapping.pin.a = \"nek\": not a bone of the kinect-v1 skeleton"
@@ -579,47 +582,37 @@ length = 1.0
             "{err}"
         );
 
-        let err = load(&format!("{LAMP}\n[mapping.pin]\nzz = \"neck\"\n"))
-            .unwrap_err()
-            .to_string();
+        let err = error(&format!("{LAMP}\n[mapping.pin]\nzz = \"neck\"\n"));
         assert!(
             err.contains("mapping.pin.zz = \"zz\": not a bone of the armature \"stick\""),
             "{err}"
         );
 
-        let err = load(&format!("[skeleton]\nprofile = \"kinect\"\n{LAMP}"))
-            .unwrap_err()
-            .to_string();
+        let err = error(&format!("[skeleton]\nprofile = \"kinect\"\n{LAMP}"));
         assert!(
             err.starts_with("c.toml:2: skeleton.profile = \"kinect\": expected one of"),
             "{err}"
         );
 
-        let err = load(&format!("{LAMP}\n[mapping]\ndof_penalty = -1.0\n"))
-            .unwrap_err()
-            .to_string();
+        let err = error(&format!("{LAMP}\n[mapping]\ndof_penalty = -1.0\n"));
         assert!(
             err.starts_with("c.toml:13: mapping.dof_penalty = -1"),
             "{err}"
         );
 
-        let err = load(&format!("{LAMP}\n[mapping]\niterations = 0\n"))
-            .unwrap_err()
-            .to_string();
+        let err = error(&format!("{LAMP}\n[mapping]\niterations = 0\n"));
         assert!(err.contains("mapping.iterations = 0"), "{err}");
 
-        let err = load(&format!("{LAMP}\n[mapping]\nweights = 1\n"))
-            .unwrap_err()
-            .to_string();
+        let err = error(&format!("{LAMP}\n[mapping]\nweights = 1\n"));
         assert!(
             err.starts_with("c.toml:13:") && err.contains("weights"),
             "{err}"
         );
 
-        let err = load("[mapping]\n").unwrap_err().to_string();
+        let err = error("[mapping]\n");
         assert!(err.contains("no [armature] table"), "{err}");
 
-        let err = load("[armature\n").unwrap_err().to_string();
+        let err = error("[armature\n");
         assert!(err.starts_with("c.toml:1:"), "{err}");
     }
 
@@ -640,32 +633,24 @@ length = 1.0
         assert_eq!(o.euler, EulerOrder::Zxy);
         assert_eq!(o.offset_deg, [10.0, 0.0, 0.0]);
 
-        let err = load(&format!("{LAMP}\n[retarget.bone.b]\naxes = \"x,x,y\"\n"))
-            .unwrap_err()
-            .to_string();
+        let err = error(&format!("{LAMP}\n[retarget.bone.b]\naxes = \"x,x,y\"\n"));
         assert!(
             err.contains("retarget.bone.b.axes = \"x,x,y\": axis x is used twice"),
             "{err}"
         );
-        let err = load(&format!(
+        let err = error(&format!(
             "{LAMP}\n[retarget.bone.b]\nremap_deg = {{ x = [0.0, 90.0] }}\n"
-        ))
-        .unwrap_err()
-        .to_string();
+        ));
         assert!(
             err.contains("retarget.bone.b.remap_deg.x = [0, 90]: bone \"b\" has no limits_deg.x"),
             "{err}"
         );
-        let err = load(&format!("{LAMP}\n[retarget.bone.nope]\nscale = 2.0\n"))
-            .unwrap_err()
-            .to_string();
+        let err = error(&format!("{LAMP}\n[retarget.bone.nope]\nscale = 2.0\n"));
         assert!(
             err.contains("retarget.bone.nope = \"nope\": not a bone"),
             "{err}"
         );
-        let err = load(&format!("{LAMP}\n[retarget]\nconfidence_min = 2\n"))
-            .unwrap_err()
-            .to_string();
+        let err = error(&format!("{LAMP}\n[retarget]\nconfidence_min = 2\n"));
         assert!(
             err.contains("retarget.confidence_min = 2: must be between 0 and 1"),
             "{err}"
@@ -777,16 +762,12 @@ length = 1.0
                 "x.mp4: unknown motion format",
             ),
         ] {
-            let err = load(&format!("{LAMP}\n[source]\n{source}\n"))
-                .unwrap_err()
-                .to_string();
+            let err = error(&format!("{LAMP}\n[source]\n{source}\n"));
             assert!(err.contains(expect), "{source}: {err}");
         }
-        let err = load(&format!(
+        let err = error(&format!(
             "[skeleton]\nprofile = \"kinect-v1\"\n{LAMP}\n[source]\nkind = \"kinect\"\n"
-        ))
-        .unwrap_err()
-        .to_string();
+        ));
         assert!(
             err.starts_with("c.toml:2: skeleton.profile = \"kinect-v1\": the source (kinect) delivers nite frames"),
             "{err}"
@@ -795,19 +776,15 @@ length = 1.0
 
     #[test]
     fn armature_file_and_inline_bones_conflict() {
-        let err = load(
+        let err = error(
             "[armature]\nfile = \"x.toml\"\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\n",
-        )
-        .unwrap_err()
-        .to_string();
+        );
         assert!(err.starts_with("c.toml:2: armature.file"), "{err}");
     }
 
     #[test]
     fn missing_armature_file_is_named() {
-        let err = load("[armature]\nfile = \"nowhere.glb\"\n")
-            .unwrap_err()
-            .to_string();
+        let err = error("[armature]\nfile = \"nowhere.glb\"\n");
         assert!(err.starts_with("nowhere.glb: cannot read"), "{err}");
     }
 }
