@@ -10,15 +10,20 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use crate::report;
 
+/// A panic caught: what it said.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct Panic(pub String);
+
 /// Runs `body`. A panic in it is logged as `what` and returned as an error holding its message.
 ///
 /// The state `body` touched may be half-updated after a panic (hence `AssertUnwindSafe`): each
 /// caller either throws that state away or only reads plain numbers from it.
-pub fn catch<T>(what: &str, body: impl FnOnce() -> T) -> Result<T, String> {
+pub fn catch<T>(what: &str, body: impl FnOnce() -> T) -> Result<T, Panic> {
     catch_unwind(AssertUnwindSafe(body)).map_err(|panic| {
         let message = message(panic.as_ref());
         report::error(format_args!("{what}: a bug stopped it ({message})"));
-        message
+        Panic(message)
     })
 }
 
@@ -39,8 +44,8 @@ mod tests {
     fn a_panic_becomes_an_error_with_its_message() {
         assert_eq!(catch("test", || 7), Ok(7));
         let e = catch("test", || -> u8 { panic!("bad {}", 42) }).unwrap_err();
-        assert_eq!(e, "bad 42");
+        assert_eq!(e, Panic("bad 42".into()));
         let e = catch("test", || -> u8 { std::panic::panic_any(3u8) }).unwrap_err();
-        assert_eq!(e, "a panic without a message");
+        assert_eq!(e.to_string(), "a panic without a message");
     }
 }

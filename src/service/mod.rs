@@ -167,9 +167,9 @@ pub enum ServiceError {
         addr: std::net::SocketAddr,
         source: std::io::Error,
     },
-    /// A reload's loader or scorer panicked (the message), or its worker vanished.
+    /// A reload's loader or scorer panicked, or its worker vanished.
     #[error("the new config crashed its loader: {0}")]
-    Crashed(String),
+    Crashed(crate::guard::Panic),
     #[error("its worker stopped without an answer")]
     WorkerGone,
 }

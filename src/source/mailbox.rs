@@ -76,7 +76,7 @@ impl Mailbox {
     }
 
     /// Events first, then the newest frame, then the failure; `Ok(None)` after `timeout`.
-    pub fn next(&self, timeout: Duration) -> Result<Option<Event>, String> {
+    pub fn next(&self, timeout: Duration) -> Result<Option<Event>, Stopped> {
         let deadline = Instant::now() + timeout;
         let mut s = self.lock();
         loop {
@@ -87,7 +87,7 @@ impl Mailbox {
                 return Ok(Some(Event::Frame(f)));
             }
             if let Some(why) = &s.failed {
-                return Err(why.clone());
+                return Err(Stopped(why.clone()));
             }
             let now = Instant::now();
             if now >= deadline {
@@ -101,6 +101,11 @@ impl Mailbox {
         }
     }
 }
+
+/// The receiving thread stopped, and why.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct Stopped(pub String);
 
 #[cfg(test)]
 mod tests {
@@ -126,7 +131,7 @@ mod tests {
         ));
         let e = m.next(Duration::ZERO).unwrap_err();
         assert!(
-            e.contains("test source stopped: index out of bounds"),
+            e.0.contains("test source stopped: index out of bounds"),
             "{e}"
         );
     }
@@ -153,7 +158,7 @@ mod tests {
             Ok(Some(Event::Frame(f))) => assert_eq!(f.time_s, 2.0),
             other => panic!("{other:?}"),
         }
-        assert_eq!(m.next(Duration::ZERO).unwrap_err(), "gone");
+        assert_eq!(m.next(Duration::ZERO).unwrap_err(), Stopped("gone".into()));
         let quiet = Mailbox::new();
         let t = Instant::now();
         assert!(quiet.next(Duration::from_millis(30)).unwrap().is_none());

@@ -268,7 +268,9 @@ impl Source for KinectSource {
     }
 
     fn next(&mut self, timeout: Duration) -> Result<Option<Event>, SourceError> {
-        self.mailbox.next(timeout).map_err(open_error)
+        self.mailbox
+            .next(timeout)
+            .map_err(|stopped| open_error(stopped.0))
     }
 }
 

@@ -255,9 +255,9 @@ impl Source for OscSource {
         // The receiving thread never fails: a socket error is not fatal for a listener.
         self.mailbox
             .next(timeout)
-            .map_err(|message| SourceError::Open {
+            .map_err(|stopped| SourceError::Open {
                 source_name: "osc".into(),
-                message,
+                message: stopped.0,
             })
     }
 }
