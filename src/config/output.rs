@@ -651,7 +651,12 @@ fn servo(
         let limits = match &ch.limits_us {
             None => Limits::new(pulse_us[0].min(pulse_us[1]), pulse_us[0].max(pulse_us[1]))
                 .map_err(|e| {
-                    check.invalid(ch.channel.span(), &key("limits_us"), pair(pulse_us), e)
+                    check.invalid(
+                        ch.channel.span(),
+                        &key("limits_us"),
+                        pair(pulse_us),
+                        e.to_string(),
+                    )
                 })?,
             Some(l) => {
                 let v = *l.get_ref();
@@ -663,14 +668,8 @@ fn servo(
                         format!("{} takes {min_us} to {max_us} µs", controller.name()),
                     ));
                 }
-                Limits::new(v[0], v[1]).map_err(|e| {
-                    check.invalid(
-                        l.span(),
-                        &key("limits_us"),
-                        pair(v),
-                        e.split_once(": ").map_or(e.clone(), |(_, r)| r.to_string()),
-                    )
-                })?
+                Limits::new(v[0], v[1])
+                    .map_err(|e| check.invalid(l.span(), &key("limits_us"), pair(v), e.reason()))?
             }
         };
         let trim_us = ch

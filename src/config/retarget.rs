@@ -133,8 +133,9 @@ pub(super) fn retarget_settings(
             ..BoneOptions::default()
         };
         if let Some(a) = &r.axes {
-            o.axes = parse_axes(a)
-                .map_err(|e| check.invalid(span.clone(), &key("axes"), format!("{a:?}"), e))?;
+            o.axes = parse_axes(a).map_err(|e| {
+                check.invalid(span.clone(), &key("axes"), format!("{a:?}"), e.to_string())
+            })?;
         }
         if let Some(x) = r.scale {
             if !(x.is_finite() && x.abs() <= 100.0) {

@@ -44,11 +44,22 @@ impl Default for BoneOptions {
     }
 }
 
+/// Why an axes spec (`"x,-z,y"`) is refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum AxesError {
+    #[error("expected three axes such as \"x,-z,y\"")]
+    NotThree,
+    #[error("{0:?} is not an axis (x, y, z, each with an optional -)")]
+    NotAnAxis(String),
+    #[error("axis {0} is used twice")]
+    Twice(String),
+}
+
 /// Parses `"x,-z,y"` into a signed permutation matrix.
-pub fn parse_axes(spec: &str) -> Result<Matrix3<f64>, String> {
+pub fn parse_axes(spec: &str) -> Result<Matrix3<f64>, AxesError> {
     let parts: Vec<&str> = spec.split(',').map(str::trim).collect();
     if parts.len() != 3 {
-        return Err("expected three axes such as \"x,-z,y\"".into());
+        return Err(AxesError::NotThree);
     }
     let mut m = Matrix3::zeros();
     let mut used = [false; 3];
@@ -61,14 +72,10 @@ pub fn parse_axes(spec: &str) -> Result<Matrix3<f64>, String> {
             "x" => 0,
             "y" => 1,
             "z" => 2,
-            _ => {
-                return Err(format!(
-                    "{p:?} is not an axis (x, y, z, each with an optional -)"
-                ));
-            }
+            _ => return Err(AxesError::NotAnAxis(p.to_string())),
         };
         if used[col] {
-            return Err(format!("axis {axis} is used twice"));
+            return Err(AxesError::Twice(axis.to_string()));
         }
         used[col] = true;
         m[(row, col)] = sign;

@@ -46,19 +46,38 @@ pub struct Limits {
     max_qus: u16,
 }
 
+/// Why a pulse range is refused; the message leads with the range, `[min, max]: ...`.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum LimitsError {
+    #[error("[{}, {}]: limits must be numbers", .0.0, .0.1)]
+    NotNumbers((f64, f64)),
+    #[error("[{}, {}]: min must be below max", .0.0, .0.1)]
+    Reversed((f64, f64)),
+    #[error("[{}, {}]: pulses are 1 to {MAX_PULSE_US} µs", .0.0, .0.1)]
+    OutOfRange((f64, f64)),
+}
+
+impl LimitsError {
+    /// The reason alone, without the range.
+    pub fn reason(&self) -> String {
+        let full = self.to_string();
+        full.split_once(": ")
+            .map_or(full.clone(), |(_, r)| r.to_string())
+    }
+}
+
 impl Limits {
     /// `[min_us, max_us]`: finite, min below max, within 1..=4095.75 µs.
-    pub fn new(min_us: f64, max_us: f64) -> Result<Limits, String> {
+    pub fn new(min_us: f64, max_us: f64) -> Result<Limits, LimitsError> {
+        let range = (min_us, max_us);
         if !(min_us.is_finite() && max_us.is_finite()) {
-            return Err(format!("[{min_us}, {max_us}]: limits must be numbers"));
+            return Err(LimitsError::NotNumbers(range));
         }
         if min_us >= max_us {
-            return Err(format!("[{min_us}, {max_us}]: min must be below max"));
+            return Err(LimitsError::Reversed(range));
         }
         if min_us < 1.0 || max_us > MAX_PULSE_US {
-            return Err(format!(
-                "[{min_us}, {max_us}]: pulses are 1 to {MAX_PULSE_US} µs"
-            ));
+            return Err(LimitsError::OutOfRange(range));
         }
         Ok(Limits {
             min_qus: (min_us * 4.0).ceil() as u16,
@@ -686,11 +705,9 @@ mod tests {
 
     #[test]
     fn limits_are_validated() {
-        assert!(
-            Limits::new(2000.0, 1000.0)
-                .unwrap_err()
-                .contains("min must be below max")
-        );
+        let e = Limits::new(2000.0, 1000.0).unwrap_err();
+        assert_eq!(e.to_string(), "[2000, 1000]: min must be below max");
+        assert_eq!(e.reason(), "min must be below max");
         assert!(Limits::new(0.0, 1000.0).is_err());
         assert!(Limits::new(500.0, 5000.0).is_err());
         assert!(Limits::new(f64::NAN, 1000.0).is_err());
