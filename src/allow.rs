@@ -14,6 +14,11 @@ pub struct Allow {
     nets: Vec<IpNet>,
 }
 
+/// An allow-list entry that is neither a host nor a network.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0:?} is neither a host nor a network")]
+pub struct NotAnAddress(pub String);
+
 impl Allow {
     /// The loopback addresses, IPv4 and IPv6.
     pub fn loopback() -> Allow {
@@ -27,14 +32,14 @@ impl Allow {
 
     /// Parses each entry as a network (`a.b.c.d/n`) or a host (`a.b.c.d`); the entry that is
     /// neither is the error.
-    pub fn parse<S: AsRef<str>>(entries: &[S]) -> Result<Allow, String> {
+    pub fn parse<S: AsRef<str>>(entries: &[S]) -> Result<Allow, NotAnAddress> {
         let nets = entries
             .iter()
             .map(|e| {
                 let e = e.as_ref().trim();
                 e.parse::<IpNet>()
                     .or_else(|_| e.parse::<IpAddr>().map(IpNet::from))
-                    .map_err(|_| e.to_string())
+                    .map_err(|_| NotAnAddress(e.to_string()))
             })
             .collect::<Result<_, _>>()?;
         Ok(Allow { nets })
@@ -104,8 +109,14 @@ mod tests {
             "IPv4-mapped"
         );
         assert_eq!(a.to_string(), "192.168.1.0/24, 10.0.0.5, fd00::/8");
-        assert_eq!(Allow::parse(&["10.0.0.300"]), Err("10.0.0.300".into()));
-        assert_eq!(Allow::parse(&["10.0.0.0/40"]), Err("10.0.0.0/40".into()));
+        assert_eq!(
+            Allow::parse(&["10.0.0.300"]),
+            Err(NotAnAddress("10.0.0.300".into()))
+        );
+        assert_eq!(
+            Allow::parse(&["10.0.0.0/40"]),
+            Err(NotAnAddress("10.0.0.0/40".into()))
+        );
         let l = Allow::loopback();
         assert!(l.contains("127.0.0.1".parse().unwrap()) && l.contains("::1".parse().unwrap()));
         assert!(!l.contains("192.168.1.1".parse().unwrap()));

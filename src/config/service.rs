@@ -155,14 +155,17 @@ pub fn service(
         })?);
     }
     if let Some(a) = &raw.allow {
-        s.allow = crate::allow::Allow::parse(a.get_ref()).map_err(|bad| {
-            check.invalid(
-                a.span(),
-                "service.allow",
-                format!("{bad:?}"),
-                "expected hosts or networks, such as [\"127.0.0.1\", \"192.168.1.0/24\"]".into(),
-            )
-        })?;
+        s.allow = crate::allow::Allow::parse(a.get_ref()).map_err(
+            |crate::allow::NotAnAddress(bad)| {
+                check.invalid(
+                    a.span(),
+                    "service.allow",
+                    format!("{bad:?}"),
+                    "expected hosts or networks, such as [\"127.0.0.1\", \"192.168.1.0/24\"]"
+                        .into(),
+                )
+            },
+        )?;
     }
     s.secret = match (&raw.secret, &raw.secret_file) {
         (Some(_), Some(f)) => {

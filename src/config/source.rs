@@ -221,15 +221,17 @@ pub(super) fn source_settings(
                 o.lost_after_s = ms / 1000.0;
             }
             if let Some(a) = &raw.allow {
-                o.allow = Some(crate::allow::Allow::parse(a.get_ref()).map_err(|bad| {
-                    check.invalid(
+                o.allow = Some(crate::allow::Allow::parse(a.get_ref()).map_err(
+                    |crate::allow::NotAnAddress(bad)| {
+                        check.invalid(
                         a.span(),
                         "source.allow",
                         format!("{bad:?}"),
                         "expected hosts or networks, such as [\"192.168.1.20\", \"10.0.0.0/24\"]"
                             .into(),
                     )
-                })?);
+                    },
+                )?);
             }
             SourceSettings::Osc(o)
         }
