@@ -681,6 +681,12 @@ pub fn map(
         forbidden,
     };
     let (pairs, mut unmapped) = assign::assign(&a, &h, &matrices, settings, choices);
+    // The first armature bone an unsided human bone drives, for the `unsided` reason: the same
+    // for every bone it is given to, so found once.
+    let trunk = (0..m)
+        .filter(|&j| h.side[j].is_none())
+        .find_map(|j| pairs.iter().find(|p| p.human_bone == j && !p.spread))
+        .map(|p| p.armature_bone);
     for (i, reason) in &mut unmapped {
         if let (Some(why), false) = (a.helper[*i], helper_kept[*i]) {
             *reason = Reason::Helper(why);
@@ -688,10 +694,6 @@ pub fn map(
             && a.side[*i].is_none()
             && !matches!(reason, Reason::Pinned | Reason::Incompatible)
         {
-            let trunk = (0..m)
-                .filter(|&j| h.side[j].is_none())
-                .find_map(|j| pairs.iter().find(|p| p.human_bone == j && !p.spread))
-                .map(|p| p.armature_bone);
             *reason = Reason::Unsided { trunk };
         }
     }
