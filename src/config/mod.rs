@@ -250,13 +250,12 @@ impl Config {
         let text = if overrides.sets.is_empty() && overrides.osc_out.is_empty() {
             text
         } else {
-            edited =
-                service::apply(text, &overrides.sets, &overrides.osc_out).map_err(|message| {
-                    ConfigError::Parse {
-                        at: Location::new(path, None),
-                        message,
-                    }
-                })?;
+            edited = service::apply(text, &overrides.sets, &overrides.osc_out).map_err(|e| {
+                ConfigError::Parse {
+                    at: Location::new(path, None),
+                    message: e.to_string(),
+                }
+            })?;
             edited.as_str()
         };
         const LISTS: [&str; 5] = [

@@ -279,22 +279,67 @@ pub fn safety(raw: &RawSafety, check: &Check<'_>) -> Result<SafetySettings, Conf
     })
 }
 
+/// Why `--set` or `--osc-out` could not be applied.
+#[derive(Debug, thiserror::Error)]
+pub enum OverrideError {
+    /// The config is not TOML, so there is nothing to edit.
+    #[error("{0}")]
+    Toml(String),
+    #[error("--set {key}={value}: {why}")]
+    Set {
+        key: String,
+        value: String,
+        why: SetError,
+    },
+    #[error("--osc-out: {0}")]
+    OscOut(SetError),
+}
+
+/// Why a dotted key names nothing that can be set; `at` is the key as far as it went.
+#[derive(Debug, thiserror::Error)]
+pub enum SetError {
+    #[error("an empty key part")]
+    EmptyPart,
+    #[error("{at} has {n} tables")]
+    NoSuchTable { at: String, n: usize },
+    #[error("{at} has {n} values")]
+    NoSuchValue { at: String, n: usize },
+    #[error("{at} is a table, not a value")]
+    TableNotValue { at: String },
+    #[error("{at} is a value, not a table")]
+    ValueNotTable { at: String },
+    #[error("{at} is not an array")]
+    NotArray { at: String },
+    #[error("{at} is not a table")]
+    NotTable { at: String },
+    #[error("{at} is not an array of tables")]
+    NotArrayOfTables { at: String },
+}
+
 /// `--set KEY=VALUE` and `--osc-out HOST:PORT`, applied to the config's TOML: `KEY` is dotted,
 /// numbers index arrays of tables (`output.servo.0.port`); `VALUE` is a TOML value, or else a
 /// string. Missing tables are made. The rest of the document, comments and line numbers
 /// included, is left as it was.
-pub fn apply(text: &str, sets: &[(String, String)], osc_out: &[String]) -> Result<String, String> {
+pub fn apply(
+    text: &str,
+    sets: &[(String, String)],
+    osc_out: &[String],
+) -> Result<String, OverrideError> {
     if sets.is_empty() && osc_out.is_empty() {
         return Ok(text.to_string());
     }
     let mut doc: toml_edit::DocumentMut = text
         .parse()
-        .map_err(|e: toml_edit::TomlError| e.message().to_string())?;
+        .map_err(|e: toml_edit::TomlError| OverrideError::Toml(e.message().to_string()))?;
     for (key, value) in sets {
         let v: toml_edit::Value = value
             .parse()
             .unwrap_or_else(|_| toml_edit::Value::from(value.as_str()));
-        set(doc.as_item_mut(), key, v).map_err(|why| format!("--set {key}={value}: {why}"))?;
+        set(doc.as_item_mut(), key, v).map_err(|why| OverrideError::Set {
+            key: key.clone(),
+            value: value.clone(),
+            why,
+        })?;
     }
     for dest in osc_out {
         let mut t = toml_edit::Table::new();
@@ -303,7 +348,9 @@ pub fn apply(text: &str, sets: &[(String, String)], osc_out: &[String]) -> Resul
         t.insert("destinations", toml_edit::value(a));
         let output = doc.entry("output").or_insert(toml_edit::table());
         let Some(output) = output.as_table_mut() else {
-            return Err("--osc-out: output is not a table".into());
+            return Err(OverrideError::OscOut(SetError::NotTable {
+                at: "output".into(),
+            }));
         };
         let osc = output
             .entry("osc")
@@ -311,17 +358,19 @@ pub fn apply(text: &str, sets: &[(String, String)], osc_out: &[String]) -> Resul
                 toml_edit::ArrayOfTables::new(),
             ));
         let Some(osc) = osc.as_array_of_tables_mut() else {
-            return Err("--osc-out: output.osc is not an array of tables".into());
+            return Err(OverrideError::OscOut(SetError::NotArrayOfTables {
+                at: "output.osc".into(),
+            }));
         };
         osc.push(t);
     }
     Ok(doc.to_string())
 }
 
-fn set(root: &mut toml_edit::Item, key: &str, value: toml_edit::Value) -> Result<(), String> {
+fn set(root: &mut toml_edit::Item, key: &str, value: toml_edit::Value) -> Result<(), SetError> {
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err("an empty key part".into());
+        return Err(SetError::EmptyPart);
     }
     set_item(root, &parts, 0, value)
 }
@@ -332,7 +381,7 @@ fn set_item(
     parts: &[&str],
     k: usize,
     value: toml_edit::Value,
-) -> Result<(), String> {
+) -> Result<(), SetError> {
     let here = if k == 0 {
         "the config".to_string()
     } else {
@@ -343,31 +392,37 @@ fn set_item(
         return match item {
             toml_edit::Item::ArrayOfTables(a) => {
                 let n = a.len();
-                let t = a
-                    .get_mut(i)
-                    .ok_or_else(|| format!("{here} has {n} tables"))?;
+                let t = a.get_mut(i).ok_or(SetError::NoSuchTable {
+                    at: here.clone(),
+                    n,
+                })?;
                 if last {
-                    return Err(format!("{here}.{i} is a table, not a value"));
+                    return Err(SetError::TableNotValue {
+                        at: format!("{here}.{i}"),
+                    });
                 }
                 set_table(t, parts, k + 1, value)
             }
             toml_edit::Item::Value(toml_edit::Value::Array(a)) => {
                 let n = a.len();
-                let slot = a
-                    .get_mut(i)
-                    .ok_or_else(|| format!("{here} has {n} values"))?;
+                let slot = a.get_mut(i).ok_or(SetError::NoSuchValue {
+                    at: here.clone(),
+                    n,
+                })?;
                 if !last {
-                    return Err(format!("{here}.{i} is a value, not a table"));
+                    return Err(SetError::ValueNotTable {
+                        at: format!("{here}.{i}"),
+                    });
                 }
                 *slot = value;
                 Ok(())
             }
-            _ => Err(format!("{here} is not an array")),
+            _ => Err(SetError::NotArray { at: here }),
         };
     }
     let table = item
         .as_table_like_mut()
-        .ok_or_else(|| format!("{here} is not a table"))?;
+        .ok_or(SetError::NotTable { at: here })?;
     set_table(table, parts, k, value)
 }
 
@@ -377,7 +432,7 @@ fn set_table(
     parts: &[&str],
     k: usize,
     value: toml_edit::Value,
-) -> Result<(), String> {
+) -> Result<(), SetError> {
     if k + 1 == parts.len() {
         // A servo output finds its port one way: `--set output.servo.0.port=/dev/ttyACM1` on
         // one that names it by USB id replaces that, rather than leaving both (an error).
@@ -450,8 +505,14 @@ mod tests {
             "{out}"
         );
         let e = apply(text, &[("output.servo.3.port".into(), "x".into())], &[]).unwrap_err();
-        assert_eq!(e, "--set output.servo.3.port=x: output.servo has 1 tables");
+        assert_eq!(
+            e.to_string(),
+            "--set output.servo.3.port=x: output.servo has 1 tables"
+        );
         let e = apply(text, &[("source.kind.x".into(), "1".into())], &[]).unwrap_err();
-        assert_eq!(e, "--set source.kind.x=1: source.kind is not a table");
+        assert_eq!(
+            e.to_string(),
+            "--set source.kind.x=1: source.kind is not a table"
+        );
     }
 }

@@ -36,9 +36,62 @@ pub enum PortSpec {
     },
 }
 
+/// Why a controller's port could not be found, opened, started or written.
+#[derive(Debug, thiserror::Error)]
+pub enum PortError {
+    #[error(
+        "no serial port on USB {vendor:04x}:{product:04x}{}",
+        with_serial(serial)
+    )]
+    NoUsbPort {
+        vendor: u16,
+        product: u16,
+        serial: Option<String>,
+    },
+    #[error("cannot open {}: {source}", path.display())]
+    Open {
+        path: PathBuf,
+        source: serialport::Error,
+    },
+    #[error("no Firmata version report within {} ms: is StandardFirmata loaded, at 57600 baud?", timeout.as_millis())]
+    NoFirmata { timeout: Duration },
+    /// A read or write that failed; `doing` says which.
+    #[error("{doing}: {source}")]
+    Io {
+        doing: &'static str,
+        source: std::io::Error,
+    },
+    /// An error of the port at `path`, once it had been found.
+    #[error("{}: {source}", path.display())]
+    At {
+        path: PathBuf,
+        source: Box<PortError>,
+    },
+}
+
+fn with_serial(serial: &Option<String>) -> String {
+    serial
+        .as_ref()
+        .map(|s| format!(" with serial {s}"))
+        .unwrap_or_default()
+}
+
+impl PortError {
+    fn io(doing: &'static str) -> impl FnOnce(std::io::Error) -> PortError {
+        move |source| PortError::Io { doing, source }
+    }
+
+    fn at(path: &std::path::Path) -> impl FnOnce(PortError) -> PortError + '_ {
+        move |e| PortError::At {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        }
+    }
+}
+
 impl PortSpec {
     /// The port's path now.
-    pub fn resolve(&self) -> Result<PathBuf, String> {
+    pub fn resolve(&self) -> Result<PathBuf, PortError> {
         match self {
             PortSpec::Path(p) => Ok(p.clone()),
             PortSpec::Usb {
@@ -53,14 +106,10 @@ impl PortSpec {
                 serial.as_deref(),
                 *interface,
             )
-            .ok_or_else(|| {
-                format!(
-                    "no serial port on USB {vendor:04x}:{product:04x}{}",
-                    serial
-                        .as_ref()
-                        .map(|s| format!(" with serial {s}"))
-                        .unwrap_or_default()
-                )
+            .ok_or_else(|| PortError::NoUsbPort {
+                vendor: *vendor,
+                product: *product,
+                serial: serial.clone(),
             }),
         }
     }
@@ -273,20 +322,23 @@ type Port = Box<dyn serialport::SerialPort>;
 /// How often an idle port is checked for having gone.
 const HEALTH_EVERY: Duration = Duration::from_millis(250);
 
-fn open(settings: &PortSettings) -> Result<(Port, PathBuf), String> {
+fn open(settings: &PortSettings) -> Result<(Port, PathBuf), PortError> {
     let path = settings.port.resolve()?;
     let port = serialport::new(path.to_string_lossy(), settings.baud)
         .timeout(Duration::from_millis(50))
         .open()
-        .map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+        .map_err(|source| PortError::Open {
+            path: path.clone(),
+            source,
+        })?;
     Ok((port, path))
 }
 
 /// Firmata: ask for the version and wait for `F9 major minor` (the board may also be
 /// restarting, having been reset by the port opening).
-fn firmata_handshake(port: &mut Port, timeout: Duration) -> Result<(u8, u8), String> {
+fn firmata_handshake(port: &mut Port, timeout: Duration) -> Result<(u8, u8), PortError> {
     port.write_all(&[0xF9])
-        .map_err(|e| format!("writing the version request: {e}"))?;
+        .map_err(PortError::io("writing the version request"))?;
     let deadline = Instant::now() + timeout;
     let mut buf = [0u8; 64];
     let mut seen: heapless::Vec<u8, 3> = heapless::Vec::new();
@@ -306,13 +358,10 @@ fn firmata_handshake(port: &mut Port, timeout: Duration) -> Result<(u8, u8), Str
                 }
             }
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
-            Err(e) => return Err(format!("reading the version report: {e}")),
+            Err(e) => return Err(PortError::io("reading the version report")(e)),
         }
     }
-    Err(format!(
-        "no Firmata version report within {} ms: is StandardFirmata loaded, at 57600 baud?",
-        timeout.as_millis()
-    ))
+    Err(PortError::NoFirmata { timeout })
 }
 
 /// Opens, starts the controller, and puts every channel at neutral (or at `first`).
@@ -320,11 +369,11 @@ fn connect(
     settings: &PortSettings,
     first: Option<&[Pulse]>,
     out: &mut Vec<u8>,
-) -> Result<(Port, PathBuf), String> {
+) -> Result<(Port, PathBuf), PortError> {
     let (mut port, path) = open(settings)?;
     if settings.controller == Controller::Firmata {
         let (major, minor) = firmata_handshake(&mut port, settings.handshake_timeout)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+            .map_err(PortError::at(&path))?;
         report::info(format_args!(
             "servo {}: {} speaks Firmata {major}.{minor}",
             settings.name,
@@ -349,7 +398,8 @@ fn connect(
         out,
     );
     port.write_all(out)
-        .map_err(|e| format!("{}: writing the start: {e}", path.display()))?;
+        .map_err(PortError::io("writing the start"))
+        .map_err(PortError::at(&path))?;
     Ok((port, path))
 }
 
@@ -485,7 +535,7 @@ fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
                     last_sent = Instant::now();
                 }
                 Err(e) => {
-                    if status.fail(&e) {
+                    if status.fail(&e.to_string()) {
                         report::warn(format_args!("servo {}: {e}; trying again", settings.name));
                     }
                     backoff.failed(Instant::now());
@@ -567,7 +617,7 @@ fn run(settings: PortSettings, mut first: Option<Vec<Pulse>>, shared: &Shared) {
             p.write_all(&out).and_then(|_| p.flush())
         };
         let result = written
-            .map_err(|e| format!("write failed: {e}"))
+            .map_err(PortError::io("write failed"))
             .and_then(|_| {
                 status.bytes.fetch_add(out.len() as u64, Ordering::Relaxed);
                 last_sent = Instant::now();
@@ -596,7 +646,7 @@ fn read_errors(
     port: &mut Port,
     settings: &PortSettings,
     status: &PortStatus,
-) -> Result<(), String> {
+) -> Result<(), PortError> {
     let mut reply = [0u8; 2];
     let mut got = 0;
     let deadline = Instant::now() + Duration::from_millis(100);
@@ -605,7 +655,7 @@ fn read_errors(
             Ok(0) => break,
             Ok(k) => got += k,
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
-            Err(e) => return Err(format!("reading errors: {e}")),
+            Err(e) => return Err(PortError::io("reading errors")(e)),
         }
     }
     if got == 2 {
