@@ -18,6 +18,7 @@ pub mod auth;
 pub mod backoff;
 pub mod cmd;
 pub mod config;
+pub mod depth;
 pub mod devices;
 pub mod guard;
 pub mod mapping;
