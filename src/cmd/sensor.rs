@@ -1,32 +1,57 @@
-//! `rigmap sensor`: is the Kinect there, and does it deliver?
+//! `rigmap sensor`: is the depth sensor there, and does it deliver?
 //!
-//! `rigmap sensor [--device URI] [--frames N] [--timeout-ms MS] [--nite PATH] [--tilt DEG]
-//! [--led COLOUR]`
+//! `rigmap sensor [--driver openni2|freenect] [--device DEV] [--replay FILE] [--frames N]
+//! [--timeout-ms MS] [--snapshot FILE.png] [--nite PATH] [--tilt DEG] [--led COLOUR]`
 //!
-//! Says which Kinect v1 parts are on USB (from sysfs, in every build), then, in a build with
-//! the `kinect` feature: whether NiTE2 loads from `--nite` and finds its data folder, which
-//! devices OpenNI2 lists, and whether the device (`--device`, or the first) delivers `--frames`
-//! depth frames (size, rate, share of valid pixels, median depth). `--tilt` and `--led` drive
-//! a model-1414 Kinect's motor. Exits non-zero when no depth frames came.
+//! Says which Kinect v1 parts are on USB (from sysfs, in every build), then reads `--frames`
+//! depth frames and reports them (size, rate, share of valid pixels, median depth):
+//! - `--driver openni2` (the default; a build with the `kinect` feature): whether NiTE2 loads
+//!   from `--nite` and finds its data folder, which devices OpenNI2 lists, then depth from the
+//!   device (`--device URI`, or the first; an `.oni` path plays the recording);
+//! - `--driver freenect`: depth from a Kinect v1 through libfreenect (`--device N`, 0 for the
+//!   first); under Debian's `fakenect DUMP rigmap sensor --driver freenect`, from a dump;
+//! - `--replay FILE`: depth from a file (a `.rdepth`, a fakenect folder, an `.oni`, a `.pcd`,
+//!   PNG images), read as fast as it can be.
+//!
+//! `--snapshot` writes the last frame as a picture (near warm, far cool, no depth black).
+//! `--tilt` and `--led` drive a model-1414 Kinect's motor. Exits non-zero when no depth frames
+//! came.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 
+use crate::depth::{self, DepthFrame, DepthSource, Driver, Playback, Read};
 use crate::devices;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DriverArg {
+    Openni2,
+    Freenect,
+}
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The OpenNI2 device URI to open (OpenNI2's first device by default; `Dummy` opens the
-    /// Dummy driver's test device).
-    #[arg(long, value_name = "URI")]
+    /// The library that reads the sensor.
+    #[arg(long, value_enum, default_value = "openni2")]
+    pub driver: DriverArg,
+    /// OpenNI2: the device URI (the first device by default; `Dummy` opens the Dummy driver's
+    /// test device; an `.oni` path plays a recording). libfreenect: the Kinect's number.
+    #[arg(long, value_name = "DEV")]
     pub device: Option<String>,
+    /// Read a depth file instead of a sensor.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["device", "tilt", "led"])]
+    pub replay: Option<PathBuf>,
     /// How many depth frames to read.
     #[arg(long, default_value_t = 30, value_name = "N")]
     pub frames: usize,
     /// How long to wait for each frame.
     #[arg(long, default_value_t = 2000, value_name = "MS")]
     pub timeout_ms: u64,
+    /// Write the last depth frame as a picture.
+    #[arg(long, value_name = "FILE.png")]
+    pub snapshot: Option<PathBuf>,
     /// Where libNiTE2.so is, to check it loads.
     #[arg(long, default_value = "libNiTE2.so", value_name = "PATH")]
     pub nite: PathBuf,
@@ -36,6 +61,103 @@ pub struct Args {
     /// Set the Kinect v1's LED: off, green, red, yellow, blink-green, blink-red-yellow.
     #[arg(long, value_name = "COLOUR")]
     pub led: Option<String>,
+}
+
+/// What a depth source delivered.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthReport {
+    pub frames: usize,
+    pub width: u16,
+    pub height: u16,
+    /// Frames per second over the frames read.
+    pub fps: f64,
+    /// The share of pixels with a depth, over all frames.
+    pub valid: f64,
+    /// The median depth of the last frame's valid pixels, millimetres.
+    pub median_mm: u16,
+}
+
+/// Reads up to `frames` frames (fewer when a file ends), waiting at most `timeout` for each.
+pub fn measure(
+    source: &mut dyn DepthSource,
+    frames: usize,
+    timeout: Duration,
+    snapshot: Option<&Path>,
+) -> Result<DepthReport> {
+    let info = source.info().clone();
+    let mut frame = DepthFrame::new(info.width, info.height);
+    let mut report = DepthReport {
+        frames: 0,
+        width: info.width,
+        height: info.height,
+        fps: 0.0,
+        valid: 0.0,
+        median_mm: 0,
+    };
+    let (mut valid, mut total) = (0usize, 0usize);
+    let mut first: Option<Instant> = None;
+    let mut waited = Instant::now();
+    while report.frames < frames {
+        match source.read(&mut frame, timeout.min(Duration::from_millis(200)))? {
+            Read::Frame => {}
+            Read::Waiting if waited.elapsed() < timeout => continue,
+            Read::Waiting => anyhow::bail!(
+                "{}: no depth frame within {} ms (after {} frames)",
+                info.sensor,
+                timeout.as_millis(),
+                report.frames
+            ),
+            Read::Ended => break,
+        }
+        waited = Instant::now();
+        first.get_or_insert_with(Instant::now);
+        report.frames += 1;
+        (report.width, report.height) = (frame.width, frame.height);
+        total += frame.depth_mm.len();
+        valid += frame.depth_mm.iter().filter(|&&d| d > 0).count();
+    }
+    anyhow::ensure!(report.frames > 0, "{}: no depth frames", info.sensor);
+    if let Some(t) = first
+        && report.frames > 1
+    {
+        report.fps = (report.frames - 1) as f64 / t.elapsed().as_secs_f64().max(1e-9);
+    }
+    report.valid = valid as f64 / total.max(1) as f64;
+    let mut depths: Vec<u16> = frame.depth_mm.iter().copied().filter(|&d| d > 0).collect();
+    if !depths.is_empty() {
+        let mid = depths.len() / 2;
+        report.median_mm = *depths.select_nth_unstable(mid).1;
+    }
+    if let Some(p) = snapshot {
+        depth::picture::write_png(p, &frame, None)?;
+    }
+    Ok(report)
+}
+
+fn print_report(sensor: &str, r: &DepthReport) {
+    println!(
+        "depth: {}: {} frames {}x{} at {:.1} fps, {:.0}% valid pixels, median {} mm",
+        sensor.trim(),
+        r.frames,
+        r.width,
+        r.height,
+        r.fps,
+        100.0 * r.valid,
+        r.median_mm
+    );
+}
+
+/// Reads depth from `source` and reports it.
+fn read_and_report(source: &mut dyn DepthSource, args: &Args) -> Result<()> {
+    let sensor = source.info().sensor.clone();
+    let timeout = Duration::from_millis(args.timeout_ms);
+    let r =
+        measure(source, args.frames, timeout, args.snapshot.as_deref()).context("reading depth")?;
+    print_report(&sensor, &r);
+    if let Some(p) = &args.snapshot {
+        println!("snapshot: {}", p.display());
+    }
+    Ok(())
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -50,22 +172,40 @@ pub fn run(args: &Args) -> Result<()> {
     for (d, what) in parts {
         println!("usb: {what} {} at {}", d.id(), d.path.display());
     }
-    sensor(args)
+    if let Some(file) = &args.replay {
+        let playback = Playback {
+            speed: 0.0,
+            looping: false,
+        };
+        let mut source = depth::open_file(file, playback)?;
+        return read_and_report(source.as_mut(), args);
+    }
+    match args.driver {
+        DriverArg::Freenect => {
+            let mut source = depth::open_sensor(
+                Driver::Freenect,
+                args.device.as_deref(),
+                Playback::default(),
+            )?;
+            read_and_report(source.as_mut(), args)
+        }
+        DriverArg::Openni2 => sensor(args),
+    }
 }
 
 #[cfg(not(feature = "kinect"))]
 fn sensor(args: &Args) -> Result<()> {
     let _ = args;
     anyhow::bail!(
-        "this rigmap was built without the `kinect` feature: install libopenni2-dev and build with \
-         `OPENNI2_REDIST=/usr/lib/$(uname -m)-linux-gnu cargo build --release --features kinect`"
+        "this rigmap was built without the `kinect` feature (OpenNI2): install libopenni2-dev and \
+         build with `OPENNI2_REDIST=/usr/lib/$(uname -m)-linux-gnu cargo build --release --features \
+         kinect`, or read a Kinect v1 through libfreenect with --driver freenect"
     )
 }
 
 #[cfg(feature = "kinect")]
 fn sensor(args: &Args) -> Result<()> {
     use crate::source::kinect::{nite, probe, usb as motor};
-    use anyhow::Context;
 
     match nite::Nite::load(&args.nite) {
         Ok(_) if nite::data_folder_present() => println!(
@@ -103,20 +243,8 @@ fn sensor(args: &Args) -> Result<()> {
             crate::source::kinect::drivers_hint()
         );
     }
-    let timeout = std::time::Duration::from_millis(args.timeout_ms);
-    let r = probe::read_depth(args.device.as_deref(), args.frames, timeout)
-        .map_err(anyhow::Error::msg)
-        .context("reading depth")?;
-    println!(
-        "depth: {} ({}): {} frames {}x{} at {:.1} fps, {:.0}% valid pixels, median {} mm",
-        r.uri,
-        r.name.trim(),
-        r.frames,
-        r.width,
-        r.height,
-        r.fps,
-        100.0 * r.valid,
-        r.median_mm
-    );
-    Ok(())
+    let mut source =
+        depth::open_sensor(Driver::OpenNi2, args.device.as_deref(), Playback::default())
+            .context("reading depth")?;
+    read_and_report(source.as_mut(), args)
 }

@@ -7,12 +7,13 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::{Check, ConfigError};
+use crate::depth::Driver;
 use crate::protocol::osceleton::Coordinates;
 use crate::skeleton::Profile;
 use crate::skeleton::convert::Converter;
 use crate::source::osc_in::{Follow, Format, OscSettings};
 use crate::source::replay::ReplaySettings;
-use crate::source::{KinectSettings, SourceSettings};
+use crate::source::{KinectSettings, SourceSettings, Tracker};
 
 /// `[source]` as written: `kind` and the keys of that kind.
 #[derive(Debug, Clone, Deserialize)]
@@ -36,17 +37,34 @@ pub struct RawSource {
     pub mirror: Option<Spanned<bool>>,
     // kinect
     pub nite: Option<Spanned<String>>,
+    pub driver: Option<Spanned<String>>,
+    pub tracker: Option<Spanned<String>>,
     pub device: Option<Spanned<String>>,
     pub tilt_deg: Option<Spanned<f64>>,
     pub orientations: Option<Spanned<bool>>,
 }
 
-/// Parses `--source demo|osc[:PORT]|replay:FILE|kinect`.
+/// Parses `--source demo|osc[:PORT]|replay:FILE|kinect[:openni2|:freenect]`.
 pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
     let (kind, rest) = s.split_once(':').map_or((s, None), |(k, r)| (k, Some(r)));
     match (kind, rest) {
         ("demo", None) => Ok(SourceSettings::Demo),
         ("kinect", None) => Ok(SourceSettings::Kinect(KinectSettings::default())),
+        ("kinect", Some(driver)) => {
+            let driver = match driver {
+                "openni2" => Driver::OpenNi2,
+                "freenect" => Driver::Freenect,
+                other => {
+                    return Err(format!(
+                        "kinect:{other}: expected kinect:openni2 or kinect:freenect"
+                    ));
+                }
+            };
+            Ok(SourceSettings::Kinect(KinectSettings {
+                driver,
+                ..KinectSettings::default()
+            }))
+        }
         // From the command line a replay plays once at its own rate (`--speed`, `--loop`).
         ("replay", Some(file)) if !file.is_empty() => Ok(SourceSettings::Replay(ReplaySettings {
             file: file.into(),
@@ -65,7 +83,7 @@ pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
             Ok(SourceSettings::Osc(o))
         }
         _ => Err(format!(
-            "{s:?}: expected demo, osc, osc:PORT, replay:FILE or kinect"
+            "{s:?}: expected demo, osc, osc:PORT, replay:FILE, kinect or kinect:freenect"
         )),
     }
 }
@@ -92,6 +110,8 @@ pub(super) fn source_settings(
         ],
         "kinect" => &[
             "nite",
+            "driver",
+            "tracker",
             "device",
             "follow",
             "mirror",
@@ -107,7 +127,7 @@ pub(super) fn source_settings(
             ));
         }
     };
-    let given: [(&str, Option<std::ops::Range<usize>>); 15] = [
+    let given: [(&str, Option<std::ops::Range<usize>>); 17] = [
         ("allow", raw.allow.as_ref().map(|v| v.span())),
         ("file", raw.file.as_ref().map(|v| v.span())),
         ("speed", raw.speed.as_ref().map(|v| v.span())),
@@ -123,6 +143,8 @@ pub(super) fn source_settings(
         ("follow", raw.follow.as_ref().map(|v| v.span())),
         ("mirror", raw.mirror.as_ref().map(|v| v.span())),
         ("nite", raw.nite.as_ref().map(|v| v.span())),
+        ("driver", raw.driver.as_ref().map(|v| v.span())),
+        ("tracker", raw.tracker.as_ref().map(|v| v.span())),
         ("device", raw.device.as_ref().map(|v| v.span())),
         ("tilt_deg", raw.tilt_deg.as_ref().map(|v| v.span())),
         ("orientations", raw.orientations.as_ref().map(|v| v.span())),
@@ -240,7 +262,37 @@ pub(super) fn source_settings(
             if let Some(n) = &raw.nite {
                 k.nite = base.join(n.get_ref());
             }
+            if let Some(d) = &raw.driver {
+                k.driver = check.one_of(
+                    d,
+                    "source.driver",
+                    &[("openni2", Driver::OpenNi2), ("freenect", Driver::Freenect)],
+                )?;
+            }
+            if let Some(t) = &raw.tracker {
+                k.tracker = Some(check.one_of(t, "source.tracker", &[("nite", Tracker::Nite)])?);
+            }
             k.device = raw.device.as_ref().map(|d| d.get_ref().clone());
+            if let (Driver::Freenect, Some(d)) = (k.driver, &raw.device)
+                && d.get_ref().parse::<u32>().is_err()
+            {
+                return Err(check.invalid(
+                    d.span(),
+                    "source.device",
+                    format!("{:?}", d.get_ref()),
+                    "libfreenect numbers its Kinects: expected \"0\" for the first".into(),
+                ));
+            }
+            if let (Driver::Freenect, Some(Tracker::Nite), Some(t)) =
+                (k.driver, k.tracker, &raw.tracker)
+            {
+                return Err(check.invalid(
+                    t.span(),
+                    "source.tracker",
+                    "\"nite\"".into(),
+                    "NiTE2 tracks only OpenNI2 devices: use driver = \"openni2\" with NiTE2".into(),
+                ));
+            }
             k.follow = follow(&raw.follow)?;
             k.mirror = raw.mirror.as_ref().is_some_and(|m| *m.get_ref());
             k.tilt_deg = check.within_opt(&raw.tilt_deg, "source.tilt_deg", -31.0..=31.0)?;

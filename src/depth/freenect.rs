@@ -305,9 +305,13 @@ extern "C" fn on_depth(dev: *mut c_void, depth: *mut c_void, timestamp: u32) {
             return;
         }
         let n = inbox.raw.len();
-        // SAFETY: in 11-bit mode libfreenect hands over 640×480 u16 pixels.
-        let pixels = unsafe { std::slice::from_raw_parts(depth.cast::<u16>(), n) };
-        inbox.raw.copy_from_slice(pixels);
+        // SAFETY: in 11-bit mode libfreenect hands over 640×480 16-bit pixels, in the machine's
+        // byte order; read as bytes, for fakenect's buffer is not aligned (it points just past
+        // a PGM header of 17 bytes).
+        let bytes = unsafe { std::slice::from_raw_parts(depth.cast::<u8>(), 2 * n) };
+        for (raw, px) in inbox.raw.iter_mut().zip(bytes.chunks_exact(2)) {
+            *raw = u16::from_ne_bytes([px[0], px[1]]);
+        }
         inbox.fresh = true;
         inbox.timestamp = timestamp;
         inbox.frames += 1;
@@ -327,6 +331,8 @@ pub struct FreenectDepth {
     ctx: *mut c_void,
     dev: *mut c_void,
     inbox: *mut Inbox,
+    /// The library is fakenect, playing a dump.
+    fakenect: bool,
     table: Box<[u16; 2048]>,
     info: DepthInfo,
     prev_tick: Option<u32>,
@@ -357,6 +363,7 @@ impl FreenectDepth {
             api,
             ctx,
             dev: std::ptr::null_mut(),
+            fakenect,
             inbox: Box::into_raw(Box::new(Inbox {
                 raw: vec![NO_DEPTH_RAW; usize::from(WIDTH) * usize::from(HEIGHT)],
                 fresh: false,
@@ -491,6 +498,10 @@ impl DepthSource for FreenectDepth {
             };
             // SAFETY: a live context; callbacks run here, on this thread.
             let status = unsafe { (self.api.process_events_timeout)(self.ctx, &mut tv) };
+            if status < 0 && self.fakenect {
+                // fakenect's way of saying its dump has no more frames.
+                return Ok(Read::Ended);
+            }
             if status < 0 {
                 return Err(DepthError::Lost {
                     sensor: self.info.sensor.clone(),

@@ -23,6 +23,7 @@ pub mod freenect;
 pub mod openni;
 pub mod paced;
 pub mod pcd;
+pub mod picture;
 pub mod png_seq;
 pub mod rdepth;
 
@@ -297,6 +298,45 @@ pub fn open_file(path: &Path, playback: Playback) -> Result<Box<dyn DepthSource>
         FileForm::Pcd => Box::new(paced::Paced::new(pcd::Cloud::open(path)?, playback)),
         FileForm::Png => Box::new(paced::Paced::new(png_seq::Sequence::open(path)?, playback)),
         FileForm::Oni => open_oni(path, playback)?,
+    })
+}
+
+/// Opens the depth sensor (or the `.oni` recording) the settings name, with their driver.
+pub fn open_sensor(
+    driver: Driver,
+    device: Option<&str>,
+    playback: Playback,
+) -> Result<Box<dyn DepthSource>, DepthError> {
+    match driver {
+        Driver::Freenect => {
+            let index = match device {
+                None => 0,
+                Some(d) => d.parse().map_err(|_| DepthError::Driver {
+                    driver: "freenect",
+                    why: format!("device {d:?}: libfreenect numbers its Kinects (0 for the first)"),
+                })?,
+            };
+            Ok(Box::new(freenect::FreenectDepth::open(index)?))
+        }
+        Driver::OpenNi2 => match device {
+            Some(d) if d.to_ascii_lowercase().ends_with(".oni") => open_oni(Path::new(d), playback),
+            _ => open_openni(device),
+        },
+    }
+}
+
+#[cfg(feature = "kinect")]
+fn open_openni(device: Option<&str>) -> Result<Box<dyn DepthSource>, DepthError> {
+    Ok(Box::new(openni::OpenNiDepth::open(device)?))
+}
+
+#[cfg(not(feature = "kinect"))]
+fn open_openni(_: Option<&str>) -> Result<Box<dyn DepthSource>, DepthError> {
+    Err(DepthError::Driver {
+        driver: "openni2",
+        why: "this rigmap was built without the `kinect` feature (OpenNI2): install \
+              libopenni2-dev and build with `--features kinect`, or use driver = \"freenect\""
+            .into(),
     })
 }
 

@@ -30,11 +30,12 @@ impl Library {
     fn start() -> Result<Library, DepthError> {
         openni2::init().map_err(|e| {
             driver_error(format!(
-                "OpenNI2 could not start ({}): install libopenni2-0",
+                "OpenNI2 could not start: {}; {}",
                 match e {
                     openni2::Status::Error(m) => m.trim().to_string(),
-                    other => format!("{other:?}"),
-                }
+                    other => format!("{other:?} {}", last_error()).trim_end().to_string(),
+                },
+                crate::source::kinect::drivers_hint()
             ))
         })?;
         Ok(Library)
@@ -242,7 +243,7 @@ impl OpenNiDepth {
         let info = DepthInfo {
             sensor: match playback {
                 Some(_) => format!("OpenNI2 recording {}", device.uri()),
-                None => format!("{} ({})", device.name(), device.uri()),
+                None => format!("{} ({})", device.uri(), device.name().trim()),
             },
             width: w,
             height: h,
@@ -342,7 +343,7 @@ impl DepthSource for OpenNiDepth {
 /// Recorder; the number recorded.
 pub fn record_oni(uri: &str, out: &Path, frames: usize) -> Result<usize, DepthError> {
     let library = Library::start()?;
-    let device = Device::open(Some(uri)).map_err(driver_error)?;
+    let device = Device::open(Some(uri)).map_err(|e| driver_error(e.to_string()))?;
     let mut handle: OniStreamHandle = std::ptr::null_mut();
     // SAFETY: a live device.
     if unsafe { oniDeviceCreateStream(device.handle(), ONI_SENSOR_DEPTH, &mut handle) }

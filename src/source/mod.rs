@@ -174,7 +174,8 @@ impl SourceSettings {
                 )
             }
             SourceSettings::Kinect(k) => format!(
-                "kind = \"kinect\", nite = {:?}, device = {}, follow = {}, mirror = {}{}, orientations = {}",
+                "kind = \"kinect\", driver = \"{}\", nite = {:?}, device = {}, follow = {}, mirror = {}{}, orientations = {}",
+                k.driver.name(),
                 k.nite.display().to_string(),
                 k.device
                     .as_ref()
@@ -206,7 +207,13 @@ pub struct KinectSettings {
     /// Where `libNiTE2.so` is; NiTE also needs its `NiTE2/` data folder beside the working
     /// directory.
     pub nite: PathBuf,
-    /// An OpenNI2 device URI; `None` for the first device found.
+    /// Which library reads the sensor's depth.
+    pub driver: crate::depth::Driver,
+    /// Which tracker turns depth into skeletons; `None` for the driver's own choice (NiTE2 on
+    /// OpenNI2).
+    pub tracker: Option<Tracker>,
+    /// OpenNI2: a device URI or an `.oni` recording; libfreenect: the Kinect's number.
+    /// `None` for the first device found.
     pub device: Option<String>,
     pub follow: Follow,
     pub mirror: bool,
@@ -220,6 +227,8 @@ impl Default for KinectSettings {
     fn default() -> KinectSettings {
         KinectSettings {
             nite: PathBuf::from("libNiTE2.so"),
+            driver: crate::depth::Driver::OpenNi2,
+            tracker: None,
             device: None,
             follow: Follow::First,
             mirror: false,
@@ -227,6 +236,13 @@ impl Default for KinectSettings {
             orientations: false,
         }
     }
+}
+
+/// What turns a depth sensor's frames into skeletons.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tracker {
+    /// NiTE2 (proprietary, where the user has it), on an OpenNI2 device.
+    Nite,
 }
 
 /// NiTE2 finds its data in a `NiTE2/` folder in the working directory.
@@ -240,6 +256,15 @@ pub fn open(settings: &SourceSettings) -> Result<Box<dyn Source>, SourceError> {
         SourceSettings::Demo => Box::new(demo::DemoSource::new()),
         SourceSettings::Replay(r) => Box::new(replay::ReplaySource::open(r)?),
         SourceSettings::Osc(o) => Box::new(osc_in::OscSource::open(o.clone())?),
+        SourceSettings::Kinect(k) if k.driver == crate::depth::Driver::Freenect => {
+            return Err(SourceError::Open {
+                source_name: "kinect".into(),
+                message: "driver = \"freenect\" gives depth frames, and NiTE2 tracks only OpenNI2 \
+                          devices: this rigmap has no open tracker yet; `rigmap sensor --driver \
+                          freenect` checks the Kinect and `rigmap record --depth` records its depth"
+                    .into(),
+            });
+        }
         SourceSettings::Kinect(k) => open_kinect(k)?,
     })
 }

@@ -54,11 +54,23 @@ fn c_str(chars: &[std::ffi::c_char]) -> String {
     String::from_utf8_lossy(&bytes).into_owned()
 }
 
+/// Why OpenNI2 could not open a device; `why` is OpenNI2's own word.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    #[error("OpenNI2 could not open {uri:?}: {why}")]
+    Uri { uri: String, why: String },
+    #[error("OpenNI2 found no device: {why}")]
+    NoDevice { why: String },
+}
+
 impl Device {
     /// Opens `uri`, or the first device OpenNI2 lists. OpenNI2 must be initialised.
-    pub fn open(uri: Option<&str>) -> Result<Device, String> {
+    pub fn open(uri: Option<&str>) -> Result<Device, OpenError> {
         let uri_c = match uri {
-            Some(u) => Some(CString::new(u).map_err(|_| format!("device URI {u:?} holds a NUL"))?),
+            Some(u) => Some(CString::new(u).map_err(|_| OpenError::Uri {
+                uri: u.into(),
+                why: "the URI holds a NUL byte".into(),
+            })?),
             None => None,
         };
         let mut handle: OniDeviceHandle = std::ptr::null_mut();
@@ -70,9 +82,10 @@ impl Device {
             )
         };
         if status != ONI_STATUS_OK || handle.is_null() {
+            let why = last_error();
             return Err(match uri {
-                Some(u) => format!("OpenNI2 could not open device {u:?}: {}", last_error()),
-                None => format!("OpenNI2 found no device: {}", last_error()),
+                Some(u) => OpenError::Uri { uri: u.into(), why },
+                None => OpenError::NoDevice { why },
             });
         }
         // SAFETY: zeroed OniDeviceInfo is a valid value (arrays and integers).
