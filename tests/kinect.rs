@@ -213,3 +213,189 @@ fn a_kinect_config_without_nite_fails_at_start_saying_what_is_missing() {
     assert!(err.contains("Redist/NiTE2 data folder"), "{err}");
     std::fs::remove_dir_all(&lib).unwrap();
 }
+
+#[test]
+fn an_oni_recording_from_openni2s_own_recorder_plays_through_its_file_driver() {
+    use rigmap::depth::openni::{OpenNiDepth, record_oni};
+    use rigmap::depth::{DepthFrame, DepthSource, Playback, Read};
+    // In this process: the system's libOpenNI2, whose drivers folder has the Dummy device and
+    // the file driver (libOniFile.so).
+    let dir = std::env::temp_dir().join(format!("rigmap-oni-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let oni = dir.join("dummy.oni");
+    let live = record_oni("Dummy", &oni, 20).unwrap();
+    assert_eq!(live.len(), 20);
+    // OpenNI2's file player drops every frame of a stream whose recording has no cropping
+    // property (PlayerStream::OnNewDataCallback returns when getting it fails), and the Dummy
+    // driver implements none, so its recordings play nothing. The record a sensor with
+    // cropping gets from the Recorder is added, as such a sensor's recording holds it.
+    let recorded = std::fs::read(&oni).unwrap();
+    std::fs::write(&oni, with_cropping(&recorded, 320, 240)).unwrap();
+    let fast = Playback {
+        speed: 0.0,
+        looping: false,
+    };
+    let mut played = OpenNiDepth::open_file(&oni, fast).unwrap();
+    let info = played.info().clone();
+    assert_eq!((info.width, info.height), (320, 240));
+    assert!(
+        info.sensor.starts_with("OpenNI2 recording"),
+        "{}",
+        info.sensor
+    );
+    let mut frames = Vec::new();
+    let mut f = DepthFrame::new(1, 1);
+    loop {
+        match played
+            .read(&mut f, std::time::Duration::from_secs(2))
+            .unwrap()
+        {
+            Read::Frame => frames.push(f.clone()),
+            Read::Waiting => panic!("the recording stalled after {} frames", frames.len()),
+            Read::Ended => break,
+        }
+    }
+    drop(played);
+    // The Recorder writes every frame the stream made while it ran: the ones read, give or
+    // take one at either end.
+    assert!((19..=22).contains(&frames.len()), "{} frames", frames.len());
+    let found = live
+        .iter()
+        .filter(|l| frames.iter().any(|p| p.depth_mm == l.depth_mm))
+        .count();
+    assert!(
+        found >= 18,
+        "{found} of 20 live frames are in the recording"
+    );
+    assert!(
+        frames.iter().all(|p| p.depth_mm.iter().any(|&d| d > 0)),
+        "every frame has the Dummy's depth"
+    );
+    // The same file through `rigmap sensor`, as a user runs it, in an isolated drivers folder.
+    let lib = isolated("onifile", &["libOniFile.so"]);
+    let o = rigmap_with(
+        &lib,
+        &[
+            "sensor",
+            "--device",
+            oni.to_str().unwrap(),
+            "--frames",
+            "100",
+        ],
+    );
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(out.contains("depth: OpenNI2 recording "), "{out}");
+    assert!(out.contains(" frames 320x240 at "), "{out}");
+    // And into a depth recording of rigmap's own.
+    let take = dir.join("dummy.rdepth");
+    let spec = format!("replay:{}", oni.display());
+    let o = rigmap_with(
+        &lib,
+        &[
+            "record",
+            "--depth",
+            "--source",
+            &spec,
+            "--speed",
+            "0",
+            "--out",
+            take.to_str().unwrap(),
+        ],
+    );
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        err.contains(&format!("recorded {} depth frames 320x240", frames.len())),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&lib).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// An ONI file's record header: magic "NIR\0", type, node id, fields size (with the header),
+/// payload size, and the position of the record this one undoes.
+const RECORD_HEADER: usize = 28;
+const NODE_ADDED: u32 = 0x0D;
+const NODE_STATE_READY: u32 = 0x09;
+const NEW_DATA: u32 = 0x0A;
+const SEEK_TABLE: u32 = 0x0E;
+const GENERAL_PROPERTY: u32 = 0x06;
+const END: u32 = 0x0B;
+
+fn u32_at(b: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes(b[at..at + 4].try_into().unwrap())
+}
+
+fn u64_at(b: &[u8], at: usize) -> u64 {
+    u64::from_le_bytes(b[at..at + 8].try_into().unwrap())
+}
+
+/// `oni` with an `xnCropping` property record (cropping off, the full `width`×`height`)
+/// before its depth node's state-ready record, every file position after it moved on: the
+/// node's seek-table position, the undo positions of its frames, its seek table's entries.
+fn with_cropping(oni: &[u8], width: u16, height: u16) -> Vec<u8> {
+    assert_eq!(&oni[..4], b"NI10");
+    let mut record = Vec::new();
+    let name = b"xnCropping\0";
+    let mut cropping = Vec::new();
+    cropping.extend_from_slice(&0u32.to_le_bytes());
+    for v in [0u16, 0, width, height] {
+        cropping.extend_from_slice(&v.to_le_bytes());
+    }
+    let fields = RECORD_HEADER + 4 + name.len() + 4 + cropping.len();
+    for v in [0x0052_494E, GENERAL_PROPERTY, 1, fields as u32, 0] {
+        record.extend_from_slice(&u32::to_le_bytes(v));
+    }
+    record.extend_from_slice(&0u64.to_le_bytes());
+    record.extend_from_slice(&(name.len() as u32).to_le_bytes());
+    record.extend_from_slice(name);
+    record.extend_from_slice(&(cropping.len() as u32).to_le_bytes());
+    record.extend_from_slice(&cropping);
+    let shift = record.len() as u64;
+    // Walk the records: find the insertion point, and every position to move.
+    let mut out = oni.to_vec();
+    let mut at = 24;
+    let mut insert_at = None;
+    let mut node_added = None;
+    while at + RECORD_HEADER <= oni.len() {
+        assert_eq!(u32_at(oni, at), 0x0052_494E, "a record at {at}");
+        let kind = u32_at(oni, at + 4);
+        let fields = u32_at(oni, at + 12) as usize;
+        let payload = u32_at(oni, at + 16) as usize;
+        match kind {
+            NODE_ADDED => node_added = Some(at + fields - 8),
+            NODE_STATE_READY if insert_at.is_none() => insert_at = Some(at),
+            _ => {}
+        }
+        if let Some(p) = insert_at {
+            let undo = u64_at(oni, at + 20);
+            if undo as usize >= p {
+                out[at + 20..at + 28].copy_from_slice(&(undo + shift).to_le_bytes());
+            }
+            if kind == SEEK_TABLE {
+                // Entries of (u64 timestamp, u32 configuration, u64 position).
+                for e in (at + fields..at + fields + payload).step_by(20) {
+                    let pos = u64_at(oni, e + 12);
+                    if pos as usize >= p {
+                        out[e + 12..e + 20].copy_from_slice(&(pos + shift).to_le_bytes());
+                    }
+                }
+            }
+        }
+        assert!(
+            kind != NEW_DATA || insert_at.is_some(),
+            "frames before the node is ready"
+        );
+        at += fields + payload;
+        if kind == END {
+            break;
+        }
+    }
+    let (p, seek) = (insert_at.unwrap(), node_added.unwrap());
+    let table = u64_at(oni, seek);
+    out[seek..seek + 8].copy_from_slice(&(table + shift).to_le_bytes());
+    out.splice(p..p, record);
+    out
+}

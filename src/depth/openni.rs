@@ -158,8 +158,10 @@ impl OpenNiDepth {
             })
         })?;
         if let Some(p) = playback {
-            // OpenNI2: 1.0 the recorded rate, 0.0 as fast as possible.
-            let speed = p.speed as f32;
+            // OpenNI2: 1.0 the recorded rate; -1 "manual", a frame each time one is read,
+            // which is rigmap's "as fast as it can be read" (OpenNI2's own 0.0 plays faster
+            // than a reader and keeps only the newest frame).
+            let speed = if p.speed > 0.0 { p.speed as f32 } else { -1.0 };
             let repeat: OniBool = i32::from(p.looping);
             // SAFETY: a live device; the values are of the properties' types.
             unsafe {
@@ -340,8 +342,8 @@ impl DepthSource for OpenNiDepth {
 }
 
 /// Records `frames` depth frames of the device at `uri` into `out` with OpenNI2's own
-/// Recorder; the number recorded.
-pub fn record_oni(uri: &str, out: &Path, frames: usize) -> Result<usize, DepthError> {
+/// Recorder; the frames as they were read while recording.
+pub fn record_oni(uri: &str, out: &Path, frames: usize) -> Result<Vec<DepthFrame>, DepthError> {
     let library = Library::start()?;
     let device = Device::open(Some(uri)).map_err(|e| driver_error(e.to_string()))?;
     let mut handle: OniStreamHandle = std::ptr::null_mut();
@@ -365,7 +367,7 @@ pub fn record_oni(uri: &str, out: &Path, frames: usize) -> Result<usize, DepthEr
             format!("OpenNI2 cannot record here: {}", last_error()),
         ));
     }
-    let mut result = Ok(0);
+    let mut result = Ok(Vec::new());
     // SAFETY: live recorder and stream.
     unsafe {
         if oniRecorderAttachStream(recorder, handle, 0) != ONI_STATUS_OK
@@ -376,8 +378,8 @@ pub fn record_oni(uri: &str, out: &Path, frames: usize) -> Result<usize, DepthEr
         }
     }
     if result.is_ok() {
-        let mut n = 0;
-        while n < frames {
+        let mut read = Vec::new();
+        while read.len() < frames {
             let mut h = handle;
             let mut ready = 0;
             // SAFETY: a live stream.
@@ -385,13 +387,22 @@ pub fn record_oni(uri: &str, out: &Path, frames: usize) -> Result<usize, DepthEr
                 break;
             }
             let mut f: *mut OniFrame = std::ptr::null_mut();
-            // SAFETY: as above; the frame is released at once (the recorder has its own).
+            // SAFETY: as above; the frame is copied, then released (the recorder has its own).
             if unsafe { oniStreamReadFrame(handle, &mut f) } == ONI_STATUS_OK && !f.is_null() {
+                let of = unsafe { &*f };
+                let (w, h) = (of.width.max(0) as usize, of.height.max(0) as usize);
+                if of.dataSize as usize >= w * h * 2 && !of.data.is_null() {
+                    let mut frame = DepthFrame::new(w as u16, h as u16);
+                    // SAFETY: `w × h` 16-bit pixels at `data` (the Dummy's stride is its width).
+                    let px = unsafe { std::slice::from_raw_parts(of.data.cast::<u16>(), w * h) };
+                    frame.depth_mm.copy_from_slice(px);
+                    frame.seq = read.len() as u64;
+                    read.push(frame);
+                }
                 unsafe { oniFrameRelease(f) };
-                n += 1;
             }
         }
-        result = Ok(n);
+        result = Ok(read);
     }
     // SAFETY: the recorder created above, stopped and destroyed once, before the stream.
     unsafe {

@@ -39,7 +39,7 @@ pub fn python_with(module: &str, install: &str) -> Option<PathBuf> {
     Some(python)
 }
 
-fn missing(what: &str) {
+pub fn missing(what: &str) {
     if std::env::var("RIGMAP_REQUIRE_PEERS").is_ok_and(|v| v == "1") {
         panic!("{what}, and RIGMAP_REQUIRE_PEERS=1");
     }
