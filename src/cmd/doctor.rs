@@ -4,8 +4,9 @@
 //!
 //! `rigmap doctor [run's options]`
 //!
-//! In order: the config (the loader `rigmap run` uses); for a Kinect source, OpenNI2's library
-//! and drivers, NiTE2's library and data folder, the Kinect on USB and the permission to open
+//! In order: the config (the loader `rigmap run` uses); for a Kinect source, with `driver =
+//! "openni2"` OpenNI2's library and drivers and NiTE2's library and data folder, with `driver =
+//! "freenect"` libfreenect's library, and for both the Kinect on USB and the permission to open
 //! it; for each servo output, its serial port, and the permission to open it (by group, without
 //! opening it: opening resets an Arduino); the UDP ports rigmap listens on, free. Prints one
 //! line per check, `ok` or `PROBLEM` with what to do, and exits non-zero if any failed.
@@ -137,7 +138,10 @@ pub fn run(args: &super::run::Args) -> Result<()> {
         SourceSettings::Kinect(k) => Some(k.clone()),
         _ => None,
     });
-    if kinect.is_some() {
+    let openni = kinect
+        .as_ref()
+        .is_some_and(|k| k.driver == crate::depth::Driver::OpenNi2);
+    if openni {
         // Checked first: without it nothing else below matters.
         r.check(
             cfg!(feature = "kinect"),
@@ -149,7 +153,25 @@ pub fn run(args: &super::run::Args) -> Result<()> {
             "build it with the feature: OPENNI2_REDIST=/usr/lib/$(uname -m)-linux-gnu cargo build --release --features kinect (needs libopenni2-dev); see the README, Kinect",
         );
     }
-    if let Some(k) = &kinect {
+    if kinect.is_some() && !openni {
+        // libfreenect is loaded at run time, by the name its Debian package installs.
+        // SAFETY: loading libfreenect runs no initialisers with preconditions.
+        let loads = unsafe { libloading::Library::new(crate::depth::freenect::LIBRARY) };
+        r.check(
+            loads.is_ok(),
+            &format!(
+                "libfreenect ({}){}",
+                crate::depth::freenect::LIBRARY,
+                loads
+                    .as_ref()
+                    .err()
+                    .map(|e| format!(": {e}"))
+                    .unwrap_or_default()
+            ),
+            "sudo apt-get install libfreenect0.5",
+        );
+    }
+    if let Some(k) = kinect.as_ref().filter(|_| openni) {
         let lib = PathBuf::from(&arch).join("libOpenNI2.so.0");
         r.check(
             lib.is_file(),
@@ -180,6 +202,8 @@ pub fn run(args: &super::run::Args) -> Result<()> {
             "NiTE2 data folder NiTE2/ in the working directory",
             "copy NiTE's Redist/NiTE2 folder into rigmap's working directory (the unit's WorkingDirectory)",
         );
+    }
+    if kinect.is_some() {
         let devices = devices::list(Path::new(devices::SYSFS_USB));
         let parts = devices::kinect_parts(&devices);
         match parts.iter().find(|(d, _)| d.product == 0x02ae) {

@@ -721,6 +721,16 @@ length = 1.0
             (k.follow, k.tilt_deg, k.orientations, k.mirror),
             (Follow::Nearest, Some(-10.0), true, false)
         );
+        assert_eq!((k.driver, k.tracker), (crate::depth::Driver::OpenNi2, None));
+        let c = load(&format!(
+            "{LAMP}\n[source]\nkind = \"kinect\"\ndriver = \"freenect\"\ndevice = \"1\"\n"
+        ))
+        .unwrap();
+        let SourceSettings::Kinect(k) = c.source else {
+            panic!("{:?}", c.source)
+        };
+        assert_eq!(k.driver, crate::depth::Driver::Freenect);
+        assert_eq!(k.device.as_deref(), Some("1"));
 
         for (source, expect) in [
             (
@@ -751,6 +761,22 @@ length = 1.0
             (
                 "kind = \"kinect\"\ntilt_deg = 45.0",
                 "source.tilt_deg = 45: must be between -31 and 31",
+            ),
+            (
+                "kind = \"kinect\"\ndriver = \"libusb\"",
+                "c.toml:14: source.driver = \"libusb\": expected \"openni2\" or \"freenect\"",
+            ),
+            (
+                "kind = \"kinect\"\ndriver = \"freenect\"\ndevice = \"freenect://0\"",
+                "source.device = \"freenect://0\": libfreenect numbers its Kinects",
+            ),
+            (
+                "kind = \"kinect\"\ndriver = \"freenect\"\ntracker = \"nite\"",
+                "source.tracker = \"nite\": NiTE2 tracks only OpenNI2 devices",
+            ),
+            (
+                "kind = \"osc\"\ndriver = \"freenect\"",
+                "source.driver = …: is not a setting of a osc source",
             ),
             (
                 "kind = \"replay\"\nfile = \"gone.jsonl\"",
