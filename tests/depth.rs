@@ -185,8 +185,9 @@ fn pcls_five_people_become_a_depth_frame_with_its_camera() {
     let people = row.iter().filter(|&&d| (1700..3100).contains(&d)).count();
     assert!(people > 300, "{people} of 640 pixels on the people");
     // A point of the cloud unprojects back onto itself.
-    let p = k.unproject(320.0, 240.0, f64::from(f.at(320, 240)));
-    let (u, v) = k.project(&p).unwrap();
+    let info = cloud.info();
+    let p = info.point(320.0, 240.0, f64::from(f.at(320, 240)));
+    let (u, v) = info.pixel(&p).unwrap();
     assert!((u - 320.0).abs() < 1e-6 && (v - 240.0).abs() < 1e-6);
 }
 

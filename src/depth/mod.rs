@@ -13,9 +13,13 @@
 //!
 //! # Sensor space
 //!
-//! Millimetres from the sensor's optical centre, as OpenNI2 and NiTE give "real world"
-//! coordinates: +X toward the image's right edge, +Y up, +Z away from the sensor. A pixel's
-//! column `u` grows to the right and its row `v` downward; see [`Intrinsics`].
+//! Millimetres from the sensor's optical centre, right-handed: +Z away from the sensor, +Y up,
+//! +X the sensor's left (as the Kinect SDK and NiTE give joints, so a point becomes performer
+//! space by half a revolution about +Y, `(x, y, z) → (−x, y, −z) / 1000`). A pixel's column
+//! `u` grows to the image's right and its row `v` downward. In an image as the camera sees the
+//! scene (libfreenect's, OpenNI2's with mirroring off, PCL's clouds), the image's right is the
+//! sensor's right, −X; in a mirrored image it is +X. [`DepthInfo::point`] and
+//! [`DepthInfo::pixel`] go between the two.
 
 pub mod fakenect;
 pub mod freenect;
@@ -67,18 +71,21 @@ impl Intrinsics {
         }
     }
 
-    /// The point (sensor space, mm) seen at pixel (`u`, `v`) with depth `z_mm`.
-    pub fn unproject(&self, u: f64, v: f64, z_mm: f64) -> Point3<f64> {
+    /// The point (sensor space, mm) seen at pixel (`u`, `v`) with depth `z_mm`, in an image
+    /// that is `mirrored` or not.
+    pub fn unproject(&self, u: f64, v: f64, z_mm: f64, mirrored: bool) -> Point3<f64> {
+        let right = (u - self.cx) * z_mm / self.fx;
         Point3::new(
-            (u - self.cx) * z_mm / self.fx,
+            if mirrored { right } else { -right },
             (self.cy - v) * z_mm / self.fy,
             z_mm,
         )
     }
 
     /// The pixel (`u`, `v`) a point (sensor space, mm) falls on; `None` behind the sensor.
-    pub fn project(&self, p: &Point3<f64>) -> Option<(f64, f64)> {
-        (p.z > 0.0).then(|| (self.cx + p.x * self.fx / p.z, self.cy - p.y * self.fy / p.z))
+    pub fn project(&self, p: &Point3<f64>, mirrored: bool) -> Option<(f64, f64)> {
+        let right = if mirrored { p.x } else { -p.x };
+        (p.z > 0.0).then(|| (self.cx + right * self.fx / p.z, self.cy - p.y * self.fy / p.z))
     }
 }
 
@@ -95,6 +102,18 @@ pub struct DepthInfo {
     pub mirrored: bool,
     /// The nominal frame rate.
     pub rate_hz: f64,
+}
+
+impl DepthInfo {
+    /// The point (sensor space, mm) seen at pixel (`u`, `v`) with depth `z_mm`.
+    pub fn point(&self, u: f64, v: f64, z_mm: f64) -> Point3<f64> {
+        self.intrinsics.unproject(u, v, z_mm, self.mirrored)
+    }
+
+    /// The pixel a point (sensor space, mm) falls on; `None` behind the sensor.
+    pub fn pixel(&self, p: &Point3<f64>) -> Option<(f64, f64)> {
+        self.intrinsics.project(p, self.mirrored)
+    }
 }
 
 /// One depth image: millimetres per pixel, row by row from the top left, 0 where the sensor
@@ -361,11 +380,14 @@ mod tests {
     #[test]
     fn a_pixel_unprojects_and_projects_back() {
         let k = Intrinsics::kinect_v1(640, 480);
-        let p = k.unproject(100.0, 400.0, 2500.0);
-        assert!(p.x < 0.0 && p.y < 0.0, "left and below the centre: {p}");
-        let (u, v) = k.project(&p).unwrap();
+        // Left of the image's centre, as the camera sees it: the sensor's right, −X.
+        let p = k.unproject(100.0, 400.0, 2500.0, false);
+        assert!(p.x > 0.0 && p.y < 0.0, "the sensor's left and below the centre: {p}");
+        let (u, v) = k.project(&p, false).unwrap();
         assert!((u - 100.0).abs() < 1e-9 && (v - 400.0).abs() < 1e-9);
-        assert!(k.project(&Point3::new(0.0, 0.0, -1.0)).is_none());
+        let m = k.unproject(100.0, 400.0, 2500.0, true);
+        assert_eq!((m.x, m.y), (-p.x, p.y), "a mirror exchanges left and right");
+        assert!(k.project(&Point3::new(0.0, 0.0, -1.0), false).is_none());
         // The Kinect v1 sees about 58° across.
         let fov = 2.0 * (320.0 / k.fx).atan();
         assert!(

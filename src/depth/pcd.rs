@@ -5,8 +5,9 @@
 //! writes them) into millimetres, from `DATA ascii`, `binary` or `binary_compressed` (LZF, one
 //! field after another). The intrinsics are not in the file; they are fitted to the points
 //! themselves (`x / z` is linear in the column, `y / z` in the row), so a cloud from any
-//! camera unprojects back onto its own points. PCL's `y` points down; rigmap's sensor space
-//! has +Y up.
+//! camera unprojects back onto its own points. PCL's frame is the camera's optical frame (+X
+//! the image's right, +Y down): rigmap's sensor space has the sensor's left and up, and the
+//! image is as the camera saw it (not mirrored).
 
 use std::path::{Path, PathBuf};
 
