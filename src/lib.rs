@@ -33,5 +33,6 @@ pub mod service;
 pub mod side;
 pub mod skeleton;
 pub mod source;
+pub mod synth;
 pub mod tree;
 pub mod worker;

@@ -28,8 +28,10 @@ enum Command {
     Retarget(rigmap::cmd::retarget::Args),
     /// Record what a source sees, for replay.
     Record(rigmap::cmd::record::Args),
-    /// Check the Kinect: USB, NiTE2, OpenNI2's devices, depth frames; tilt it, set its LED.
+    /// Check the depth sensor (OpenNI2 or libfreenect) or a depth file: frames, rate, a snapshot.
     Sensor(rigmap::cmd::sensor::Args),
+    /// Render a synthetic Kinect v1 recording of a body posed by a clip, with ground truth.
+    Synth(rigmap::cmd::synth::Args),
     /// Move one servo channel slowly, inside its limits, to calibrate a puppet.
     Servo(rigmap::cmd::servo::Args),
     /// Learn the performer's range of motion per servo channel from a recording (range = "kinetic").
@@ -64,6 +66,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Record(args)) => rigmap::cmd::record::run(args),
         Some(Command::Sensor(args)) => rigmap::cmd::sensor::run(args),
         Some(Command::Servo(args)) => rigmap::cmd::servo::run(args),
+        Some(Command::Synth(args)) => rigmap::cmd::synth::run(args),
         Some(Command::Range(args)) => rigmap::cmd::range::run(args),
         Some(Command::Ports(args)) => rigmap::cmd::ports::run(args),
         Some(Command::Completions { shell }) => {

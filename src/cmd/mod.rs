@@ -12,3 +12,4 @@ pub mod retarget;
 pub mod run;
 pub mod sensor;
 pub mod servo;
+pub mod synth;

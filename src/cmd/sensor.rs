@@ -147,6 +147,42 @@ fn print_report(sensor: &str, r: &DepthReport) {
     );
 }
 
+/// A synthetic recording's snapshot: its `frames`-th frame (or its last) with each person's
+/// pixels tinted and their true nite skeleton drawn.
+fn truth_snapshot(file: &Path, frames: usize, png: &Path) -> Result<()> {
+    use crate::depth::paced::Frames;
+    let mut r = depth::rdepth::Reader::open(file)?;
+    if !r.has_truth() {
+        return Ok(());
+    }
+    let info = r.info().clone();
+    let mut frame = DepthFrame::new(info.width, info.height);
+    let mut last = None;
+    for _ in 0..frames.max(1) {
+        if !r.next_frame(&mut frame)? {
+            break;
+        }
+        last = Some((frame.clone(), r.labels().to_vec(), r.truth().cloned()));
+    }
+    let Some((frame, labels, truth)) = last else {
+        return Ok(());
+    };
+    let mut rgb = depth::picture::rgb(&frame, (!labels.is_empty()).then_some(&labels[..]));
+    for user in truth.iter().flat_map(|t| &t.users) {
+        if let Some(joints) = user.joints.get(crate::skeleton::Profile::Nite.name()) {
+            depth::picture::skeleton(
+                &mut rgb,
+                &info,
+                crate::skeleton::Profile::Nite,
+                joints,
+                [255, 255, 255],
+            );
+        }
+    }
+    depth::picture::write_rgb(png, info.width, info.height, &rgb)?;
+    Ok(())
+}
+
 /// Reads depth from `source` and reports it.
 fn read_and_report(source: &mut dyn DepthSource, args: &Args) -> Result<()> {
     let sensor = source.info().sensor.clone();
@@ -178,7 +214,13 @@ pub fn run(args: &Args) -> Result<()> {
             looping: false,
         };
         let mut source = depth::open_file(file, playback)?;
-        return read_and_report(source.as_mut(), args);
+        read_and_report(source.as_mut(), args)?;
+        if let Some(png) = &args.snapshot
+            && depth::FileForm::of(file) == Some(depth::FileForm::Rdepth)
+        {
+            truth_snapshot(file, args.frames, png)?;
+        }
+        return Ok(());
     }
     match args.driver {
         DriverArg::Freenect => {

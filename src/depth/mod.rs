@@ -85,7 +85,12 @@ impl Intrinsics {
     /// The pixel (`u`, `v`) a point (sensor space, mm) falls on; `None` behind the sensor.
     pub fn project(&self, p: &Point3<f64>, mirrored: bool) -> Option<(f64, f64)> {
         let right = if mirrored { p.x } else { -p.x };
-        (p.z > 0.0).then(|| (self.cx + right * self.fx / p.z, self.cy - p.y * self.fy / p.z))
+        (p.z > 0.0).then(|| {
+            (
+                self.cx + right * self.fx / p.z,
+                self.cy - p.y * self.fy / p.z,
+            )
+        })
     }
 }
 
@@ -382,7 +387,10 @@ mod tests {
         let k = Intrinsics::kinect_v1(640, 480);
         // Left of the image's centre, as the camera sees it: the sensor's right, −X.
         let p = k.unproject(100.0, 400.0, 2500.0, false);
-        assert!(p.x > 0.0 && p.y < 0.0, "the sensor's left and below the centre: {p}");
+        assert!(
+            p.x > 0.0 && p.y < 0.0,
+            "the sensor's left and below the centre: {p}"
+        );
         let (u, v) = k.project(&p, false).unwrap();
         assert!((u - 100.0).abs() < 1e-9 && (v - 400.0).abs() < 1e-9);
         let m = k.unproject(100.0, 400.0, 2500.0, true);

@@ -59,6 +59,79 @@ pub fn rgb(frame: &DepthFrame, labels: Option<&[u8]>) -> Vec<u8> {
     out
 }
 
+/// Marks a point with a cross of `colour`, `size` pixels from its centre.
+pub fn cross(
+    rgb: &mut [u8],
+    width: u16,
+    height: u16,
+    (u, v): (f64, f64),
+    size: i32,
+    colour: [u8; 3],
+) {
+    let (w, h) = (i32::from(width), i32::from(height));
+    let (cu, cv) = (u.round() as i32, v.round() as i32);
+    for d in -size..=size {
+        for (x, y) in [
+            (cu + d, cv),
+            (cu, cv + d),
+            (cu + d, cv + 1),
+            (cu + 1, cv + d),
+        ] {
+            if (0..w).contains(&x) && (0..h).contains(&y) {
+                let i = 3 * (y * w + x) as usize;
+                rgb[i..i + 3].copy_from_slice(&colour);
+            }
+        }
+    }
+}
+
+/// Draws a line of `colour` from `a` to `b`.
+pub fn line(
+    rgb: &mut [u8],
+    width: u16,
+    height: u16,
+    a: (f64, f64),
+    b: (f64, f64),
+    colour: [u8; 3],
+) {
+    let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).clamp(1, 4096);
+    for k in 0..=steps {
+        let t = k as f64 / steps as f64;
+        let (u, v) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+        let (x, y) = (u.round() as i64, v.round() as i64);
+        if x >= 0 && y >= 0 && x < i64::from(width) && y < i64::from(height) {
+            let i = 3 * (y as usize * usize::from(width) + x as usize);
+            rgb[i..i + 3].copy_from_slice(&colour);
+        }
+    }
+}
+
+/// Draws a skeleton (joints of `profile` in sensor millimetres, by name) over a picture.
+pub fn skeleton(
+    rgb: &mut [u8],
+    info: &super::DepthInfo,
+    profile: crate::skeleton::Profile,
+    joints: &std::collections::BTreeMap<String, [f64; 3]>,
+    colour: [u8; 3],
+) {
+    let sk = profile.skeleton();
+    let at = |name: &str| {
+        joints
+            .get(name)
+            .and_then(|p| info.pixel(&nalgebra::Point3::new(p[0], p[1], p[2])))
+    };
+    for b in &sk.bones {
+        if let (Some(a), Some(z)) = (at(sk.joints[b.head].name), at(sk.joints[b.tail].name)) {
+            line(rgb, info.width, info.height, a, z, colour);
+        }
+    }
+    for j in &sk.joints {
+        if let Some(p) = at(j.name) {
+            cross(rgb, info.width, info.height, p, 3, colour);
+        }
+    }
+}
+
 /// Writes the frame's picture as a PNG.
 pub fn write_png(path: &Path, frame: &DepthFrame, labels: Option<&[u8]>) -> Result<(), DepthError> {
     write_rgb(path, frame.width, frame.height, &rgb(frame, labels))

@@ -1,0 +1,105 @@
+//! `rigmap synth`: a synthetic Kinect v1 recording with ground truth.
+//!
+//! # Format
+//!
+//! `rigmap synth --body B.glb --motion M.bvh [--distance 2.5] [--yaw 0]
+//! [--resolution 640x480|320x240] [--seed N] [--second-body B2.glb --second-motion M2.bvh]
+//! [--frames N] --out take.rdepth`
+//!
+//! Poses the skinned glTF body by the BVH clip (rigmap's mapping and match-mode retargeting),
+//! places it `--distance` metres before a simulated Kinect v1, turned by `--yaw` degrees, in a
+//! room with a table, and writes what the sensor would see, with its range, shadows, dropouts,
+//! disparity quantisation and noise ([`crate::synth`]), as a depth recording: every frame with
+//! its label plane and the truth, each person's kinect-v1 and nite joints in sensor
+//! millimetres. `--seed` fixes the noise. Prints what it made and how fast.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+
+use crate::synth::{Person, SynthSettings, synth};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A skinned glTF body (.glb or .gltf).
+    #[arg(long, value_name = "B.glb")]
+    pub body: PathBuf,
+    /// The BVH clip that poses it.
+    #[arg(long, value_name = "M.bvh")]
+    pub motion: PathBuf,
+    /// Metres from the sensor to the body.
+    #[arg(long, default_value_t = 2.5, value_name = "M")]
+    pub distance: f64,
+    /// Degrees the body is turned to its left (negative: its right).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "DEG",
+        allow_negative_numbers = true
+    )]
+    pub yaw: f64,
+    /// 640x480 or 320x240.
+    #[arg(long, default_value = "640x480", value_name = "WxH")]
+    pub resolution: String,
+    /// The noise's seed.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub seed: u64,
+    /// A second person's body.
+    #[arg(long, value_name = "B2.glb", requires = "second_motion")]
+    pub second_body: Option<PathBuf>,
+    /// The second person's clip.
+    #[arg(long, value_name = "M2.bvh", requires = "second_body")]
+    pub second_motion: Option<PathBuf>,
+    /// At most this many frames (the whole clip by default, at 30 a second).
+    #[arg(long, value_name = "N")]
+    pub frames: Option<usize>,
+    /// The recording to write.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let (width, height) = match args.resolution.as_str() {
+        "640x480" => (640, 480),
+        "320x240" => (320, 240),
+        other => bail!("--resolution {other}: expected 640x480 or 320x240"),
+    };
+    if !(0.5..=4.5).contains(&args.distance) {
+        bail!(
+            "--distance {}: a Kinect v1 sees from 0.5 to 4.5 m",
+            args.distance
+        );
+    }
+    if !args.yaw.is_finite() {
+        bail!("--yaw {}: expected degrees", args.yaw);
+    }
+    let settings = SynthSettings {
+        person: Person {
+            body: args.body.clone(),
+            motion: args.motion.clone(),
+        },
+        second: args
+            .second_body
+            .clone()
+            .zip(args.second_motion.clone())
+            .map(|(body, motion)| Person { body, motion }),
+        distance_m: args.distance,
+        yaw_deg: args.yaw,
+        width,
+        height,
+        seed: args.seed,
+        max_frames: args.frames,
+        ..SynthSettings::default()
+    };
+    let r = synth(&settings, &args.out)?;
+    eprintln!(
+        "synth: {} frames {width}x{height} to {} ({:.1} MB, {:.0} MB per minute) in {:.1} s, {:.0} frames/s rendered",
+        r.frames,
+        args.out.display(),
+        r.bytes as f64 / 1e6,
+        r.bytes as f64 / 1e6 * 60.0 * 30.0 / r.frames.max(1) as f64,
+        r.seconds,
+        r.frames as f64 / r.render_s.max(1e-9)
+    );
+    Ok(())
+}

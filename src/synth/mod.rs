@@ -1,0 +1,497 @@
+//! A synthetic Kinect v1 with ground truth: a skinned glTF body, posed frame by frame by a BVH
+//! clip through rigmap's own mapping and retargeting (match mode), placed in a room before a
+//! simulated sensor ([`render`]), written as a depth recording ([`crate::depth::rdepth`]) whose
+//! every frame carries the label plane (which pixel shows which person) and the truth: every
+//! joint of the kinect-v1 and nite profiles of each posed body, in sensor millimetres.
+//!
+//! # Where the truth joints are
+//!
+//! The body's armature is mapped onto the kinect-v1 skeleton. A joint that begins a mapped
+//! human bone is that armature bone's posed head (the elbow is the head of the bone mapped to
+//! the forearm); a joint that only ends one (the head, the hands, the feet) is the centre of the
+//! skin that bone and its children move, so the head's truth is the middle of the head, not
+//! its crown. nite joints are read from the kinect-v1 ones as rigmap reads them anywhere
+//! ([`crate::skeleton::convert`]).
+//!
+//! # The scene
+//!
+//! The sensor stands `sensor_height_m` (0.9 m) above the floor, level. The body faces it,
+//! turned by `yaw_deg` (positive: turned to its left), its rest-pose middle `distance_m` away;
+//! the clip's travel is centred there (a walk passes through that distance), and the hips'
+//! rise and fall is kept. A back wall 1.5 m behind the body, side walls 2.5 m either side, and
+//! a table beside the body. A second person stands 0.9 m to the first one's right and 0.6 m
+//! farther away.
+
+pub mod body;
+pub mod render;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+
+use crate::depth::rdepth::{Truth, TruthUser, Writer};
+use crate::depth::{DepthError, DepthFrame, DepthInfo};
+use crate::mapping::{self, Choices, MappingSettings};
+use crate::retarget::{Mode, Plan, RetargetSettings, Retargeter};
+use crate::skeleton::Profile;
+use crate::skeleton::convert::Converter;
+use crate::skeleton::frame::{JointSample, SkeletonFrame};
+use crate::source::{Take, TakeError, read_take};
+use body::{Body, BodyError};
+use render::{Block, Kinect, Room};
+
+/// Why a synthetic take could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    #[error(transparent)]
+    Body(#[from] BodyError),
+    #[error(transparent)]
+    Motion(#[from] TakeError),
+    #[error(transparent)]
+    Depth(#[from] DepthError),
+    #[error("{}: {why}", path.display())]
+    Unusable { path: PathBuf, why: String },
+}
+
+/// One person in the scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Person {
+    pub body: PathBuf,
+    pub motion: PathBuf,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthSettings {
+    pub person: Person,
+    pub second: Option<Person>,
+    pub distance_m: f64,
+    pub yaw_deg: f64,
+    pub width: u16,
+    pub height: u16,
+    pub seed: u64,
+    pub sensor_height_m: f64,
+    pub rate_hz: f64,
+    /// At most this many frames (the whole clip by default).
+    pub max_frames: Option<usize>,
+}
+
+impl Default for SynthSettings {
+    fn default() -> SynthSettings {
+        SynthSettings {
+            person: Person {
+                body: PathBuf::new(),
+                motion: PathBuf::new(),
+            },
+            second: None,
+            distance_m: 2.5,
+            yaw_deg: 0.0,
+            width: 640,
+            height: 480,
+            seed: 1,
+            sensor_height_m: 0.9,
+            rate_hz: 30.0,
+            max_frames: None,
+        }
+    }
+}
+
+/// A body driven by a clip, and where it stands.
+struct Actor {
+    body: Body,
+    take: Take,
+    retargeter: Retargeter,
+    /// Per kinect-v1 joint, how its truth is found.
+    truth_of: Vec<TruthSource>,
+    /// Armature space → sensor millimetres (yaw, the half turn to face the sensor, place).
+    place: Isometry3<f64>,
+    /// The clip's root travel, metres in performer space, per take frame, scaled to the body.
+    travel: Vec<Vector3<f64>>,
+    user: u8,
+    vertices: Vec<Point3<f64>>,
+    frames: Vec<Isometry3<f64>>,
+    sensor_vertices: Vec<Point3<f64>>,
+}
+
+#[derive(Debug, Clone)]
+enum TruthSource {
+    Head(usize),
+    /// The centre of the skin these armature bones move.
+    Skin(Vec<usize>, usize),
+    Missing,
+}
+
+fn root_joint(take: &Take) -> usize {
+    let joints = &take.profile.skeleton().joints;
+    joints
+        .iter()
+        .position(|j| j.name == "HipCenter")
+        .unwrap_or(0)
+}
+
+impl Actor {
+    fn new(person: &Person, user: u8, at: Vector3<f64>, yaw_deg: f64) -> Result<Actor, SynthError> {
+        let body = Body::load(&person.body)?;
+        let mut take = read_take(&person.motion)?;
+        if take.profile != Profile::KinectV1 {
+            return Err(SynthError::Unusable {
+                path: person.motion.clone(),
+                why: format!(
+                    "a {} take: synth poses bodies from BVH clips (kinect-v1)",
+                    take.profile
+                ),
+            });
+        }
+        if take.frames.is_empty() {
+            return Err(SynthError::Unusable {
+                path: person.motion.clone(),
+                why: "no frames".into(),
+            });
+        }
+        face_forward(&mut take);
+        let skeleton = Profile::KinectV1.skeleton();
+        let m = mapping::map(
+            &body.armature,
+            skeleton,
+            &MappingSettings::default(),
+            &Choices::default(),
+        );
+        let settings = RetargetSettings {
+            mode: Mode::Match,
+            ..RetargetSettings::default()
+        };
+        let plan = Plan::new(&body.armature, &m, &settings, &[]);
+        let n = body.armature.bones.len();
+        let human_of: Vec<Option<usize>> = (0..n).map(|i| plan.human_of(i)).collect();
+        let truth_of = skeleton
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(j, _)| {
+                let begins = skeleton.bones.iter().position(|b| b.head == j);
+                let arm_of = |h: usize| human_of.iter().position(|&x| x == Some(h));
+                if let Some(a) = begins.and_then(arm_of) {
+                    return TruthSource::Head(a);
+                }
+                let ends = skeleton.bones.iter().position(|b| b.tail == j);
+                match ends.and_then(arm_of) {
+                    Some(a) => {
+                        // The bone and its descendants that no other human bone drives.
+                        let mut moved = vec![a];
+                        let mut k = 0;
+                        while k < moved.len() {
+                            for &c in &body.armature.children[moved[k]] {
+                                if human_of[c].is_none() {
+                                    moved.push(c);
+                                }
+                            }
+                            k += 1;
+                        }
+                        TruthSource::Skin(moved, a)
+                    }
+                    None => TruthSource::Missing,
+                }
+            })
+            .collect::<Vec<_>>();
+        if !truth_of
+            .iter()
+            .any(|t| matches!(t, TruthSource::Head(_) | TruthSource::Skin(..)))
+        {
+            return Err(SynthError::Unusable {
+                path: person.body.clone(),
+                why: "no bone of it maps onto the human skeleton".into(),
+            });
+        }
+        // Its rest middle, on the floor, at `at`; facing the sensor (a half turn), then yaw.
+        let mut rest = Vec::new();
+        body.skin_rest(&mut rest);
+        let (mut lo, mut hi) = (
+            Vector3::repeat(f64::INFINITY),
+            Vector3::repeat(f64::NEG_INFINITY),
+        );
+        for p in &rest {
+            lo = lo.inf(&p.coords);
+            hi = hi.sup(&p.coords);
+        }
+        let middle = Vector3::new((lo.x + hi.x) / 2.0, lo.y, (lo.z + hi.z) / 2.0);
+        let turn = UnitQuaternion::from_axis_angle(
+            &Vector3::y_axis(),
+            std::f64::consts::PI + yaw_deg.to_radians(),
+        );
+        // Metres to millimetres is applied after this isometry (see `to_sensor`).
+        let place = Isometry3::from_parts(nalgebra::Translation3::from(at), turn)
+            * Isometry3::translation(-middle.x, -middle.y, -middle.z);
+        // The clip's root travel, scaled from the performer's hip height to the body's.
+        let root = root_joint(&take);
+        let first = take.frames[0].joints[root].position;
+        let performer_hips = (first.y
+            - take.frames[0]
+                .joints
+                .iter()
+                .map(|j| j.position.y)
+                .fold(f64::INFINITY, f64::min))
+        .max(0.3);
+        let body_hips = human_of
+            .iter()
+            .position(|h| h.is_some())
+            .map(|a| body.armature.bones[a].head.y - body.floor_y)
+            .unwrap_or(body.height_m * 0.5)
+            .max(0.3);
+        let scale = body_hips / performer_hips;
+        let mut travel: Vec<Vector3<f64>> = take
+            .frames
+            .iter()
+            .map(|f| (f.joints[root].position - first) * scale)
+            .collect();
+        let (mut tlo, mut thi) = (
+            Vector3::repeat(f64::INFINITY),
+            Vector3::repeat(f64::NEG_INFINITY),
+        );
+        for t in &travel {
+            tlo = tlo.inf(t);
+            thi = thi.sup(t);
+        }
+        for t in &mut travel {
+            t.x -= (tlo.x + thi.x) / 2.0;
+            t.z -= (tlo.z + thi.z) / 2.0;
+        }
+        let retargeter = Retargeter::new(plan);
+        Ok(Actor {
+            body,
+            take,
+            retargeter,
+            truth_of,
+            place,
+            travel,
+            user,
+            vertices: Vec::new(),
+            frames: Vec::new(),
+            sensor_vertices: Vec::new(),
+        })
+    }
+
+    fn duration_s(&self) -> f64 {
+        let f = &self.take.frames;
+        f[f.len() - 1].time_s - f[0].time_s
+    }
+
+    /// Poses the body at clip time `t` (clamped to the clip); its vertices in sensor mm.
+    fn pose_at(&mut self, t: f64) {
+        let f = &self.take.frames;
+        let t0 = f[0].time_s;
+        let k = f.partition_point(|x| x.time_s - t0 < t).min(f.len() - 1);
+        let pose = self.retargeter.step(&f[k]);
+        self.body.skin(pose, &mut self.vertices, &mut self.frames);
+        let travel = self.travel[k];
+        self.sensor_vertices.clear();
+        for p in &self.vertices {
+            self.sensor_vertices
+                .push(to_sensor(&self.place, &(p + travel)));
+        }
+    }
+
+    /// The kinect-v1 joints of the posed body, sensor mm (`None` where the body has no bone
+    /// for one).
+    fn truth(&self, t: f64) -> Vec<Option<Point3<f64>>> {
+        let f = &self.take.frames;
+        let t0 = f[0].time_s;
+        let k = f.partition_point(|x| x.time_s - t0 < t).min(f.len() - 1);
+        let travel = self.travel[k];
+        self.truth_of
+            .iter()
+            .map(|s| match s {
+                TruthSource::Head(a) => Some(to_sensor(
+                    &self.place,
+                    &(Point3::from(self.frames[*a].translation.vector) + travel),
+                )),
+                TruthSource::Skin(bones, a) => {
+                    let (mut sum, mut count) = (Vector3::zeros(), 0usize);
+                    for (v, &d) in self.sensor_vertices.iter().zip(&self.body.dominant) {
+                        if bones.contains(&(d as usize)) {
+                            sum += v.coords;
+                            count += 1;
+                        }
+                    }
+                    if count > 0 {
+                        Some(Point3::from(sum / count as f64))
+                    } else {
+                        let tail = self.frames[*a]
+                            * Point3::new(0.0, self.body.armature.bones[*a].length(), 0.0);
+                        Some(to_sensor(&self.place, &(tail + travel)))
+                    }
+                }
+                TruthSource::Missing => None,
+            })
+            .collect()
+    }
+}
+
+/// Turns a take about the vertical so the performer faces +Z at its first frame (from the line
+/// between the hips): a clip recorded walking across the room then walks towards the sensor,
+/// and `yaw_deg` is measured from facing it.
+fn face_forward(take: &mut Take) {
+    let joints = &take.profile.skeleton().joints;
+    let at = |name: &str| joints.iter().position(|j| j.name == name);
+    let (Some(l), Some(r)) = (at("HipLeft"), at("HipRight")) else {
+        return;
+    };
+    let first = &take.frames[0];
+    let left = first.joints[l].position - first.joints[r].position;
+    // Front = left × up.
+    let front = Vector3::new(-left.z, 0.0, left.x);
+    if front.norm() < 1e-6 {
+        return;
+    }
+    let heading = front.x.atan2(front.z);
+    let turn = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -heading);
+    for f in &mut take.frames {
+        for j in f.joints.iter_mut() {
+            j.position = turn * j.position;
+            j.orientation = j.orientation.map(|o| turn * o);
+        }
+    }
+}
+
+/// Armature metres → sensor millimetres: placed, then the sensor's axes (its +X the sensor's
+/// left, which the half turn in `place` has made the body's right).
+fn to_sensor(place: &Isometry3<f64>, p: &Point3<f64>) -> Point3<f64> {
+    let q = place * p;
+    Point3::new(q.x * 1000.0, q.y * 1000.0, q.z * 1000.0)
+}
+
+/// Progress of a synthetic take.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SynthReport {
+    pub frames: u64,
+    pub bytes: u64,
+    pub seconds: f64,
+    pub render_s: f64,
+}
+
+/// Renders the take into `out`.
+pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthError> {
+    let d = settings.distance_m;
+    let floor = -settings.sensor_height_m;
+    // Sensor space (metres, before the ×1000): the body faces the sensor along its +Z.
+    let mut actors = vec![Actor::new(
+        &settings.person,
+        1,
+        Vector3::new(0.0, floor, d),
+        settings.yaw_deg,
+    )?];
+    if let Some(second) = &settings.second {
+        actors.push(Actor::new(
+            second,
+            2,
+            Vector3::new(-0.9, floor, d + 0.6),
+            settings.yaw_deg,
+        )?);
+    }
+    let room = Room {
+        floor_y: floor * 1000.0,
+        back_z: (d + 1.5 + if settings.second.is_some() { 0.6 } else { 0.0 }) * 1000.0,
+        side_x: 2500.0,
+        blocks: vec![Block {
+            // A table 0.75 m high beside the performer, on the sensor's left.
+            min: Point3::new(900.0, floor * 1000.0, (d + 0.2) * 1000.0),
+            max: Point3::new(1700.0, (floor + 0.75) * 1000.0, (d + 1.0) * 1000.0),
+        }],
+    };
+    let mut kinect = Kinect::new(settings.width, settings.height, &room, settings.seed);
+    let info = DepthInfo {
+        sensor: format!(
+            "synthetic Kinect v1: {} doing {}{}, {:.2} m, yaw {:.0}°",
+            file_name(&settings.person.body),
+            file_name(&settings.person.motion),
+            settings
+                .second
+                .as_ref()
+                .map(|s| format!(" and {} doing {}", file_name(&s.body), file_name(&s.motion)))
+                .unwrap_or_default(),
+            d,
+            settings.yaw_deg
+        ),
+        width: settings.width,
+        height: settings.height,
+        intrinsics: kinect.camera.intrinsics,
+        mirrored: false,
+        rate_hz: settings.rate_hz,
+    };
+    let mut writer = Writer::create(out, &info, true)?;
+    let duration = actors[0].duration_s();
+    let mut frames = (duration * settings.rate_hz).floor() as usize + 1;
+    if let Some(m) = settings.max_frames {
+        frames = frames.min(m);
+    }
+    let mut frame = DepthFrame::new(settings.width, settings.height);
+    let mut labels = vec![0u8; frame.depth_mm.len()];
+    let v1 = Profile::KinectV1.skeleton();
+    let to_nite = Converter::new(Profile::KinectV1, Profile::Nite).expect("kinect-v1 → nite");
+    let start = std::time::Instant::now();
+    let mut render_s = 0.0;
+    for k in 0..frames {
+        let t = k as f64 / settings.rate_hz;
+        let began = std::time::Instant::now();
+        kinect.clear();
+        for a in &mut actors {
+            a.pose_at(t % (a.duration_s() + 1e-9));
+            kinect
+                .camera
+                .draw(&a.sensor_vertices, &a.body.triangles, a.user);
+            kinect
+                .projector
+                .draw(&a.sensor_vertices, &a.body.triangles, a.user);
+        }
+        kinect.measure(&mut frame.depth_mm, &mut labels);
+        render_s += began.elapsed().as_secs_f64();
+        let mut truth = Truth::default();
+        for a in &actors {
+            let joints = a.truth(t % (a.duration_s() + 1e-9));
+            let mut v1_frame = SkeletonFrame::empty(Profile::KinectV1, t, u32::from(a.user));
+            let mut by_profile = BTreeMap::new();
+            let mut named = BTreeMap::new();
+            for (j, p) in joints.iter().enumerate() {
+                if let Some(p) = p {
+                    named.insert(v1.joints[j].name.to_string(), [p.x, p.y, p.z]);
+                    v1_frame.joints[j] = JointSample::tracked(*p);
+                }
+            }
+            by_profile.insert(Profile::KinectV1.name().to_string(), named);
+            let nite = to_nite.convert(&v1_frame);
+            let nite_joints = &Profile::Nite.skeleton().joints;
+            by_profile.insert(
+                Profile::Nite.name().to_string(),
+                nite.joints
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.confidence > 0.0)
+                    .map(|(j, s)| {
+                        let p = s.position;
+                        (nite_joints[j].name.to_string(), [p.x, p.y, p.z])
+                    })
+                    .collect(),
+            );
+            truth.users.push(TruthUser {
+                id: a.user,
+                joints: by_profile,
+            });
+        }
+        frame.time_s = t;
+        frame.seq = k as u64;
+        writer.write(&frame, Some(&labels), Some(&truth))?;
+    }
+    let written = writer.frames();
+    let bytes = writer.finish()?;
+    Ok(SynthReport {
+        frames: written,
+        bytes,
+        seconds: start.elapsed().as_secs_f64(),
+        render_s,
+    })
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
