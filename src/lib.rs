@@ -34,5 +34,6 @@ pub mod side;
 pub mod skeleton;
 pub mod source;
 pub mod synth;
+pub mod track;
 pub mod tree;
 pub mod worker;

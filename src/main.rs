@@ -32,6 +32,8 @@ enum Command {
     Sensor(rigmap::cmd::sensor::Args),
     /// Render a synthetic Kinect v1 recording of a body posed by a clip, with ground truth.
     Synth(rigmap::cmd::synth::Args),
+    /// Score a tracker on a synthetic take: joints within 10 cm, errors, users found, id swaps.
+    TrackEval(rigmap::cmd::track_eval::Args),
     /// Move one servo channel slowly, inside its limits, to calibrate a puppet.
     Servo(rigmap::cmd::servo::Args),
     /// Learn the performer's range of motion per servo channel from a recording (range = "kinetic").
@@ -67,6 +69,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Sensor(args)) => rigmap::cmd::sensor::run(args),
         Some(Command::Servo(args)) => rigmap::cmd::servo::run(args),
         Some(Command::Synth(args)) => rigmap::cmd::synth::run(args),
+        Some(Command::TrackEval(args)) => rigmap::cmd::track_eval::run(args),
         Some(Command::Range(args)) => rigmap::cmd::range::run(args),
         Some(Command::Ports(args)) => rigmap::cmd::ports::run(args),
         Some(Command::Completions { shell }) => {

@@ -13,3 +13,4 @@ pub mod run;
 pub mod sensor;
 pub mod servo;
 pub mod synth;
+pub mod track_eval;

@@ -1,0 +1,84 @@
+//! `rigmap track-eval`: how well a tracker finds people in a synthetic take.
+//!
+//! # Format
+//!
+//! `rigmap track-eval TAKE.rdepth [--tracker NAME] [--json] [--worst-png FILE.png]`
+//!
+//! Runs the tracker (`baseline`, the trivial one, by default) over every frame of a recording
+//! `rigmap synth` made and scores its nite joints against the truth ([`crate::track::eval`]):
+//! per joint and overall the fraction within 10 cm, the median and mean error; the fraction of
+//! frames the person was found in, identity swaps, the time per frame. `--json` prints one
+//! document, with these keys kept stable for scripts:
+//!
+//! ```text
+//! {"frames": N, "tracker": "...", "recording": "...",
+//!  "overall": {"within_10cm": f, "median_mm": x, "mean_mm": x, "count": n},
+//!  "joints": {"head": {"within_10cm": f, "median_mm": x, "mean_mm": x, "count": n}, ...},
+//!  "found_fraction": f, "id_swaps": n, "ms_per_frame": x}
+//! ```
+//!
+//! Fractions are in 0..1; a median or mean with no joint found is `null`.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+
+use crate::track::{self, eval};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A depth recording with ground truth (from `rigmap synth`).
+    pub take: PathBuf,
+    /// The tracker to score.
+    #[arg(long, default_value = "baseline", value_name = "NAME")]
+    pub tracker: String,
+    /// Print one JSON document.
+    #[arg(long)]
+    pub json: bool,
+    /// Write a picture of the frame the tracker did worst on: the true skeletons in white,
+    /// the tracker's in red.
+    #[arg(long, value_name = "FILE.png")]
+    pub worst_png: Option<PathBuf>,
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let Some(mut tracker) = track::by_name(&args.tracker) else {
+        bail!(
+            "--tracker {:?}: expected one of {}",
+            args.tracker,
+            track::NAMES.join(", ")
+        );
+    };
+    let r = eval::evaluate(&args.take, tracker.as_mut(), args.worst_png.as_deref())?;
+    if args.json {
+        println!("{}", serde_json::to_string(&r)?);
+        return Ok(());
+    }
+    println!(
+        "{} on {}: {} frames, found in {:.0}%, {} id swaps, {:.2} ms a frame",
+        r.tracker,
+        r.recording,
+        r.frames,
+        100.0 * r.found_fraction,
+        r.id_swaps,
+        r.ms_per_frame
+    );
+    println!(
+        "{:<16} {:>10} {:>10} {:>9}",
+        "joint", "within 10cm", "median mm", "mean mm"
+    );
+    for (name, s) in r
+        .joints
+        .iter()
+        .chain(std::iter::once((&"overall".to_string(), &r.overall)))
+    {
+        println!(
+            "{:<16} {:>10.1}% {:>10.0} {:>9.0}",
+            name,
+            100.0 * s.within_10cm,
+            s.median_mm,
+            s.mean_mm
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,254 @@
+//! Scores a tracker against a synthetic take's truth (`rigmap track-eval`).
+//!
+//! Per frame, each true person seen (at least [`MIN_PIXELS`] pixels of them in the label
+//! plane) is matched with the tracked user whose torso is nearest theirs, within 0.6 m, each
+//! tracked user used once. Per nite joint of a matched person: the distance from the truth, in
+//! millimetres. The measure of Shotton et al. (CVPR 2011): the fraction of true joints
+//! estimated within 10 cm, counting every joint of a person seen but not found as a miss. Also
+//! the mean and median error of the joints found, the fraction of (frame, person seen) pairs
+//! found, identity swaps (a person's tracked id changing between two frames in which they were
+//! found), and the tracker's time per frame.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use nalgebra::Point3;
+
+use super::{TrackedUser, Tracker, to_sensor};
+use crate::depth::paced::Frames;
+use crate::depth::rdepth::Reader;
+use crate::depth::{DepthError, DepthFrame};
+use crate::skeleton::Profile;
+
+/// Fewer labelled pixels than this, and a person counts as out of view.
+pub const MIN_PIXELS: usize = 500;
+/// A tracked user farther than this from a person (torso to torso) is not them.
+pub const MATCH_MM: f64 = 600.0;
+
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Depth(#[from] DepthError),
+    #[error("{0}: a depth recording without ground truth (make one with `rigmap synth`)")]
+    NoTruth(String),
+}
+
+/// Errors of one joint (or all), summed up.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Score {
+    pub within_10cm: f64,
+    pub median_mm: f64,
+    pub mean_mm: f64,
+    /// True joints counted (found or not).
+    pub count: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Report {
+    pub recording: String,
+    pub tracker: String,
+    pub frames: usize,
+    pub overall: Score,
+    pub joints: BTreeMap<String, Score>,
+    pub found_fraction: f64,
+    pub id_swaps: usize,
+    pub ms_per_frame: f64,
+}
+
+#[derive(Default)]
+struct Tally {
+    errors: Vec<f64>,
+    count: usize,
+    within: usize,
+}
+
+impl Tally {
+    fn score(&mut self) -> Score {
+        self.errors.sort_by(f64::total_cmp);
+        let n = self.errors.len();
+        Score {
+            within_10cm: if self.count == 0 {
+                0.0
+            } else {
+                self.within as f64 / self.count as f64
+            },
+            median_mm: if n == 0 { f64::NAN } else { self.errors[n / 2] },
+            mean_mm: if n == 0 {
+                f64::NAN
+            } else {
+                self.errors.iter().sum::<f64>() / n as f64
+            },
+            count: self.count,
+        }
+    }
+}
+
+/// The frame a tracker did worst on, kept for its picture.
+struct Worst {
+    mean_mm: f64,
+    frame: DepthFrame,
+    labels: Vec<u8>,
+    truth: Vec<BTreeMap<String, [f64; 3]>>,
+    estimate: Vec<BTreeMap<String, [f64; 3]>>,
+}
+
+/// Runs `tracker` over every frame of the recording at `path`; with `png`, writes there a
+/// picture of the frame it did worst on (the depth, each person tinted, the true skeletons in
+/// white and the tracker's in red).
+pub fn evaluate(
+    path: &Path,
+    tracker: &mut dyn Tracker,
+    png: Option<&Path>,
+) -> Result<Report, EvalError> {
+    let mut reader = Reader::open(path)?;
+    if !reader.has_truth() {
+        return Err(EvalError::NoTruth(path.display().to_string()));
+    }
+    let info = reader.info().clone();
+    let nite = Profile::Nite.skeleton();
+    let torso = nite
+        .joints
+        .iter()
+        .position(|j| j.name == "torso")
+        .unwrap_or(0);
+    let mut frame = DepthFrame::new(info.width, info.height);
+    let mut users: Vec<TrackedUser> = Vec::with_capacity(8);
+    let mut per_joint: Vec<Tally> = nite.joints.iter().map(|_| Tally::default()).collect();
+    let mut overall = Tally::default();
+    let (mut seen, mut found, mut swaps, mut frames) = (0usize, 0usize, 0usize, 0usize);
+    let mut last_id: BTreeMap<u8, u32> = BTreeMap::new();
+    let mut tracking_s = 0.0;
+    let mut pixels = [0usize; 256];
+    let mut worst: Option<Worst> = None;
+    while reader.next_frame(&mut frame)? {
+        frames += 1;
+        let start = Instant::now();
+        tracker.track(&info, &frame, &mut users);
+        tracking_s += start.elapsed().as_secs_f64();
+        pixels.fill(0);
+        for &l in reader.labels() {
+            pixels[usize::from(l)] += 1;
+        }
+        let Some(truth) = reader.truth() else {
+            continue;
+        };
+        let mut taken = vec![false; users.len()];
+        let (mut frame_sum, mut frame_count) = (0.0, 0usize);
+        for person in &truth.users {
+            if pixels[usize::from(person.id)] < MIN_PIXELS {
+                continue;
+            }
+            let Some(joints) = person.joints.get(Profile::Nite.name()) else {
+                continue;
+            };
+            seen += 1;
+            let point = |p: &[f64; 3]| Point3::new(p[0], p[1], p[2]);
+            let their_torso = joints.get(nite.joints[torso].name).map(point);
+            let best = users
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| !taken[*k])
+                .filter_map(|(k, u)| {
+                    let s = u.skeleton.joints[torso];
+                    let t = their_torso?;
+                    (s.confidence > 0.0).then(|| (k, (to_sensor(&s.position) - t).norm()))
+                })
+                .filter(|&(_, d)| d <= MATCH_MM)
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            let matched = best.map(|(k, _)| {
+                taken[k] = true;
+                &users[k]
+            });
+            if let Some(u) = matched {
+                found += 1;
+                if let Some(&before) = last_id.get(&person.id)
+                    && before != u.id
+                {
+                    swaps += 1;
+                }
+                last_id.insert(person.id, u.id);
+            }
+            for (j, joint) in nite.joints.iter().enumerate() {
+                let Some(t) = joints.get(joint.name) else {
+                    continue;
+                };
+                per_joint[j].count += 1;
+                overall.count += 1;
+                let Some(u) = matched else { continue };
+                let s = u.skeleton.joints[j];
+                if s.confidence <= 0.0 {
+                    continue;
+                }
+                let e = (to_sensor(&s.position) - point(t)).norm();
+                frame_sum += e;
+                frame_count += 1;
+                for tally in [&mut per_joint[j], &mut overall] {
+                    tally.errors.push(e);
+                    if e <= 100.0 {
+                        tally.within += 1;
+                    }
+                }
+            }
+        }
+        let mean = frame_sum / frame_count.max(1) as f64;
+        if png.is_some() && frame_count > 0 && worst.as_ref().is_none_or(|w| mean > w.mean_mm) {
+            let named = |u: &TrackedUser| {
+                nite.joints
+                    .iter()
+                    .zip(&u.skeleton.joints)
+                    .filter(|(_, s)| s.confidence > 0.0)
+                    .map(|(j, s)| {
+                        let p = to_sensor(&s.position);
+                        (j.name.to_string(), [p.x, p.y, p.z])
+                    })
+                    .collect()
+            };
+            worst = Some(Worst {
+                mean_mm: mean,
+                frame: frame.clone(),
+                labels: reader.labels().to_vec(),
+                truth: truth
+                    .users
+                    .iter()
+                    .filter_map(|u| u.joints.get(Profile::Nite.name()).cloned())
+                    .collect(),
+                estimate: users.iter().map(named).collect(),
+            });
+        }
+    }
+    if let (Some(png), Some(w)) = (png, &worst) {
+        use crate::depth::picture;
+        let mut rgb = picture::rgb(&w.frame, (!w.labels.is_empty()).then_some(&w.labels[..]));
+        for t in &w.truth {
+            picture::skeleton(&mut rgb, &info, Profile::Nite, t, [255, 255, 255]);
+        }
+        for e in &w.estimate {
+            picture::skeleton(&mut rgb, &info, Profile::Nite, e, [255, 0, 0]);
+        }
+        picture::write_rgb(png, info.width, info.height, &rgb)?;
+    }
+    Ok(Report {
+        recording: path.display().to_string(),
+        tracker: tracker.name().to_string(),
+        frames,
+        overall: overall.score(),
+        joints: nite
+            .joints
+            .iter()
+            .zip(per_joint.iter_mut())
+            .map(|(j, t)| (j.name.to_string(), t.score()))
+            .collect(),
+        found_fraction: if seen == 0 {
+            0.0
+        } else {
+            found as f64 / seen as f64
+        },
+        id_swaps: swaps,
+        ms_per_frame: if frames == 0 {
+            0.0
+        } else {
+            1000.0 * tracking_s / frames as f64
+        },
+    })
+}

@@ -1,0 +1,53 @@
+//! Trackers: depth frames in, people's skeletons out.
+//!
+//! A [`Tracker`] takes each depth frame of a [`crate::depth::DepthSource`] and says who it
+//! sees: per user a stable id and a nite-profile skeleton in performer space with per-joint
+//! confidences, as every other source gives them. [`eval`] scores any tracker against a
+//! synthetic take's truth, so rigmap's trackers, NiTE2 where someone has it, and the trivial
+//! [`baseline`] are measured the same way.
+
+pub mod baseline;
+pub mod eval;
+
+use nalgebra::Point3;
+
+use crate::depth::{DepthFrame, DepthInfo};
+use crate::skeleton::frame::SkeletonFrame;
+
+/// One person a tracker sees in a frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackedUser {
+    /// Stable while the tracker keeps the person.
+    pub id: u32,
+    /// The nite-profile skeleton, performer space.
+    pub skeleton: SkeletonFrame,
+}
+
+/// Turns depth frames into people.
+pub trait Tracker: Send {
+    fn name(&self) -> &str;
+
+    /// Tracks one frame: the users seen in it replace `users`' contents.
+    fn track(&mut self, info: &DepthInfo, frame: &DepthFrame, users: &mut Vec<TrackedUser>);
+}
+
+/// Sensor millimetres to performer metres (half a revolution about +Y).
+pub fn to_performer(p: &Point3<f64>) -> Point3<f64> {
+    Point3::new(-p.x, p.y, -p.z) / 1000.0
+}
+
+/// Performer metres to sensor millimetres.
+pub fn to_sensor(p: &Point3<f64>) -> Point3<f64> {
+    Point3::new(-p.x, p.y, -p.z) * 1000.0
+}
+
+/// The trackers rigmap has, by name.
+pub fn by_name(name: &str) -> Option<Box<dyn Tracker>> {
+    match name {
+        "baseline" => Some(Box::new(baseline::Baseline::default())),
+        _ => None,
+    }
+}
+
+/// The names [`by_name`] knows.
+pub const NAMES: &[&str] = &["baseline"];
