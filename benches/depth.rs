@@ -59,7 +59,7 @@ fn bench(c: &mut Criterion) {
     }
     let bytes = w.finish().unwrap();
     eprintln!(
-        "rdepth: {} real frames in {bytes} bytes, {:.0} KB a frame, {:.0} MB a minute at 30 Hz (raw: 553 MB)",
+        "rdepth: {} real frames in {bytes} bytes, {:.0} KB a frame, {:.0} MB a minute at 30 Hz (raw: 1106 MB)",
         frames.len(),
         bytes as f64 / frames.len() as f64 / 1e3,
         bytes as f64 / frames.len() as f64 * 1800.0 / 1e6

@@ -262,6 +262,16 @@ fn what_is_not_a_depth_file_is_named() {
         err.contains("notes.txt: not a depth file rigmap reads"),
         "{err}"
     );
+    // A depth file where a performer is wanted says what it is.
+    let cloud = common::third_party("depth/pcl_five_people.pcd");
+    let spec = format!("replay:{}", cloud.display());
+    let o = rigmap(&["check", "--source", &spec], &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("pcl_five_people.pcd: depth frames, not skeletons"),
+        "{err}"
+    );
     let pcd = dir.join("broken.pcd");
     std::fs::write(
         &pcd,

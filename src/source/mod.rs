@@ -80,6 +80,22 @@ pub enum TakeError {
     Invalid { path: PathBuf, message: String },
     #[error("{}: unknown motion format (expected .bvh or a Kinect v2 .csv)", path.display())]
     UnsupportedFormat { path: PathBuf },
+    /// Depth frames where skeletons were wanted.
+    #[error(
+        "{}: depth frames, not skeletons: a tracker must turn them into a performer, and this \
+         rigmap has none of its own yet (`rigmap sensor --replay FILE` reads them)",
+        path.display()
+    )]
+    DepthNotSkeletons { path: PathBuf },
+}
+
+/// The error for a file no motion reader takes: depth files are told apart.
+fn unsupported(path: &Path) -> TakeError {
+    if crate::depth::FileForm::of(path).is_some() {
+        TakeError::DepthNotSkeletons { path: path.into() }
+    } else {
+        TakeError::UnsupportedFormat { path: path.into() }
+    }
 }
 
 /// Reads a motion file, choosing the reader by extension: `.bvh` (as kinect-v1 frames),
@@ -94,7 +110,7 @@ pub fn read_take(path: &Path) -> Result<Take, TakeError> {
         Some("bvh") => bvh::read(path, bvh::Units::Auto),
         Some("csv") => kinect_csv::read(path),
         Some("jsonl") => recording::read(path).map(|r| r.take()),
-        _ => Err(TakeError::UnsupportedFormat { path: path.into() }),
+        _ => Err(unsupported(path)),
     }
 }
 
@@ -110,7 +126,7 @@ pub fn take_profile(path: &Path) -> Result<Profile, TakeError> {
         Some("bvh") => Ok(Profile::KinectV1),
         Some("csv") => Ok(Profile::KinectV2),
         Some("jsonl") => recording::profile_of(path),
-        _ => Err(TakeError::UnsupportedFormat { path: path.into() }),
+        _ => Err(unsupported(path)),
     }
 }
 
