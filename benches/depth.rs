@@ -8,7 +8,7 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rigmap::depth::paced::Frames;
 use rigmap::depth::rdepth::{Reader, Writer};
-use rigmap::depth::{DepthFrame, DepthSource, Playback, fakenect, open_file, pcd, png_seq};
+use rigmap::depth::{DepthFrame, Playback, fakenect, open_file, pcd, png_seq};
 use rigmap::synth::{Person, SynthSettings, synth};
 use rigmap::track::Tracker;
 use rigmap::track::baseline::Baseline;
