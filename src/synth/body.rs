@@ -33,11 +33,12 @@ pub struct Body {
     pub path: PathBuf,
     /// Bind-space positions, metres.
     positions: Vec<Point3<f64>>,
-    /// Per vertex, up to four (armature bone, weight).
+    /// Per vertex, up to four (skin joint, weight): indices into `joints`.
     influences: Vec<[(u32, f32); 4]>,
     pub triangles: Vec<[u32; 3]>,
-    /// Per armature bone, bind space to the bone's rest: `R⁻¹ · N · IBM`.
-    to_rest_frame: Vec<Matrix4<f64>>,
+    /// Every joint of every skin over the armature's bones: its armature bone, and the matrix
+    /// from its skin's bind space to the bone's rest frame, `R⁻¹ · N · IBM`.
+    joints: Vec<(usize, Matrix4<f64>)>,
     /// Per vertex, the armature bone with the largest weight.
     pub dominant: Vec<u32>,
     /// The lowest point of the body at rest (its soles), armature space.
@@ -112,36 +113,44 @@ impl Body {
         let armature = Armature::load(path, skin.name())?;
         let world = world_matrices(doc);
         let get = |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|v| v.as_slice());
-        let ibms: Vec<Matrix4<f64>> = match skin.reader(get).read_inverse_bind_matrices() {
-            Some(m) => m.map(|m| Matrix4::from(m).cast::<f64>()).collect(),
-            None => skin
-                .joints()
-                .map(|j| {
-                    world[j.index()]
-                        .try_inverse()
-                        .unwrap_or_else(Matrix4::identity)
-                })
-                .collect(),
-        };
-        // Skin joint → armature bone, by the names the armature loader gives.
-        let bone_of: Vec<Option<usize>> = skin
-            .joints()
-            .map(|j| {
-                let name = match j.name() {
+        // Every skin whose joints are the armature's bones (by the names the armature loader
+        // gives) moves its meshes with them: exporters often give each part of a body (the
+        // legs, the head) a skin of its own over the same joints.
+        let mut joints: Vec<(usize, Matrix4<f64>)> = Vec::new();
+        // Per skin, its joints' indices into `joints` (`None`: not a bone of the armature).
+        let mut skin_joints: Vec<Vec<Option<u32>>> = Vec::new();
+        for s in doc.skins() {
+            let ibms: Vec<Matrix4<f64>> = match s.reader(get).read_inverse_bind_matrices() {
+                Some(m) => m.map(|m| Matrix4::from(m).cast::<f64>()).collect(),
+                None => s
+                    .joints()
+                    .map(|j| {
+                        world[j.index()]
+                            .try_inverse()
+                            .unwrap_or_else(Matrix4::identity)
+                    })
+                    .collect(),
+            };
+            let mut of = Vec::new();
+            for (k, joint) in s.joints().enumerate() {
+                let name = match joint.name() {
                     Some(n) if !n.is_empty() => n.to_string(),
-                    _ => format!("joint{}", j.index()),
+                    _ => format!("joint{}", joint.index()),
                 };
-                armature.bone_index(&name)
-            })
-            .collect();
-        let mut to_rest_frame = vec![Matrix4::identity(); armature.bones.len()];
-        for (k, joint) in skin.joints().enumerate() {
-            let Some(b) = bone_of[k] else { continue };
-            let bone = &armature.bones[b];
-            let rest = Isometry3::from_parts(Translation3::from(bone.head.coords), bone.rest);
-            to_rest_frame[b] = rest.inverse().to_homogeneous()
-                * world[joint.index()]
-                * ibms.get(k).copied().unwrap_or_else(Matrix4::identity);
+                of.push(armature.bone_index(&name).map(|b| {
+                    let bone = &armature.bones[b];
+                    let rest =
+                        Isometry3::from_parts(Translation3::from(bone.head.coords), bone.rest);
+                    joints.push((
+                        b,
+                        rest.inverse().to_homogeneous()
+                            * world[joint.index()]
+                            * ibms.get(k).copied().unwrap_or_else(Matrix4::identity),
+                    ));
+                    (joints.len() - 1) as u32
+                }));
+            }
+            skin_joints.push(of);
         }
         let mut positions = Vec::new();
         let mut influences = Vec::new();
@@ -150,7 +159,8 @@ impl Body {
             let (Some(mesh), Some(s)) = (node.mesh(), node.skin()) else {
                 continue;
             };
-            if s.index() != skin.index() {
+            let bone_of = &skin_joints[s.index()];
+            if bone_of.iter().all(Option::is_none) {
                 continue;
             }
             for prim in mesh.primitives() {
@@ -181,9 +191,9 @@ impl Body {
                     let mut inf = [(0u32, 0f32); 4];
                     let total: f32 = w.iter().sum();
                     for k in 0..4 {
-                        let bone = bone_of.get(usize::from(j[k])).copied().flatten();
-                        if let Some(b) = bone.filter(|_| total > 0.0) {
-                            inf[k] = (b as u32, w[k] / total);
+                        let joint = bone_of.get(usize::from(j[k])).copied().flatten();
+                        if let Some(b) = joint.filter(|_| total > 0.0) {
+                            inf[k] = (b, w[k] / total);
                         }
                     }
                     influences.push(inf);
@@ -215,7 +225,7 @@ impl Body {
             .map(|inf| {
                 inf.iter()
                     .max_by(|a, b| a.1.total_cmp(&b.1))
-                    .map_or(0, |x| x.0)
+                    .map_or(0, |x| joints[x.0 as usize].0 as u32)
             })
             .collect();
         let mut body = Body {
@@ -224,7 +234,7 @@ impl Body {
             positions,
             influences,
             triangles,
-            to_rest_frame,
+            joints,
             dominant,
             floor_y: 0.0,
             height_m: 0.0,
@@ -263,10 +273,10 @@ impl Body {
     }
 
     fn skin_frames(&self, frames: &[Isometry3<f64>], out: &mut Vec<Point3<f64>>) {
-        let skinning: Vec<Matrix4<f64>> = frames
+        let skinning: Vec<Matrix4<f64>> = self
+            .joints
             .iter()
-            .zip(&self.to_rest_frame)
-            .map(|(f, m)| f.to_homogeneous() * m)
+            .map(|(b, m)| frames[*b].to_homogeneous() * m)
             .collect();
         out.clear();
         for (p, inf) in self.positions.iter().zip(&self.influences) {
