@@ -42,7 +42,7 @@ pub fn load(path: &Path, skin_name: Option<&str>) -> Result<Armature, ArmatureEr
     let (root, bin) =
         parse(&bytes).map_err(|e| invalid(format!("not a valid glTF 2.0 file: {e}")))?;
     drop(bytes);
-    let node_tree = NodeTree::of(&root).map_err(invalid)?;
+    let node_tree = NodeTree::of(&root).map_err(|e| invalid(e.to_string()))?;
     let mut notes = Vec::new();
     if !root.meshes.is_empty() {
         // Meshes are read only for their weights (and leniently): Draco, meshopt or unknown
@@ -491,22 +491,51 @@ struct NodeTree {
     order: Vec<usize>,
 }
 
+/// What is wrong with a node hierarchy.
+#[derive(Debug, thiserror::Error)]
+enum NodeTreeError {
+    #[error("nodes[{node}].children[{k}] = {child}: there are only {count} nodes")]
+    NoSuchNode {
+        node: usize,
+        k: usize,
+        child: usize,
+        count: usize,
+    },
+    #[error(
+        "nodes[{node}].children[{k}] = {child}: node {child} is already a child of node {first}"
+    )]
+    TwoParents {
+        node: usize,
+        k: usize,
+        child: usize,
+        first: usize,
+    },
+    #[error("node {0} is its own ancestor: the node tree has a cycle")]
+    Cycle(usize),
+}
+
 impl NodeTree {
-    fn of(root: &Document) -> Result<NodeTree, String> {
+    fn of(root: &Document) -> Result<NodeTree, NodeTreeError> {
         let n = root.nodes.len();
         let mut parent: Vec<Option<usize>> = vec![None; n];
         for (i, node) in root.nodes.iter().enumerate() {
             for (k, &c) in node.children.iter().enumerate() {
                 let c = c as usize;
                 if c >= n {
-                    return Err(format!(
-                        "nodes[{i}].children[{k}] = {c}: there are only {n} nodes"
-                    ));
+                    return Err(NodeTreeError::NoSuchNode {
+                        node: i,
+                        k,
+                        child: c,
+                        count: n,
+                    });
                 }
                 if let Some(first) = parent[c] {
-                    return Err(format!(
-                        "nodes[{i}].children[{k}] = {c}: node {c} is already a child of node {first}"
-                    ));
+                    return Err(NodeTreeError::TwoParents {
+                        node: i,
+                        k,
+                        child: c,
+                        first,
+                    });
                 }
                 parent[c] = Some(i);
             }
@@ -526,9 +555,7 @@ impl NodeTree {
                 reached[i] = true;
             }
             let stuck = (0..n).find(|&i| !reached[i]).unwrap_or(0);
-            return Err(format!(
-                "node {stuck} is its own ancestor: the node tree has a cycle"
-            ));
+            return Err(NodeTreeError::Cycle(stuck));
         }
         Ok(NodeTree { parent, order })
     }

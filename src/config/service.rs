@@ -119,18 +119,34 @@ fn secret_text<T>(
     Ok(Secret::new(text.as_bytes().to_vec()))
 }
 
+/// Why a secret file was not read.
+#[derive(Debug, thiserror::Error)]
+enum SecretFileError {
+    #[error("{}: {source}", path.display())]
+    Read {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{} has mode {mode:04o}: others could read the secret (chmod 600 it)", path.display())]
+    Exposed { path: std::path::PathBuf, mode: u32 },
+}
+
 /// A secret file's text, refused if others may read it.
-fn read_secret_file(file: &std::path::Path) -> Result<String, String> {
+fn read_secret_file(file: &std::path::Path) -> Result<String, SecretFileError> {
     use std::os::unix::fs::PermissionsExt;
-    let meta = std::fs::metadata(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let read = |source| SecretFileError::Read {
+        path: file.into(),
+        source,
+    };
+    let meta = std::fs::metadata(file).map_err(read)?;
     let mode = meta.permissions().mode() & 0o777;
     if mode & 0o077 != 0 {
-        return Err(format!(
-            "{} has mode {mode:04o}: others could read the secret (chmod 600 it)",
-            file.display()
-        ));
+        return Err(SecretFileError::Exposed {
+            path: file.into(),
+            mode,
+        });
     }
-    std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))
+    std::fs::read_to_string(file).map_err(read)
 }
 
 pub fn service(
@@ -185,7 +201,7 @@ pub fn service(
                     f.span(),
                     "service.secret_file",
                     format!("{:?}", f.get_ref()),
-                    why,
+                    why.to_string(),
                 )
             })?;
             Some(secret_text(f, "service.secret_file", &text, check)?)

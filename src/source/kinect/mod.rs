@@ -103,7 +103,7 @@ pub fn frame_of(
 
 impl KinectSource {
     pub fn open(settings: &KinectSettings) -> Result<KinectSource, SourceError> {
-        let nite = nite::Nite::load(&settings.nite).map_err(open_error)?;
+        let nite = nite::Nite::load(&settings.nite).map_err(|e| open_error(e.to_string()))?;
         if !nite::data_folder_present() {
             let cwd = std::env::current_dir()
                 .map(|d| d.display().to_string())

@@ -155,33 +155,46 @@ pub struct Nite {
     _lib: libloading::Library,
 }
 
-/// What to tell a user whose NiTE2 is missing.
-pub fn missing(path: &Path, why: &str) -> String {
-    format!(
+/// Why NiTE2 could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum NiteError {
+    #[error(
         "cannot load NiTE2 from {} ({why}). NiTE2 is proprietary and in no package: unpack \
          NiTE-Linux-x64-2.2 (or NiTE for your board), point [source] nite at its \
          Redist/libNiTE2.so, and copy its Redist/NiTE2 data folder into rigmap's working directory",
         path.display()
-    )
+    )]
+    Missing {
+        path: std::path::PathBuf,
+        why: String,
+    },
+    #[error("{}: libNiTE2 lacks {symbol}: {why}", path.display())]
+    Lacks {
+        path: std::path::PathBuf,
+        symbol: String,
+        why: String,
+    },
 }
 
 impl Nite {
     /// Loads libNiTE2 and its C API. NiTE reads its data from `./NiTE2/`, so that folder
     /// must be in the working directory as well.
-    pub fn load(path: &Path) -> Result<Nite, String> {
+    pub fn load(path: &Path) -> Result<Nite, NiteError> {
         // SAFETY: loading a shared library runs its initialisers; libNiTE2's are NiTE's own.
-        let lib =
-            unsafe { libloading::Library::new(path) }.map_err(|e| missing(path, &e.to_string()))?;
+        let lib = unsafe { libloading::Library::new(path) }.map_err(|e| NiteError::Missing {
+            path: path.into(),
+            why: e.to_string(),
+        })?;
         // SAFETY: the symbol types are NiteCAPI.h's.
         unsafe {
-            let f = |name: &[u8]| -> Result<*mut c_void, String> {
-                lib.get::<*mut c_void>(name).map(|s| *s).map_err(|e| {
-                    format!(
-                        "{}: libNiTE2 lacks {}: {e}",
-                        path.display(),
-                        String::from_utf8_lossy(&name[..name.len() - 1])
-                    )
-                })
+            let f = |name: &[u8]| -> Result<*mut c_void, NiteError> {
+                lib.get::<*mut c_void>(name)
+                    .map(|s| *s)
+                    .map_err(|e| NiteError::Lacks {
+                        path: path.into(),
+                        symbol: String::from_utf8_lossy(&name[..name.len() - 1]).into_owned(),
+                        why: e.to_string(),
+                    })
             };
             let nite = Nite {
                 initialize: std::mem::transmute::<*mut c_void, Init>(f(b"niteInitialize\0")?),
@@ -272,7 +285,8 @@ mod tests {
     fn a_missing_library_says_what_to_do() {
         let err = Nite::load(Path::new("/nonexistent/libNiTE2.so"))
             .err()
-            .unwrap();
+            .unwrap()
+            .to_string();
         assert!(
             err.starts_with("cannot load NiTE2 from /nonexistent/libNiTE2.so"),
             "{err}"

@@ -1,6 +1,8 @@
 //! `rigmap sensor`: the devices OpenNI2 lists. Reading their depth is
 //! [`crate::depth::openni`]'s.
 
+use crate::depth::DepthError;
+
 fn status(what: &str, s: openni2::Status) -> String {
     match s {
         openni2::Status::Error(e) => format!("{what}: {}", e.trim()),
@@ -10,18 +12,19 @@ fn status(what: &str, s: openni2::Status) -> String {
     }
 }
 
-fn start() -> Result<(), String> {
-    openni2::init().map_err(|e| {
-        format!(
+fn start() -> Result<(), DepthError> {
+    openni2::init().map_err(|e| DepthError::Driver {
+        driver: "openni2",
+        why: format!(
             "{}; {}",
             status("OpenNI2 could not start", e),
             super::drivers_hint()
-        )
+        ),
     })
 }
 
 /// The devices OpenNI2 lists: (URI, vendor and name, USB vendor:product).
-pub fn devices() -> Result<Vec<(String, String, String)>, String> {
+pub fn devices() -> Result<Vec<(String, String, String)>, DepthError> {
     start()?;
     let list = openni2::get_device_list()
         .into_iter()

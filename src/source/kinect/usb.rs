@@ -26,9 +26,28 @@ pub enum Led {
 /// A control transfer's setup: (bmRequestType, bRequest, wValue, wIndex).
 pub type Setup = (u8, u8, u16, u16);
 
+/// Why the motor or its LED could not be driven.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MotorError {
+    #[error("LED {0:?}: expected off, green, red, yellow, blink-green or blink-red-yellow")]
+    Led(String),
+    #[error("tilt {0}°: the Kinect tilts -31..31 degrees")]
+    Tilt(f64),
+    #[error("libusb could not start")]
+    Libusb,
+    #[error(
+        "no Kinect motor on USB ({MICROSOFT:04x}:{KINECT_MOTOR:04x}): is a Kinect for Xbox 360 (model 1414) plugged in, \
+         with its own power supply, and may this user open it (the udev rule in systemd/)? Models 1473 and Kinect for \
+         Windows have no motor device rigmap can drive"
+    )]
+    NoMotor,
+    #[error("the Kinect motor refused a control transfer (libusb error {0})")]
+    Refused(i32),
+}
+
 impl Led {
     /// `off`, `green`, `red`, `yellow`, `blink-green` or `blink-red-yellow`.
-    pub fn parse(s: &str) -> Result<Led, String> {
+    pub fn parse(s: &str) -> Result<Led, MotorError> {
         Ok(match s {
             "off" => Led::Off,
             "green" => Led::Green,
@@ -36,11 +55,7 @@ impl Led {
             "yellow" => Led::Yellow,
             "blink-green" => Led::BlinkGreen,
             "blink-red-yellow" => Led::BlinkRedYellow,
-            _ => {
-                return Err(format!(
-                    "LED {s:?}: expected off, green, red, yellow, blink-green or blink-red-yellow"
-                ));
-            }
+            _ => return Err(MotorError::Led(s.into())),
         })
     }
 }
@@ -49,9 +64,9 @@ pub fn led_setup(led: Led) -> Setup {
     (0x40, 0x06, led as u16, 0)
 }
 
-pub fn tilt_setup(degrees: f64) -> Result<Setup, String> {
+pub fn tilt_setup(degrees: f64) -> Result<Setup, MotorError> {
     if !(degrees.is_finite() && (-31.0..=31.0).contains(&degrees)) {
-        return Err(format!("tilt {degrees}°: the Kinect tilts -31..31 degrees"));
+        return Err(MotorError::Tilt(degrees));
     }
     let value = (degrees * 2.0).round() as i16;
     Ok((0x40, 0x31, value as u16, 0))
@@ -68,27 +83,23 @@ unsafe impl Send for Motor {}
 
 impl Motor {
     /// Finds and opens the Kinect's motor.
-    pub fn open() -> Result<Motor, String> {
+    pub fn open() -> Result<Motor, MotorError> {
         let mut ctx = ptr::null_mut();
         // SAFETY: libusb initialises a context into `ctx`.
         if unsafe { libusb_init(&mut ctx) } != 0 {
-            return Err("libusb could not start".into());
+            return Err(MotorError::Libusb);
         }
         // SAFETY: `ctx` is live; the helper opens the first device with this id.
         let handle = unsafe { libusb_open_device_with_vid_pid(ctx, MICROSOFT, KINECT_MOTOR) };
         if handle.is_null() {
             // SAFETY: the context is ours to close.
             unsafe { libusb_exit(ctx) };
-            return Err(format!(
-                "no Kinect motor on USB ({MICROSOFT:04x}:{KINECT_MOTOR:04x}): is a Kinect for Xbox 360 (model 1414) plugged in, \
-                 with its own power supply, and may this user open it (the udev rule in systemd/)? Models 1473 and Kinect for \
-                 Windows have no motor device rigmap can drive"
-            ));
+            return Err(MotorError::NoMotor);
         }
         Ok(Motor { ctx, handle })
     }
 
-    fn send(&self, (request_type, request, value, index): Setup) -> Result<(), String> {
+    fn send(&self, (request_type, request, value, index): Setup) -> Result<(), MotorError> {
         // SAFETY: an open handle, no data stage.
         let r = unsafe {
             libusb_control_transfer(
@@ -103,19 +114,17 @@ impl Motor {
             )
         };
         if r < 0 {
-            Err(format!(
-                "the Kinect motor refused a control transfer (libusb error {r})"
-            ))
+            Err(MotorError::Refused(r))
         } else {
             Ok(())
         }
     }
 
-    pub fn set_led(&self, led: Led) -> Result<(), String> {
+    pub fn set_led(&self, led: Led) -> Result<(), MotorError> {
         self.send(led_setup(led))
     }
 
-    pub fn tilt(&self, degrees: f64) -> Result<(), String> {
+    pub fn tilt(&self, degrees: f64) -> Result<(), MotorError> {
         self.send(tilt_setup(degrees)?)
     }
 }
@@ -144,13 +153,19 @@ mod tests {
         assert!(tilt_setup(40.0).is_err());
         assert!(tilt_setup(f64::NAN).is_err());
         assert_eq!(Led::parse("blink-green"), Ok(Led::BlinkGreen));
-        assert!(Led::parse("purple").unwrap_err().contains("purple"));
+        assert!(
+            Led::parse("purple")
+                .unwrap_err()
+                .to_string()
+                .contains("purple")
+        );
     }
 
     #[test]
     fn no_kinect_is_a_clear_message() {
         // No Kinect is plugged into a CI machine.
         if let Err(e) = Motor::open() {
+            let e = e.to_string();
             assert!(e.contains("045e:02b0") || e.contains("libusb"), "{e}");
         }
     }
