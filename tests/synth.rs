@@ -109,6 +109,7 @@ fn the_truth_lies_inside_the_people_the_sensor_sees() {
         assert!(person_depths.len() > 300, "{}", person_depths.len());
     }
     assert_eq!(frames, 40);
+    eprintln!("{inside} of {joints} true joints inside their person's silhouette");
     assert!(
         inside as f64 >= 0.98 * joints as f64,
         "{inside} of {joints} joints inside the silhouette"
