@@ -21,10 +21,7 @@ fn rigmap(args: &[&str], env: &[(&str, &Path)]) -> Output {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigmap-depth-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("depth", name)
 }
 
 fn all_frames(f: &mut dyn Frames) -> Vec<DepthFrame> {

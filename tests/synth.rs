@@ -21,10 +21,7 @@ fn rigmap(args: &[&str]) -> Output {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigmap-synth-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("synth", name)
 }
 
 fn synth(out: &Path, extra: &[&str]) {

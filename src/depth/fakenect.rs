@@ -62,12 +62,7 @@ impl Dump {
         } else {
             ZeroPlane::default()
         };
-        let rate_hz = if frames.len() > 1 {
-            let span = frames[frames.len() - 1].1 - frames[0].1;
-            ((frames.len() - 1) as f64 / span.max(1e-3)).clamp(1.0, 120.0)
-        } else {
-            30.0
-        };
+        let rate_hz = super::paced::rate_of(frames.iter().map(|f| f.1));
         let name = dir
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())

@@ -13,6 +13,18 @@ use super::{DepthError, DepthFrame, DepthInfo, DepthSource, Playback, Read};
 /// How far behind the recording's clock a reader may fall before the clock waits for it.
 pub const MAX_LAG: Duration = Duration::from_millis(500);
 
+/// The frame rate of frames at `times` (seconds), 30 Hz for a single frame, within 1–120 Hz.
+pub fn rate_of(times: impl ExactSizeIterator<Item = f64> + Clone) -> f64 {
+    let n = times.len();
+    let mut all = times;
+    match (all.next(), all.last()) {
+        (Some(first), Some(last)) if n > 1 => {
+            ((n - 1) as f64 / (last - first).max(1e-3)).clamp(1.0, 120.0)
+        }
+        _ => 30.0,
+    }
+}
+
 /// A depth file, read frame by frame in its own order.
 pub trait Frames: Send {
     fn info(&self) -> &DepthInfo;
@@ -172,6 +184,13 @@ pub(crate) mod tests {
             self.at = 0;
             Ok(())
         }
+    }
+
+    #[test]
+    fn a_rate_comes_from_the_times() {
+        assert!((rate_of([5.0, 5.1, 5.2].into_iter()) - 10.0).abs() < 1e-9);
+        assert_eq!(rate_of([5.0].into_iter()), 30.0);
+        assert_eq!(rate_of([1.0, 1.0].into_iter()), 120.0, "a burst is capped");
     }
 
     #[test]

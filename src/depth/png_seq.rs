@@ -92,12 +92,7 @@ impl Sequence {
         };
         let mut buffer = Vec::new();
         let (width, height) = decode(first, &mut buffer)?;
-        let rate_hz = if frames.len() > 1 {
-            let span = frames[frames.len() - 1].1 - frames[0].1;
-            ((frames.len() - 1) as f64 / span.max(1e-3)).clamp(1.0, 120.0)
-        } else {
-            30.0
-        };
+        let rate_hz = super::paced::rate_of(frames.iter().map(|f| f.1));
         Ok(Sequence {
             info: DepthInfo {
                 sensor: format!(

@@ -238,8 +238,10 @@ pub struct Reader {
     labels: Vec<u8>,
     truth: Option<Truth>,
     frames_read: u64,
-    /// The recording was cut off (said once).
+    /// This pass reached a cut-off record.
     truncated: bool,
+    /// The cut has been reported (once, however often the recording loops).
+    reported: bool,
 }
 
 impl Reader {
@@ -297,6 +299,7 @@ impl Reader {
             truth: None,
             frames_read: 0,
             truncated: false,
+            reported: false,
         })
     }
 
@@ -321,8 +324,9 @@ impl Reader {
     }
 
     fn cut_off(&mut self, why: &str) -> Result<bool, DepthError> {
-        if !self.truncated {
-            self.truncated = true;
+        self.truncated = true;
+        if !self.reported {
+            self.reported = true;
             report::warn(format_args!(
                 "{}: ends after frame {} ({why}): the recording was cut off",
                 self.path.display(),
