@@ -8,6 +8,8 @@
 
 pub mod baseline;
 pub mod eval;
+pub mod floor;
+pub mod segment;
 
 use nalgebra::Point3;
 

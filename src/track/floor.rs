@@ -1,0 +1,183 @@
+//! The floor: a plane fitted robustly to the depth frame, kept and re-estimated slowly.
+//!
+//! Per fit: points sampled from the lower 60% of the image (a level or downward-looking sensor
+//! sees the floor there), RANSAC over planes whose normal is within 35° of up (a wall is not a
+//! floor), each scored by its inliers (within 15 mm + 1% of the distance) minus ten times the
+//! points clearly below it (nothing stands under the floor: this is what makes the floor win
+//! over a table top or a bench); then a least-squares refit on the inliers. The RNG has a
+//! fixed seed, so a frame always gives the same floor.
+//!
+//! Over time ([`Floor::update`]): a fit close to the current floor (within 5° and 10 cm) is
+//! blended in by a tenth; a different one replaces it only after 15 frames in a row agree
+//! (the sensor was moved). Buffers are sized at the first frame.
+
+use nalgebra::{Matrix3, Point3, Vector3};
+
+use crate::depth::{DepthFrame, DepthInfo};
+
+/// A plane `normal · p + offset_mm = 0`, normal pointing up; sensor space, millimetres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    pub normal: Vector3<f64>,
+    pub offset_mm: f64,
+}
+
+impl Plane {
+    /// How far `p` is above the plane (negative: below).
+    pub fn height_mm(&self, p: &Point3<f64>) -> f64 {
+        self.normal.dot(&p.coords) + self.offset_mm
+    }
+
+    /// The angle between two planes' normals, degrees.
+    pub fn angle_deg(&self, other: &Plane) -> f64 {
+        self.normal
+            .dot(&other.normal)
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
+    }
+}
+
+const ITERATIONS: usize = 300;
+const MAX_TILT_DEG: f64 = 35.0;
+const STEP: usize = 4;
+
+fn tolerance_mm(p: &Point3<f64>) -> f64 {
+    15.0 + 0.01 * p.z
+}
+
+/// Fits the floor to one frame; `None` when no floor-like plane holds enough points.
+pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) -> Option<Plane> {
+    let (w, h) = (usize::from(frame.width), usize::from(frame.height));
+    points.clear();
+    for v in (h * 2 / 5..h).step_by(STEP) {
+        for u in (0..w).step_by(STEP) {
+            let d = frame.depth_mm[v * w + u];
+            if d > 0 {
+                points.push(info.point(u as f64, v as f64, f64::from(d)));
+            }
+        }
+    }
+    if points.len() < 50 {
+        return None;
+    }
+    let mut rng = fastrand::Rng::with_seed(0x5EED);
+    let min_up = MAX_TILT_DEG.to_radians().cos();
+    let mut best: Option<(i64, Plane)> = None;
+    for _ in 0..ITERATIONS {
+        let (a, b, c) = (
+            points[rng.usize(..points.len())],
+            points[rng.usize(..points.len())],
+            points[rng.usize(..points.len())],
+        );
+        let mut n = (b - a).cross(&(c - a));
+        if n.norm() < 1e-6 {
+            continue;
+        }
+        n.normalize_mut();
+        if n.y < 0.0 {
+            n = -n;
+        }
+        if n.y < min_up {
+            continue;
+        }
+        let plane = Plane {
+            normal: n,
+            offset_mm: -n.dot(&a.coords),
+        };
+        let (mut inliers, mut below) = (0i64, 0i64);
+        for p in points.iter() {
+            let e = plane.height_mm(p);
+            if e.abs() <= tolerance_mm(p) {
+                inliers += 1;
+            } else if e < -100.0 {
+                below += 1;
+            }
+        }
+        let score = inliers - 10 * below;
+        if best.is_none_or(|(s, _)| score > s) {
+            best = Some((score, plane));
+        }
+    }
+    let (score, plane) = best?;
+    if score < (points.len() as i64) / 20 {
+        return None;
+    }
+    refit(&plane, points)
+}
+
+/// The least-squares plane of `plane`'s inliers.
+fn refit(plane: &Plane, points: &[Point3<f64>]) -> Option<Plane> {
+    let inliers: Vec<&Point3<f64>> = points
+        .iter()
+        .filter(|p| plane.height_mm(p).abs() <= tolerance_mm(p))
+        .collect();
+    if inliers.len() < 3 {
+        return None;
+    }
+    let centre = inliers.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / inliers.len() as f64;
+    let mut cov = Matrix3::zeros();
+    for p in &inliers {
+        let d = p.coords - centre;
+        cov += d * d.transpose();
+    }
+    let eigen = cov.symmetric_eigen();
+    let k = eigen.eigenvalues.imin();
+    let mut n: Vector3<f64> = eigen.eigenvectors.column(k).into_owned();
+    if n.y < 0.0 {
+        n = -n;
+    }
+    Some(Plane {
+        normal: n,
+        offset_mm: -n.dot(&centre),
+    })
+}
+
+/// The floor as it is kept over time.
+#[derive(Debug, Default)]
+pub struct Floor {
+    plane: Option<Plane>,
+    /// A different floor, and how many frames in a row have agreed on it.
+    candidate: Option<(Plane, u32)>,
+    points: Vec<Point3<f64>>,
+}
+
+impl Floor {
+    /// The floor now, if one has been seen.
+    pub fn plane(&self) -> Option<Plane> {
+        self.plane
+    }
+
+    /// Fits this frame and folds the fit in.
+    pub fn update(&mut self, info: &DepthInfo, frame: &DepthFrame) -> Option<Plane> {
+        let Some(fitted) = fit(info, frame, &mut self.points) else {
+            return self.plane;
+        };
+        let close = |a: &Plane, b: &Plane| {
+            a.angle_deg(b) <= 5.0 && (a.offset_mm - b.offset_mm).abs() <= 100.0
+        };
+        match self.plane {
+            None => self.plane = Some(fitted),
+            Some(current) if close(&current, &fitted) => {
+                let n = (current.normal * 0.9 + fitted.normal * 0.1).normalize();
+                self.plane = Some(Plane {
+                    normal: n,
+                    offset_mm: current.offset_mm * 0.9 + fitted.offset_mm * 0.1,
+                });
+                self.candidate = None;
+            }
+            Some(_) => {
+                let count = match self.candidate {
+                    Some((c, k)) if close(&c, &fitted) => k + 1,
+                    _ => 1,
+                };
+                self.candidate = Some((fitted, count));
+                if count >= 15 {
+                    self.plane = Some(fitted);
+                    self.candidate = None;
+                }
+            }
+        }
+        self.plane
+    }
+}

@@ -1,0 +1,385 @@
+//! People in a depth frame: connected regions standing on the floor, with ids kept over time.
+//!
+//! Per frame: the pixels more than 8 cm above the floor (all pixels, when no floor is known)
+//! are joined into 4-connected regions wherever neighbouring depths are continuous (within
+//! 4 cm + 4% of the depth). A region is a person when it is person-sized: its top 0.9–2.4 m
+//! above the floor (without a floor: at least 0.4 m tall), at most 1.3 m across, and at least
+//! as many pixels as a person 5 m away would fill. A region wider than a person (people side by
+//! side, touching) is cut at its emptiest columns.
+//!
+//! Ids: each person is matched to the nearest person of the last frames (by floor position,
+//! within 0.5 m, nearest pairs first); one unmatched is new; a person not seen is remembered
+//! for [`FORGET_S`], so someone hidden for a moment comes back under their own id.
+
+use nalgebra::Point3;
+
+use super::floor::Plane;
+use crate::depth::{DepthFrame, DepthInfo};
+
+/// How long an unseen person keeps their id.
+pub const FORGET_S: f64 = 1.0;
+const ABOVE_FLOOR_MM: f64 = 80.0;
+const MATCH_MM: f64 = 500.0;
+const MAX_WIDTH_MM: f64 = 1300.0;
+
+/// A person found in a frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Person {
+    pub id: u32,
+    /// Their label in [`Segmenter::labels`].
+    pub label: u32,
+    pub pixels: usize,
+    /// The mean of their points, sensor mm.
+    pub centroid: Point3<f64>,
+    /// Their highest point above the floor (or their height, without one), mm.
+    pub top_mm: f64,
+    /// Their image rows and columns, inclusive.
+    pub rows: (usize, usize),
+    pub columns: (usize, usize),
+}
+
+#[derive(Debug, Clone)]
+struct Track {
+    id: u32,
+    centroid: Point3<f64>,
+    seen_s: f64,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Region {
+    pixels: usize,
+    sum: nalgebra::Vector3<f64>,
+    lo_h: f64,
+    hi_h: f64,
+    lo_x: f64,
+    hi_x: f64,
+    rows: (usize, usize),
+    columns: (usize, usize),
+}
+
+impl Region {
+    fn new() -> Region {
+        Region {
+            lo_h: f64::INFINITY,
+            hi_h: f64::NEG_INFINITY,
+            lo_x: f64::INFINITY,
+            hi_x: f64::NEG_INFINITY,
+            rows: (usize::MAX, 0),
+            columns: (usize::MAX, 0),
+            ..Region::default()
+        }
+    }
+
+    fn add(&mut self, p: &Point3<f64>, height: f64, u: usize, v: usize) {
+        self.pixels += 1;
+        self.sum += p.coords;
+        self.lo_h = self.lo_h.min(height);
+        self.hi_h = self.hi_h.max(height);
+        self.lo_x = self.lo_x.min(p.x);
+        self.hi_x = self.hi_x.max(p.x);
+        self.rows = (self.rows.0.min(v), self.rows.1.max(v));
+        self.columns = (self.columns.0.min(u), self.columns.1.max(u));
+    }
+}
+
+#[derive(Default)]
+pub struct Segmenter {
+    /// Per pixel, its region (0: none).
+    labels: Vec<u32>,
+    points: Vec<Point3<f64>>,
+    heights: Vec<f64>,
+    stack: Vec<u32>,
+    regions: Vec<Region>,
+    tracks: Vec<Track>,
+    next_id: u32,
+}
+
+fn continuous(a: u16, b: u16) -> bool {
+    let (a, b) = (f64::from(a), f64::from(b));
+    (a - b).abs() <= 40.0 + 0.04 * a.min(b)
+}
+
+impl Segmenter {
+    /// Per pixel, the region it belongs to (a person's `label`), 0 for none.
+    pub fn labels(&self) -> &[u32] {
+        &self.labels
+    }
+
+    /// Finds the people in `frame` (at `time_s`), standing on `floor`.
+    pub fn segment(
+        &mut self,
+        info: &DepthInfo,
+        frame: &DepthFrame,
+        floor: Option<Plane>,
+        time_s: f64,
+        people: &mut Vec<Person>,
+    ) {
+        people.clear();
+        let (w, h) = (usize::from(frame.width), usize::from(frame.height));
+        let n = w * h;
+        if self.labels.len() != n {
+            self.labels = vec![0; n];
+            self.points = vec![Point3::origin(); n];
+            self.heights = vec![0.0; n];
+            self.stack = Vec::with_capacity(n);
+        }
+        self.labels.fill(0);
+        for (i, &d) in frame.depth_mm.iter().enumerate() {
+            if d == 0 {
+                self.heights[i] = f64::NEG_INFINITY;
+                continue;
+            }
+            let p = info.point((i % w) as f64, (i / w) as f64, f64::from(d));
+            self.points[i] = p;
+            self.heights[i] = floor.map_or(p.y, |f| f.height_mm(&p));
+        }
+        let candidate = |i: usize, heights: &[f64]| match floor {
+            Some(_) => heights[i] > ABOVE_FLOOR_MM,
+            None => heights[i] > f64::NEG_INFINITY,
+        };
+        self.regions.clear();
+        self.regions.push(Region::new()); // label 0: none
+        for start in 0..n {
+            if self.labels[start] != 0 || !candidate(start, &self.heights) {
+                continue;
+            }
+            let label = self.regions.len() as u32;
+            let mut region = Region::new();
+            self.stack.clear();
+            self.stack.push(start as u32);
+            self.labels[start] = label;
+            while let Some(i) = self.stack.pop() {
+                let i = i as usize;
+                let (u, v) = (i % w, i / w);
+                region.add(&self.points[i], self.heights[i], u, v);
+                let d = frame.depth_mm[i];
+                let neighbours = [
+                    (u > 0).then(|| i - 1),
+                    (u + 1 < w).then(|| i + 1),
+                    (v > 0).then(|| i - w),
+                    (v + 1 < h).then(|| i + w),
+                ];
+                for j in neighbours.into_iter().flatten() {
+                    if self.labels[j] == 0
+                        && candidate(j, &self.heights)
+                        && continuous(d, frame.depth_mm[j])
+                    {
+                        self.labels[j] = label;
+                        self.stack.push(j as u32);
+                    }
+                }
+            }
+            self.regions.push(region);
+        }
+        self.join_stacked();
+        // People side by side, touching: cut wide regions between their heads.
+        let regions = self.regions.len();
+        for label in 1..regions {
+            let r = &self.regions[label];
+            // Only what could be people: a wall or a ceiling is left whole.
+            if r.pixels >= 30 && r.hi_x - r.lo_x > 600.0 && r.hi_h <= 2400.0 {
+                self.split(label as u32, w);
+            }
+        }
+        // A person 5 m away, 1.7 m × 0.4 m, in pixels.
+        let min_pixels = ((1700.0 * info.intrinsics.fy / 5000.0)
+            * (400.0 * info.intrinsics.fx / 5000.0)
+            * 0.3) as usize;
+        for (label, r) in self.regions.iter().enumerate().skip(1) {
+            if r.pixels < min_pixels.max(30) {
+                continue;
+            }
+            let tall = match floor {
+                Some(_) => (900.0..=2400.0).contains(&r.hi_h),
+                None => r.hi_h - r.lo_h >= 400.0,
+            };
+            if !tall || r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM {
+                continue;
+            }
+            people.push(Person {
+                id: 0,
+                label: label as u32,
+                pixels: r.pixels,
+                centroid: Point3::from(r.sum / r.pixels as f64),
+                top_mm: if floor.is_some() {
+                    r.hi_h
+                } else {
+                    r.hi_h - r.lo_h
+                },
+                rows: r.rows,
+                columns: r.columns,
+            });
+        }
+        self.identify(people, time_s);
+    }
+
+    /// Joins regions one above the other that are one person cut in two (an arm across them,
+    /// a thin waist seen edge-on): their spans across overlap by half the narrower, their
+    /// depths are within 30 cm, and the gap between them is under 25 cm. The lower joins the
+    /// upper; its pixels are relabelled.
+    fn join_stacked(&mut self) {
+        let n = self.regions.len();
+        let mut into: Vec<u32> = (0..n as u32).collect();
+        let eligible = |r: &Region| r.pixels >= 30 && r.hi_h <= 2400.0;
+        for a in 1..n {
+            for b in 1..n {
+                if a == b || into[b] != b as u32 || into[a] != a as u32 {
+                    continue;
+                }
+                let (ra, rb) = (&self.regions[a], &self.regions[b]);
+                // `a` above `b` (they may interleave a little where they meet).
+                if !eligible(ra) || !eligible(rb) || ra.hi_h <= rb.hi_h || ra.lo_h <= rb.lo_h {
+                    continue;
+                }
+                let overlap = ra.hi_x.min(rb.hi_x) - ra.lo_x.max(rb.lo_x);
+                let narrower = (ra.hi_x - ra.lo_x).min(rb.hi_x - rb.lo_x).max(1.0);
+                let (za, zb) = (ra.sum.z / ra.pixels as f64, rb.sum.z / rb.pixels as f64);
+                if overlap >= 0.5 * narrower && (za - zb).abs() < 300.0 && ra.lo_h - rb.hi_h < 250.0
+                {
+                    into[b] = a as u32;
+                }
+            }
+        }
+        if into.iter().enumerate().all(|(k, &t)| k as u32 == t) {
+            return;
+        }
+        for l in self.labels.iter_mut() {
+            *l = into[*l as usize];
+        }
+        for b in 1..n {
+            let a = into[b] as usize;
+            if a != b {
+                let rb = std::mem::replace(&mut self.regions[b], Region::new());
+                let ra = &mut self.regions[a];
+                ra.pixels += rb.pixels;
+                ra.sum += rb.sum;
+                ra.lo_h = ra.lo_h.min(rb.lo_h);
+                ra.hi_h = ra.hi_h.max(rb.hi_h);
+                ra.lo_x = ra.lo_x.min(rb.lo_x);
+                ra.hi_x = ra.hi_x.max(rb.hi_x);
+                ra.rows = (ra.rows.0.min(rb.rows.0), ra.rows.1.max(rb.rows.1));
+                ra.columns = (
+                    ra.columns.0.min(rb.columns.0),
+                    ra.columns.1.max(rb.columns.1),
+                );
+            }
+        }
+    }
+
+    /// Cuts region `label` at the lowest point of its outline between two heads: columns whose
+    /// highest point stands at least 15 cm above the outline between them, 25 cm or more
+    /// apart (shoulder to shoulder, heads are 35–50 cm apart). The part right of each cut becomes a region of its own.
+    fn split(&mut self, label: u32, w: usize) {
+        let r = self.regions[label as usize].clone();
+        let (c0, c1) = r.columns;
+        let (r0, r1) = r.rows;
+        // Per column, the region's highest point: its height and its x.
+        let mut top: Vec<Option<(f64, f64)>> = vec![None; c1 - c0 + 1];
+        for u in c0..=c1 {
+            for v in r0..=r1 {
+                let i = v * w + u;
+                if self.labels[i] == label {
+                    top[u - c0] = Some((self.heights[i], self.points[i].x));
+                    break;
+                }
+            }
+        }
+        // Smoothed over 5 columns; a missing column is as low as the region's lowest.
+        let raw: Vec<f64> = top.iter().map(|t| t.map_or(r.lo_h, |t| t.0)).collect();
+        let smooth: Vec<f64> = (0..raw.len())
+            .map(|k| {
+                let (a, b) = (k.saturating_sub(2), (k + 2).min(raw.len() - 1));
+                raw[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
+            })
+            .collect();
+        let x_of = |k: usize| top[k].map(|t| t.1);
+        // Heads: local maxima, then the cut between each pair that stands out from it.
+        let mut cuts = Vec::new();
+        let mut last_peak: Option<usize> = None;
+        for k in 1..smooth.len().saturating_sub(1) {
+            if !(smooth[k] >= smooth[k - 1] && smooth[k] > smooth[k + 1]) {
+                continue;
+            }
+            if let Some(p) = last_peak {
+                let (valley, depth) = (p..=k)
+                    .map(|j| (j, smooth[j]))
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .expect("a range");
+                let apart = match (x_of(p), x_of(k)) {
+                    (Some(a), Some(b)) => (a - b).abs(),
+                    _ => 0.0,
+                };
+                if smooth[p].min(smooth[k]) - depth >= 150.0 && apart >= 250.0 {
+                    cuts.push(c0 + valley);
+                    last_peak = Some(k);
+                    continue;
+                }
+                if smooth[k] <= smooth[p] {
+                    continue;
+                }
+            }
+            last_peak = Some(k);
+        }
+        if cuts.is_empty() {
+            return;
+        }
+        // Relabel: columns from each cut on go to a new region.
+        let mut parts: Vec<Region> = (0..=cuts.len()).map(|_| Region::new()).collect();
+        let first_new = self.regions.len() as u32;
+        for v in r0..=r1 {
+            for u in c0..=c1 {
+                let i = v * w + u;
+                if self.labels[i] != label {
+                    continue;
+                }
+                let part = cuts.iter().filter(|&&c| u >= c).count();
+                if part > 0 {
+                    self.labels[i] = first_new + part as u32 - 1;
+                }
+                parts[part].add(&self.points[i], self.heights[i], u, v);
+            }
+        }
+        let mut parts = parts.into_iter();
+        self.regions[label as usize] = parts.next().expect("the first part");
+        self.regions.extend(parts);
+    }
+
+    /// Gives each person the id of the nearest person remembered, or a new one.
+    fn identify(&mut self, people: &mut [Person], time_s: f64) {
+        self.tracks.retain(|t| time_s - t.seen_s <= FORGET_S);
+        let ground = |p: &Point3<f64>| nalgebra::Vector2::new(p.x, p.z);
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for (k, person) in people.iter().enumerate() {
+            for (t, track) in self.tracks.iter().enumerate() {
+                let d = (ground(&person.centroid) - ground(&track.centroid)).norm();
+                if d <= MATCH_MM {
+                    pairs.push((d, k, t));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut person_done = vec![false; people.len()];
+        let mut track_done = vec![false; self.tracks.len()];
+        for (_, k, t) in pairs {
+            if person_done[k] || track_done[t] {
+                continue;
+            }
+            person_done[k] = true;
+            track_done[t] = true;
+            people[k].id = self.tracks[t].id;
+            self.tracks[t].centroid = people[k].centroid;
+            self.tracks[t].seen_s = time_s;
+        }
+        for (k, person) in people.iter_mut().enumerate() {
+            if !person_done[k] {
+                self.next_id += 1;
+                person.id = self.next_id;
+                self.tracks.push(Track {
+                    id: person.id,
+                    centroid: person.centroid,
+                    seen_s: time_s,
+                });
+            }
+        }
+    }
+}

@@ -1,0 +1,127 @@
+//! The open tracker's stages on real and synthetic depth: the floor, and the people standing
+//! on it with ids kept over time.
+
+mod common;
+
+use rigmap::depth::paced::Frames;
+use rigmap::depth::rdepth::Reader;
+use rigmap::depth::{DepthFrame, pcd};
+use rigmap::track::floor::{Floor, Plane};
+use rigmap::track::segment::Segmenter;
+
+fn cloud() -> (rigmap::depth::DepthInfo, DepthFrame) {
+    let mut c = pcd::Cloud::open(&common::third_party("depth/pcl_five_people.pcd")).unwrap();
+    let mut f = DepthFrame::new(1, 1);
+    assert!(c.next_frame(&mut f).unwrap());
+    (c.info().clone(), f)
+}
+
+#[test]
+fn the_floor_under_pcls_five_people_is_the_one_pcl_finds() {
+    let (info, f) = cloud();
+    let mut floor = Floor::default();
+    let plane = floor.update(&info, &f).expect("a floor");
+    // PCL's own test: (a, b, c, d) = (-0.0103586, 0.997011, 0.0765573, -1.26614) in its camera
+    // frame (+X right, +Y down, metres). In sensor space (+X left, +Y up, millimetres), up:
+    // normal (a, b, -c), offset -1000 d.
+    let pcl = Plane {
+        normal: nalgebra::Vector3::new(-0.0103586, 0.997011, -0.0765573).normalize(),
+        offset_mm: 1266.14,
+    };
+    let angle = plane.angle_deg(&pcl);
+    eprintln!(
+        "floor {plane:?}: {angle:.2}° from PCL's, offset {:.0} mm against 1266",
+        plane.offset_mm
+    );
+    assert!(angle < 2.0, "{angle}°");
+    assert!((plane.offset_mm - pcl.offset_mm).abs() < 50.0, "{plane:?}");
+}
+
+#[test]
+fn pcls_five_people_are_five_people() {
+    let (info, f) = cloud();
+    let mut floor = Floor::default();
+    let plane = floor.update(&info, &f);
+    let mut seg = Segmenter::default();
+    let mut people = Vec::new();
+    seg.segment(&info, &f, plane, 0.0, &mut people);
+    for p in &people {
+        eprintln!("{p:?}");
+    }
+    assert_eq!(people.len(), 5);
+    let mut ids: Vec<u32> = people.iter().map(|p| p.id).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), 5);
+}
+
+/// A synthetic take of `frames` frames at 320×240.
+fn take(name: &str, second: bool, frames: usize) -> std::path::PathBuf {
+    use rigmap::synth::{Person, SynthSettings, synth};
+    let dir = common::scratch("track", name);
+    let out = dir.join("take.rdepth");
+    let settings = SynthSettings {
+        person: Person {
+            body: common::third_party("gltf/CesiumMan.glb"),
+            motion: common::third_party("bvh/animdrawings_fair1_wave_hello.bvh"),
+        },
+        second: second.then(|| Person {
+            body: common::third_party("gltf/RiggedFigure.glb"),
+            motion: common::third_party("bvh/cmu_131_03_start_hop_stop.bvh"),
+        }),
+        width: 320,
+        height: 240,
+        max_frames: Some(frames),
+        ..SynthSettings::default()
+    };
+    synth(&settings, &out).unwrap();
+    out
+}
+
+#[test]
+fn a_synthetic_performer_is_found_on_the_floor_and_keeps_one_id() {
+    let path = take("one", false, 30);
+    let mut r = Reader::open(&path).unwrap();
+    let info = r.info().clone();
+    let (mut floor, mut seg, mut people) = (Floor::default(), Segmenter::default(), Vec::new());
+    let mut f = DepthFrame::new(1, 1);
+    let mut ids = Vec::new();
+    while r.next_frame(&mut f).unwrap() {
+        let plane = floor.update(&info, &f).expect("the floor is in view");
+        // The sensor stands 0.9 m above the floor, level.
+        assert!((plane.offset_mm - 900.0).abs() < 40.0, "{plane:?}");
+        assert!(plane.normal.y > 0.999, "{plane:?}");
+        seg.segment(&info, &f, Some(plane), f.time_s, &mut people);
+        assert_eq!(people.len(), 1, "frame {}: {people:?}", f.seq);
+        ids.push(people[0].id);
+        // The person's pixels are the truth's: most of each is in the other.
+        let truth = r.labels();
+        let found = seg.labels();
+        let mine = |i: usize| found[i] == people[0].label;
+        let both = (0..truth.len())
+            .filter(|&i| truth[i] == 1 && mine(i))
+            .count();
+        let theirs = truth.iter().filter(|&&l| l == 1).count();
+        let ours = (0..truth.len()).filter(|&i| mine(i)).count();
+        assert!(both as f64 > 0.9 * theirs as f64, "{both} of {theirs}");
+        assert!(both as f64 > 0.9 * ours as f64, "{both} of {ours}");
+    }
+    assert!(ids.iter().all(|&i| i == ids[0]), "{ids:?}");
+}
+
+#[test]
+fn two_synthetic_people_are_two_ids() {
+    let path = take("two", true, 10);
+    let mut r = Reader::open(&path).unwrap();
+    let info = r.info().clone();
+    let (mut floor, mut seg, mut people) = (Floor::default(), Segmenter::default(), Vec::new());
+    let mut f = DepthFrame::new(1, 1);
+    while r.next_frame(&mut f).unwrap() {
+        let plane = floor.update(&info, &f);
+        seg.segment(&info, &f, plane, f.time_s, &mut people);
+        assert_eq!(people.len(), 2, "frame {}: {people:?}", f.seq);
+        let mut ids: Vec<u32> = people.iter().map(|p| p.id).collect();
+        ids.sort_unstable();
+        assert_eq!(ids, [1, 2], "frame {}", f.seq);
+    }
+}
