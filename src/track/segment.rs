@@ -246,8 +246,8 @@ impl Segmenter {
         for l in self.labels.iter_mut() {
             *l = into[*l as usize];
         }
-        for b in 1..n {
-            let a = into[b] as usize;
+        for (b, &a) in into.iter().enumerate().skip(1) {
+            let a = a as usize;
             if a != b {
                 let rb = std::mem::replace(&mut self.regions[b], Region::new());
                 let ra = &mut self.regions[a];
