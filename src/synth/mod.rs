@@ -9,8 +9,8 @@
 //! The body's armature is mapped onto the kinect-v1 skeleton. A joint that begins a mapped
 //! human bone is that armature bone's posed head (the elbow is the head of the bone mapped to
 //! the forearm); a joint that only ends one (the head, the hands, the feet) is the centre of the
-//! skin that bone and its children move, so the head's truth is the middle of the head, not
-//! its crown. nite joints are read from the kinect-v1 ones as rigmap reads them anywhere
+//! skin that bone and its children move (for the head, the skin of the bones beyond the neck),
+//! so the head's truth is the middle of the head, not its crown or the neck. nite joints are read from the kinect-v1 ones as rigmap reads them anywhere
 //! ([`crate::skeleton::convert`]).
 //!
 //! # The scene
@@ -174,18 +174,24 @@ impl Actor {
                     return TruthSource::Head(a);
                 }
                 let ends = skeleton.bones.iter().position(|b| b.tail == j);
-                match ends.and_then(arm_of) {
-                    Some(a) => {
-                        // The bone and its descendants that no other human bone drives.
+                match ends.and_then(|h| arm_of(h).map(|a| (h, a))) {
+                    Some((h, a)) => {
+                        // The bone and its descendants that no other human bone drives (a run
+                        // spread over one human bone, a neck and a head, counts as one).
                         let mut moved = vec![a];
                         let mut k = 0;
                         while k < moved.len() {
                             for &c in &body.armature.children[moved[k]] {
-                                if human_of[c].is_none() {
+                                if human_of[c].is_none() || human_of[c] == Some(h) {
                                     moved.push(c);
                                 }
                             }
                             k += 1;
+                        }
+                        // The head is what the neck carries, not the neck: where the rig has
+                        // a head bone beyond the bone mapped to the human neck, its skin alone.
+                        if skeleton.joints[j].name == "Head" && moved.len() > 1 {
+                            moved.remove(0);
                         }
                         TruthSource::Skin(moved, a)
                     }

@@ -8,6 +8,7 @@
 
 pub mod baseline;
 pub mod eval;
+pub mod extrema;
 pub mod floor;
 pub mod segment;
 
@@ -47,9 +48,10 @@ pub fn to_sensor(p: &Point3<f64>) -> Point3<f64> {
 pub fn by_name(name: &str) -> Option<Box<dyn Tracker>> {
     match name {
         "baseline" => Some(Box::new(baseline::Baseline::default())),
+        "extrema" => Some(Box::new(extrema::Extrema::default())),
         _ => None,
     }
 }
 
 /// The names [`by_name`] knows.
-pub const NAMES: &[&str] = &["baseline"];
+pub const NAMES: &[&str] = &["baseline", "extrema"];
