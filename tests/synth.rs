@@ -313,3 +313,34 @@ fn track_eval_scores_the_baseline_with_the_keys_scripts_read() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_extrema_tracker_reads_a_pose_the_baseline_does_not() {
+    let dir = scratch("extrema");
+    let take = dir.join("wave.rdepth");
+    synth_with(
+        "bvh/animdrawings_fair1_wave_hello.bvh",
+        &take,
+        &["--frames", "20", "--resolution", "320x240"],
+    );
+    let score = |tracker: &str| -> serde_json::Value {
+        let o = rigmap(&["track-eval", take.to_str().unwrap(), "--tracker", tracker, "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let (baseline, extrema) = (score("baseline"), score("extrema"));
+    let within = |d: &serde_json::Value| d["overall"]["within_10cm"].as_f64().unwrap();
+    eprintln!(
+        "within 10 cm: baseline {:.2}, extrema {:.2}",
+        within(&baseline),
+        within(&extrema)
+    );
+    assert!(within(&extrema) > within(&baseline) + 0.1);
+    assert_eq!(extrema["found_fraction"], 1.0);
+    assert_eq!(extrema["id_swaps"], 0);
+    // The waving hand, out to the side, is found as an extremity.
+    let hand = |d: &serde_json::Value, j: &str| d["joints"][j]["median_mm"].as_f64().unwrap();
+    let best_hand = hand(&extrema, "left_hand").min(hand(&extrema, "right_hand"));
+    assert!(best_hand < 200.0, "{extrema}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
