@@ -139,6 +139,24 @@ fn libfreenects_own_replay_gives_the_same_millimetres() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(out.contains(": 4 frames 640x480 at "), "{out}");
+    // And into a performer: rigmap's own tracker on libfreenect's depth, nothing else needed.
+    let skeletons = dir.join("desk.jsonl");
+    let o = rigmap(
+        &[
+            "record",
+            "--source",
+            "kinect:freenect",
+            "--out",
+            skeletons.to_str().unwrap(),
+        ],
+        &[("LD_LIBRARY_PATH", &lib), ("FAKENECT_PATH", &dump)],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("fakenect replay of") && err.contains("tracked by extrema"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -259,10 +277,18 @@ fn what_is_not_a_depth_file_is_named() {
         err.contains("notes.txt: not a depth file rigmap reads"),
         "{err}"
     );
-    // A depth file where a performer is wanted says what it is.
+    // A depth file where skeletons are wanted says what it is.
     let cloud = common::third_party("depth/pcl_five_people.pcd");
-    let spec = format!("replay:{}", cloud.display());
-    let o = rigmap(&["check", "--source", &spec], &[]);
+    let o = rigmap(
+        &[
+            "retarget",
+            "--motion",
+            cloud.to_str().unwrap(),
+            "--armature",
+            common::armature("dog.toml").to_str().unwrap(),
+        ],
+        &[],
+    );
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(

@@ -66,6 +66,7 @@ fn record_then_replay_reproduces_every_frame() {
         speed: 0.0,
         looping: false,
         profile: None,
+        tracker: None,
     })
     .unwrap();
     let replayed = drain(&mut replay, 10_000);
@@ -112,6 +113,7 @@ fn replays_keep_their_own_rate_and_speed() {
             speed,
             looping: false,
             profile: None,
+            tracker: None,
         })
         .unwrap();
         let start = std::time::Instant::now();
@@ -147,6 +149,7 @@ fn bvh_and_kinect_captures_replay_their_frames() {
             speed: 0.0,
             looping: false,
             profile: None,
+            tracker: None,
         })
         .unwrap();
         assert_eq!(r.profile(), motion.profile);
@@ -172,6 +175,7 @@ fn a_looping_replay_keeps_time_running_forward() {
         speed: 0.0,
         looping: true,
         profile: None,
+        tracker: None,
     })
     .unwrap();
     let mut last = f64::NEG_INFINITY;

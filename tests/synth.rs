@@ -324,7 +324,13 @@ fn the_extrema_tracker_reads_a_pose_the_baseline_does_not() {
         &["--frames", "20", "--resolution", "320x240"],
     );
     let score = |tracker: &str| -> serde_json::Value {
-        let o = rigmap(&["track-eval", take.to_str().unwrap(), "--tracker", tracker, "--json"]);
+        let o = rigmap(&[
+            "track-eval",
+            take.to_str().unwrap(),
+            "--tracker",
+            tracker,
+            "--json",
+        ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         serde_json::from_slice(&o.stdout).unwrap()
     };
@@ -342,5 +348,69 @@ fn the_extrema_tracker_reads_a_pose_the_baseline_does_not() {
     let hand = |d: &serde_json::Value, j: &str| d["joints"][j]["median_mm"].as_f64().unwrap();
     let best_hand = hand(&extrema, "left_hand").min(hand(&extrema, "right_hand"));
     assert!(best_hand < 200.0, "{extrema}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_depth_recording_replays_as_a_tracked_performer() {
+    let dir = scratch("tracked");
+    let take = dir.join("wave.rdepth");
+    synth_with(
+        "bvh/animdrawings_fair1_wave_hello.bvh",
+        &take,
+        &["--frames", "15", "--resolution", "320x240"],
+    );
+    // The depth replay is a source like any other: record what it gives.
+    let out = dir.join("wave.jsonl");
+    let spec = format!("replay:{}", take.display());
+    let o = rigmap(&[
+        "record",
+        "--source",
+        &spec,
+        "--speed",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("tracked by extrema"), "{err}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines[0]["profile"], "nite");
+    let frames = lines
+        .iter()
+        .filter(|l| l.get("joints").is_some() && l.get("t").is_some())
+        .count();
+    assert_eq!(frames, 15, "{text}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l["event"] == "user-found" && l["user"] == 1)
+    );
+    assert!(
+        lines.iter().any(|l| l["event"] == "user-lost"),
+        "the end of the file loses the user"
+    );
+    // A tracker that is not one of rigmap's is refused by name.
+    let config = dir.join("c.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[source]\nkind = \"replay\"\nfile = \"{}\"\ntracker = \"nite\"\n",
+            take.display()
+        ),
+    )
+    .unwrap();
+    let o = rigmap(&["check", "--config", config.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("source.tracker = \"nite\": expected \"extrema\" or \"baseline\""),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -71,6 +71,7 @@ pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
             speed: 1.0,
             looping: false,
             profile: None,
+            tracker: None,
         })),
         ("osc", port) => {
             let mut o = OscSettings::default();
@@ -97,7 +98,7 @@ pub(super) fn source_settings(
     // Keys of other kinds are mistakes worth naming.
     let allowed: &[&str] = match kind {
         "demo" => &[],
-        "replay" => &["file", "speed", "loop"],
+        "replay" => &["file", "speed", "loop", "tracker"],
         "osc" => &[
             "bind",
             "format",
@@ -197,6 +198,17 @@ pub(super) fn source_settings(
                     .unwrap_or(1.0),
                 looping: raw.looping.as_ref().is_none_or(|l| *l.get_ref()),
                 profile: None,
+                tracker: match &raw.tracker {
+                    Some(t) => Some(check.one_of(
+                        t,
+                        "source.tracker",
+                        &[
+                            ("extrema", Tracker::Extrema),
+                            ("baseline", Tracker::Baseline),
+                        ],
+                    )?),
+                    None => None,
+                },
             })
         }
         "osc" => {
@@ -270,7 +282,15 @@ pub(super) fn source_settings(
                 )?;
             }
             if let Some(t) = &raw.tracker {
-                k.tracker = Some(check.one_of(t, "source.tracker", &[("nite", Tracker::Nite)])?);
+                k.tracker = Some(check.one_of(
+                    t,
+                    "source.tracker",
+                    &[
+                        ("nite", Tracker::Nite),
+                        ("extrema", Tracker::Extrema),
+                        ("baseline", Tracker::Baseline),
+                    ],
+                )?);
             }
             k.device = raw.device.as_ref().map(|d| d.get_ref().clone());
             if let (Driver::Freenect, Some(d)) = (k.driver, &raw.device)

@@ -19,6 +19,7 @@ pub mod mailbox;
 pub mod osc_in;
 pub mod recording;
 pub mod replay;
+pub mod tracked;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -82,8 +83,9 @@ pub enum TakeError {
     UnsupportedFormat { path: PathBuf },
     /// Depth frames where skeletons were wanted.
     #[error(
-        "{}: depth frames, not skeletons: a tracker must turn them into a performer, and this \
-         rigmap has none of its own yet (`rigmap sensor --replay FILE` reads them)",
+        "{}: depth frames, not skeletons: they play as a performer through a tracker (`[source] \
+         kind = \"replay\"`, or `--source replay:FILE` in `run` and `record`), and `rigmap sensor \
+         --replay FILE` reads them",
         path.display()
     )]
     DepthNotSkeletons { path: PathBuf },
@@ -117,6 +119,10 @@ pub fn read_take(path: &Path) -> Result<Take, TakeError> {
 /// The profile of a motion file's frames, without reading the frames: BVH is kinect-v1, a
 /// Kinect v2 CSV kinect-v2, a recording what its header says.
 pub fn take_profile(path: &Path) -> Result<Profile, TakeError> {
+    // A depth file is tracked into nite frames.
+    if crate::depth::FileForm::of(path).is_some() {
+        return Ok(Profile::Nite);
+    }
     match path
         .extension()
         .and_then(|e| e.to_str())
@@ -226,7 +232,7 @@ pub struct KinectSettings {
     /// Which library reads the sensor's depth.
     pub driver: crate::depth::Driver,
     /// Which tracker turns depth into skeletons; `None` for the driver's own choice (NiTE2 on
-    /// OpenNI2).
+    /// OpenNI2, rigmap's extrema tracker on libfreenect).
     pub tracker: Option<Tracker>,
     /// OpenNI2: a device URI or an `.oni` recording; libfreenect: the Kinect's number.
     /// `None` for the first device found.
@@ -254,11 +260,46 @@ impl Default for KinectSettings {
     }
 }
 
+impl KinectSettings {
+    /// The rigmap tracker this source runs: the one named, or, for libfreenect (which NiTE2
+    /// cannot track), the extrema tracker; `None` for NiTE2.
+    pub fn own_tracker(&self) -> Option<Tracker> {
+        let t = match (self.tracker, self.driver) {
+            (Some(t), _) => t,
+            (None, crate::depth::Driver::Freenect) => Tracker::Extrema,
+            (None, crate::depth::Driver::OpenNi2) => Tracker::Nite,
+        };
+        (t != Tracker::Nite).then_some(t)
+    }
+}
+
 /// What turns a depth sensor's frames into skeletons.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Tracker {
     /// NiTE2 (proprietary, where the user has it), on an OpenNI2 device.
     Nite,
+    /// rigmap's geodesic-extrema tracker ([`crate::track::extrema`]), on any depth source.
+    Extrema,
+    /// The trivial tracker ([`crate::track::baseline`]), on any depth source.
+    Baseline,
+}
+
+impl Tracker {
+    pub fn name(self) -> &'static str {
+        match self {
+            Tracker::Nite => "nite",
+            Tracker::Extrema => "extrema",
+            Tracker::Baseline => "baseline",
+        }
+    }
+
+    /// One of rigmap's own trackers; `None` for NiTE2, which is not one.
+    pub fn open(self) -> Option<Box<dyn crate::track::Tracker>> {
+        match self {
+            Tracker::Nite => None,
+            other => crate::track::by_name(other.name()),
+        }
+    }
 }
 
 /// NiTE2 finds its data in a `NiTE2/` folder in the working directory.
@@ -268,18 +309,42 @@ pub fn kinect_data_folder_present() -> bool {
 
 /// Opens the source the settings name.
 pub fn open(settings: &SourceSettings) -> Result<Box<dyn Source>, SourceError> {
+    let depth_error = |name: &str| {
+        let name = name.to_string();
+        move |e: crate::depth::DepthError| SourceError::Open {
+            source_name: name,
+            message: e.to_string(),
+        }
+    };
     Ok(match settings {
         SourceSettings::Demo => Box::new(demo::DemoSource::new()),
+        SourceSettings::Replay(r) if crate::depth::FileForm::of(&r.file).is_some() => {
+            let playback = crate::depth::Playback {
+                speed: r.speed,
+                looping: r.looping,
+            };
+            let depth =
+                crate::depth::open_file(&r.file, playback).map_err(depth_error("replay"))?;
+            let tracker = r.tracker.unwrap_or(Tracker::Extrema);
+            let Some(t) = tracker.open() else {
+                return Err(SourceError::Open {
+                    source_name: "replay".into(),
+                    message: "NiTE2 tracks OpenNI2 devices only: a depth file takes tracker = \"extrema\" or \"baseline\"".into(),
+                });
+            };
+            Box::new(tracked::TrackedSource::new(depth, t, Follow::First, false))
+        }
         SourceSettings::Replay(r) => Box::new(replay::ReplaySource::open(r)?),
         SourceSettings::Osc(o) => Box::new(osc_in::OscSource::open(o.clone())?),
-        SourceSettings::Kinect(k) if k.driver == crate::depth::Driver::Freenect => {
-            return Err(SourceError::Open {
-                source_name: "kinect".into(),
-                message: "driver = \"freenect\" gives depth frames, and NiTE2 tracks only OpenNI2 \
-                          devices: this rigmap has no open tracker yet; `rigmap sensor --driver \
-                          freenect` checks the Kinect and `rigmap record --depth` records its depth"
-                    .into(),
-            });
+        SourceSettings::Kinect(k) if k.own_tracker().is_some() => {
+            let t = k
+                .own_tracker()
+                .and_then(Tracker::open)
+                .expect("one of rigmap's");
+            let depth =
+                crate::depth::open_sensor(k.driver, k.device.as_deref(), Default::default())
+                    .map_err(depth_error("kinect"))?;
+            Box::new(tracked::TrackedSource::new(depth, t, k.follow, k.mirror))
         }
         SourceSettings::Kinect(k) => open_kinect(k)?,
     })

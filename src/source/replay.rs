@@ -25,6 +25,8 @@ pub struct ReplaySettings {
     /// a Kinect config): `[skeleton] profile` or `--skeleton` naming another profile than the
     /// file's. `None`: the file's own.
     pub profile: Option<Profile>,
+    /// A depth file's tracker (`None`: rigmap's best open one).
+    pub tracker: Option<super::Tracker>,
 }
 
 pub struct ReplaySource {
