@@ -1,6 +1,7 @@
 //! A property-based fuzz harness over every loader a file or the network can reach: the TOML
 //! armature, glTF (JSON and binary), BVH, the Kinect v2 CSV, rigmap's recordings and the config
-//! itself. Each starts from a real file and mutates it (bytes flipped, ranges cut, hostile
+//! itself, and the depth files (rigmap's `.rdepth`, PCD clouds, 16-bit PNGs, fakenect frames).
+//! Each starts from a real file and mutates it (bytes flipped, ranges cut, hostile
 //! tokens put in, the end cut off); whatever comes of it must load or fail with an error that
 //! names the file, and never panic. `RIGMAP_FUZZ_CASES` sets the cases per loader (256 by
 //! default: every CI run tries a fresh couple of thousand); failures are kept by proptest in
@@ -160,6 +161,81 @@ fn recording_seed() -> Vec<u8> {
     .into_bytes()
 }
 
+/// A tiny organized cloud, `binary_compressed` as PCL writes it.
+fn pcd_seed() -> Vec<u8> {
+    let (w, h) = (4usize, 3usize);
+    let mut planes: Vec<u8> = Vec::new();
+    for axis in 0..3 {
+        for k in 0..w * h {
+            let v = match axis {
+                0 => (k % w) as f32 * 0.1 - 0.15,
+                1 => (k / w) as f32 * 0.1 - 0.1,
+                _ => 2.0 + k as f32 * 0.01,
+            };
+            planes.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let packed = lzf::compress(&planes).unwrap();
+    let mut out = format!(
+        "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH {w}\nHEIGHT {h}\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA binary_compressed\n",
+        w * h
+    )
+    .into_bytes();
+    out.extend_from_slice(&(packed.len() as u32).to_le_bytes());
+    out.extend_from_slice(&(planes.len() as u32).to_le_bytes());
+    out.extend_from_slice(&packed);
+    out
+}
+
+/// Two frames of a small `.rdepth`, with labels and truth.
+fn rdepth_seed() -> Vec<u8> {
+    use rigmap::depth::rdepth::{Truth, Writer};
+    use rigmap::depth::{DepthFrame, DepthInfo, Intrinsics};
+    let path = write("seed_source.rdepth", b"");
+    let info = DepthInfo {
+        sensor: "seed".into(),
+        width: 8,
+        height: 6,
+        intrinsics: Intrinsics::kinect_v1(8, 6),
+        mirrored: false,
+        rate_hz: 30.0,
+    };
+    let mut w = Writer::create(&path, &info, true).unwrap();
+    for k in 0..2u16 {
+        let mut f = DepthFrame::new(8, 6);
+        for (i, d) in f.depth_mm.iter_mut().enumerate() {
+            *d = 1000 + i as u16 * 3 + k;
+        }
+        w.write(&f, Some(&[1u8; 48]), Some(&Truth::default()))
+            .unwrap();
+    }
+    w.finish().unwrap();
+    std::fs::read(&path).unwrap()
+}
+
+/// Reads every frame of a depth file; an error names the file.
+fn read_depth(path: &Path) -> Result<(), TestCaseError> {
+    use rigmap::depth::{DepthFrame, Playback, Read, open_file};
+    let playback = Playback {
+        speed: 0.0,
+        looping: false,
+    };
+    match open_file(path, playback) {
+        Ok(mut source) => {
+            let mut f = DepthFrame::new(1, 1);
+            for _ in 0..8 {
+                match source.read(&mut f, std::time::Duration::ZERO) {
+                    Ok(Read::Frame) | Ok(Read::Waiting) => {}
+                    Ok(Read::Ended) => break,
+                    Err(e) => return names(e, path),
+                }
+            }
+            Ok(())
+        }
+        Err(e) => names(e, path),
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: cases(),
@@ -218,6 +294,39 @@ proptest! {
         if let Err(e) = recording::read(&path) {
             names(e, &path)?;
         }
+    }
+
+    #[test]
+    fn depth_recordings(m in prop::collection::vec(mutation(), 1..6)) {
+        let path = write("fuzz.rdepth", &mutate(&rdepth_seed(), &m));
+        read_depth(&path)?;
+    }
+
+    #[test]
+    fn pcd_clouds(m in prop::collection::vec(mutation(), 1..6)) {
+        let path = write("fuzz.pcd", &mutate(&pcd_seed(), &m));
+        read_depth(&path)?;
+    }
+
+    #[test]
+    fn png_depth(m in prop::collection::vec(mutation(), 1..4)) {
+        let seed = write("seed.png", b"");
+        rigmap::depth::png_seq::write(&seed, 4, 3, &[1000; 12]).unwrap();
+        let path = write("fuzz.png", &mutate(&std::fs::read(&seed).unwrap(), &m));
+        read_depth(&path)?;
+    }
+
+    #[test]
+    fn fakenect_frames(m in prop::collection::vec(mutation(), 1..4)) {
+        let dump = third_party("depth/fakenect_desk");
+        let name = std::fs::read_to_string(dump.join("INDEX.txt")).unwrap();
+        let first = name.lines().next().unwrap().to_string();
+        let dir = scratch().join(format!("fuzz_fakenect_{:?}", std::thread::current().id()).replace(['(', ')'], ""));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("INDEX.txt"), format!("{first}\n")).unwrap();
+        let frame = mutate(&std::fs::read(dump.join(&first)).unwrap(), &m);
+        std::fs::write(dir.join(&first), frame).unwrap();
+        read_depth(&dir)?;
     }
 
     #[test]

@@ -114,7 +114,12 @@ impl<F: Frames> DepthSource for Paced<F> {
         if self.playback.speed > 0.0 {
             let now = Instant::now();
             let zero = *self.zero.get_or_insert(now);
-            let due = zero + Duration::from_secs_f64((t / self.playback.speed).max(0.0));
+            // A file's times are its own: any f64 may come of them, and a day is as far as a
+            // frame may be due.
+            let after = Duration::try_from_secs_f64((t / self.playback.speed).max(0.0))
+                .unwrap_or(Duration::MAX)
+                .min(Duration::from_secs(86_400));
+            let due = zero + after;
             if due > now {
                 let wait = due - now;
                 if wait > timeout {

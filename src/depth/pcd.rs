@@ -159,6 +159,12 @@ impl Cloud {
         }
         let body = &bytes[at.min(bytes.len())..];
         let mut xyz = vec![[f64::NAN; 3]; n];
+        // A point of more than 1 KiB is no depth camera's (and would overflow the sizes below).
+        if fields.iter().any(|f| f.size > 8 || f.count > 128) || fields.len() > 64 {
+            return Err(bad(
+                "SIZE or COUNT beyond any point cloud's (8 bytes, 128 values a field)".into(),
+            ));
+        }
         let point_size: usize = fields.iter().map(|f| f.size * f.count).sum();
         match data.as_str() {
             "ascii" => {
