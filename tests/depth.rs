@@ -199,6 +199,24 @@ fn pcls_five_people_become_a_depth_frame_with_its_camera() {
     let row: Vec<u16> = (0..640).map(|u| f.at(u, 240)).collect();
     let people = row.iter().filter(|&&d| (1700..3100).contains(&d)).count();
     assert!(people > 300, "{people} of 640 pixels on the people");
+    // `rigmap sensor --snapshot` draws the people rigmap's tracker finds in it: all five.
+    let dir = scratch("snapshot");
+    let png = dir.join("people.png");
+    let o = rigmap(
+        &[
+            "sensor",
+            "--replay",
+            path.to_str().unwrap(),
+            "--snapshot",
+            png.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}");
+    assert!(out.contains("snapshot: 5 people tracked"), "{out}");
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+    std::fs::remove_dir_all(&dir).unwrap();
     // A point of the cloud unprojects back onto itself.
     let info = cloud.info();
     let p = info.point(320.0, 240.0, f64::from(f.at(320, 240)));

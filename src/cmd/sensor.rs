@@ -129,9 +129,61 @@ pub fn measure(
         report.median_mm = *depths.select_nth_unstable(mid).1;
     }
     if let Some(p) = snapshot {
-        depth::picture::write_png(p, &frame, None)?;
+        write_snapshot(p, &info, &frame, None)?;
     }
     Ok(report)
+}
+
+/// The frame as a picture with the people rigmap's tracker finds in it: each one's pixels
+/// tinted, their skeleton in red, and `truth` (a synthetic take's true skeletons) in white.
+fn write_snapshot(
+    png: &Path,
+    info: &depth::DepthInfo,
+    frame: &DepthFrame,
+    truth: Option<&depth::rdepth::Truth>,
+) -> Result<()> {
+    use crate::skeleton::Profile;
+    use crate::track::Tracker;
+    let mut tracker = crate::track::extrema::Extrema::default();
+    let mut users = Vec::new();
+    tracker.track(info, frame, &mut users);
+    let (people, labels) = tracker.people();
+    // One tint per person, in the order found.
+    let tints: Vec<u8> = labels
+        .iter()
+        .map(|&l| {
+            people
+                .iter()
+                .position(|p| p.label == l && l != 0)
+                .map_or(0, |k| (k + 1).min(255) as u8)
+        })
+        .collect();
+    let mut rgb = depth::picture::rgb(frame, Some(&tints));
+    for user in truth.iter().flat_map(|t| &t.users) {
+        if let Some(joints) = user.joints.get(Profile::Nite.name()) {
+            depth::picture::skeleton(&mut rgb, info, Profile::Nite, joints, [255, 255, 255]);
+        }
+    }
+    let names = &Profile::Nite.skeleton().joints;
+    for u in &users {
+        let joints = names
+            .iter()
+            .zip(&u.skeleton.joints)
+            .filter(|(_, s)| s.confidence > 0.0)
+            .map(|(j, s)| {
+                let p = crate::track::to_sensor(&s.position);
+                (j.name.to_string(), [p.x, p.y, p.z])
+            })
+            .collect();
+        depth::picture::skeleton(&mut rgb, info, Profile::Nite, &joints, [255, 0, 0]);
+    }
+    depth::picture::write_rgb(png, info.width, info.height, &rgb)?;
+    println!(
+        "snapshot: {} people tracked ({})",
+        users.len(),
+        png.display()
+    );
+    Ok(())
 }
 
 fn print_report(sensor: &str, r: &DepthReport) {
@@ -147,8 +199,8 @@ fn print_report(sensor: &str, r: &DepthReport) {
     );
 }
 
-/// A synthetic recording's snapshot: its `frames`-th frame (or its last) with each person's
-/// pixels tinted and their true nite skeleton drawn.
+/// A synthetic recording's snapshot: its `frames`-th frame (or its last) with the tracker's
+/// people and skeletons, and the true skeletons beside them.
 fn truth_snapshot(file: &Path, frames: usize, png: &Path) -> Result<()> {
     use crate::depth::paced::Frames;
     let mut r = depth::rdepth::Reader::open(file)?;
@@ -164,23 +216,10 @@ fn truth_snapshot(file: &Path, frames: usize, png: &Path) -> Result<()> {
         }
         last = Some((frame.clone(), r.labels().to_vec(), r.truth().cloned()));
     }
-    let Some((frame, labels, truth)) = last else {
+    let Some((frame, _, truth)) = last else {
         return Ok(());
     };
-    let mut rgb = depth::picture::rgb(&frame, (!labels.is_empty()).then_some(&labels[..]));
-    for user in truth.iter().flat_map(|t| &t.users) {
-        if let Some(joints) = user.joints.get(crate::skeleton::Profile::Nite.name()) {
-            depth::picture::skeleton(
-                &mut rgb,
-                &info,
-                crate::skeleton::Profile::Nite,
-                joints,
-                [255, 255, 255],
-            );
-        }
-    }
-    depth::picture::write_rgb(png, info.width, info.height, &rgb)?;
-    Ok(())
+    write_snapshot(png, &info, &frame, truth.as_ref())
 }
 
 /// Reads depth from `source` and reports it.
@@ -190,9 +229,6 @@ fn read_and_report(source: &mut dyn DepthSource, args: &Args) -> Result<()> {
     let r =
         measure(source, args.frames, timeout, args.snapshot.as_deref()).context("reading depth")?;
     print_report(&sensor, &r);
-    if let Some(p) = &args.snapshot {
-        println!("snapshot: {}", p.display());
-    }
     Ok(())
 }
 

@@ -48,6 +48,13 @@ pub struct Extrema {
     heap: BinaryHeap<Reverse<(u64, u32)>>,
 }
 
+impl Extrema {
+    /// The people of the last frame, and per pixel which (their `label`, 0 for nobody).
+    pub fn people(&self) -> (&[Person], &[u32]) {
+        (&self.people, self.segmenter.labels())
+    }
+}
+
 /// Fixed-point distances for the heap (micrometres).
 fn key(d: f64) -> u64 {
     (d * 1000.0) as u64
