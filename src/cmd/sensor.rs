@@ -164,17 +164,8 @@ fn write_snapshot(
             depth::picture::skeleton(&mut rgb, info, Profile::Nite, joints, [255, 255, 255]);
         }
     }
-    let names = &Profile::Nite.skeleton().joints;
     for u in &users {
-        let joints = names
-            .iter()
-            .zip(&u.skeleton.joints)
-            .filter(|(_, s)| s.confidence > 0.0)
-            .map(|(j, s)| {
-                let p = crate::track::to_sensor(&s.position);
-                (j.name.to_string(), [p.x, p.y, p.z])
-            })
-            .collect();
+        let joints = u.sensor_joints();
         depth::picture::skeleton(&mut rgb, info, Profile::Nite, &joints, [255, 0, 0]);
     }
     depth::picture::write_rgb(png, info.width, info.height, &rgb)?;
@@ -208,18 +199,16 @@ fn truth_snapshot(file: &Path, frames: usize, png: &Path) -> Result<()> {
         return Ok(());
     }
     let info = r.info().clone();
+    // The reader keeps the last frame it read (and its truth) when the file ends.
     let mut frame = DepthFrame::new(info.width, info.height);
-    let mut last = None;
-    for _ in 0..frames.max(1) {
-        if !r.next_frame(&mut frame)? {
-            break;
-        }
-        last = Some((frame.clone(), r.labels().to_vec(), r.truth().cloned()));
+    let mut read = 0;
+    while read < frames.max(1) && r.next_frame(&mut frame)? {
+        read += 1;
     }
-    let Some((frame, _, truth)) = last else {
+    if read == 0 {
         return Ok(());
-    };
-    write_snapshot(png, &info, &frame, truth.as_ref())
+    }
+    write_snapshot(png, &info, &frame, r.truth())
 }
 
 /// Reads depth from `source` and reports it.

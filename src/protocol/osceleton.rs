@@ -82,7 +82,8 @@ pub fn to_performer(x: f64, y: f64, z: f64, coordinates: Coordinates) -> Point3<
 
 /// A point in performer space as a `/joint` message's numbers: [`to_performer`] reversed.
 pub fn from_performer(p: &Point3<f64>, coordinates: Coordinates) -> [f64; 3] {
-    let (x, y, z) = (-p.x * 1000.0, p.y * 1000.0, -p.z * 1000.0);
+    let s = performer_to_sensor(p) * 1000.0;
+    let (x, y, z) = (s.x, s.y, s.z);
     match coordinates {
         Coordinates::Millimetres => [x, y, z],
         Coordinates::Normalized => [(1280.0 - x) / 2560.0, (1280.0 - y) / 2560.0, z / 1280.0],
@@ -92,6 +93,12 @@ pub fn from_performer(p: &Point3<f64>, coordinates: Coordinates) -> [f64; 3] {
 /// A sensor's real-world point (metres, +X the sensor's left, +Z away) in performer space.
 pub fn sensor_to_performer(x: f64, y: f64, z: f64) -> Point3<f64> {
     Point3::new(-x, y, -z)
+}
+
+/// A point in performer space as the sensor's real-world point (metres): half a revolution
+/// about +Y, its own inverse.
+pub fn performer_to_sensor(p: &Point3<f64>) -> Point3<f64> {
+    sensor_to_performer(p.x, p.y, p.z)
 }
 
 #[cfg(test)]

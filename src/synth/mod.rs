@@ -111,6 +111,8 @@ struct Actor {
     vertices: Vec<Point3<f64>>,
     frames: Vec<Isometry3<f64>>,
     sensor_vertices: Vec<Point3<f64>>,
+    /// The clip's travel at the last pose.
+    travel_now: Vector3<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -273,6 +275,7 @@ impl Actor {
             vertices: Vec::new(),
             frames: Vec::new(),
             sensor_vertices: Vec::new(),
+            travel_now: Vector3::zeros(),
         })
     }
 
@@ -289,6 +292,7 @@ impl Actor {
         let pose = self.retargeter.step(&f[k]);
         self.body.skin(pose, &mut self.vertices, &mut self.frames);
         let travel = self.travel[k];
+        self.travel_now = travel;
         self.sensor_vertices.clear();
         for p in &self.vertices {
             self.sensor_vertices
@@ -296,13 +300,10 @@ impl Actor {
         }
     }
 
-    /// The kinect-v1 joints of the posed body, sensor mm (`None` where the body has no bone
-    /// for one).
-    fn truth(&self, t: f64) -> Vec<Option<Point3<f64>>> {
-        let f = &self.take.frames;
-        let t0 = f[0].time_s;
-        let k = f.partition_point(|x| x.time_s - t0 < t).min(f.len() - 1);
-        let travel = self.travel[k];
+    /// The kinect-v1 joints of the body as [`Actor::pose_at`] last posed it, sensor mm
+    /// (`None` where the body has no bone for one).
+    fn truth(&self) -> Vec<Option<Point3<f64>>> {
+        let travel = self.travel_now;
         self.truth_of
             .iter()
             .map(|s| match s {
@@ -452,7 +453,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         render_s += began.elapsed().as_secs_f64();
         let mut truth = Truth::default();
         for a in &actors {
-            let joints = a.truth(t % (a.duration_s() + 1e-9));
+            let joints = a.truth();
             let mut v1_frame = SkeletonFrame::empty(Profile::KinectV1, t, u32::from(a.user));
             let mut by_profile = BTreeMap::new();
             let mut named = BTreeMap::new();

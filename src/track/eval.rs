@@ -193,17 +193,6 @@ pub fn evaluate(
         }
         let mean = frame_sum / frame_count.max(1) as f64;
         if png.is_some() && frame_count > 0 && worst.as_ref().is_none_or(|w| mean > w.mean_mm) {
-            let named = |u: &TrackedUser| {
-                nite.joints
-                    .iter()
-                    .zip(&u.skeleton.joints)
-                    .filter(|(_, s)| s.confidence > 0.0)
-                    .map(|(j, s)| {
-                        let p = to_sensor(&s.position);
-                        (j.name.to_string(), [p.x, p.y, p.z])
-                    })
-                    .collect()
-            };
             worst = Some(Worst {
                 mean_mm: mean,
                 frame: frame.clone(),
@@ -213,7 +202,7 @@ pub fn evaluate(
                     .iter()
                     .filter_map(|u| u.joints.get(Profile::Nite.name()).cloned())
                     .collect(),
-                estimate: users.iter().map(named).collect(),
+                estimate: users.iter().map(TrackedUser::sensor_joints).collect(),
             });
         }
     }

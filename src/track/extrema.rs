@@ -21,7 +21,7 @@ use std::collections::BinaryHeap;
 use nalgebra::Point3;
 
 use super::floor::Floor;
-use super::segment::{Person, Segmenter};
+use super::segment::{Person, Segmenter, continuous};
 use super::{TrackedUser, Tracker, to_performer};
 use crate::depth::{DepthFrame, DepthInfo};
 use crate::skeleton::Profile;
@@ -63,16 +63,10 @@ fn key(d: f64) -> u64 {
 impl Extrema {
     /// Dijkstra over the person's pixels from `sources`, lowering `distance` where shorter;
     /// with `record`, the shortest paths' predecessors too.
-    fn spread(
-        &mut self,
-        info: &DepthInfo,
-        frame: &DepthFrame,
-        label: u32,
-        sources: &[usize],
-        record: bool,
-    ) {
+    fn spread(&mut self, frame: &DepthFrame, label: u32, sources: &[usize], record: bool) {
         let (w, h) = (usize::from(frame.width), usize::from(frame.height));
-        let labels = self.segmenter.labels();
+        // The segmenter has unprojected every pixel of this frame already.
+        let (labels, points) = (self.segmenter.labels(), self.segmenter.points());
         self.heap.clear();
         for &s in sources {
             self.distance[s] = 0.0;
@@ -88,7 +82,7 @@ impl Extrema {
             }
             let (u, v) = (i % w, i / w);
             let d = frame.depth_mm[i];
-            let p = info.point(u as f64, v as f64, f64::from(d));
+            let p = points[i];
             for dv in -1i64..=1 {
                 for du in -1i64..=1 {
                     if du == 0 && dv == 0 {
@@ -100,14 +94,10 @@ impl Extrema {
                     }
                     let j = y as usize * w + x as usize;
                     let dj = frame.depth_mm[j];
-                    if labels[j] != label
-                        || dj == 0
-                        || f64::from(d.abs_diff(dj)) > 40.0 + 0.04 * f64::from(d.min(dj))
-                    {
+                    if labels[j] != label || dj == 0 || !continuous(d, dj) {
                         continue;
                     }
-                    let q = info.point(x as f64, y as f64, f64::from(dj));
-                    let nd = self.distance[i] + (q - p).norm();
+                    let nd = self.distance[i] + (points[j] - p).norm();
                     if nd < self.distance[j] {
                         self.distance[j] = nd;
                         if record {
@@ -177,7 +167,7 @@ impl Tracker for Extrema {
                 }
             }
             let Some(start) = start else { continue };
-            self.spread(info, frame, label, &[start], true);
+            self.spread(frame, label, &[start], true);
             // Each extremity: the farthest pixel from the middle and the extremities so far.
             let mut extrema: Vec<usize> = Vec::with_capacity(EXTREMA);
             for _ in 0..EXTREMA {
@@ -196,7 +186,7 @@ impl Tracker for Extrema {
                     break;
                 };
                 extrema.push(far);
-                self.spread(info, frame, label, &[far], false);
+                self.spread(frame, label, &[far], false);
             }
             users.push(self.pose(info, frame, person, start, &extrema));
         }

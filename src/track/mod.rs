@@ -34,14 +34,33 @@ pub trait Tracker: Send {
     fn track(&mut self, info: &DepthInfo, frame: &DepthFrame, users: &mut Vec<TrackedUser>);
 }
 
-/// Sensor millimetres to performer metres (half a revolution about +Y).
+/// Sensor millimetres to performer metres (half a revolution about +Y, as every sensor's
+/// points become performer space: [`crate::protocol::osceleton::sensor_to_performer`]).
 pub fn to_performer(p: &Point3<f64>) -> Point3<f64> {
-    Point3::new(-p.x, p.y, -p.z) / 1000.0
+    let m = p / 1000.0;
+    crate::protocol::osceleton::sensor_to_performer(m.x, m.y, m.z)
 }
 
 /// Performer metres to sensor millimetres.
 pub fn to_sensor(p: &Point3<f64>) -> Point3<f64> {
-    Point3::new(-p.x, p.y, -p.z) * 1000.0
+    crate::protocol::osceleton::performer_to_sensor(p) * 1000.0
+}
+
+impl TrackedUser {
+    /// The skeleton's joints that have a position, by name, in sensor millimetres (as a
+    /// synthetic take's truth holds them, for pictures and comparisons).
+    pub fn sensor_joints(&self) -> std::collections::BTreeMap<String, [f64; 3]> {
+        let names = &self.skeleton.profile.skeleton().joints;
+        names
+            .iter()
+            .zip(&self.skeleton.joints)
+            .filter(|(_, s)| s.confidence > 0.0)
+            .map(|(j, s)| {
+                let p = to_sensor(&s.position);
+                (j.name.to_string(), [p.x, p.y, p.z])
+            })
+            .collect()
+    }
 }
 
 /// The trackers rigmap has, by name.

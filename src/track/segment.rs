@@ -94,7 +94,8 @@ pub struct Segmenter {
     next_id: u32,
 }
 
-fn continuous(a: u16, b: u16) -> bool {
+/// Whether two neighbouring depths lie on one surface.
+pub(super) fn continuous(a: u16, b: u16) -> bool {
     let (a, b) = (f64::from(a), f64::from(b));
     (a - b).abs() <= 40.0 + 0.04 * a.min(b)
 }
@@ -103,6 +104,12 @@ impl Segmenter {
     /// Per pixel, the region it belongs to (a person's `label`), 0 for none.
     pub fn labels(&self) -> &[u32] {
         &self.labels
+    }
+
+    /// Per pixel, the point it shows (sensor space, mm) in the last frame; meaningless where
+    /// the pixel has no depth.
+    pub fn points(&self) -> &[Point3<f64>] {
+        &self.points
     }
 
     /// Finds the people in `frame` (at `time_s`), standing on `floor`.
