@@ -62,6 +62,58 @@ pub fn run(args: &super::run::Args) -> Result<()> {
                     },
                 );
             }
+            OutputSettings::Vmc(v) => {
+                println!(
+                    "output vmc → {}: {} humanoid, {} Hz, root {}",
+                    v.target,
+                    match v.humanoid {
+                        crate::output::vmc::Humanoid::Embedded => "rigmap's".to_string(),
+                        crate::output::vmc::Humanoid::Armature(ref b) =>
+                            format!("the armature's ({} bones)", b.len()),
+                    },
+                    v.rate_hz,
+                    if v.root_position {
+                        "follows the performer"
+                    } else {
+                        "fixed"
+                    },
+                );
+            }
+            OutputSettings::Dmx(d) => {
+                println!(
+                    "output dmx {} ({} universe {} → {}, {} Hz)",
+                    d.name,
+                    d.protocol.name(),
+                    d.universe,
+                    d.target,
+                    d.rate_hz
+                );
+                for c in &d.channels {
+                    let s = &c.spec;
+                    let u = crate::output::dmx::DmxChannel::unit(c.fine);
+                    let driven = p.driven.get(s.bone).copied().unwrap_or(false);
+                    println!(
+                        "  channel {:>3}{}: {} axis {}{} {}..{}° → {}..{}, neutral {}, limits {}..{}{}",
+                        c.slot + 1,
+                        if c.fine { " (16-bit)" } else { "" },
+                        s.bone_name,
+                        s.axis.name(),
+                        if s.invert { " inverted" } else { "" },
+                        s.angle_deg[0],
+                        s.angle_deg[1],
+                        s.pulse_us[0] / u,
+                        s.pulse_us[1] / u,
+                        s.neutral_us / u,
+                        s.limits.min_us() / u,
+                        s.limits.max_us() / u,
+                        if driven {
+                            ""
+                        } else {
+                            "  (bone not driven: stays at neutral)"
+                        },
+                    );
+                }
+            }
             OutputSettings::Servo(s) => {
                 let port = &s.port;
                 let b = Budget::of(port);

@@ -98,7 +98,7 @@ pub fn learn(config: &Config, motion: &Path) -> Result<Vec<Learned>> {
         .iter()
         .filter_map(|o| match o {
             OutputSettings::Servo(s) => Some(s),
-            OutputSettings::Osc(_) => None,
+            _ => None,
         })
         .enumerate()
         .flat_map(|(k, s)| s.port.channels.iter().map(move |c| (k, c)))

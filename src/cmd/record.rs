@@ -39,7 +39,7 @@ pub struct Args {
     /// A rigmap config whose [source] to record.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// demo, osc, osc:PORT, replay:FILE, kinect or kinect:freenect (instead of the config's).
+    /// demo, osc[:FORMAT][:[HOST:]PORT], vmc[:[HOST:]PORT], replay:FILE, kinect or kinect:freenect (instead of the config's).
     #[arg(long, value_name = "SPEC", value_parser = parse_source)]
     pub source: Option<SourceSettings>,
     /// Replays: play at this multiple of the recorded rate; 0 as fast as possible.

@@ -25,7 +25,7 @@ pub struct Args {
     /// The config file (default: $RIGMAP_CONFIG, /etc/rigmap/rigmap.toml, the built-in one).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// demo, osc, osc:PORT, replay:FILE or kinect (instead of the config's [source]).
+    /// demo, osc[:FORMAT][:[HOST:]PORT], vmc[:[HOST:]PORT], replay:FILE or kinect[:freenect] (instead of the config's [source]).
     #[arg(long, value_name = "SPEC", value_parser = parse_source)]
     pub source: Option<SourceSettings>,
     /// An armature file instead of the config's [armature].
@@ -37,6 +37,10 @@ pub struct Args {
     /// Send OSC (the default bone rotations) here too; repeatable.
     #[arg(long = "osc-out", value_name = "HOST:PORT")]
     pub osc_out: Vec<String>,
+    /// Send VMC (the performer on rigmap's humanoid) here too, as for a VMC receiver such as
+    /// VSeeFace; repeatable.
+    #[arg(long = "vmc-out", value_name = "HOST:PORT")]
+    pub vmc_out: Vec<String>,
     /// Set any config key, e.g. output.servo.0.port=/dev/ttyACM1; repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
     pub sets: Vec<(String, String)>,
@@ -60,6 +64,7 @@ impl Args {
             source: self.source.clone(),
             sets: self.sets.clone(),
             osc_out: self.osc_out.clone(),
+            vmc_out: self.vmc_out.clone(),
         }
     }
 }

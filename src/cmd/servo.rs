@@ -74,7 +74,7 @@ fn servo_of<'a>(config: &'a Config, which: Option<&str>) -> Result<(usize, &'a S
         .iter()
         .filter_map(|o| match o {
             OutputSettings::Servo(s) => Some(s),
-            OutputSettings::Osc(_) => None,
+            _ => None,
         })
         .collect();
     let found = match which {

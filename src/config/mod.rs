@@ -151,6 +151,8 @@ pub struct Overrides {
     pub sets: Vec<(String, String)>,
     /// `--osc-out HOST:PORT`: an `[[output.osc]]` more for each.
     pub osc_out: Vec<String>,
+    /// `--vmc-out HOST:PORT`: an `[[output.vmc]]` more for each.
+    pub vmc_out: Vec<String>,
 }
 
 /// Where `[armature] file` is: a path with a directory in it is relative to the config (as
@@ -247,14 +249,21 @@ impl Config {
     /// Parses and validates config text; `path` names it in errors and anchors relative paths.
     pub fn from_str(text: &str, path: &Path, overrides: &Overrides) -> Result<Config, ConfigError> {
         let edited;
-        let text = if overrides.sets.is_empty() && overrides.osc_out.is_empty() {
+        let text = if overrides.sets.is_empty()
+            && overrides.osc_out.is_empty()
+            && overrides.vmc_out.is_empty()
+        {
             text
         } else {
-            edited = service::apply(text, &overrides.sets, &overrides.osc_out).map_err(|e| {
-                ConfigError::Parse {
-                    at: Location::new(path, None),
-                    message: e.to_string(),
-                }
+            edited = service::apply(
+                text,
+                &overrides.sets,
+                &overrides.osc_out,
+                &overrides.vmc_out,
+            )
+            .map_err(|e| ConfigError::Parse {
+                at: Location::new(path, None),
+                message: e.to_string(),
             })?;
             edited.as_str()
         };

@@ -14,11 +14,15 @@ use toml::Spanned;
 use super::{Check, ConfigError};
 use crate::armature::Armature;
 use crate::output::OutputSettings;
+use crate::output::dmx::{DmxChannel, DmxSettings, Protocol};
 use crate::output::osc::{OscOutputSettings, Param, Rotations, TrackingLost};
 use crate::output::servo::channel::{ChannelSpec, Limits};
 use crate::output::servo::port::{AtExit, PortSettings, PortSpec};
 use crate::output::servo::protocol::{Controller, MaestroModel};
 use crate::output::servo::{SAFE_SPEED_DEG_S, ServoSettings};
+use crate::output::vmc::{Humanoid, VmcOutputSettings};
+use crate::protocol;
+use crate::protocol::dmx::SacnSource;
 use crate::retarget::Axis;
 
 /// `[output]` as written.
@@ -29,6 +33,59 @@ pub struct RawOutput {
     pub osc: Vec<RawOsc>,
     #[serde(default)]
     pub servo: Vec<RawServo>,
+    #[serde(default)]
+    pub vmc: Vec<RawVmc>,
+    #[serde(default)]
+    pub dmx: Vec<RawDmx>,
+}
+
+/// `[[output.vmc]]` as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawVmc {
+    pub target: Option<Spanned<String>>,
+    pub rate_hz: Option<Spanned<f64>>,
+    pub humanoid: Option<Spanned<String>>,
+    pub root_position: Option<bool>,
+    pub tracking_lost: Option<Spanned<String>>,
+    pub rest_speed_deg_s: Option<Spanned<f64>>,
+    /// `[output.vmc.bones]`: armature bone = Unity bone name.
+    pub bones: Option<Spanned<std::collections::BTreeMap<String, Spanned<String>>>>,
+}
+
+/// `[[output.dmx]]` as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDmx {
+    pub name: Option<String>,
+    pub protocol: Spanned<String>,
+    pub target: Option<Spanned<String>>,
+    pub broadcast: Option<bool>,
+    pub universe: Option<Spanned<i64>>,
+    pub rate_hz: Option<Spanned<f64>>,
+    pub priority: Option<Spanned<i64>>,
+    pub source_name: Option<Spanned<String>>,
+    pub safe_speed_deg_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    pub channel: Vec<RawDmxChannel>,
+}
+
+/// `[[output.dmx.channel]]` as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDmxChannel {
+    pub channel: Spanned<i64>,
+    pub bone: Spanned<String>,
+    pub axis: Option<Spanned<String>>,
+    pub resolution: Option<Spanned<i64>>,
+    pub angle_deg: Option<Spanned<[f64; 2]>>,
+    pub value: Option<Spanned<[f64; 2]>>,
+    pub neutral: Option<Spanned<f64>>,
+    pub invert: Option<bool>,
+    pub trim: Option<Spanned<f64>>,
+    pub limits: Option<Spanned<[f64; 2]>>,
+    pub speed_deg_s: Option<Spanned<Limit>>,
+    pub accel_deg_s2: Option<Spanned<Limit>>,
 }
 
 /// `[[output.osc]]` as written.
@@ -215,7 +272,457 @@ pub fn outputs(
     for (k, s) in raw.servo.iter().enumerate() {
         out.push(OutputSettings::Servo(servo(s, k, armature, check)?));
     }
+    for (k, v) in raw.vmc.iter().enumerate() {
+        out.push(OutputSettings::Vmc(vmc(v, k, armature, check)?));
+    }
+    for (k, d) in raw.dmx.iter().enumerate() {
+        out.push(OutputSettings::Dmx(dmx(d, k, armature, check)?));
+    }
     Ok(out)
+}
+
+/// `HOST[:PORT]` (an IPv6 address in brackets when it has a port), `port` when none is given.
+fn host_port(text: &str, port: u16) -> Option<SocketAddr> {
+    if let Ok(a) = text.parse::<SocketAddr>() {
+        return Some(a);
+    }
+    if let Ok(ip) = text.parse::<std::net::IpAddr>() {
+        return Some(SocketAddr::new(ip, port));
+    }
+    let with_port = if text.contains(':') {
+        text.to_string()
+    } else {
+        format!("{text}:{port}")
+    };
+    with_port.to_socket_addrs().ok().and_then(|mut a| a.next())
+}
+
+fn tracking_lost(
+    v: &Option<Spanned<String>>,
+    key: &str,
+    check: &Check<'_>,
+) -> Result<TrackingLost, ConfigError> {
+    let Some(t) = v else {
+        return Ok(TrackingLost::Rest);
+    };
+    match t.get_ref().as_str() {
+        "rest" => Ok(TrackingLost::Rest),
+        "hold" => Ok(TrackingLost::Hold),
+        "last" => Ok(TrackingLost::Last),
+        other => Err(check.invalid(
+            t.span(),
+            key,
+            format!("{other:?}"),
+            "expected \"rest\" (hold, then ease to the rest pose), \"hold\" or \"last\"".into(),
+        )),
+    }
+}
+
+fn vmc(
+    raw: &RawVmc,
+    k: usize,
+    armature: &Armature,
+    check: &Check<'_>,
+) -> Result<VmcOutputSettings, ConfigError> {
+    let at = format!("output.vmc[{k}]");
+    let key = |name: &str| format!("{at}.{name}");
+    let mut s = VmcOutputSettings::default();
+    if let Some(t) = &raw.target {
+        s.target = host_port(t.get_ref(), protocol::vmc::DEFAULT_PORT).ok_or_else(|| {
+            check.invalid(
+                t.span(),
+                &key("target"),
+                format!("{:?}", t.get_ref()),
+                "expected host:port, such as \"127.0.0.1:39539\" (the port defaults to 39539)"
+                    .into(),
+            )
+        })?;
+    }
+    if let Some(r) = &raw.rate_hz {
+        s.rate_hz = check.within(r, &key("rate_hz"), 1.0..=240.0)?;
+    }
+    s.root_position = raw.root_position.unwrap_or(false);
+    s.tracking_lost = tracking_lost(&raw.tracking_lost, &key("tracking_lost"), check)?;
+    if let Some(r) = &raw.rest_speed_deg_s {
+        s.rest_speed_deg_s = check.within(r, &key("rest_speed_deg_s"), 1.0..=3600.0)?;
+    }
+    let humanoid = raw.humanoid.as_ref();
+    match humanoid.map(|h| h.get_ref().as_str()) {
+        None | Some("embedded") => {
+            if let Some(b) = &raw.bones {
+                return Err(check.invalid(
+                    b.span(),
+                    &key("bones"),
+                    "…".into(),
+                    "names the armature's bones: it goes with humanoid = \"armature\"".into(),
+                ));
+            }
+        }
+        Some("armature") => {
+            let mut names: Vec<(usize, &'static str)> = Vec::new();
+            match &raw.bones {
+                Some(table) => {
+                    for (bone, unity) in table.get_ref() {
+                        let i = check.armature_bone(
+                            armature,
+                            bone,
+                            unity.span(),
+                            &format!("{at}.bones.{bone:?}"),
+                        )?;
+                        let Some(name) = protocol::vmc::BONE_NAMES
+                            .iter()
+                            .find(|n| **n == unity.get_ref().as_str())
+                        else {
+                            return Err(check.invalid(
+                                unity.span(),
+                                &format!("{at}.bones.{bone:?}"),
+                                format!("{:?}", unity.get_ref()),
+                                "not one of Unity's humanoid bones (Hips, Spine, Chest, UpperChest, Neck, Head, LeftUpperArm, LeftLowerArm, LeftHand, LeftUpperLeg, ...)".into(),
+                            ));
+                        };
+                        if let Some((j, _)) = names.iter().find(|(_, n)| n == name) {
+                            return Err(check.invalid(
+                                unity.span(),
+                                &format!("{at}.bones.{bone:?}"),
+                                format!("{name:?}"),
+                                format!("is given to {:?} already", armature.bones[*j].name),
+                            ));
+                        }
+                        names.push((i, name));
+                    }
+                }
+                None => {
+                    for (i, b) in armature.bones.iter().enumerate() {
+                        if let Some(name) = protocol::vmc::BONE_NAMES.iter().find(|n| **n == b.name)
+                        {
+                            names.push((i, name));
+                        }
+                    }
+                }
+            }
+            if !names.iter().any(|(_, n)| *n == "Hips") {
+                let span = raw
+                    .bones
+                    .as_ref()
+                    .map(|b| b.span())
+                    .or(humanoid.map(|h| h.span()))
+                    .unwrap_or(0..0);
+                return Err(check.invalid(
+                    span,
+                    &key("bones"),
+                    format!("{} bones", names.len()),
+                    "a humanoid needs a bone sent as \"Hips\": name the armature's bones in [output.vmc.bones] (\"pelvis\" = \"Hips\", ...), or use humanoid = \"embedded\"".into(),
+                ));
+            }
+            // Parents first, as the armature has them.
+            names.sort_by_key(|(i, _)| *i);
+            s.humanoid = Humanoid::Armature(names);
+        }
+        Some(other) => {
+            let h = humanoid.expect("matched");
+            return Err(check.invalid(
+                h.span(),
+                &key("humanoid"),
+                format!("{other:?}"),
+                "expected \"embedded\" (rigmap's humanoid) or \"armature\" (the configured one)"
+                    .into(),
+            ));
+        }
+    }
+    Ok(s)
+}
+
+fn dmx(
+    raw: &RawDmx,
+    k: usize,
+    armature: &Armature,
+    check: &Check<'_>,
+) -> Result<DmxSettings, ConfigError> {
+    let at = format!("output.dmx[{k}]");
+    let key = |name: &str| format!("{at}.{name}");
+    let p = &raw.protocol;
+    let sacn = match p.get_ref().as_str() {
+        "artnet" => false,
+        "sacn" => true,
+        other => {
+            return Err(check.invalid(
+                p.span(),
+                &key("protocol"),
+                format!("{other:?}"),
+                "expected \"artnet\" or \"sacn\"".into(),
+            ));
+        }
+    };
+    let universe = match &raw.universe {
+        None if sacn => 1,
+        None => 0,
+        Some(u) => {
+            let v = *u.get_ref();
+            let ok = if sacn {
+                (1..=63999).contains(&v)
+            } else {
+                (0..=i64::from(protocol::dmx::ARTNET_MAX_UNIVERSE)).contains(&v)
+            };
+            if !ok {
+                return Err(check.invalid(
+                    u.span(),
+                    &key("universe"),
+                    v.to_string(),
+                    if sacn {
+                        "an sACN universe is 1 to 63999".into()
+                    } else {
+                        "an Art-Net Port-Address is 0 to 32767 (net × 256 + sub-net × 16 + universe)"
+                            .into()
+                    },
+                ));
+            }
+            v as u16
+        }
+    };
+    let port = if sacn {
+        protocol::dmx::SACN_PORT
+    } else {
+        protocol::dmx::ARTNET_PORT
+    };
+    let broadcast = raw.broadcast.unwrap_or(false);
+    let target = match &raw.target {
+        None => {
+            return Err(check.invalid(
+                p.span(),
+                &key("target"),
+                "(missing)".into(),
+                if sacn {
+                    "give the receiver's address, such as target = \"192.168.1.60\", or target = \"multicast\"".into()
+                } else {
+                    "give the node's address, such as target = \"192.168.1.60\" (a broadcast address needs broadcast = true)".into()
+                },
+            ));
+        }
+        Some(t) if t.get_ref() == "multicast" => {
+            if !sacn {
+                return Err(check.invalid(
+                    t.span(),
+                    &key("target"),
+                    "\"multicast\"".into(),
+                    "Art-Net has no multicast: give the node's address, or a broadcast address with broadcast = true".into(),
+                ));
+            }
+            SocketAddr::from((protocol::dmx::sacn_multicast(universe), port))
+        }
+        Some(t) => {
+            let addr = host_port(t.get_ref(), port).ok_or_else(|| {
+                check.invalid(
+                    t.span(),
+                    &key("target"),
+                    format!("{:?}", t.get_ref()),
+                    format!(
+                        "expected an address, such as \"192.168.1.60\" (port {port} unless given)"
+                    ),
+                )
+            })?;
+            let is_broadcast = match addr.ip() {
+                std::net::IpAddr::V4(v4) => v4.is_broadcast() || v4.octets()[3] == 255,
+                std::net::IpAddr::V6(_) => false,
+            };
+            if is_broadcast && !broadcast {
+                return Err(check.invalid(
+                    t.span(),
+                    &key("target"),
+                    format!("{:?}", t.get_ref()),
+                    "a broadcast address reaches every device on the network: say broadcast = true to mean it".into(),
+                ));
+            }
+            addr
+        }
+    };
+    let rate_hz = raw
+        .rate_hz
+        .as_ref()
+        .map(|r| check.within(r, &key("rate_hz"), 1.0..=44.0))
+        .transpose()?
+        .unwrap_or(30.0);
+    let name = raw.name.clone().unwrap_or_else(|| k.to_string());
+    let protocol = if sacn {
+        let priority = match &raw.priority {
+            None => 100,
+            Some(v) if (0..=200).contains(v.get_ref()) => *v.get_ref() as u8,
+            Some(v) => {
+                return Err(check.invalid(
+                    v.span(),
+                    &key("priority"),
+                    v.get_ref().to_string(),
+                    "an sACN priority is 0 to 200".into(),
+                ));
+            }
+        };
+        let source_name = raw
+            .source_name
+            .as_ref()
+            .map_or_else(|| format!("rigmap {name}"), |n| n.get_ref().clone());
+        Protocol::Sacn(SacnSource {
+            cid: crate::output::dmx::cid_for(&name, universe),
+            name: source_name,
+            priority,
+        })
+    } else {
+        for (what, span) in [
+            ("priority", raw.priority.as_ref().map(|v| v.span())),
+            ("source_name", raw.source_name.as_ref().map(|v| v.span())),
+        ] {
+            if let Some(span) = span {
+                return Err(check.invalid(
+                    span,
+                    &key(what),
+                    "…".into(),
+                    "is an sACN setting; this output is Art-Net".into(),
+                ));
+            }
+        }
+        Protocol::ArtNet
+    };
+    let safe_speed_deg_s = raw
+        .safe_speed_deg_s
+        .as_ref()
+        .map(|r| check.within(r, &key("safe_speed_deg_s"), 1.0..=360.0))
+        .transpose()?
+        .unwrap_or(SAFE_SPEED_DEG_S);
+    let mut channels: Vec<DmxChannel> = Vec::new();
+    for (j, ch) in raw.channel.iter().enumerate() {
+        let key = |name: &str| format!("{at}.channel[{j}].{name}");
+        let fine = match &ch.resolution {
+            None => false,
+            Some(r) if *r.get_ref() == 8 => false,
+            Some(r) if *r.get_ref() == 16 => true,
+            Some(r) => {
+                return Err(check.invalid(
+                    r.span(),
+                    &key("resolution"),
+                    r.get_ref().to_string(),
+                    "expected 8 (one slot) or 16 (a coarse and a fine slot)".into(),
+                ));
+            }
+        };
+        let top = if fine { 65535.0 } else { 255.0 };
+        let n = *ch.channel.get_ref();
+        let last = if fine { 511 } else { 512 };
+        if !(1..=last).contains(&n) {
+            return Err(check.invalid(
+                ch.channel.span(),
+                &key("channel"),
+                n.to_string(),
+                if fine {
+                    "a 16-bit channel takes slots channel and channel + 1: 1 to 511".into()
+                } else {
+                    "DMX channels are 1 to 512".into()
+                },
+            ));
+        }
+        let slot = (n - 1) as u16;
+        let used = |c: &DmxChannel| {
+            let a = c.slot..=c.slot + u16::from(c.fine);
+            a.contains(&slot) || (fine && a.contains(&(slot + 1)))
+        };
+        if let Some(other) = channels.iter().find(|c| used(c)) {
+            return Err(check.invalid(
+                ch.channel.span(),
+                &key("channel"),
+                n.to_string(),
+                format!("overlaps the channel at {}", other.slot + 1),
+            ));
+        }
+        let values =
+            |v: &Option<Spanned<[f64; 2]>>, name: &str| -> Result<Option<[f64; 2]>, ConfigError> {
+                let Some(v) = v else { return Ok(None) };
+                let x = *v.get_ref();
+                if !(x[0].is_finite() && x[1].is_finite())
+                    || x.iter().any(|a| !(0.0..=top).contains(a))
+                    || x[0] == x[1]
+                {
+                    return Err(check.invalid(
+                        v.span(),
+                        &key(name),
+                        pair(x),
+                        format!("two different values within 0 to {top}"),
+                    ));
+                }
+                Ok(Some(x))
+            };
+        let value = values(&ch.value, "value")?.unwrap_or([0.0, top]);
+        let limits = match values(&ch.limits, "limits")? {
+            Some(l) if l[0] > l[1] => {
+                let span = ch.limits.as_ref().map_or(0..0, |l| l.span());
+                return Err(check.invalid(
+                    span,
+                    &key("limits"),
+                    pair(l),
+                    "min must be below max".into(),
+                ));
+            }
+            Some(l) => l,
+            None => [value[0].min(value[1]), value[0].max(value[1])],
+        };
+        let unit = DmxChannel::unit(fine);
+        let trim = ch
+            .trim
+            .as_ref()
+            .map(|t| check.within(t, &key("trim"), -top / 2.0..=top / 2.0))
+            .transpose()?
+            .unwrap_or(0.0);
+        let mut spec = ChannelSpec {
+            channel: 0,
+            kinetic: false,
+            bone: check.armature_bone(armature, ch.bone.get_ref(), ch.bone.span(), &key("bone"))?,
+            bone_name: ch.bone.get_ref().clone(),
+            axis: axis(&ch.axis, &key("axis"), check)?,
+            angle_deg: angle_range(&ch.angle_deg, &key("angle_deg"), check)?,
+            pulse_us: [value[0] * unit, value[1] * unit],
+            invert: ch.invert.unwrap_or(false),
+            trim_us: trim * unit,
+            neutral_us: 0.0,
+            limits: Limits::of_units(limits[0] * unit, limits[1] * unit)
+                .expect("limits checked above"),
+            speed_deg_s: limit(
+                &ch.speed_deg_s,
+                Some(DEFAULT_SPEED_DEG_S),
+                &key("speed_deg_s"),
+                5000.0,
+                check,
+            )?,
+            accel_deg_s2: limit(
+                &ch.accel_deg_s2,
+                Some(DEFAULT_ACCEL_DEG_S2),
+                &key("accel_deg_s2"),
+                100_000.0,
+                check,
+            )?,
+        };
+        spec.neutral_us = match &ch.neutral {
+            None => spec.rest_us().clamp(limits[0] * unit, limits[1] * unit),
+            Some(v) => {
+                let x = *v.get_ref();
+                if !(x.is_finite() && (limits[0]..=limits[1]).contains(&x)) {
+                    return Err(check.invalid(
+                        v.span(),
+                        &key("neutral"),
+                        x.to_string(),
+                        format!("must be within limits [{}, {}]", limits[0], limits[1]),
+                    ));
+                }
+                x * unit
+            }
+        };
+        channels.push(DmxChannel { slot, fine, spec });
+    }
+    channels.sort_by_key(|c| c.slot);
+    Ok(DmxSettings {
+        name,
+        protocol,
+        target,
+        universe,
+        rate_hz,
+        channels,
+        safe_speed_deg_s,
+    })
 }
 
 fn osc(

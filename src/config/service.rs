@@ -309,6 +309,8 @@ pub enum OverrideError {
     },
     #[error("--osc-out: {0}")]
     OscOut(SetError),
+    #[error("--vmc-out: {0}")]
+    VmcOut(SetError),
 }
 
 /// Why a dotted key names nothing that can be set; `at` is the key as far as it went.
@@ -332,7 +334,8 @@ pub enum SetError {
     NotArrayOfTables { at: String },
 }
 
-/// `--set KEY=VALUE` and `--osc-out HOST:PORT`, applied to the config's TOML: `KEY` is dotted,
+/// `--set KEY=VALUE`, `--osc-out HOST:PORT` and `--vmc-out HOST:PORT`, applied to the config's
+/// TOML: `KEY` is dotted,
 /// numbers index arrays of tables (`output.servo.0.port`); `VALUE` is a TOML value, or else a
 /// string. Missing tables are made. The rest of the document, comments and line numbers
 /// included, is left as it was.
@@ -340,8 +343,9 @@ pub fn apply(
     text: &str,
     sets: &[(String, String)],
     osc_out: &[String],
+    vmc_out: &[String],
 ) -> Result<String, OverrideError> {
-    if sets.is_empty() && osc_out.is_empty() {
+    if sets.is_empty() && osc_out.is_empty() && vmc_out.is_empty() {
         return Ok(text.to_string());
     }
     let mut doc: toml_edit::DocumentMut = text
@@ -358,29 +362,43 @@ pub fn apply(
         })?;
     }
     for dest in osc_out {
-        let mut t = toml_edit::Table::new();
         let mut a = toml_edit::Array::new();
         a.push(dest.as_str());
-        t.insert("destinations", toml_edit::value(a));
-        let output = doc.entry("output").or_insert(toml_edit::table());
-        let Some(output) = output.as_table_mut() else {
-            return Err(OverrideError::OscOut(SetError::NotTable {
-                at: "output".into(),
-            }));
-        };
-        let osc = output
-            .entry("osc")
-            .or_insert(toml_edit::Item::ArrayOfTables(
-                toml_edit::ArrayOfTables::new(),
-            ));
-        let Some(osc) = osc.as_array_of_tables_mut() else {
-            return Err(OverrideError::OscOut(SetError::NotArrayOfTables {
-                at: "output.osc".into(),
-            }));
-        };
-        osc.push(t);
+        push_output(&mut doc, "osc", "destinations", toml_edit::value(a))
+            .map_err(OverrideError::OscOut)?;
+    }
+    for target in vmc_out {
+        push_output(&mut doc, "vmc", "target", toml_edit::value(target.as_str()))
+            .map_err(OverrideError::VmcOut)?;
     }
     Ok(doc.to_string())
+}
+
+/// One `[[output.KIND]]` more, holding `key = value`.
+fn push_output(
+    doc: &mut toml_edit::DocumentMut,
+    kind: &str,
+    key: &str,
+    value: toml_edit::Item,
+) -> Result<(), SetError> {
+    let mut t = toml_edit::Table::new();
+    t.insert(key, value);
+    let output = doc.entry("output").or_insert(toml_edit::table());
+    let Some(output) = output.as_table_mut() else {
+        return Err(SetError::NotTable {
+            at: "output".into(),
+        });
+    };
+    let list = output.entry(kind).or_insert(toml_edit::Item::ArrayOfTables(
+        toml_edit::ArrayOfTables::new(),
+    ));
+    let Some(list) = list.as_array_of_tables_mut() else {
+        return Err(SetError::NotArrayOfTables {
+            at: format!("output.{kind}"),
+        });
+    };
+    list.push(t);
+    Ok(())
 }
 
 fn set(root: &mut toml_edit::Item, key: &str, value: toml_edit::Value) -> Result<(), SetError> {
@@ -483,12 +501,14 @@ mod tests {
             text,
             &[("output.servo.0.port".into(), "/dev/ttyACM1".into())],
             &[],
+            &[],
         )
         .unwrap();
         assert_eq!(out, "[[output.servo]]\nport = \"/dev/ttyACM1\"\n");
         let out = apply(
             &out,
             &[("output.servo.0.usb".into(), "\"1ffb:008a\"".into())],
+            &[],
             &[],
         )
         .unwrap();
@@ -507,6 +527,7 @@ mod tests {
                 ("safety.hold_ms".into(), "250".into()),
             ],
             &["127.0.0.1:9001".into()],
+            &[],
         )
         .unwrap();
         assert!(
@@ -520,12 +541,18 @@ mod tests {
             out.contains("[[output.osc]]\ndestinations = [\"127.0.0.1:9001\"]"),
             "{out}"
         );
-        let e = apply(text, &[("output.servo.3.port".into(), "x".into())], &[]).unwrap_err();
+        let e = apply(
+            text,
+            &[("output.servo.3.port".into(), "x".into())],
+            &[],
+            &[],
+        )
+        .unwrap_err();
         assert_eq!(
             e.to_string(),
             "--set output.servo.3.port=x: output.servo has 1 tables"
         );
-        let e = apply(text, &[("source.kind.x".into(), "1".into())], &[]).unwrap_err();
+        let e = apply(text, &[("source.kind.x".into(), "1".into())], &[], &[]).unwrap_err();
         assert_eq!(
             e.to_string(),
             "--set source.kind.x=1: source.kind is not a table"

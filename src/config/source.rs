@@ -1,6 +1,7 @@
 //! `[source]`: as written, then validated into the source's settings; and the command line's
 //! `--source`.
 
+use std::net::SocketAddr;
 use std::path::Path;
 
 use serde::Deserialize;
@@ -44,7 +45,8 @@ pub struct RawSource {
     pub orientations: Option<Spanned<bool>>,
 }
 
-/// Parses `--source demo|osc[:PORT]|replay:FILE|kinect[:openni2|:freenect]`.
+/// Parses `--source demo|osc[:FORMAT][:[HOST:]PORT]|vmc[:[HOST:]PORT]|replay:FILE|
+/// kinect[:openni2|:freenect]`: `osc:0.0.0.0:7110`, `osc:nimate:7110`, `vmc:0.0.0.0:39539`.
 pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
     let (kind, rest) = s.split_once(':').map_or((s, None), |(k, r)| (k, Some(r)));
     match (kind, rest) {
@@ -73,20 +75,66 @@ pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
             profile: None,
             tracker: None,
         })),
-        ("osc", port) => {
+        ("osc", rest) => {
             let mut o = OscSettings::default();
-            if let Some(port) = port {
-                let port: u16 = port
-                    .parse()
-                    .map_err(|_| format!("osc:{port}: not a port number"))?;
-                o.bind.set_port(port);
+            let mut rest = rest.unwrap_or("");
+            let formats = [
+                (
+                    "osceleton",
+                    Format::OsCeleton {
+                        coordinates: Coordinates::Normalized,
+                    },
+                ),
+                (
+                    "nimate",
+                    Format::NiMate {
+                        metres_per_unit: 1.0,
+                    },
+                ),
+                ("kinectv2", Format::KinectV2),
+            ];
+            let (first, after) = rest.split_once(':').unwrap_or((rest, ""));
+            if let Some((_, f)) = formats.iter().find(|(n, _)| *n == first) {
+                o.format = *f;
+                rest = after;
             }
+            o.bind = listen_address(rest, o.bind).map_err(|why| format!("{s}: {why}"))?;
+            Ok(SourceSettings::Osc(o))
+        }
+        ("vmc", rest) => {
+            let mut o = OscSettings {
+                format: Format::Vmc,
+                ..OscSettings::default()
+            };
+            o.bind.set_port(crate::protocol::vmc::DEFAULT_PORT);
+            o.bind =
+                listen_address(rest.unwrap_or(""), o.bind).map_err(|why| format!("{s}: {why}"))?;
             Ok(SourceSettings::Osc(o))
         }
         _ => Err(format!(
-            "{s:?}: expected demo, osc, osc:PORT, replay:FILE, kinect or kinect:freenect"
+            "{s:?}: expected demo, osc[:FORMAT][:[HOST:]PORT], vmc[:[HOST:]PORT], replay:FILE, kinect or kinect:freenect"
         )),
     }
+}
+
+/// Where a network source listens, from the command line: `PORT`, `HOST:PORT`, `HOST`, or
+/// nothing (the default).
+fn listen_address(text: &str, default: SocketAddr) -> Result<SocketAddr, String> {
+    if text.is_empty() {
+        return Ok(default);
+    }
+    if let Ok(port) = text.parse::<u16>() {
+        return Ok(SocketAddr::new(default.ip(), port));
+    }
+    if let Ok(a) = text.parse::<SocketAddr>() {
+        return Ok(a);
+    }
+    if let Ok(ip) = text.trim_matches(['[', ']']).parse::<std::net::IpAddr>() {
+        return Ok(SocketAddr::new(ip, default.port()));
+    }
+    Err(format!(
+        "{text:?} is not a port or an address: expected such as 7110, 0.0.0.0:7110 or [::]:7110"
+    ))
 }
 
 pub(super) fn source_settings(
@@ -109,6 +157,7 @@ pub(super) fn source_settings(
             "follow",
             "mirror",
         ],
+        "vmc" => &["bind", "lost_after_ms", "allow", "mirror"],
         "kinect" => &[
             "nite",
             "driver",
@@ -124,7 +173,7 @@ pub(super) fn source_settings(
                 raw.kind.span(),
                 "source.kind",
                 format!("{other:?}"),
-                "expected \"demo\", \"replay\", \"osc\" or \"kinect\"".into(),
+                "expected \"demo\", \"replay\", \"osc\", \"vmc\" or \"kinect\"".into(),
             ));
         }
     };
@@ -211,8 +260,11 @@ pub(super) fn source_settings(
                 },
             })
         }
-        "osc" => {
+        "osc" | "vmc" => {
             let mut o = OscSettings::default();
+            if kind == "vmc" {
+                o.bind.set_port(crate::protocol::vmc::DEFAULT_PORT);
+            }
             if let Some(b) = &raw.bind {
                 o.bind = b.get_ref().parse().map_err(|_| {
                     check.invalid(
@@ -233,6 +285,7 @@ pub(super) fn source_settings(
                 .as_ref()
                 .map(|f| (f.get_ref().as_str(), f.span()))
             {
+                _ if kind == "vmc" => Format::Vmc,
                 None | Some(("osceleton", _)) => Format::OsCeleton { coordinates },
                 Some(("nimate", _)) => Format::NiMate {
                     metres_per_unit: scale,

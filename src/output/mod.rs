@@ -1,13 +1,16 @@
-//! Everything that leaves the box: OSC ([`osc`]) and serial servo controllers ([`servo`]),
-//! behind one interface.
+//! Everything that leaves the box: OSC ([`osc`]), serial servo controllers ([`servo`]), VMC
+//! for avatars ([`vmc`]) and DMX over Art-Net and sACN for the stage ([`dmx`]), behind one
+//! interface.
 //!
 //! Outputs are independent: each counts and reports its own failures and never stops the
 //! others, so a dead serial port does not stop OSC and an unreachable OSC host does not stop
 //! the servos. [`Output::send`] is called from the frame loop once per pose and must not block
 //! or allocate; anything slow (a serial port) happens on the output's own thread.
 
+pub mod dmx;
 pub mod osc;
 pub mod servo;
+pub mod vmc;
 
 use crate::armature::Armature;
 use crate::retarget::Pose;
@@ -44,6 +47,8 @@ pub trait Output: Send {
 pub enum AnyOutput {
     Osc(Box<osc::OscOutput>),
     Servo(servo::ServoOutput),
+    Vmc(Box<vmc::VmcOutput>),
+    Dmx(dmx::DmxOutput),
 }
 
 impl AnyOutput {
@@ -51,6 +56,8 @@ impl AnyOutput {
         match self {
             AnyOutput::Osc(o) => o.as_ref(),
             AnyOutput::Servo(s) => s,
+            AnyOutput::Vmc(v) => v.as_ref(),
+            AnyOutput::Dmx(d) => d,
         }
     }
 
@@ -71,31 +78,41 @@ impl AnyOutput {
     /// At neutral, for a stop that eases there first (OSC always is).
     pub fn settled(&self) -> bool {
         match self {
-            AnyOutput::Osc(_) => true,
+            AnyOutput::Osc(_) | AnyOutput::Vmc(_) => true,
             AnyOutput::Servo(s) => s.settled(),
+            AnyOutput::Dmx(d) => d.settled(),
         }
     }
 
-    /// Servo outputs: each channel's number and the pulse last commanded, for a reload to
-    /// start from.
-    pub fn channel_pulses(&self) -> Vec<(u8, servo::channel::Pulse)> {
+    /// Servo and DMX outputs: each channel's number (a DMX channel's first slot) and the
+    /// pulse last commanded, for a reload to start from.
+    pub fn channel_pulses(&self) -> Vec<(u16, servo::channel::Pulse)> {
         match self {
-            AnyOutput::Osc(_) => Vec::new(),
-            AnyOutput::Servo(s) => s.channel_pulses(),
+            AnyOutput::Servo(s) => s
+                .channel_pulses()
+                .into_iter()
+                .map(|(c, p)| (u16::from(c), p))
+                .collect(),
+            AnyOutput::Dmx(d) => d.channel_values(),
+            _ => Vec::new(),
         }
     }
 
     /// Let go for a reload: stop without the at-exit action (servos keep their pulses).
     pub fn close(&mut self) {
-        if let AnyOutput::Servo(s) = self {
-            s.close();
+        match self {
+            AnyOutput::Servo(s) => s.close(),
+            AnyOutput::Dmx(d) => d.close(),
+            _ => {}
         }
     }
 
     /// Leave things as configured for exit (servos: pulses off, home or hold) and stop.
     pub fn finish(&mut self) {
-        if let AnyOutput::Servo(s) = self {
-            s.finish();
+        match self {
+            AnyOutput::Servo(s) => s.finish(),
+            AnyOutput::Dmx(d) => d.finish(),
+            _ => {}
         }
     }
 }
@@ -109,6 +126,8 @@ impl Output for AnyOutput {
         match self {
             AnyOutput::Osc(o) => o.send(frame),
             AnyOutput::Servo(s) => s.send(frame),
+            AnyOutput::Vmc(v) => v.send(frame),
+            AnyOutput::Dmx(d) => d.send(frame),
         }
     }
 
@@ -145,6 +164,8 @@ pub enum OutputError {
 pub enum OutputSettings {
     Osc(osc::OscOutputSettings),
     Servo(servo::ServoSettings),
+    Vmc(vmc::VmcOutputSettings),
+    Dmx(dmx::DmxSettings),
 }
 
 /// Opens every output. One that cannot open is an error naming it; `driven[i]` says whether
@@ -161,6 +182,8 @@ pub fn open(
                 AnyOutput::Osc(Box::new(osc::OscOutput::open(o, armature, driven)?))
             }
             OutputSettings::Servo(s) => AnyOutput::Servo(servo::ServoOutput::open(s)?),
+            OutputSettings::Vmc(v) => AnyOutput::Vmc(Box::new(vmc::VmcOutput::open(v, armature)?)),
+            OutputSettings::Dmx(d) => AnyOutput::Dmx(dmx::DmxOutput::open(d)?),
         });
     }
     Ok(outputs)

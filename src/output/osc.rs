@@ -36,7 +36,7 @@ use crate::armature::Armature;
 use crate::protocol::osceleton::{self, Coordinates};
 use crate::report;
 use crate::retarget::Axis;
-use crate::retarget::BonePose;
+use crate::retarget::{BonePose, Pose};
 use crate::rotation::euler::{nearest_triple, to_euler_deg};
 use crate::safety::Intent;
 use crate::skeleton::Profile;
@@ -203,24 +203,105 @@ enum Fill {
     Param(usize),
 }
 
-struct Destination {
-    addr: SocketAddr,
+pub(super) struct Destination {
+    /// The protocol, for messages: `osc`, `vmc`.
+    protocol: &'static str,
+    pub(super) addr: SocketAddr,
     socket: UdpSocket,
     min_interval: Duration,
     /// When its next frame is due (rate limit): a fixed schedule, so frames that arrive
     /// between ticks still give the configured rate on average.
     next: Option<Instant>,
-    sent: u64,
-    failed: u64,
+    pub(super) sent: u64,
+    pub(super) failed: u64,
     /// When a failure was last reported, and failures since.
     reported: Option<Instant>,
     unreported: u64,
     /// Why the last send failed, for the status line.
-    last_error: Option<std::io::ErrorKind>,
+    pub(super) last_error: Option<std::io::ErrorKind>,
 }
 
 /// A destination's failures are reported at most this often.
 const REPORT_EVERY: Duration = Duration::from_secs(10);
+
+impl Destination {
+    /// A connected, non-blocking UDP socket to `addr`, sending at most `rate_hz` datagrams (or
+    /// bundles of datagrams) a second.
+    pub(super) fn open(
+        protocol: &'static str,
+        addr: SocketAddr,
+        rate_hz: f64,
+    ) -> Result<Destination, OutputError> {
+        let local: SocketAddr = if addr.is_ipv4() {
+            "0.0.0.0:0"
+        } else {
+            "[::]:0"
+        }
+        .parse()
+        .expect("address");
+        let socket = UdpSocket::bind(local).map_err(|source| OutputError::Bind { addr, source })?;
+        if addr.is_ipv4() {
+            // Harmless for unicast, needed for a subnet's broadcast address.
+            let _ = socket.set_broadcast(true);
+        }
+        let socket_error = |source| OutputError::Socket { addr, source };
+        socket.connect(addr).map_err(socket_error)?;
+        socket.set_nonblocking(true).map_err(socket_error)?;
+        Ok(Destination {
+            protocol,
+            addr,
+            socket,
+            min_interval: Duration::from_secs_f64(1.0 / rate_hz),
+            next: None,
+            sent: 0,
+            failed: 0,
+            reported: None,
+            unreported: 0,
+            last_error: None,
+        })
+    }
+
+    /// Due by its rate limit. A frame up to a quarter of the interval early counts as on time,
+    /// so a source at exactly the cap is not thinned by its jitter.
+    pub(super) fn due(&self, now: Instant) -> bool {
+        self.next.is_none_or(|n| now + self.min_interval / 4 >= n)
+    }
+
+    /// Sent at `now`: the next one is due an interval later, on a fixed schedule (so frames that
+    /// arrive between ticks still give the configured rate on average).
+    pub(super) fn advance(&mut self, now: Instant) {
+        let base = self.next.unwrap_or(now);
+        // Late by more than a tick (a stall): start the schedule again from now.
+        self.next = Some(if now.duration_since(base) > self.min_interval {
+            now + self.min_interval
+        } else {
+            base + self.min_interval
+        });
+    }
+
+    /// Sends one datagram; a failure is counted, and reported at most every ten seconds.
+    pub(super) fn send(&mut self, buf: &[u8], now: Instant) {
+        match self.socket.send(buf) {
+            Ok(_) => self.sent += 1,
+            Err(e) => {
+                self.failed += 1;
+                self.unreported += 1;
+                self.last_error = Some(e.kind());
+                if self
+                    .reported
+                    .is_none_or(|r| now.duration_since(r) >= REPORT_EVERY)
+                {
+                    report::warn(format_args!(
+                        "{} {}: {e} ({} failed sends since the last report; carrying on)",
+                        self.protocol, self.addr, self.unreported
+                    ));
+                    self.reported = Some(now);
+                    self.unreported = 0;
+                }
+            }
+        }
+    }
+}
 
 pub struct OscOutput {
     name: String,
@@ -232,8 +313,12 @@ pub struct OscOutput {
     params: Vec<Param>,
     passthrough: Option<Passthrough>,
     buf: Vec<u8>,
-    /// Per armature bone, what was last sent (see [`OscOutput::update_shown`]).
-    shown: Vec<BonePose>,
+    shown: Shown,
+}
+
+/// Per armature bone, what an output last sent (see [`Shown::update`]).
+pub(super) struct Shown {
+    pub(super) bones: Vec<BonePose>,
     /// Per armature bone: easing in to the pose after following started.
     easing: Vec<bool>,
     /// The intent of the last frame sent; `None` before the first.
@@ -292,7 +377,45 @@ fn floats(n: usize) -> Vec<OscType> {
     vec![OscType::Float(0.0); n]
 }
 
-fn message_bytes(m: &OscPacket) -> usize {
+/// Messages into bundles of at most `max_bytes` each ("#bundle\0", the time tag, then a length
+/// and the message for each; a message larger than that goes alone), with what fills each.
+pub(super) fn pack<F>(
+    messages: Vec<(OscPacket, F)>,
+    max_bytes: usize,
+) -> (Vec<OscPacket>, Vec<Vec<F>>) {
+    let bundle = |content| {
+        OscPacket::Bundle(OscBundle {
+            timetag: OscTime {
+                seconds: 0,
+                fractional: 1,
+            },
+            content,
+        })
+    };
+    let mut bundles = Vec::new();
+    let mut fills = Vec::new();
+    let mut size = 16;
+    let mut content = Vec::new();
+    let mut fill = Vec::new();
+    for (m, f) in messages {
+        let n = 4 + message_bytes(&m);
+        if !content.is_empty() && size + n > max_bytes {
+            bundles.push(bundle(std::mem::take(&mut content)));
+            fills.push(std::mem::take(&mut fill));
+            size = 16;
+        }
+        size += n;
+        content.push(m);
+        fill.push(f);
+    }
+    if !content.is_empty() {
+        bundles.push(bundle(content));
+        fills.push(fill);
+    }
+    (bundles, fills)
+}
+
+pub(super) fn message_bytes(m: &OscPacket) -> usize {
     let mut v = Vec::new();
     let _ = rosc::encoder::encode_into(m, &mut v);
     v.len()
@@ -307,35 +430,11 @@ impl OscOutput {
     ) -> Result<OscOutput, OutputError> {
         let mut destinations = Vec::new();
         for &addr in &settings.destinations {
-            let local: SocketAddr = if addr.is_ipv4() {
-                "0.0.0.0:0"
-            } else {
-                "[::]:0"
-            }
-            .parse()
-            .expect("address");
-            let socket =
-                UdpSocket::bind(local).map_err(|source| OutputError::Bind { addr, source })?;
-            if addr.is_ipv4() {
-                // Harmless for unicast, needed for a subnet's broadcast address.
-                let _ = socket.set_broadcast(true);
-            }
-            let socket_error = |source| OutputError::Socket { addr, source };
-            socket.connect(addr).map_err(socket_error)?;
-            socket.set_nonblocking(true).map_err(socket_error)?;
-            destinations.push(Destination {
+            destinations.push(Destination::open(
+                "osc",
                 addr,
-                socket,
-                min_interval: Duration::from_secs_f64(
-                    1.0 / settings.rate_hz.unwrap_or(DEFAULT_RATE_HZ),
-                ),
-                next: None,
-                sent: 0,
-                failed: 0,
-                reported: None,
-                unreported: 0,
-                last_error: None,
-            });
+                settings.rate_hz.unwrap_or(DEFAULT_RATE_HZ),
+            )?);
         }
         let bones: Vec<usize> = match &settings.bones {
             Some(b) => b.clone(),
@@ -382,40 +481,7 @@ impl OscOutput {
                 Fill::Param(k),
             ));
         }
-        // Split into bundles of at most max_packet_bytes: "#bundle\0", the time tag, then a
-        // length and the message for each.
-        let mut bundles = Vec::new();
-        let mut fills = Vec::new();
-        let mut size = 16;
-        let mut content = Vec::new();
-        let mut fill = Vec::new();
-        for (m, f) in messages {
-            let n = 4 + message_bytes(&m);
-            if !content.is_empty() && size + n > settings.max_packet_bytes {
-                bundles.push(OscPacket::Bundle(OscBundle {
-                    timetag: OscTime {
-                        seconds: 0,
-                        fractional: 1,
-                    },
-                    content: std::mem::take(&mut content),
-                }));
-                fills.push(std::mem::take(&mut fill));
-                size = 16;
-            }
-            size += n;
-            content.push(m);
-            fill.push(f);
-        }
-        if !content.is_empty() {
-            bundles.push(OscPacket::Bundle(OscBundle {
-                timetag: OscTime {
-                    seconds: 0,
-                    fractional: 1,
-                },
-                content,
-            }));
-            fills.push(fill);
-        }
+        let (bundles, fills) = pack(messages, settings.max_packet_bytes);
         let passthrough = settings.passthrough.map(|coordinates| Passthrough {
             coordinates,
             joints: osceleton::JOINTS
@@ -455,37 +521,19 @@ impl OscOutput {
             params: settings.params.clone(),
             passthrough,
             buf: Vec::with_capacity(settings.max_packet_bytes.max(2048)),
-            shown: vec![REST; armature.bones.len()],
-            easing: vec![false; armature.bones.len()],
-            last_intent: None,
-            tracking_lost: settings.tracking_lost,
-            rest_speed_rad_s: settings.rest_speed_deg_s.to_radians(),
+            shown: Shown::new(
+                armature.bones.len(),
+                settings.tracking_lost,
+                settings.rest_speed_deg_s,
+            ),
         })
     }
 
     /// Sends `buf` to every destination that is due (or to all, for events).
     fn send_buf(buf: &[u8], destinations: &mut [Destination], now: Instant, due: &[bool]) {
         for (d, &due) in destinations.iter_mut().zip(due) {
-            if !due {
-                continue;
-            }
-            match d.socket.send(buf) {
-                Ok(_) => d.sent += 1,
-                Err(e) => {
-                    d.failed += 1;
-                    d.unreported += 1;
-                    d.last_error = Some(e.kind());
-                    if d.reported
-                        .is_none_or(|r| now.duration_since(r) >= REPORT_EVERY)
-                    {
-                        report::warn(format_args!(
-                            "osc {}: {e} ({} failed sends since the last report; carrying on)",
-                            d.addr, d.unreported
-                        ));
-                        d.reported = Some(now);
-                        d.unreported = 0;
-                    }
-                }
+            if due {
+                d.send(buf, now);
             }
         }
     }
@@ -496,9 +544,42 @@ impl OscOutput {
     fn due(&self, now: Instant) -> heapless::Vec<bool, 16> {
         let mut due = heapless::Vec::new();
         for d in &self.destinations {
-            let _ = due.push(d.next.is_none_or(|n| now + d.min_interval / 4 >= n));
+            let _ = due.push(d.due(now));
         }
         due
+    }
+
+    /// Sent and failed datagrams per destination.
+    pub fn counts(&self) -> Vec<(SocketAddr, u64, u64)> {
+        self.destinations
+            .iter()
+            .map(|d| (d.addr, d.sent, d.failed))
+            .collect()
+    }
+}
+
+fn timetag() -> OscTime {
+    OscTime::try_from(SystemTime::now()).unwrap_or(OscTime {
+        seconds: 0,
+        fractional: 1,
+    })
+}
+
+pub(super) fn set_floats(args: &mut [OscType], values: &[f64]) {
+    for (a, v) in args.iter_mut().zip(values) {
+        *a = OscType::Float(if v.is_finite() { *v as f32 } else { 0.0 });
+    }
+}
+
+impl Shown {
+    pub(super) fn new(bones: usize, tracking_lost: TrackingLost, rest_speed_deg_s: f64) -> Shown {
+        Shown {
+            bones: vec![REST; bones],
+            easing: vec![false; bones],
+            last_intent: None,
+            tracking_lost,
+            rest_speed_rad_s: rest_speed_deg_s.to_radians(),
+        }
     }
 
     /// What is sent for each bone this frame: the pose while following, or as
@@ -509,22 +590,22 @@ impl OscOutput {
     /// (q and −q are the same rotation, but tools that filter or interpolate component-wise
     /// jump between them), and Euler angles are the triple nearest the last one sent (see
     /// [`nearest_triple`]), unwrapped against it.
-    fn update_shown(&mut self, frame: &OutputFrame<'_>) {
-        let step_rad = self.rest_speed_rad_s * frame.dt_s.clamp(0.0, 0.25);
-        let starting = frame.intent == Intent::Follow && self.last_intent != Some(Intent::Follow);
-        self.last_intent = Some(frame.intent);
+    pub(super) fn update(&mut self, pose: &Pose, intent: Intent, dt_s: f64) {
+        let step_rad = self.rest_speed_rad_s * dt_s.clamp(0.0, 0.25);
+        let starting = intent == Intent::Follow && self.last_intent != Some(Intent::Follow);
+        self.last_intent = Some(intent);
         let policy = self.tracking_lost;
         for ((shown, easing), bone) in self
-            .shown
+            .bones
             .iter_mut()
             .zip(self.easing.iter_mut())
-            .zip(&frame.pose.bones)
+            .zip(&pose.bones)
         {
             let before = *shown;
             if starting && policy != TrackingLost::Last {
                 *easing = true;
             }
-            let rotation = match (frame.intent, policy) {
+            let rotation = match (intent, policy) {
                 (_, TrackingLost::Last) => bone.rotation,
                 (Intent::Follow, _) if *easing => {
                     let (r, arrived) = toward(before.rotation, bone.rotation, step_rad);
@@ -558,27 +639,6 @@ impl OscOutput {
                 shown.rotation = UnitQuaternion::new_unchecked(-shown.rotation.into_inner());
             }
         }
-    }
-
-    /// Sent and failed datagrams per destination.
-    pub fn counts(&self) -> Vec<(SocketAddr, u64, u64)> {
-        self.destinations
-            .iter()
-            .map(|d| (d.addr, d.sent, d.failed))
-            .collect()
-    }
-}
-
-fn timetag() -> OscTime {
-    OscTime::try_from(SystemTime::now()).unwrap_or(OscTime {
-        seconds: 0,
-        fractional: 1,
-    })
-}
-
-fn set_floats(args: &mut [OscType], values: &[f64]) {
-    for (a, v) in args.iter_mut().zip(values) {
-        *a = OscType::Float(if v.is_finite() { *v as f32 } else { 0.0 });
     }
 }
 
@@ -649,15 +709,9 @@ impl Output for OscOutput {
             .zip(&due)
             .filter(|(_, due)| **due)
         {
-            let base = d.next.unwrap_or(now);
-            // Late by more than a tick (a stall): start the schedule again from now.
-            d.next = Some(if now.duration_since(base) > d.min_interval {
-                now + d.min_interval
-            } else {
-                base + d.min_interval
-            });
+            d.advance(now);
         }
-        self.update_shown(frame);
+        self.shown.update(frame.pose, frame.intent, frame.dt_s);
         let tag = timetag();
         for (bundle, fills) in self.bundles.iter_mut().zip(&self.fills) {
             let OscPacket::Bundle(b) = bundle else {
@@ -670,19 +724,19 @@ impl Output for OscOutput {
                 };
                 match *fill {
                     Fill::Quaternion(i) => {
-                        if let Some(bone) = self.shown.get(i) {
+                        if let Some(bone) = self.shown.bones.get(i) {
                             let q = bone.rotation.quaternion();
                             set_floats(&mut m.args, &[q.w, q.i, q.j, q.k]);
                         }
                     }
                     Fill::Euler(i) => {
-                        if let Some(bone) = self.shown.get(i) {
+                        if let Some(bone) = self.shown.bones.get(i) {
                             set_floats(&mut m.args, &bone.euler_deg);
                         }
                     }
                     Fill::Param(k) => {
                         let p = &self.params[k];
-                        if let Some(bone) = self.shown.get(p.bone) {
+                        if let Some(bone) = self.shown.bones.get(p.bone) {
                             set_floats(&mut m.args, &[p.value(p.axis.angle_deg(bone))]);
                         }
                     }
@@ -723,7 +777,7 @@ impl Output for OscOutput {
 
 /// A failed send in a technician's words. Linux reports an ICMP answer to the previous datagram
 /// on the next send to that destination.
-fn why_failed(kind: std::io::ErrorKind) -> &'static str {
+pub(super) fn why_failed(kind: std::io::ErrorKind) -> &'static str {
     use std::io::ErrorKind as K;
     match kind {
         K::ConnectionRefused => "connection refused: nothing listens at that port",

@@ -45,6 +45,7 @@ use std::time::{Duration, Instant};
 
 use crate::backoff::Backoff;
 use crate::config::{Config, ConfigError, ConfigFrom, Overrides, ServiceSettings};
+use crate::output::vmc::Humanoid;
 use crate::output::{self, AnyOutput, Output, OutputError, OutputFrame, OutputSettings};
 use crate::pipeline::Pipeline;
 use crate::report;
@@ -244,7 +245,13 @@ impl Running {
                 old.outputs.get(k) == Some(s)
                     && match s {
                         OutputSettings::Osc(_) => !remap,
-                        OutputSettings::Servo(_) => new.armature == old.armature,
+                        OutputSettings::Vmc(v) => match v.humanoid {
+                            Humanoid::Embedded => true,
+                            Humanoid::Armature(_) => new.armature == old.armature,
+                        },
+                        OutputSettings::Servo(_) | OutputSettings::Dmx(_) => {
+                            new.armature == old.armature
+                        }
                     }
             })
             .collect();
@@ -253,6 +260,9 @@ impl Running {
             opened_osc.push(match s {
                 OutputSettings::Osc(o) if !keep => Some(AnyOutput::Osc(Box::new(
                     crate::output::osc::OscOutput::open(o, &new.armature, driven)?,
+                ))),
+                OutputSettings::Vmc(v) if !keep => Some(AnyOutput::Vmc(Box::new(
+                    crate::output::vmc::VmcOutput::open(v, &new.armature)?,
                 ))),
                 _ => None,
             });
@@ -319,6 +329,10 @@ impl Running {
             let o = match (s, osc) {
                 (_, Some(o)) => o,
                 (OutputSettings::Servo(servo), None) => {
+                    let resume: Vec<(u8, _)> = resume
+                        .iter()
+                        .filter_map(|&(c, p)| Some((u8::try_from(c).ok()?, p)))
+                        .collect();
                     match crate::output::servo::ServoOutput::open_resuming(servo, &resume) {
                         Ok(o) => AnyOutput::Servo(o),
                         Err(e) => {
@@ -327,7 +341,18 @@ impl Running {
                         }
                     }
                 }
-                (OutputSettings::Osc(_), None) => unreachable!("opened above"),
+                (OutputSettings::Dmx(dmx), None) => {
+                    match crate::output::dmx::DmxOutput::open_resuming(dmx, &resume) {
+                        Ok(o) => AnyOutput::Dmx(o),
+                        Err(e) => {
+                            report::error(format_args!("reload: {e}"));
+                            continue;
+                        }
+                    }
+                }
+                (OutputSettings::Osc(_) | OutputSettings::Vmc(_), None) => {
+                    unreachable!("opened above")
+                }
             };
             report::info(format_args!("reload: output {}", o.name()));
             self.outputs.push(o);

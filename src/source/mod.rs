@@ -152,6 +152,7 @@ impl SourceSettings {
         match self {
             SourceSettings::Demo => "demo",
             SourceSettings::Replay(_) => "replay",
+            SourceSettings::Osc(o) if o.format == osc_in::Format::Vmc => "vmc",
             SourceSettings::Osc(_) => "osc",
             SourceSettings::Kinect(_) => "kinect",
         }
@@ -183,9 +184,16 @@ impl SourceSettings {
                         ("nimate", format!(", scale = {metres_per_unit}"))
                     }
                     osc_in::Format::KinectV2 => ("kinectv2", String::new()),
+                    osc_in::Format::Vmc => ("vmc", String::new()),
+                };
+                let kind = self.kind();
+                let format = if kind == "vmc" {
+                    String::new()
+                } else {
+                    format!(", format = \"{format}\"{extra}")
                 };
                 format!(
-                    "kind = \"osc\", bind = \"{}\", format = \"{format}\"{extra}, follow = {}, mirror = {}, lost_after_ms = {}, allow = [{}]",
+                    "kind = \"{kind}\", bind = \"{}\"{format}, follow = {}, mirror = {}, lost_after_ms = {}, allow = [{}]",
                     o.bind,
                     follow(&o.follow),
                     o.mirror,

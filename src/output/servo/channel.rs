@@ -35,7 +35,7 @@ impl Pulse {
 
     /// Whole microseconds, rounded.
     pub fn us(self) -> u16 {
-        (self.0 + 2) / 4
+        ((u32::from(self.0) + 2) / 4) as u16
     }
 }
 
@@ -85,6 +85,17 @@ impl Limits {
         })
     }
 
+    /// Limits in units other than µs, for outputs that reuse the channel (a DMX channel's
+    /// values: [`crate::output::dmx`]): `[min, max]` finite, min below max, within 0..=16383.75.
+    pub fn of_units(min: f64, max: f64) -> Option<Limits> {
+        (min.is_finite() && max.is_finite() && min < max && min >= 0.0 && max <= 16383.75).then(
+            || Limits {
+                min_qus: (min * 4.0).ceil() as u16,
+                max_qus: (max * 4.0).floor() as u16,
+            },
+        )
+    }
+
     pub fn min_us(&self) -> f64 {
         f64::from(self.min_qus) / 4.0
     }
@@ -93,14 +104,15 @@ impl Limits {
         f64::from(self.max_qus) / 4.0
     }
 
-    /// The limits stretched to take in `us` (rounded to a quarter-µs, within 1..=4095.75 µs):
+    /// The limits stretched to take in `us` (rounded to a quarter-µs, within what a `u16` of
+    /// quarter-µs holds; a servo's pulses come from limits within 1..=4095.75 µs):
     /// for a servo a reload left outside its new, narrower limits, which eases in from where it
     /// is rather than jumping to the nearest limit.
     fn taking_in(&self, us: f64) -> Limits {
         if !us.is_finite() {
             return *self;
         }
-        let q = (us * 4.0).round().clamp(4.0, MAX_PULSE_US * 4.0) as u16;
+        let q = (us * 4.0).round().clamp(0.0, f64::from(u16::MAX)) as u16;
         Limits {
             min_qus: self.min_qus.min(q),
             max_qus: self.max_qus.max(q),

@@ -16,6 +16,7 @@ use crate::source::Event;
 use crate::source::follow::Follower;
 
 mod formats;
+mod vmc;
 
 /// How joints make frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,6 +58,8 @@ pub struct Assembler {
     stats: Arc<OscStats>,
     /// Joints of the profile by the format's names.
     names: &'static [(&'static str, &'static str)],
+    /// A VMC performer's bones (`format = "vmc"`).
+    vmc_body: Option<Box<vmc::VmcBody>>,
 }
 
 const NIMATE_NAMES: [(&str, &str); 15] = [
@@ -101,7 +104,7 @@ impl Assembler {
         let names: &'static [(&'static str, &'static str)] = match settings.format {
             Format::OsCeleton { .. } => &osceleton::JOINTS,
             Format::NiMate { .. } => &NIMATE_NAMES,
-            Format::KinectV2 => &[],
+            Format::KinectV2 | Format::Vmc => &[],
         };
         let follower = Follower::new(settings.follow, settings.lost_after_s);
         Assembler {
@@ -111,6 +114,7 @@ impl Assembler {
             follower,
             stats,
             names,
+            vmc_body: None,
         }
     }
 
@@ -135,6 +139,9 @@ impl Assembler {
                 let mut touched: heapless::Vec<u32, MAX_USERS> = heapless::Vec::new();
                 let in_bundle = matches!(packet, OscPacket::Bundle(_));
                 self.walk(&packet, now_s, in_bundle, &mut touched, out, 0);
+                if self.settings.format == Format::Vmc && touched.contains(&vmc::VMC_USER) {
+                    self.vmc_frame(now_s, &mut touched, out);
+                }
                 // A bundle is a frame for each user it carried.
                 for id in touched {
                     self.finish(id, now_s, out);
@@ -182,6 +189,7 @@ impl Assembler {
                 self.nimate(m, now_s, touched, out, metres_per_unit)
             }
             Format::KinectV2 => self.kinect_v2(m, now_s, in_bundle, touched, out),
+            Format::Vmc => self.vmc(m, now_s, in_bundle, touched, out),
         }
     }
 

@@ -52,16 +52,22 @@ pub use assembler::Assembler;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Format {
-    OsCeleton { coordinates: Coordinates },
-    NiMate { metres_per_unit: f64 },
+    OsCeleton {
+        coordinates: Coordinates,
+    },
+    NiMate {
+        metres_per_unit: f64,
+    },
     KinectV2,
+    /// The VMC protocol's humanoid (see `assembler/vmc.rs`), profile `kinect-v2`.
+    Vmc,
 }
 
 impl Format {
     pub fn profile(self) -> Profile {
         match self {
             Format::OsCeleton { .. } | Format::NiMate { .. } => Profile::Nite,
-            Format::KinectV2 => Profile::KinectV2,
+            Format::KinectV2 | Format::Vmc => Profile::KinectV2,
         }
     }
 }
