@@ -17,9 +17,10 @@
 //! `root_position = true` following the performer's travel from where they were first seen.
 //! Then `/VMC/Ext/OK 1 3 0 tracked` and `/VMC/Ext/T seconds`, once per frame. Bundles hold at most
 //! 1200 bytes (the protocol asks for under 1500), floats and ints are 32-bit as receivers
-//! demand. Frames go at a steady `rate_hz` (60 by default) whether or not a new performer frame
-//! came, so a receiver never sees the stream stall; while the performer is lost the rotations
-//! hold, then ease to the T-pose (`tracking_lost` as for OSC). Quaternions stay in the hemisphere
+//! demand. A frame goes for each performer frame, at most `rate_hz` (60 by default) a second,
+//! and on at the service's idle rate (`[service] idle_hz`) when performer frames stop, so a
+//! receiver never sees the stream stall; while the performer is lost the tracking status in
+//! `OK` is 0 and the rotations hold, then ease to the T-pose (`tracking_lost` as for OSC). Quaternions stay in the hemisphere
 //! of the last one sent. Nothing is allocated per frame.
 
 use std::net::SocketAddr;
