@@ -339,7 +339,13 @@ macro_rules! example_tests {
 
         #[test]
         fn every_example_has_a_test() {
-            let tested = [$($file),*];
+            // VMC and DMX outputs are checked against their own peers.
+            let elsewhere = [
+                "vseeface.toml",     // tests/vmc.rs
+                "dmx-servos.toml",   // tests/dmx.rs
+                "artnet-console.toml", // tests/dmx.rs
+            ];
+            let tested: Vec<&str> = [$($file),*].into_iter().chain(elsewhere).collect();
             for e in examples() {
                 let f = e.file_name().unwrap().to_string_lossy().to_string();
                 assert!(tested.contains(&f.as_str()), "{f} has no test in tests/examples.rs");

@@ -216,3 +216,45 @@ fn a_vmc_performer_drives_rigmap() {
     assert!((torso[0] - 1000.0).abs() < 1.0, "{torso:?}");
     assert!((torso[1] - 1190.0).abs() < 1.0, "{torso:?}");
 }
+
+#[test]
+fn the_vseeface_example_sends_a_waving_performer() {
+    let Some(python) = python_with("pythonosc", "pip install python-osc") else {
+        return;
+    };
+    let port = free_port();
+    let mut marionette = Command::new(&python)
+        .arg(root().join("tests/peers/vmc_marionette.py"))
+        .args([&port.to_string(), "3"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = lines(marionette.stdout.take().unwrap());
+    assert_eq!(out.recv_timeout(Duration::from_secs(10)).unwrap(), "ready");
+    let config = root().join("config/examples/vseeface.toml");
+    let mut rigmap = Rigmap::start(
+        &[
+            "run",
+            "--config",
+            config.to_str().unwrap(),
+            "--source",
+            &format!(
+                "replay:{}",
+                third_party("bvh/animdrawings_fair1_wave_hello.bvh").display()
+            ),
+            "--set",
+            &format!("output.vmc.0.target=127.0.0.1:{port}"),
+        ],
+        &[],
+    );
+    let report = out.recv_timeout(Duration::from_secs(15)).unwrap();
+    let _ = marionette.wait();
+    rigmap.signal("TERM");
+    rigmap.wait_exit(Duration::from_secs(10));
+    let r: serde_json::Value = serde_json::from_str(&report).unwrap();
+    assert_eq!(r["errors"], serde_json::json!([]), "{report}");
+    assert!(r["frames"].as_u64().unwrap() > 50, "{report}");
+    // The performer's pose, not the T-pose: they stand with the left arm down.
+    let y = |b: &str| r["world"][b][1].as_f64().unwrap_or(0.0);
+    assert!(y("LeftHand") < y("LeftUpperArm") - 0.2, "{report}");
+}
