@@ -1,6 +1,7 @@
 //! The frame loop allocates nothing in steady state: a counting global allocator watches the
 //! thread that steps the retargeter through real motion, on a puppet (transfer mode, with
-//! options, limits, a spread run and both filters) and on a human rig (match mode).
+//! options, limits, a spread run and both filters) and on a human rig (match mode), and every
+//! kind of output (OSC, servo, VMC, DMX).
 
 mod common;
 
@@ -156,7 +157,11 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
          [[output.servo]]\ncontroller = \"maestro\"\nmodel = \"mini-maestro-12\"\nport = {:?}\n\
          [[output.servo.channel]]\nchannel = 0\nbone = \"head\"\nspeed_deg_s = 120.0\n\
          [[output.servo.channel]]\nchannel = 1\nbone = \"front_leg.L\"\naxis = \"twist\"\n\
-         [[output.servo.channel]]\nchannel = 2\nbone = \"tail\"\n",
+         [[output.servo.channel]]\nchannel = 2\nbone = \"tail\"\n\
+         [[output.vmc]]\ntarget = \"127.0.0.1:{port}\"\nrate_hz = 240\nroot_position = true\n\
+         [[output.dmx]]\nprotocol = \"sacn\"\ntarget = \"127.0.0.1:{port}\"\n\
+         [[output.dmx.channel]]\nchannel = 1\nbone = \"head\"\nresolution = 16\n\
+         [[output.dmx.channel]]\nchannel = 3\nbone = \"tail\"\n",
         armature("dog.toml").display(),
         _slave.name().unwrap()
     ));
@@ -190,8 +195,12 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
     assert_eq!(
         after - before,
         0,
-        "570 frames through OSC and servo outputs allocated"
+        "570 frames through OSC, servo, VMC and DMX outputs allocated"
     );
+    let vmc = status_line(&outputs[2]);
+    assert!(vmc.starts_with("vmc ") && !vmc.contains(" 0 sent"), "{vmc}");
+    let dmx = status_line(&outputs[3]);
+    assert!(dmx.contains("sending") && !dmx.contains(" 0 sent"), "{dmx}");
     // And they did their work.
     let osc = status_line(&outputs[0]);
     // 600 frames, each two rotation bundles (split at 1472 bytes) and a passthrough bundle.

@@ -70,6 +70,7 @@ fn format() -> impl Strategy<Value = Format> {
             metres_per_unit: 1.0
         }),
         Just(Format::KinectV2),
+        Just(Format::Vmc),
     ]
 }
 

@@ -550,6 +550,102 @@ length = 1.0
 "#;
 
     #[test]
+    fn vmc_and_dmx_outputs_are_read_and_their_mistakes_named() {
+        use crate::output::OutputSettings;
+        let c = load(&format!(
+            "{LAMP}[[output.vmc]]\ntarget = \"10.0.0.5\"\n\
+             [[output.dmx]]\nprotocol = \"sacn\"\ntarget = \"multicast\"\nuniverse = 258\n\
+             [[output.dmx.channel]]\nchannel = 10\nbone = \"b\"\nresolution = 16\n"
+        ))
+        .unwrap();
+        let OutputSettings::Vmc(v) = &c.outputs[0] else {
+            panic!("{:?}", c.outputs)
+        };
+        assert_eq!(v.target.to_string(), "10.0.0.5:39539");
+        let OutputSettings::Dmx(d) = &c.outputs[1] else {
+            panic!("{:?}", c.outputs)
+        };
+        assert_eq!(d.target.to_string(), "239.255.1.2:5568");
+        assert_eq!((d.channels[0].slot, d.channels[0].fine), (9, true));
+        // 16-bit: 0..65535 onto quarter-"µs", neutral in the middle.
+        assert_eq!(d.channels[0].spec.limits.max_us(), 65535.0 / 4.0);
+        let dmx = |rest: &str| {
+            error(&format!(
+                "{LAMP}[[output.dmx]]\nprotocol = \"artnet\"\ntarget = \"10.0.0.9\"\n{rest}"
+            ))
+        };
+        for (rest, says) in [
+            (
+                "universe = 40000\n",
+                "output.dmx[0].universe = 40000: an Art-Net Port-Address is 0 to 32767",
+            ),
+            (
+                "priority = 100\n",
+                "output.dmx[0].priority = …: is an sACN setting",
+            ),
+            (
+                "[[output.dmx.channel]]\nchannel = 1\nbone = \"a\"\nresolution = 16\n[[output.dmx.channel]]\nchannel = 2\nbone = \"b\"\n",
+                "output.dmx[0].channel[1].channel = 2: overlaps the channel at 1",
+            ),
+            (
+                "[[output.dmx.channel]]\nchannel = 513\nbone = \"a\"\n",
+                "DMX channels are 1 to 512",
+            ),
+            (
+                "[[output.dmx.channel]]\nchannel = 1\nbone = \"a\"\nvalue = [0, 300]\n",
+                "output.dmx[0].channel[0].value = [0, 300]: two different values within 0 to 255",
+            ),
+            (
+                "[[output.dmx.channel]]\nchannel = 1\nbone = \"a\"\nneutral = 260\n",
+                "must be within limits [0, 255]",
+            ),
+        ] {
+            let e = dmx(rest);
+            assert!(e.contains(says), "{rest}: {e}");
+        }
+        let e = error(&format!(
+            "{LAMP}[[output.dmx]]\nprotocol = \"artnet\"\ntarget = \"192.168.1.255\"\n"
+        ));
+        assert!(e.contains("say broadcast = true to mean it"), "{e}");
+        let e = error(&format!(
+            "{LAMP}[[output.dmx]]\nprotocol = \"artnet\"\ntarget = \"multicast\"\n"
+        ));
+        assert!(e.contains("Art-Net has no multicast"), "{e}");
+        let e = error(&format!("{LAMP}[[output.vmc]]\nhumanoid = \"armature\"\n"));
+        assert!(
+            e.contains("a humanoid needs a bone sent as \"Hips\""),
+            "{e}"
+        );
+        let e = error(&format!(
+            "{LAMP}[[output.vmc]]\nhumanoid = \"armature\"\n[output.vmc.bones]\na = \"Hip\"\n"
+        ));
+        assert!(e.contains("not one of Unity's humanoid bones"), "{e}");
+    }
+
+    #[test]
+    fn network_sources_on_the_command_line() {
+        use crate::source::SourceSettings;
+        let osc = |s: &str| match source::parse_source(s) {
+            Ok(SourceSettings::Osc(o)) => (o.bind.to_string(), o.format),
+            other => panic!("{s}: {other:?}"),
+        };
+        assert_eq!(osc("osc").0, "127.0.0.1:7110");
+        assert_eq!(osc("osc:7111").0, "127.0.0.1:7111");
+        assert_eq!(osc("osc:0.0.0.0:7111").0, "0.0.0.0:7111");
+        assert_eq!(osc("osc:[::]:7111").0, "[::]:7111");
+        assert_eq!(
+            osc("osc:kinectv2:0.0.0.0:7111"),
+            ("0.0.0.0:7111".into(), Format::KinectV2)
+        );
+        assert_eq!(osc("osc:nimate").0, "127.0.0.1:7110");
+        assert_eq!(osc("vmc"), ("127.0.0.1:39539".into(), Format::Vmc));
+        assert_eq!(osc("vmc:0.0.0.0:39540").0, "0.0.0.0:39540");
+        assert_eq!(osc("vmc:0.0.0.0").0, "0.0.0.0:39539");
+        let e = source::parse_source("osc:somewhere:x").unwrap_err();
+        assert!(e.contains("not a port or an address"), "{e}");
+    }
+
+    #[test]
     fn defaults() {
         let c = load(LAMP).unwrap();
         assert_eq!(c.profile, Profile::KinectV1);

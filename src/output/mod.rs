@@ -48,7 +48,7 @@ pub enum AnyOutput {
     Osc(Box<osc::OscOutput>),
     Servo(servo::ServoOutput),
     Vmc(Box<vmc::VmcOutput>),
-    Dmx(dmx::DmxOutput),
+    Dmx(Box<dmx::DmxOutput>),
 }
 
 impl AnyOutput {
@@ -57,7 +57,7 @@ impl AnyOutput {
             AnyOutput::Osc(o) => o.as_ref(),
             AnyOutput::Servo(s) => s,
             AnyOutput::Vmc(v) => v.as_ref(),
-            AnyOutput::Dmx(d) => d,
+            AnyOutput::Dmx(d) => d.as_ref(),
         }
     }
 
@@ -183,7 +183,7 @@ pub fn open(
             }
             OutputSettings::Servo(s) => AnyOutput::Servo(servo::ServoOutput::open(s)?),
             OutputSettings::Vmc(v) => AnyOutput::Vmc(Box::new(vmc::VmcOutput::open(v, armature)?)),
-            OutputSettings::Dmx(d) => AnyOutput::Dmx(dmx::DmxOutput::open(d)?),
+            OutputSettings::Dmx(d) => AnyOutput::Dmx(Box::new(dmx::DmxOutput::open(d)?)),
         });
     }
     Ok(outputs)

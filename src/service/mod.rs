@@ -343,7 +343,7 @@ impl Running {
                 }
                 (OutputSettings::Dmx(dmx), None) => {
                     match crate::output::dmx::DmxOutput::open_resuming(dmx, &resume) {
-                        Ok(o) => AnyOutput::Dmx(o),
+                        Ok(o) => AnyOutput::Dmx(Box::new(o)),
                         Err(e) => {
                             report::error(format_args!("reload: {e}"));
                             continue;

@@ -10,7 +10,9 @@ Blender 3.4 (Debian 12's) and later.
 - View3D > Sidebar > rigmap > Live preview: listens for rigmap's OSC bone rotations on a UDP
   port and poses the armature as they arrive (a modal timer: Blender's UI is never blocked).
   rigmap's default address template, /rigmap/{armature}/{bone}/{kind}, is what it expects; the
-  panel takes another.
+  panel takes another. It listens on 127.0.0.1 unless "Listen on" says otherwise: 0.0.0.0 (or
+  this machine's address) previews a rigmap box across the network, whose [[output.osc]] then
+  sends to this machine.
 - View3D > Sidebar > rigmap > Show mapping: runs `rigmap map --json` on the armature and
   colours each bone by the human limb that drives it.
 
@@ -323,9 +325,11 @@ class RIGMAP_OT_live_preview(bpy.types.Operator):
     def invoke(self, context, event):
         scene = context.scene
         try:
-            self._receiver = Receiver(scene.rigmap_port, scene.rigmap_address)
+            self._receiver = Receiver(scene.rigmap_port, scene.rigmap_address,
+                                      scene.rigmap_listen or "127.0.0.1")
         except OSError as e:
-            self.report({"ERROR"}, "cannot listen on port %d: %s" % (scene.rigmap_port, e))
+            self.report({"ERROR"}, "cannot listen on %s port %d: %s"
+                        % (scene.rigmap_listen, scene.rigmap_port, e))
             return {"CANCELLED"}
         self._obj = context.active_object
         scene.rigmap_live = True
@@ -393,6 +397,7 @@ class RIGMAP_PT_panel(bpy.types.Panel):
         scene, layout = context.scene, self.layout
         layout.operator(RIGMAP_OT_export.bl_idname, text="Export armature...")
         box = layout.box()
+        box.prop(scene, "rigmap_listen")
         box.prop(scene, "rigmap_port")
         box.prop(scene, "rigmap_address", text="")
         if scene.rigmap_live:
@@ -416,6 +421,9 @@ def register():
         bpy.utils.register_class(c)
     bpy.types.TOPBAR_MT_file_export.append(_menu_export)
     bpy.types.Scene.rigmap_port = IntProperty(name="Port", default=9000, min=1, max=65535)
+    bpy.types.Scene.rigmap_listen = StringProperty(
+        name="Listen on", default="127.0.0.1",
+        description="The address to listen on: 0.0.0.0 to preview a rigmap box across the network")
     bpy.types.Scene.rigmap_address = StringProperty(name="Address", default="/rigmap/{armature}/{bone}/{kind}")
     bpy.types.Scene.rigmap_live = bpy.props.BoolProperty(default=False)
     bpy.types.Scene.rigmap_skeleton = EnumProperty(
@@ -429,7 +437,7 @@ def unregister():
     bpy.types.TOPBAR_MT_file_export.remove(_menu_export)
     for c in reversed(CLASSES):
         bpy.utils.unregister_class(c)
-    for p in ("rigmap_port", "rigmap_address", "rigmap_live", "rigmap_skeleton"):
+    for p in ("rigmap_port", "rigmap_listen", "rigmap_address", "rigmap_live", "rigmap_skeleton"):
         delattr(bpy.types.Scene, p)
 
 

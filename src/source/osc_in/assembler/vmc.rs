@@ -102,8 +102,7 @@ fn sent_or_above(given: &[bool; BONES], mut i: usize) -> Option<usize> {
 impl VmcBody {
     /// Forward kinematics, in Unity's frame.
     fn solve(&mut self) {
-        for i in 0..BONES {
-            let b = &HUMANOID[i];
+        for (i, b) in HUMANOID.iter().enumerate() {
             let (offset, turn) = if self.given[i] {
                 let p = self.position[i];
                 let p = if p.norm() < 1e-4 {
