@@ -121,13 +121,8 @@ fn a_dmx_servo_decoder_gets_the_dog_over_sacn() {
         let v = slots(p);
         let head = v[0] * 256 + v[1];
         assert!((12000..=53000).contains(&head), "head {head}");
-        for ch in 2..6 {
-            assert!(
-                (30..=225).contains(&v[ch]),
-                "channel {} at {}",
-                ch + 1,
-                v[ch]
-            );
+        for (k, x) in v.iter().enumerate().take(6).skip(2) {
+            assert!((30..=225).contains(x), "channel {} at {x}", k + 1);
         }
         assert!((60..=195).contains(&v[6]), "tail at {}", v[6]);
         assert!(v[7..].iter().all(|&x| x == 0), "unused slots stay 0: {v:?}");
