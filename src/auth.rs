@@ -22,6 +22,18 @@ impl Secret {
         hex::encode(mac.finalize().into_bytes())
     }
 
+    /// Whether `given` is this secret, compared in constant time (HMACs of one message under
+    /// both keys, compared by `verify_slice`): for a token or a secret typed into the live view.
+    pub fn matches(&self, given: &[u8]) -> bool {
+        let tag = |key: &[u8]| {
+            let mut mac = HmacSha256::new_from_slice(key).expect("HMAC takes any key length");
+            mac.update(b"rigmap: is this the secret?");
+            mac
+        };
+        let theirs = tag(given).finalize().into_bytes();
+        tag(&self.0).verify_slice(&theirs).is_ok()
+    }
+
     pub fn verify(&self, address: &str, stamp_ms: i64, mac_hex: &str) -> bool {
         let Ok(given) = hex::decode(mac_hex) else {
             return false;
@@ -41,6 +53,14 @@ impl std::fmt::Debug for Secret {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_secret_matches_itself_only() {
+        let s = Secret::new(b"sixteen bytes long".to_vec());
+        assert!(s.matches(b"sixteen bytes long"));
+        assert!(!s.matches(b"sixteen bytes lonG"));
+        assert!(!s.matches(b""));
+    }
 
     /// RFC 4231 test case 2: HMAC-SHA256 with key "Jefe".
     #[test]

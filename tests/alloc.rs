@@ -236,6 +236,7 @@ fn the_service_loop_allocates_nothing_in_steady_state() {
         .local_addr()
         .unwrap()
         .port();
+    let http = free_port();
     let (mut board, slave) = serialport::TTYPort::pair().unwrap();
     board.set_timeout(Duration::from_millis(10)).unwrap();
     let drain = std::thread::spawn(move || {
@@ -256,7 +257,7 @@ fn the_service_loop_allocates_nothing_in_steady_state() {
     std::fs::write(
         &config,
         format!(
-            "[armature]\nfile = {:?}\n[service]\nstatus_every_s = 0\ncontrol = \"127.0.0.1:{control}\"\n\
+            "[armature]\nfile = {:?}\n[service]\nstatus_every_s = 0\ncontrol = \"127.0.0.1:{control}\"\nhttp = \"127.0.0.1:{http}\"\n\
              [[output.osc]]\ndestinations = [\"127.0.0.1:{port}\"]\nrate_hz = 0\nrotation = \"both\"\npassthrough = true\n\
              [[output.servo]]\ncontroller = \"ssc32\"\nport = {:?}\n\
              [[output.servo.channel]]\nchannel = 0\nbone = \"shade\"\n[[output.servo.channel]]\nchannel = 1\nbone = \"base\"\naxis = \"twist\"\n",
@@ -273,18 +274,37 @@ fn the_service_loop_allocates_nothing_in_steady_state() {
             service::run(&ConfigFrom::File(config), &Default::default(), &signals)
         })
     };
-    // Boot, the first user, the first frames: then steady state, over 3 s of the demo.
-    std::thread::sleep(Duration::from_secs(3));
+    // Boot, the first user, the first frames, a live page open: then steady state, over 3 s
+    // of the demo, with the live view publishing the state ten times a second.
+    std::thread::sleep(Duration::from_secs(2));
+    let page = std::thread::spawn(move || {
+        use std::io::{Read, Write};
+        let mut s = std::net::TcpStream::connect(("127.0.0.1", http)).unwrap();
+        write!(s, "GET /events HTTP/1.1\r\nHost: rigmap\r\n\r\n").unwrap();
+        s.set_read_timeout(Some(Duration::from_millis(100)))
+            .unwrap();
+        let (mut events, mut buf) = (0, [0u8; 65536]);
+        let until = std::time::Instant::now() + Duration::from_secs(5);
+        while std::time::Instant::now() < until {
+            if let Ok(n) = s.read(&mut buf) {
+                events += buf[..n].windows(6).filter(|w| w == b"data: ").count();
+            }
+        }
+        events
+    });
+    std::thread::sleep(Duration::from_secs(1));
     let before = WATCHED_ALLOCATIONS.load(Ordering::Relaxed);
     std::thread::sleep(Duration::from_secs(3));
     let after = WATCHED_ALLOCATIONS.load(Ordering::Relaxed);
+    let events = page.join().unwrap();
+    assert!(events >= 30, "the live page got {events} states");
     signals.stop.store(true, Ordering::Relaxed);
     service.join().unwrap().unwrap();
     assert!(before > 0, "the counter counts (boot allocates)");
     assert_eq!(
         after - before,
         0,
-        "the service loop allocated in 3 s of steady state"
+        "the service loop allocated in 3 s of steady state (with the live view open)"
     );
     drop(slave);
     let _ = drain.join();

@@ -183,13 +183,18 @@ pub fn run(args: &super::run::Args) -> Result<()> {
         ),
         None => println!("control: none (e-stop by SIGUSR1, released by SIGUSR2)"),
     }
-    for w in warnings(&config)
-        .into_iter()
-        .chain(servo_warnings(&config, &p))
-    {
+    for w in warnings_of(&config, &p) {
         println!("warning: {w}");
     }
     Ok(())
+}
+
+/// Every warning `rigmap check` gives for a config and its pipeline (the live view shows them).
+pub fn warnings_of(config: &crate::config::Config, p: &Pipeline) -> Vec<String> {
+    warnings(config)
+        .into_iter()
+        .chain(servo_warnings(config, p))
+        .collect()
 }
 
 /// What in the servo channels and the mapping would surprise a puppeteer at the first show.

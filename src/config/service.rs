@@ -31,6 +31,11 @@ pub struct ServiceSettings {
     pub status_osc: bool,
     /// The Kinect's LED shows the state.
     pub led: bool,
+    /// The live view in the browser (`service::web`); off by default.
+    pub http: Option<SocketAddr>,
+    /// What a browser must show to see the live view: required when `http` listens beyond the
+    /// loopback.
+    pub http_token: Option<Secret>,
 }
 
 impl Default for ServiceSettings {
@@ -44,6 +49,8 @@ impl Default for ServiceSettings {
             status_every: Duration::from_secs(10),
             status_osc: false,
             led: true,
+            http: None,
+            http_token: None,
         }
     }
 }
@@ -63,6 +70,11 @@ pub struct RawService {
     pub status_every_s: Option<Spanned<f64>>,
     pub status_osc: Option<bool>,
     pub led: Option<bool>,
+    /// The live view: where it listens (`"127.0.0.1:8080"`), and its access token, inline or
+    /// in a file (mode 0600 or stricter).
+    pub http: Option<Spanned<String>>,
+    pub http_token: Option<Spanned<String>>,
+    pub http_token_file: Option<Spanned<String>>,
 }
 
 /// `[safety]` as written.
@@ -149,6 +161,45 @@ fn read_secret_file(file: &std::path::Path) -> Result<String, SecretFileError> {
     std::fs::read_to_string(file).map_err(read)
 }
 
+/// A secret given inline (`KEY`) or in a file (`KEY_file`), not both.
+fn inline_or_file(
+    inline: &Option<Spanned<String>>,
+    file: &Option<Spanned<String>>,
+    key: &str,
+    config_path: &std::path::Path,
+    check: &Check<'_>,
+) -> Result<Option<Secret>, ConfigError> {
+    let file_key = format!("service.{key}_file");
+    match (inline, file) {
+        (Some(_), Some(f)) => Err(check.invalid(
+            f.span(),
+            &file_key,
+            format!("{:?}", f.get_ref()),
+            format!("give the {key} inline or in a file, not both"),
+        )),
+        (Some(text), None) => Ok(Some(secret_text(
+            text,
+            &format!("service.{key}"),
+            text.get_ref(),
+            check,
+        )?)),
+        (None, Some(f)) => {
+            let base = config_path.parent().unwrap_or(std::path::Path::new("."));
+            let path = base.join(f.get_ref());
+            let text = read_secret_file(&path).map_err(|why| {
+                check.invalid(
+                    f.span(),
+                    &file_key,
+                    format!("{:?}", f.get_ref()),
+                    why.to_string(),
+                )
+            })?;
+            Ok(Some(secret_text(f, &file_key, &text, check)?))
+        }
+        (None, None) => Ok(None),
+    }
+}
+
 pub fn service(
     raw: &RawService,
     config_path: &std::path::Path,
@@ -183,31 +234,40 @@ pub fn service(
             },
         )?;
     }
-    s.secret = match (&raw.secret, &raw.secret_file) {
-        (Some(_), Some(f)) => {
-            return Err(check.invalid(
-                f.span(),
-                "service.secret_file",
-                format!("{:?}", f.get_ref()),
-                "give the secret inline or in a file, not both".into(),
-            ));
-        }
-        (Some(text), None) => Some(secret_text(text, "service.secret", text.get_ref(), check)?),
-        (None, Some(f)) => {
-            let base = config_path.parent().unwrap_or(std::path::Path::new("."));
-            let file = base.join(f.get_ref());
-            let text = read_secret_file(&file).map_err(|why| {
-                check.invalid(
-                    f.span(),
-                    "service.secret_file",
-                    format!("{:?}", f.get_ref()),
-                    why.to_string(),
-                )
-            })?;
-            Some(secret_text(f, "service.secret_file", &text, check)?)
-        }
-        (None, None) => None,
-    };
+    s.secret = inline_or_file(&raw.secret, &raw.secret_file, "secret", config_path, check)?;
+    if let Some(h) = &raw.http {
+        let addr: Option<SocketAddr> = h
+            .get_ref()
+            .to_socket_addrs()
+            .ok()
+            .and_then(|mut a| a.next());
+        s.http = Some(addr.ok_or_else(|| {
+            check.invalid(
+                h.span(),
+                "service.http",
+                format!("{:?}", h.get_ref()),
+                "expected an address and port to serve the live view on, such as \"127.0.0.1:8080\""
+                    .into(),
+            )
+        })?);
+    }
+    s.http_token = inline_or_file(
+        &raw.http_token,
+        &raw.http_token_file,
+        "http_token",
+        config_path,
+        check,
+    )?;
+    if let (Some(addr), None, Some(h)) = (s.http, &s.http_token, &raw.http)
+        && !addr.ip().is_loopback()
+    {
+        return Err(check.invalid(
+            h.span(),
+            "service.http",
+            format!("{:?}", h.get_ref()),
+            "serves the live view beyond this machine, which needs [service] http_token (or http_token_file): anyone who reaches the port would see the show and could stop it".into(),
+        ));
+    }
     if let Some(w) = &raw.auth_window_s {
         let v = *w.get_ref();
         if !(v.is_finite() && (0.0..=86_400.0).contains(&v)) {

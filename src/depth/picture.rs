@@ -137,6 +137,17 @@ pub fn write_png(path: &Path, frame: &DepthFrame, labels: Option<&[u8]>) -> Resu
     write_rgb(path, frame.width, frame.height, &rgb(frame, labels))
 }
 
+/// RGB bytes as a PNG, in memory.
+pub fn encode_rgb(width: u16, height: u16, rgb: &[u8]) -> Result<Vec<u8>, png::EncodingError> {
+    let mut out = Vec::new();
+    let mut e = png::Encoder::new(&mut out, u32::from(width), u32::from(height));
+    e.set_color(png::ColorType::Rgb);
+    e.set_depth(png::BitDepth::Eight);
+    e.set_compression(png::Compression::Fast);
+    e.write_header()?.write_image_data(rgb)?;
+    Ok(out)
+}
+
 /// Writes RGB bytes as a PNG.
 pub fn write_rgb(path: &Path, width: u16, height: u16, rgb: &[u8]) -> Result<(), DepthError> {
     let file = std::fs::File::create(path).map_err(DepthError::io(path))?;

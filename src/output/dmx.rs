@@ -352,6 +352,24 @@ impl Output for DmxOutput {
         self.shared.on.store(true, Ordering::SeqCst);
     }
 
+    fn channels(&self, each: &mut dyn FnMut(&super::ChannelState<'_>)) {
+        for (c, d) in self.channels.iter().zip(&self.slots) {
+            let u = DmxChannel::unit(d.fine);
+            each(&super::ChannelState {
+                number: d.slot + 1,
+                bone: &c.spec.bone_name,
+                axis: c.spec.axis.name(),
+                angle_deg: c.angle_deg(),
+                value: (f64::from(c.pulse().quarter_us()) / 4.0 / u).round(),
+                min: c.spec.limits.min_us() / u,
+                max: c.spec.limits.max_us() / u,
+                unit: if d.fine { "16-bit" } else { "8-bit" },
+                at_limit: c.at_limit(),
+                slewing: c.slewing(),
+            });
+        }
+    }
+
     fn status(&self, out: &mut String) {
         use std::fmt::Write as _;
         let s = &self.shared;

@@ -32,6 +32,25 @@ pub struct OutputFrame<'a> {
     pub pulses_off: bool,
 }
 
+/// One channel of a servo or DMX output as it stands, for the live view.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChannelState<'a> {
+    /// The controller's channel (DMX: the first slot, from 1).
+    pub number: u16,
+    pub bone: &'a str,
+    pub axis: &'static str,
+    /// The angle followed last, degrees (`None` when not following).
+    pub angle_deg: Option<f64>,
+    /// The value commanded, in `unit`, and the hard limits.
+    pub value: f64,
+    pub min: f64,
+    pub max: f64,
+    pub unit: &'static str,
+    /// Held at a hard limit, or moving toward a target it has not reached (slew-limited).
+    pub at_limit: bool,
+    pub slewing: bool,
+}
+
 /// What every output does. What only one kind does (OSC's user events and status messages, a
 /// servo output's easing to a stop and its hand-over on a reload) is [`AnyOutput`]'s.
 pub trait Output: Send {
@@ -41,6 +60,8 @@ pub trait Output: Send {
     /// Its state and counters, for the status line, appended to `out` (which, reused, spares
     /// an allocation).
     fn status(&self, out: &mut String);
+    /// Its channels, for the live view (outputs without channels have none).
+    fn channels(&self, _each: &mut dyn FnMut(&ChannelState<'_>)) {}
 }
 
 /// One of the outputs a config opens.
@@ -133,6 +154,10 @@ impl Output for AnyOutput {
 
     fn status(&self, out: &mut String) {
         self.output().status(out)
+    }
+
+    fn channels(&self, each: &mut dyn FnMut(&ChannelState<'_>)) {
+        self.output().channels(each)
     }
 }
 

@@ -37,6 +37,7 @@
 pub mod control;
 pub mod notify;
 pub mod status;
+pub mod web;
 
 use std::fmt::Write as _;
 use std::sync::Arc;
@@ -144,6 +145,18 @@ struct Running {
     source: SourceSlot,
     outputs: Vec<AnyOutput>,
     control: Option<Control>,
+    /// The live view (`[service] http`), and which config its page's statics are of.
+    web: Option<web::Web>,
+    generation: u64,
+}
+
+fn open_web(s: &ServiceSettings) -> Result<Option<web::Web>, ServiceError> {
+    s.http
+        .map(|addr| {
+            web::Web::start(addr, s.http_token.clone(), s.secret.clone(), s.auth_window)
+                .map_err(ServiceError::Web)
+        })
+        .transpose()
 }
 
 fn access(s: &ServiceSettings) -> Access {
@@ -163,6 +176,8 @@ pub enum ServiceError {
     Source(#[from] SourceError),
     #[error(transparent)]
     Output(#[from] OutputError),
+    #[error(transparent)]
+    Web(#[from] web::WebError),
     #[error("service.control {addr}: cannot listen: {source}")]
     Control {
         addr: std::net::SocketAddr,
@@ -212,12 +227,19 @@ impl Running {
                 c.local_addr().map(|a| a.to_string()).unwrap_or_default()
             ));
         }
+        let web = open_web(&config.service)?;
+        if let Some(w) = &web {
+            let (statics, svg) = web::statics(&config, &pipeline, 0);
+            w.set_statics(statics, svg);
+        }
         Ok(Running {
             config,
             pipeline,
             source,
             outputs,
             control,
+            web,
+            generation: 0,
         })
     }
 
@@ -269,6 +291,17 @@ impl Running {
         }
         let control = if new.service.control != old.service.control {
             Some(open_control(&new.service)?)
+        } else {
+            None
+        };
+        let web_changed = new.service.http != old.service.http
+            || new.service.http_token != old.service.http_token;
+        if web_changed {
+            // The old server lets go of its port first.
+            self.web = None;
+        }
+        let web = if web_changed {
+            Some(open_web(&new.service)?)
         } else {
             None
         };
@@ -360,6 +393,17 @@ impl Running {
         for mut gone in old_outputs.into_iter().flatten() {
             report::info(format_args!("reload: output {} removed", gone.name()));
             gone.close();
+        }
+        if let Some(w) = web {
+            self.web = w;
+        }
+        if let Some(w) = &self.web {
+            w.set_secret(new.service.secret.clone());
+        }
+        self.generation += 1;
+        if let Some(w) = &self.web {
+            let (statics, svg) = web::statics(&new, &self.pipeline, self.generation);
+            w.set_statics(statics, svg);
         }
         match control {
             Some(c) => self.control = c,
@@ -626,6 +670,18 @@ impl Daemon {
         if signals.release.swap(false, Ordering::Relaxed) {
             self.estop.release(Origin::Local, &mut self.safety);
         }
+        if let Some(w) = &self.r.web {
+            let (estop, safety) = (&mut self.estop, &mut self.safety);
+            w.requests(&mut |r| match r {
+                web::WebRequest::Estop => estop.engage(Origin::Network, safety),
+                web::WebRequest::Release {
+                    authenticated: true,
+                } => estop.release(Origin::Network, safety),
+                web::WebRequest::Release {
+                    authenticated: false,
+                } => estop.refuse(),
+            });
+        }
         if let Some(c) = self.r.control.as_mut() {
             while let Some(req) = c.poll() {
                 match (req.command, req.authenticated) {
@@ -855,6 +911,127 @@ impl Daemon {
             }
             self.status.show(&self.status_buf, now);
         }
+        self.publish_web(now, fps);
+    }
+
+    /// The live view's state, a few times a second: written into the view's own buffer and
+    /// handed over without waiting (see [`web`]).
+    fn publish_web(&mut self, now: Instant, fps: f64) {
+        use web::{json_num, json_str};
+        let Some(w) = self.r.web.as_mut() else {
+            return;
+        };
+        if let Some(source) = self.r.source.source.as_ref() {
+            w.update_depth(now, |v| source.depth_view(v));
+        }
+        if !w.due(now) {
+            return;
+        }
+        let has_depth = w.has_depth;
+        let mut b = std::mem::take(&mut w.buf);
+        b.push_str("{\"config\":");
+        let _ = write!(b, "{}", self.r.generation);
+        b.push_str(",\"source\":");
+        json_str(&mut b, &self.r.source.name);
+        b.push_str(",\"source_state\":");
+        json_str(
+            &mut b,
+            match (&self.r.source.source, self.r.source.finished) {
+                (Some(_), _) => "open",
+                (None, true) => "finished",
+                (None, false) => "reopening",
+            },
+        );
+        b.push_str(",\"phase\":");
+        json_str(&mut b, self.phase.name());
+        let _ = write!(
+            b,
+            ",\"estop\":{},\"depth\":{has_depth}",
+            self.safety.estopped()
+        );
+        match self.user {
+            Some(u) => {
+                let _ = write!(b, ",\"user\":{u}");
+            }
+            None => b.push_str(",\"user\":null"),
+        }
+        b.push_str(",\"fps\":");
+        json_num(&mut b, fps);
+        b.push_str(",\"joints\":");
+        match &self.frame {
+            Some(f) => {
+                b.push('[');
+                for (k, j) in f.joints.iter().enumerate() {
+                    if k > 0 {
+                        b.push(',');
+                    }
+                    b.push('[');
+                    for v in [j.position.x, j.position.y, j.position.z] {
+                        json_num(&mut b, v);
+                        b.push(',');
+                    }
+                    json_num(&mut b, f64::from(j.confidence));
+                    b.push(']');
+                }
+                b.push(']');
+                b.push_str(",\"profile\":");
+                json_str(&mut b, f.profile.name());
+            }
+            None => b.push_str("null"),
+        }
+        b.push_str(",\"bones\":[");
+        for (k, p) in self.r.pipeline.retargeter.pose().bones.iter().enumerate() {
+            if k > 0 {
+                b.push(',');
+            }
+            b.push('[');
+            for v in [p.head.x, p.head.y, p.head.z, p.tail.x, p.tail.y, p.tail.z] {
+                json_num(&mut b, v);
+                b.push(',');
+            }
+            let _ = write!(b, "{}]", u8::from(p.driven));
+        }
+        b.push_str("],\"outputs\":[");
+        for (k, o) in self.r.outputs.iter().enumerate() {
+            if k > 0 {
+                b.push(',');
+            }
+            self.status_buf.clear();
+            o.status(&mut self.status_buf);
+            b.push_str("{\"status\":");
+            json_str(&mut b, &self.status_buf);
+            b.push_str(",\"channels\":[");
+            let mut first = true;
+            o.channels(&mut |c| {
+                if !std::mem::take(&mut first) {
+                    b.push(',');
+                }
+                let _ = write!(b, "{{\"ch\":{},\"bone\":", c.number);
+                json_str(&mut b, c.bone);
+                b.push_str(",\"axis\":");
+                json_str(&mut b, c.axis);
+                b.push_str(",\"angle\":");
+                json_num(&mut b, c.angle_deg.unwrap_or(f64::NAN));
+                b.push_str(",\"value\":");
+                json_num(&mut b, c.value);
+                b.push_str(",\"min\":");
+                json_num(&mut b, c.min);
+                b.push_str(",\"max\":");
+                json_num(&mut b, c.max);
+                b.push_str(",\"unit\":");
+                json_str(&mut b, c.unit);
+                let _ = write!(
+                    b,
+                    ",\"at_limit\":{},\"slewing\":{}}}",
+                    c.at_limit, c.slewing
+                );
+            });
+            b.push_str("]}");
+        }
+        b.push_str("]}");
+        let w = self.r.web.as_mut().expect("checked above");
+        w.buf = b;
+        w.publish();
     }
 
     fn finish(mut self) {

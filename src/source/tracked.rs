@@ -73,9 +73,76 @@ fn mirrored(frame: &SkeletonFrame) -> SkeletonFrame {
     out
 }
 
+/// A depth source's last frame and what its tracker made of it, for the live view: copied by
+/// the frame loop into buffers that keep their size (no allocation once sized), drawn and
+/// encoded by whoever wants the picture ([`DepthView::png`]), off the loop.
+#[derive(Debug, Clone, Default)]
+pub struct DepthView {
+    pub info: Option<crate::depth::DepthInfo>,
+    pub frame: Option<DepthFrame>,
+    /// Per pixel: 0, or 1 + the index of the user it belongs to.
+    pub tints: Vec<u8>,
+    /// Each user's nite joints, sensor millimetres.
+    pub users: heapless::Vec<[[f64; 3]; 15], 8>,
+}
+
+impl DepthView {
+    /// The picture: depth as grey, each user tinted, their skeletons in red; PNG.
+    pub fn png(&self) -> Option<Vec<u8>> {
+        let (info, frame) = (self.info.as_ref()?, self.frame.as_ref()?);
+        let tints = (self.tints.len() == frame.depth_mm.len()).then_some(self.tints.as_slice());
+        let mut rgb = crate::depth::picture::rgb(frame, tints);
+        let names = &Profile::Nite.skeleton().joints;
+        for u in &self.users {
+            let joints = names
+                .iter()
+                .zip(u)
+                .map(|(j, p)| (j.name.to_string(), *p))
+                .collect();
+            crate::depth::picture::skeleton(&mut rgb, info, Profile::Nite, &joints, [255, 0, 0]);
+        }
+        crate::depth::picture::encode_rgb(info.width, info.height, &rgb).ok()
+    }
+}
+
 impl Source for TrackedSource {
     fn profile(&self) -> Profile {
         Profile::Nite
+    }
+
+    fn depth_view(&self, view: &mut DepthView) -> bool {
+        let info = self.depth.info();
+        if view.info.as_ref() != Some(info) {
+            view.info = Some(info.clone());
+        }
+        let frame = view
+            .frame
+            .get_or_insert_with(|| DepthFrame::new(self.frame.width, self.frame.height));
+        frame.width = self.frame.width;
+        frame.height = self.frame.height;
+        frame.time_s = self.frame.time_s;
+        frame.seq = self.frame.seq;
+        frame.depth_mm.clear();
+        frame.depth_mm.extend_from_slice(&self.frame.depth_mm);
+        view.tints.clear();
+        if let Some((labels, people)) = self.tracker.labels() {
+            view.tints.extend(labels.iter().map(|&l| {
+                people
+                    .iter()
+                    .position(|&p| p == l && l != 0)
+                    .map_or(0, |k| (k + 1) as u8)
+            }));
+        }
+        view.users.clear();
+        for u in &self.users {
+            let mut joints = [[0.0; 3]; 15];
+            for (slot, j) in joints.iter_mut().zip(&u.skeleton.joints) {
+                let p = crate::track::to_sensor(&j.position);
+                *slot = [p.x, p.y, p.z];
+            }
+            let _ = view.users.push(joints);
+        }
+        true
     }
 
     fn name(&self) -> String {

@@ -126,6 +126,11 @@ impl Tracker for Extrema {
         "extrema"
     }
 
+    fn labels(&self) -> Option<(&[u32], heapless::Vec<u32, 16>)> {
+        let (people, labels) = self.people();
+        Some((labels, people.iter().map(|p| p.label).take(16).collect()))
+    }
+
     fn track(&mut self, info: &DepthInfo, frame: &DepthFrame, users: &mut Vec<TrackedUser>) {
         users.clear();
         let n = frame.depth_mm.len();

@@ -32,6 +32,12 @@ pub trait Tracker: Send {
 
     /// Tracks one frame: the users seen in it replace `users`' contents.
     fn track(&mut self, info: &DepthInfo, frame: &DepthFrame, users: &mut Vec<TrackedUser>);
+
+    /// The last frame's segmentation, where the tracker has one: each pixel's region label,
+    /// and the labels of the people found, in order (for pictures).
+    fn labels(&self) -> Option<(&[u32], heapless::Vec<u32, 16>)> {
+        None
+    }
 }
 
 /// Sensor millimetres to performer metres (half a revolution about +Y, as every sensor's

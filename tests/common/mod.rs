@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 pub mod board;
 pub mod run;
+pub mod web;
 
 use rigmap::armature::Armature;
 use rigmap::mapping::{self, Choices, Mapping, MappingSettings};

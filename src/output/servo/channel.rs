@@ -219,6 +219,8 @@ pub struct Channel {
     last_angle_deg: Option<f64>,
     /// The bone's Euler triple chosen last (see [`Channel::euler`]).
     last_euler: Option<[f64; 3]>,
+    /// The target of the last step (inside the limits), µs.
+    target_us: f64,
 }
 
 impl Channel {
@@ -235,6 +237,7 @@ impl Channel {
             entering: false,
             last_angle_deg: None,
             last_euler: None,
+            target_us: f64::from(pulse.quarter_us()) / 4.0,
         };
         c.restart();
         c
@@ -273,6 +276,23 @@ impl Channel {
 
     pub fn pulse(&self) -> Pulse {
         self.pulse
+    }
+
+    /// The angle followed last, before `invert` (`None` when not following).
+    pub fn angle_deg(&self) -> Option<f64> {
+        self.last_angle_deg
+    }
+
+    /// Held at a hard limit.
+    pub fn at_limit(&self) -> bool {
+        let l = &self.spec.limits;
+        self.pulse == l.clamp(l.min_us()) || self.pulse == l.clamp(l.max_us())
+    }
+
+    /// Short of its target by more than a quarter-µs step: the slew limit (or the easing)
+    /// holds it back.
+    pub fn slewing(&self) -> bool {
+        (f64::from(self.pulse.quarter_us()) / 4.0 - self.target_us).abs() > 0.5
     }
 
     /// The bone's angle made continuous in time. Euler angles and twists wrap at ±180°; a servo
@@ -378,6 +398,7 @@ impl Channel {
         } else {
             self.pos_us
         };
+        self.target_us = target;
         let scale = self.spec.us_per_deg().abs();
         let mut speed = self.spec.speed_deg_s.map_or(f64::INFINITY, |s| s * scale);
         if self.soft || self.entering || intent == Intent::Neutral {

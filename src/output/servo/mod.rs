@@ -199,6 +199,23 @@ impl Output for ServoOutput {
         self.writer.offer(&self.pulses, epoch);
     }
 
+    fn channels(&self, each: &mut dyn FnMut(&super::ChannelState<'_>)) {
+        for c in &self.channels {
+            each(&super::ChannelState {
+                number: u16::from(c.spec.channel),
+                bone: &c.spec.bone_name,
+                axis: c.spec.axis.name(),
+                angle_deg: c.angle_deg(),
+                value: f64::from(c.pulse().quarter_us()) / 4.0,
+                min: c.spec.limits.min_us(),
+                max: c.spec.limits.max_us(),
+                unit: "µs",
+                at_limit: c.at_limit(),
+                slewing: c.slewing(),
+            });
+        }
+    }
+
     fn status(&self, out: &mut String) {
         use std::fmt::Write as _;
         let s = self.writer.status();

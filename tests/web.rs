@@ -1,0 +1,244 @@
+//! The live view (`[service] http`) over real HTTP from the running service: the page, its
+//! state and events, access, the e-stop and its release, and a crowd of browsers (and one that
+//! never reads) that must not slow or stall the service. The page in a real browser:
+//! `tests/browser.rs`.
+
+mod common;
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::time::{Duration, Instant};
+
+use common::run::time_until;
+use common::web::{http, start, state};
+use serde_json::Value;
+
+#[test]
+fn the_page_its_state_and_its_events() {
+    let (mut r, port, _board, _slave) = start("");
+    let (status, page) = http(port, "GET", "/", "");
+    assert_eq!(status, 200);
+    assert!(page.contains("E-STOP") && page.contains("app.js"), "{page}");
+    for (path, has) in [
+        ("/app.js", "EventSource"),
+        ("/style.css", "#estop"),
+        ("/mapping.svg", "<svg"),
+    ] {
+        let (status, body) = http(port, "GET", path, "");
+        assert_eq!(status, 200, "{path}");
+        assert!(body.contains(has), "{path}: {body}");
+    }
+    let (_, statics) = http(port, "GET", "/static", "");
+    let statics: Value = serde_json::from_str(&statics).unwrap();
+    assert_eq!(statics["armature"], "lamp");
+    assert!(statics["warnings"].as_array().is_some());
+    std::thread::sleep(Duration::from_millis(1500));
+    let a = state(port);
+    assert_eq!(a["source"], "demo");
+    assert_eq!(a["source_state"], "open");
+    assert_eq!(a["estop"], false);
+    assert_eq!(
+        a["joints"].as_array().unwrap().len(),
+        statics["joint_names"].as_array().unwrap().len(),
+        "{a}"
+    );
+    assert_eq!(
+        a["bones"].as_array().unwrap().len(),
+        statics["bone_names"].as_array().unwrap().len()
+    );
+    let channels = |s: &Value| s["outputs"][0]["channels"].as_array().unwrap().clone();
+    let ch = channels(&a);
+    assert_eq!(ch.len(), 2, "{a}");
+    for c in &ch {
+        let v = c["value"].as_f64().unwrap();
+        assert!(
+            (c["min"].as_f64().unwrap()..=c["max"].as_f64().unwrap()).contains(&v),
+            "{c}"
+        );
+        assert_eq!(c["unit"], "µs");
+    }
+    assert_eq!(ch[0]["bone"], "lower_arm");
+    assert_eq!(
+        (ch[0]["min"].as_f64(), ch[0]["max"].as_f64()),
+        (Some(1100.0), Some(1900.0))
+    );
+    // The demo performer moves: the channels and joints change.
+    std::thread::sleep(Duration::from_millis(700));
+    let b = state(port);
+    assert_ne!(a["joints"], b["joints"]);
+    assert_ne!(channels(&a), channels(&b), "the servo values never changed");
+    // Events: the state as it changes, several a second.
+    let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    write!(s, "GET /events HTTP/1.1\r\nHost: rigmap\r\n\r\n").unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let mut got = Vec::new();
+    let until = Instant::now() + Duration::from_millis(1200);
+    let mut buf = [0u8; 65536];
+    while Instant::now() < until {
+        if let Ok(n) = s.read(&mut buf) {
+            got.extend_from_slice(&buf[..n]);
+        }
+    }
+    let text = String::from_utf8_lossy(&got);
+    assert!(text.starts_with("HTTP/1.1 200"), "{text}");
+    assert!(text.contains("text/event-stream"));
+    let events = text.matches("\ndata: {").count() + usize::from(text.contains("\r\n\r\ndata: {"));
+    assert!(events >= 6, "{events} events in 1.2 s");
+    r.signal("TERM");
+    r.wait_exit(Duration::from_secs(10));
+}
+
+#[test]
+fn a_crowd_of_browsers_cannot_slow_the_service_and_the_estop_still_stops() {
+    let (mut r, port, mut board, _slave) = start("");
+    // Live pages beyond the limit are turned away, one page never reads what it is sent, one
+    // never finishes its request, and fifty requests come at once.
+    let mut pages = Vec::new();
+    for _ in 0..12 {
+        let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+        write!(s, "GET /events HTTP/1.1\r\nHost: rigmap\r\n\r\n").unwrap();
+        pages.push(s);
+    }
+    let mut slow = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    slow.write_all(b"GET /state HTTP/1.1\r\nHost: ").unwrap();
+    let burst: Vec<_> = (0..50)
+        .map(|_| std::thread::spawn(move || http(port, "GET", "/state", "").0))
+        .collect();
+    let codes: Vec<u16> = burst.into_iter().map(|t| t.join().unwrap()).collect();
+    assert!(codes.iter().all(|c| *c == 200 || *c == 503), "{codes:?}");
+    assert!(
+        codes.iter().filter(|c| **c == 200).count() >= 10,
+        "{codes:?}"
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    let s = state(port);
+    let fps = s["fps"].as_f64().unwrap();
+    assert!(fps > 25.0, "the frame loop slowed to {fps} fps");
+    // Some of the pages were turned away (503), the rest are live.
+    let mut turned_away = 0;
+    for p in &mut pages {
+        p.set_read_timeout(Some(Duration::from_millis(300)))
+            .unwrap();
+        let mut head = [0u8; 12];
+        if p.read_exact(&mut head).is_ok() && head.starts_with(b"HTTP/1.1 503") {
+            turned_away += 1;
+        }
+    }
+    assert!(turned_away >= 4, "{turned_away} of 12 pages turned away");
+    // The e-stop from the page's button (a POST): the servos' pulses stop (Maestro target 0).
+    let _ = time_until(&mut board, &[0x84], Duration::from_millis(500));
+    let t = Instant::now();
+    let (status, body) = http(port, "POST", "/estop", "");
+    assert_eq!(status, 200, "{body}");
+    let stopped = time_until(
+        &mut board,
+        &[0x84, 0x00, 0x00, 0x00],
+        Duration::from_secs(2),
+    );
+    assert!(stopped.is_some(), "no pulses-off after the e-stop");
+    assert!(t.elapsed() < Duration::from_secs(1), "{:?}", t.elapsed());
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(state(port)["estop"], true);
+    drop(slow);
+    r.signal("TERM");
+    r.wait_exit(Duration::from_secs(10));
+}
+
+#[test]
+fn releasing_needs_the_secret_signed_or_typed_and_a_signature_is_taken_once() {
+    let secret = "a secret of twenty-four!";
+    let (mut r, port, _board, _slave) = start(&format!("secret = {secret:?}"));
+    let (status, _) = http(port, "POST", "/estop", "");
+    assert_eq!(status, 200);
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(state(port)["estop"], true);
+    let (status, why) = http(port, "POST", "/release", "secret=not+it+at+all+really");
+    assert_eq!(status, 403, "{why}");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(state(port)["estop"], true);
+    // Signed as the page signs it (HMAC-SHA256 of "/rigmap/release\nSTAMP").
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_millis() as i64;
+    let mac = rigmap::auth::Secret::new(secret.as_bytes().to_vec()).sign("/rigmap/release", stamp);
+    let signed = format!("stamp={stamp}&mac={mac}");
+    let (status, why) = http(port, "POST", "/release", &signed);
+    assert_eq!(status, 200, "{why}");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(state(port)["estop"], false);
+    // The same signature again is a replay.
+    http(port, "POST", "/estop", "");
+    let (status, why) = http(port, "POST", "/release", &signed);
+    assert_eq!(status, 403);
+    assert!(why.contains("replay"), "{why}");
+    // Typed (a browser without WebCrypto).
+    let (status, why) = http(
+        port,
+        "POST",
+        "/release",
+        &format!("secret={}", secret.replace(' ', "+")),
+    );
+    assert_eq!(status, 200, "{why}");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(state(port)["estop"], false);
+    r.signal("TERM");
+    r.wait_exit(Duration::from_secs(10));
+}
+
+#[test]
+fn beyond_the_loopback_it_needs_a_token_and_asks_for_it() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rigmap"))
+        .args(["check", "--set", "service.http=0.0.0.0:8080"])
+        .env_remove("RIGMAP_CONFIG")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("service.http") && err.contains("http_token"),
+        "{err}"
+    );
+    let token = "token-of-sixteen-or-more";
+    let (mut r, port, _board, _slave) = start(&format!("http_token = {token:?}"));
+    let (status, body) = http(port, "GET", "/", "");
+    assert_eq!(status, 401, "{body}");
+    assert!(body.contains("token"));
+    let (status, _) = http(port, "POST", "/estop", "");
+    assert_eq!(status, 401, "no e-stop without the token either");
+    let (status, page) = http(port, "GET", &format!("/?token={token}"), "");
+    assert_eq!(status, 200);
+    assert!(page.contains("E-STOP"));
+    let (status, _) = http(port, "GET", "/state?token=wrong-token-wrong-token", "");
+    assert_eq!(status, 401);
+    r.signal("TERM");
+    r.wait_exit(Duration::from_secs(10));
+}
+
+#[test]
+fn a_depth_source_shows_its_frame_with_the_users_on_it() {
+    let dump = common::root().join("tests/data/depth/fakenect_desk");
+    let (mut r, port, _board, _slave) = start(&format!(
+        "[source]\nkind = \"replay\"\nfile = {:?}\nloop = true\n",
+        dump.display().to_string()
+    ));
+    // The picture is made while a live page is open.
+    let mut page = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    write!(page, "GET /events HTTP/1.1\r\nHost: rigmap\r\n\r\n").unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    assert_eq!(state(port)["depth"], true);
+    let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    // HTTP/1.0: the body as it is, not in chunks.
+    write!(s, "GET /depth.png HTTP/1.0\r\nHost: rigmap\r\n\r\n").unwrap();
+    let mut out = Vec::new();
+    s.read_to_end(&mut out).unwrap();
+    let at = out.windows(4).position(|w| w == b"\r\n\r\n").unwrap() + 4;
+    assert!(out.starts_with(b"HTTP/1.0 200") || out.starts_with(b"HTTP/1.1 200"));
+    let decoder = png::Decoder::new(std::io::Cursor::new(&out[at..]));
+    let reader = decoder.read_info().unwrap();
+    assert_eq!((reader.info().width, reader.info().height), (640, 480));
+    drop(page);
+    r.signal("TERM");
+    r.wait_exit(Duration::from_secs(10));
+}
