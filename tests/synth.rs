@@ -260,6 +260,8 @@ fn track_eval_scores_the_baseline_with_the_keys_scripts_read() {
     let o = rigmap(&[
         "track-eval",
         take.to_str().unwrap(),
+        "--tracker",
+        "baseline",
         "--json",
         "--worst-png",
         png.to_str().unwrap(),
@@ -308,9 +310,43 @@ fn track_eval_scores_the_baseline_with_the_keys_scripts_read() {
     let o = rigmap(&["track-eval", take.to_str().unwrap(), "--tracker", "nite2"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("--tracker \"nite2\": expected one of baseline"),
+        err.contains("--tracker \"nite2\": expected one of rigmap, extrema, baseline"),
         "{err}"
     );
+    let o = rigmap(&["track-eval", take.to_str().unwrap(), "--tracker", "nite"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("NiTE2 cannot read"),
+        "{err}"
+    );
+    // rigmap's own tracker by default; the worst frames side by side in a folder.
+    let pictures = dir.join("worst");
+    let o = rigmap(&[
+        "track-eval",
+        take.to_str().unwrap(),
+        "--json",
+        "--png",
+        pictures.to_str().unwrap(),
+        "--worst",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(doc["tracker"], "extrema");
+    let mut files: Vec<_> = std::fs::read_dir(&pictures)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 3, "{files:?}");
+    let name = files[0].file_name().unwrap().to_string_lossy().to_string();
+    assert!(name.starts_with("worst-1-frame-"), "{name}");
+    let reader = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&files[0]).unwrap(),
+    ))
+    .read_info()
+    .unwrap();
+    assert_eq!((reader.info().width, reader.info().height), (640, 240));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -2,9 +2,10 @@
 //!
 //! # Format
 //!
-//! `rigmap track-eval TAKE.rdepth [--tracker NAME] [--json] [--worst-png FILE.png]`
+//! `rigmap track-eval TAKE.rdepth [--tracker rigmap|extrema|baseline|nite] [--json]
+//! [--png DIR] [--worst-png FILE.png]`
 //!
-//! Runs the tracker (`baseline`, the trivial one, by default) over every frame of a recording
+//! Runs the tracker (`rigmap`, rigmap's own, by default) over every frame of a recording
 //! `rigmap synth` made and scores its nite joints against the truth ([`crate::track::eval`]):
 //! per joint and overall the fraction within 10 cm, the median and mean error; the fraction of
 //! frames the person was found in, identity swaps, the time per frame. `--json` prints one
@@ -29,8 +30,8 @@ use crate::track::{self, eval};
 pub struct Args {
     /// A depth recording with ground truth (from `rigmap synth`).
     pub take: PathBuf,
-    /// The tracker to score.
-    #[arg(long, default_value = "baseline", value_name = "NAME")]
+    /// The tracker to score: rigmap (rigmap's own), extrema, baseline (the simplest), nite.
+    #[arg(long, default_value = "rigmap", value_name = "NAME")]
     pub tracker: String,
     /// Print one JSON document.
     #[arg(long)]
@@ -39,9 +40,20 @@ pub struct Args {
     /// the tracker's in red.
     #[arg(long, value_name = "FILE.png")]
     pub worst_png: Option<PathBuf>,
+    /// Write the worst frames into this folder, truth (white) and estimate (red) side by side.
+    #[arg(long, value_name = "DIR")]
+    pub png: Option<PathBuf>,
+    /// How many worst frames `--png` writes.
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    pub worst: usize,
 }
 
 pub fn run(args: &Args) -> Result<()> {
+    if args.tracker == "nite" {
+        bail!(
+            "--tracker nite: NiTE2 tracks live OpenNI2 devices and .oni recordings, and rigmap's scored takes are .rdepth (with their truth), which NiTE2 cannot read; where NiTE2 is installed, compare it on the same scene live (`rigmap sensor` with [source] tracker = \"nite\", then \"rigmap\"), or score rigmap's trackers here"
+        );
+    }
     let Some(mut tracker) = track::by_name(&args.tracker) else {
         bail!(
             "--tracker {:?}: expected one of {}",
@@ -49,7 +61,12 @@ pub fn run(args: &Args) -> Result<()> {
             track::NAMES.join(", ")
         );
     };
-    let r = eval::evaluate(&args.take, tracker.as_mut(), args.worst_png.as_deref())?;
+    let pictures = eval::Pictures {
+        worst: args.worst_png.as_deref(),
+        dir: args.png.as_deref(),
+        count: args.worst,
+    };
+    let r = eval::evaluate(&args.take, tracker.as_mut(), &pictures)?;
     if args.json {
         println!("{}", serde_json::to_string(&r)?);
         return Ok(());

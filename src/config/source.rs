@@ -252,6 +252,7 @@ pub(super) fn source_settings(
                         t,
                         "source.tracker",
                         &[
+                            ("rigmap", Tracker::Rigmap),
                             ("extrema", Tracker::Extrema),
                             ("baseline", Tracker::Baseline),
                         ],
@@ -339,11 +340,15 @@ pub(super) fn source_settings(
                     t,
                     "source.tracker",
                     &[
+                        ("rigmap", Tracker::Rigmap),
                         ("nite", Tracker::Nite),
                         ("extrema", Tracker::Extrema),
                         ("baseline", Tracker::Baseline),
                     ],
                 )?);
+            } else if raw.nite.is_some() && k.driver == Driver::OpenNi2 {
+                // A config that says where NiTE2 is means NiTE2.
+                k.tracker = Some(Tracker::Nite);
             }
             k.device = raw.device.as_ref().map(|d| d.get_ref().clone());
             if let (Driver::Freenect, Some(d)) = (k.driver, &raw.device)

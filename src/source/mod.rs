@@ -204,9 +204,14 @@ impl SourceSettings {
                 )
             }
             SourceSettings::Kinect(k) => format!(
-                "kind = \"kinect\", driver = \"{}\", nite = {:?}, device = {}, follow = {}, mirror = {}{}, orientations = {}",
+                "kind = \"kinect\", driver = \"{}\", tracker = \"{}\"{}, device = {}, follow = {}, mirror = {}{}, orientations = {}",
                 k.driver.name(),
-                k.nite.display().to_string(),
+                k.own_tracker().map_or("nite", Tracker::name),
+                if k.own_tracker().is_none() {
+                    format!(", nite = {:?}", k.nite.display().to_string())
+                } else {
+                    String::new()
+                },
                 k.device
                     .as_ref()
                     .map_or("the first found".to_string(), |d| format!("{d:?}")),
@@ -269,14 +274,10 @@ impl Default for KinectSettings {
 }
 
 impl KinectSettings {
-    /// The rigmap tracker this source runs: the one named, or, for libfreenect (which NiTE2
-    /// cannot track), the extrema tracker; `None` for NiTE2.
+    /// The rigmap tracker this source runs: the one named, rigmap's own by default; `None`
+    /// for NiTE2.
     pub fn own_tracker(&self) -> Option<Tracker> {
-        let t = match (self.tracker, self.driver) {
-            (Some(t), _) => t,
-            (None, crate::depth::Driver::Freenect) => Tracker::Extrema,
-            (None, crate::depth::Driver::OpenNi2) => Tracker::Nite,
-        };
+        let t = self.tracker.unwrap_or(Tracker::Rigmap);
         (t != Tracker::Nite).then_some(t)
     }
 }
@@ -286,6 +287,8 @@ impl KinectSettings {
 pub enum Tracker {
     /// NiTE2 (proprietary, where the user has it), on an OpenNI2 device.
     Nite,
+    /// rigmap's own tracker, the default (today the geodesic-extrema one), on any depth source.
+    Rigmap,
     /// rigmap's geodesic-extrema tracker ([`crate::track::extrema`]), on any depth source.
     Extrema,
     /// The trivial tracker ([`crate::track::baseline`]), on any depth source.
@@ -296,6 +299,7 @@ impl Tracker {
     pub fn name(self) -> &'static str {
         match self {
             Tracker::Nite => "nite",
+            Tracker::Rigmap => "rigmap",
             Tracker::Extrema => "extrema",
             Tracker::Baseline => "baseline",
         }
@@ -333,7 +337,7 @@ pub fn open(settings: &SourceSettings) -> Result<Box<dyn Source>, SourceError> {
             };
             let depth =
                 crate::depth::open_file(&r.file, playback).map_err(depth_error("replay"))?;
-            let tracker = r.tracker.unwrap_or(Tracker::Extrema);
+            let tracker = r.tracker.unwrap_or(Tracker::Rigmap);
             let Some(t) = tracker.open() else {
                 return Err(SourceError::Open {
                     source_name: "replay".into(),

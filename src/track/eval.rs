@@ -84,8 +84,30 @@ impl Tally {
     }
 }
 
-/// The frame a tracker did worst on, kept for its picture.
+/// Pictures of the frames a tracker did worst on.
+#[derive(Debug, Clone, Default)]
+pub struct Pictures<'a> {
+    /// The worst frame, truth (white) and estimate (red) drawn over each other.
+    pub worst: Option<&'a Path>,
+    /// The `count` worst frames, each as `worst-RANK-frame-N.png` in this folder: truth (white)
+    /// on the left, the estimate (red) on the right, over the same depth.
+    pub dir: Option<&'a Path>,
+    pub count: usize,
+}
+
+impl Pictures<'_> {
+    fn wanted(&self) -> usize {
+        match (self.worst, self.dir) {
+            (None, None) => 0,
+            (_, Some(_)) => self.count.max(1),
+            (Some(_), None) => 1,
+        }
+    }
+}
+
+/// A frame a tracker did badly on, kept for its picture.
 struct Worst {
+    seq: usize,
     mean_mm: f64,
     frame: DepthFrame,
     labels: Vec<u8>,
@@ -93,14 +115,15 @@ struct Worst {
     estimate: Vec<BTreeMap<String, [f64; 3]>>,
 }
 
-/// Runs `tracker` over every frame of the recording at `path`; with `png`, writes there a
-/// picture of the frame it did worst on (the depth, each person tinted, the true skeletons in
-/// white and the tracker's in red).
+/// Runs `tracker` over every frame of the recording at `path`, and draws the frames it did
+/// worst on as `pictures` asks (the depth, each person tinted, the true skeletons in white and
+/// the tracker's in red).
 pub fn evaluate(
     path: &Path,
     tracker: &mut dyn Tracker,
-    png: Option<&Path>,
+    pictures: &Pictures<'_>,
 ) -> Result<Report, EvalError> {
+    let keep = pictures.wanted();
     let mut reader = Reader::open(path)?;
     if !reader.has_truth() {
         return Err(EvalError::NoTruth(path.display().to_string()));
@@ -120,7 +143,7 @@ pub fn evaluate(
     let mut last_id: BTreeMap<u8, u32> = BTreeMap::new();
     let mut tracking_s = 0.0;
     let mut pixels = [0usize; 256];
-    let mut worst: Option<Worst> = None;
+    let mut worst: Vec<Worst> = Vec::new();
     while reader.next_frame(&mut frame)? {
         frames += 1;
         let start = Instant::now();
@@ -192,30 +215,56 @@ pub fn evaluate(
             }
         }
         let mean = frame_sum / frame_count.max(1) as f64;
-        if png.is_some() && frame_count > 0 && worst.as_ref().is_none_or(|w| mean > w.mean_mm) {
-            worst = Some(Worst {
-                mean_mm: mean,
-                frame: frame.clone(),
-                labels: reader.labels().to_vec(),
-                truth: truth
-                    .users
-                    .iter()
-                    .filter_map(|u| u.joints.get(Profile::Nite.name()).cloned())
-                    .collect(),
-                estimate: users.iter().map(TrackedUser::sensor_joints).collect(),
-            });
+        let beats = worst.len() < keep || worst.last().is_some_and(|w| mean > w.mean_mm);
+        if keep > 0 && frame_count > 0 && beats {
+            if worst.len() == keep {
+                worst.pop();
+            }
+            let at = worst.partition_point(|w| w.mean_mm >= mean);
+            worst.insert(
+                at,
+                Worst {
+                    seq: frames - 1,
+                    mean_mm: mean,
+                    frame: frame.clone(),
+                    labels: reader.labels().to_vec(),
+                    truth: truth
+                        .users
+                        .iter()
+                        .filter_map(|u| u.joints.get(Profile::Nite.name()).cloned())
+                        .collect(),
+                    estimate: users.iter().map(TrackedUser::sensor_joints).collect(),
+                },
+            );
         }
     }
-    if let (Some(png), Some(w)) = (png, &worst) {
-        use crate::depth::picture;
+    use crate::depth::picture;
+    let draw = |w: &Worst, truth: bool, estimate: bool| {
         let mut rgb = picture::rgb(&w.frame, (!w.labels.is_empty()).then_some(&w.labels[..]));
-        for t in &w.truth {
+        for t in w.truth.iter().filter(|_| truth) {
             picture::skeleton(&mut rgb, &info, Profile::Nite, t, [255, 255, 255]);
         }
-        for e in &w.estimate {
+        for e in w.estimate.iter().filter(|_| estimate) {
             picture::skeleton(&mut rgb, &info, Profile::Nite, e, [255, 0, 0]);
         }
-        picture::write_rgb(png, info.width, info.height, &rgb)?;
+        rgb
+    };
+    if let (Some(png), Some(w)) = (pictures.worst, worst.first()) {
+        picture::write_rgb(png, info.width, info.height, &draw(w, true, true))?;
+    }
+    if let Some(dir) = pictures.dir {
+        std::fs::create_dir_all(dir).map_err(crate::depth::DepthError::io(dir))?;
+        let row = 3 * usize::from(info.width);
+        for (rank, w) in worst.iter().enumerate() {
+            let (left, right) = (draw(w, true, false), draw(w, false, true));
+            let mut both = Vec::with_capacity(2 * left.len());
+            for (l, r) in left.chunks(row).zip(right.chunks(row)) {
+                both.extend_from_slice(l);
+                both.extend_from_slice(r);
+            }
+            let file = dir.join(format!("worst-{}-frame-{}.png", rank + 1, w.seq));
+            picture::write_rgb(&file, 2 * info.width, info.height, &both)?;
+        }
     }
     Ok(Report {
         recording: path.display().to_string(),

@@ -73,10 +73,11 @@ impl TrackedUser {
 pub fn by_name(name: &str) -> Option<Box<dyn Tracker>> {
     match name {
         "baseline" => Some(Box::new(baseline::Baseline::default())),
-        "extrema" => Some(Box::new(extrema::Extrema::default())),
+        // rigmap's own, the default: today the extrema tracker.
+        "rigmap" | "extrema" => Some(Box::new(extrema::Extrema::default())),
         _ => None,
     }
 }
 
 /// The names [`by_name`] knows.
-pub const NAMES: &[&str] = &["baseline", "extrema"];
+pub const NAMES: &[&str] = &["rigmap", "extrema", "baseline"];
