@@ -147,6 +147,29 @@ pub struct BoneSpec {
     pub line: Option<usize>,
 }
 
+impl BoneSpec {
+    /// A bone free to rotate, with Blender's bone frame (no roll) at rest: for armatures built
+    /// in code (a profile's skeleton, rigmap's humanoid).
+    pub fn free(
+        name: &str,
+        parent: Option<&str>,
+        head: Point3<f64>,
+        tail: Point3<f64>,
+    ) -> BoneSpec {
+        let dir_blender = blender_to_armature().inverse() * (tail - head);
+        BoneSpec {
+            name: name.to_string(),
+            parent: parent.map(str::to_string),
+            head,
+            tail,
+            rest: blender_to_armature() * blender_bone_frame(&dir_blender, 0.0),
+            motion: Motion::free(),
+            euler: None,
+            line: None,
+        }
+    }
+}
+
 impl Armature {
     /// Validates loader output and builds the armature: names must be unique, parents must
     /// exist, the parent relation must be a forest, bones must have length.
@@ -277,18 +300,12 @@ impl Armature {
         let s = profile.skeleton();
         let specs = (0..s.bones.len())
             .map(|i| {
-                let (head, tail) = (s.head(i), s.tail(i));
-                let dir_blender = blender_to_armature().inverse() * (tail - head);
-                BoneSpec {
-                    name: s.bones[i].name.to_string(),
-                    parent: s.bones[i].parent.map(|p| s.bones[p].name.to_string()),
-                    head,
-                    tail,
-                    rest: blender_to_armature() * blender_bone_frame(&dir_blender, 0.0),
-                    motion: Motion::free(),
-                    euler: None,
-                    line: None,
-                }
+                BoneSpec::free(
+                    s.bones[i].name,
+                    s.bones[i].parent.map(|p| s.bones[p].name),
+                    s.head(i),
+                    s.tail(i),
+                )
             })
             .collect();
         Armature::from_specs(

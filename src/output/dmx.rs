@@ -124,27 +124,16 @@ impl DmxOutput {
         settings: &DmxSettings,
         resume: &[(u16, Pulse)],
     ) -> Result<DmxOutput, OutputError> {
-        let addr = settings.target;
-        let local: SocketAddr = if addr.is_ipv4() {
-            "0.0.0.0:0"
-        } else {
-            "[::]:0"
-        }
-        .parse()
-        .expect("address");
-        let socket = UdpSocket::bind(local).map_err(|source| OutputError::Bind { addr, source })?;
         // Broadcast only where the config opted in (the loader refuses a broadcast address
         // otherwise); multicast stays on the local network.
-        let _ = socket.set_broadcast(true);
+        let socket = super::udp_to(settings.target)?;
         let _ = socket.set_multicast_ttl_v4(1);
-        let socket_error = |source| OutputError::Socket { addr, source };
-        socket.connect(addr).map_err(socket_error)?;
         let channels: Vec<Channel> = settings
             .channels
             .iter()
-            .map(|c| match resume.iter().find(|(slot, _)| *slot == c.slot) {
-                Some((_, pulse)) => Channel::starting_at(c.spec.clone(), *pulse),
-                None => Channel::new(c.spec.clone()),
+            .map(|c| {
+                let pulse = resume.iter().find(|(slot, _)| *slot == c.slot);
+                Channel::resuming(c.spec.clone(), pulse.map(|p| p.1))
             })
             .collect();
         let mut universe = [0u8; SLOTS];

@@ -184,6 +184,28 @@ pub enum OutputError {
     },
 }
 
+/// A UDP socket connected to `addr` (from any local port of its address family), allowed to
+/// send to a broadcast address (harmless for unicast; the loaders say when a broadcast target
+/// is allowed).
+fn udp_to(addr: std::net::SocketAddr) -> Result<std::net::UdpSocket, OutputError> {
+    let local: std::net::SocketAddr = if addr.is_ipv4() {
+        "0.0.0.0:0"
+    } else {
+        "[::]:0"
+    }
+    .parse()
+    .expect("address");
+    let socket =
+        std::net::UdpSocket::bind(local).map_err(|source| OutputError::Bind { addr, source })?;
+    if addr.is_ipv4() {
+        let _ = socket.set_broadcast(true);
+    }
+    socket
+        .connect(addr)
+        .map_err(|source| OutputError::Socket { addr, source })?;
+    Ok(socket)
+}
+
 /// An output as configured.
 #[derive(Debug, Clone, PartialEq)]
 pub enum OutputSettings {

@@ -232,21 +232,10 @@ impl Destination {
         addr: SocketAddr,
         rate_hz: f64,
     ) -> Result<Destination, OutputError> {
-        let local: SocketAddr = if addr.is_ipv4() {
-            "0.0.0.0:0"
-        } else {
-            "[::]:0"
-        }
-        .parse()
-        .expect("address");
-        let socket = UdpSocket::bind(local).map_err(|source| OutputError::Bind { addr, source })?;
-        if addr.is_ipv4() {
-            // Harmless for unicast, needed for a subnet's broadcast address.
-            let _ = socket.set_broadcast(true);
-        }
-        let socket_error = |source| OutputError::Socket { addr, source };
-        socket.connect(addr).map_err(socket_error)?;
-        socket.set_nonblocking(true).map_err(socket_error)?;
+        let socket = super::udp_to(addr)?;
+        socket
+            .set_nonblocking(true)
+            .map_err(|source| OutputError::Socket { addr, source })?;
         Ok(Destination {
             protocol,
             addr,

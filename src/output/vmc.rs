@@ -31,7 +31,7 @@ use rosc::{OscMessage, OscPacket, OscType};
 
 use super::osc::{Destination, Shown, TrackingLost, pack, set_floats, why_failed};
 use super::{Output, OutputError, OutputFrame};
-use crate::armature::{Armature, BoneSpec, Motion, blender_bone_frame, blender_to_armature};
+use crate::armature::{Armature, BoneSpec};
 use crate::mapping::{self, Choices, MappingSettings};
 use crate::protocol::vmc;
 use crate::retarget::{Mode, Plan, RetargetSettings, Retargeter};
@@ -79,17 +79,12 @@ pub fn embedded_armature() -> Armature {
     let specs = vmc::HUMANOID[..vmc::POSED]
         .iter()
         .map(|b| {
-            let dir_blender = blender_to_armature().inverse() * (b.tail() - b.head());
-            BoneSpec {
-                name: b.name.to_string(),
-                parent: b.parent.map(|p| vmc::HUMANOID[p].name.to_string()),
-                head: b.head(),
-                tail: b.tail(),
-                rest: blender_to_armature() * blender_bone_frame(&dir_blender, 0.0),
-                motion: Motion::free(),
-                euler: None,
-                line: None,
-            }
+            BoneSpec::free(
+                b.name,
+                b.parent.map(|p| vmc::HUMANOID[p].name),
+                b.head(),
+                b.tail(),
+            )
         })
         .collect();
     Armature::from_specs(

@@ -24,6 +24,8 @@ import time
 from pythonosc.osc_bundle import OscBundle
 from pythonosc.osc_message import OscMessage
 
+from osc_recv import types_of
+
 HUMAN_BODY_BONES = [
     "Hips", "LeftUpperLeg", "RightUpperLeg", "LeftLowerLeg", "RightLowerLeg", "LeftFoot",
     "RightFoot", "Spine", "Chest", "Neck", "Head", "LeftShoulder", "RightShoulder",
@@ -52,12 +54,6 @@ TYPES = {"/VMC/Ext/Root/Pos": {"sfffffff", "sfffffffffffff"},
          "/VMC/Ext/Bone/Pos": {"sfffffff"},
          "/VMC/Ext/OK": {"i", "iii", "iiii"},
          "/VMC/Ext/T": {"f"}}
-
-
-def types_of(dgram):
-    end = dgram.index(b"\0")
-    start = (end + 4) & ~3
-    return dgram[start:dgram.index(b"\0", start)].decode()[1:]
 
 
 def qmul(a, b):

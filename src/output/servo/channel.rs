@@ -254,6 +254,14 @@ impl Channel {
         c
     }
 
+    /// At `resume` (a reload's hand-over, see [`Channel::starting_at`]) or else at neutral.
+    pub fn resuming(spec: ChannelSpec, resume: Option<Pulse>) -> Channel {
+        match resume {
+            Some(pulse) => Channel::starting_at(spec, pulse),
+            None => Channel::new(spec),
+        }
+    }
+
     /// Back at neutral (a controller that has just been (re)opened is assumed to have its
     /// servos parked there), easing softly toward the next target.
     pub fn restart(&mut self) {

@@ -100,12 +100,10 @@ impl ServoOutput {
         let channels: Vec<Channel> = p
             .channels
             .iter()
-            .map(
-                |spec| match resume.iter().find(|(ch, _)| *ch == spec.channel) {
-                    Some((_, pulse)) => Channel::starting_at(spec.clone(), *pulse),
-                    None => Channel::new(spec.clone()),
-                },
-            )
+            .map(|spec| {
+                let pulse = resume.iter().find(|(ch, _)| *ch == spec.channel);
+                Channel::resuming(spec.clone(), pulse.map(|p| p.1))
+            })
             .collect();
         let pulses: Vec<Pulse> = channels.iter().map(Channel::pulse).collect();
         let first = (!resume.is_empty()).then(|| pulses.clone());
