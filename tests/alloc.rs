@@ -280,7 +280,7 @@ fn the_service_loop_allocates_nothing_in_steady_state() {
     let page = std::thread::spawn(move || {
         use std::io::{Read, Write};
         let mut s = std::net::TcpStream::connect(("127.0.0.1", http)).unwrap();
-        write!(s, "GET /events HTTP/1.1\r\nHost: rigmap\r\n\r\n").unwrap();
+        write!(s, "GET /events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
         s.set_read_timeout(Some(Duration::from_millis(100)))
             .unwrap();
         let (mut events, mut buf) = (0, [0u8; 65536]);

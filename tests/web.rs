@@ -69,7 +69,7 @@ fn the_page_its_state_and_its_events() {
     assert_ne!(channels(&a), channels(&b), "the servo values never changed");
     // Events: the state as it changes, several a second.
     let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    write!(s, "GET /events HTTP/1.1\r\nHost: rigmap\r\n\r\n").unwrap();
+    write!(s, "GET /events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
     s.set_read_timeout(Some(Duration::from_millis(100)))
         .unwrap();
     let mut got = Vec::new();
@@ -97,7 +97,7 @@ fn a_crowd_of_browsers_cannot_slow_the_service_and_the_estop_still_stops() {
     let mut pages = Vec::new();
     for _ in 0..12 {
         let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
-        write!(s, "GET /events HTTP/1.1\r\nHost: rigmap\r\n\r\n").unwrap();
+        write!(s, "GET /events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
         pages.push(s);
     }
     let mut slow = TcpStream::connect(("127.0.0.1", port)).unwrap();
@@ -157,12 +157,18 @@ fn releasing_needs_the_secret_signed_or_typed_and_a_signature_is_taken_once() {
     assert_eq!(status, 403, "{why}");
     std::thread::sleep(Duration::from_millis(300));
     assert_eq!(state(port)["estop"], true);
-    // Signed as the page signs it (HMAC-SHA256 of "/rigmap/release\nSTAMP").
+    // Signed as the page signs it (HMAC-SHA256 of "/rigmap/web/release\nSTAMP"); OSC's own
+    // address does not do here.
     let stamp = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_millis() as i64;
-    let mac = rigmap::auth::Secret::new(secret.as_bytes().to_vec()).sign("/rigmap/release", stamp);
+    let key = rigmap::auth::Secret::new(secret.as_bytes().to_vec());
+    let osc = format!("stamp={stamp}&mac={}", key.sign("/rigmap/release", stamp));
+    let (status, _) = http(port, "POST", "/release", &osc);
+    assert_eq!(status, 403, "OSC's signature is not the page's");
+    let stamp = stamp + 1;
+    let mac = key.sign(rigmap::service::web::RELEASE_ADDRESS, stamp);
     let signed = format!("stamp={stamp}&mac={mac}");
     let (status, why) = http(port, "POST", "/release", &signed);
     assert_eq!(status, 200, "{why}");
@@ -225,12 +231,12 @@ fn a_depth_source_shows_its_frame_with_the_users_on_it() {
     ));
     // The picture is made while a live page is open.
     let mut page = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    write!(page, "GET /events HTTP/1.1\r\nHost: rigmap\r\n\r\n").unwrap();
+    write!(page, "GET /events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     assert_eq!(state(port)["depth"], true);
     let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
     // HTTP/1.0: the body as it is, not in chunks.
-    write!(s, "GET /depth.png HTTP/1.0\r\nHost: rigmap\r\n\r\n").unwrap();
+    write!(s, "GET /depth.png HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
     let mut out = Vec::new();
     s.read_to_end(&mut out).unwrap();
     let at = out.windows(4).position(|w| w == b"\r\n\r\n").unwrap() + 4;
@@ -239,6 +245,38 @@ fn a_depth_source_shows_its_frame_with_the_users_on_it() {
     let reader = decoder.read_info().unwrap();
     assert_eq!((reader.info().width, reader.info().height), (640, 480));
     drop(page);
+    r.signal("TERM");
+    r.wait_exit(Duration::from_secs(10));
+}
+
+#[test]
+fn another_sites_page_and_a_rebound_name_are_refused() {
+    let (mut r, port, _board, _slave) = start("");
+    let raw = |request: String| {
+        let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        s.write_all(request.as_bytes()).unwrap();
+        let mut out = String::new();
+        let _ = s.read_to_string(&mut out);
+        out
+    };
+    // A page on another site posting the e-stop (cross-site request forgery).
+    let forged = raw(format!(
+        "POST /estop HTTP/1.0\r\nHost: 127.0.0.1:{port}\r\nOrigin: http://evil.example\r\nContent-Length: 0\r\n\r\n"
+    ));
+    assert!(forged.starts_with("HTTP/1.0 403"), "{forged}");
+    // The page's own origin is fine.
+    let own = raw(format!(
+        "POST /estop HTTP/1.0\r\nHost: 127.0.0.1:{port}\r\nOrigin: http://127.0.0.1:{port}\r\nContent-Length: 0\r\n\r\n"
+    ));
+    assert!(own.starts_with("HTTP/1.0 200"), "{own}");
+    // A name that only resolves here to reach this server (DNS rebinding), with no token.
+    let rebound = raw("GET /state HTTP/1.0\r\nHost: attacker.example:8080\r\n\r\n".into());
+    assert!(rebound.starts_with("HTTP/1.0 403"), "{rebound}");
+    let local = raw(format!(
+        "GET /state HTTP/1.0\r\nHost: localhost:{port}\r\n\r\n"
+    ));
+    assert!(local.starts_with("HTTP/1.0 200"), "{local}");
     r.signal("TERM");
     r.wait_exit(Duration::from_secs(10));
 }

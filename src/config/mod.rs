@@ -826,7 +826,14 @@ length = 1.0
             (k.follow, k.tilt_deg, k.orientations, k.mirror),
             (Follow::Nearest, Some(-10.0), true, false)
         );
-        assert_eq!((k.driver, k.tracker), (crate::depth::Driver::OpenNi2, None));
+        // A config that says where NiTE2 is, naming no tracker, means NiTE2.
+        assert_eq!(
+            (k.driver, k.tracker),
+            (
+                crate::depth::Driver::OpenNi2,
+                Some(crate::source::Tracker::Nite)
+            )
+        );
         let c = load(&format!(
             "{LAMP}\n[source]\nkind = \"kinect\"\ndriver = \"freenect\"\ndevice = \"1\"\n"
         ))

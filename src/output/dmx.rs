@@ -57,6 +57,12 @@ pub struct DmxChannel {
 }
 
 impl DmxChannel {
+    /// Its first slot, with bit 15 set for a 16-bit channel: what a reload's hand-over matches
+    /// (an 8-bit value is not a 16-bit one).
+    pub fn key(&self) -> u16 {
+        self.slot | (u16::from(self.fine) << 15)
+    }
+
     /// The channel's value scale: "µs" per DMX value.
     pub fn unit(fine: bool) -> f64 {
         if fine { 0.25 } else { 1.0 }
@@ -118,21 +124,22 @@ impl DmxOutput {
         DmxOutput::open_resuming(settings, &[])
     }
 
-    /// Opens with the channels in `resume` (first slot, value as a pulse) starting there: a
-    /// reload's replacement takes over where the servos are.
+    /// Opens with the channels in `resume` (key, value as a pulse) starting there: a reload's
+    /// replacement takes over where the servos are. A channel whose slot or resolution changed
+    /// starts at neutral: its old value is in other units.
     pub fn open_resuming(
         settings: &DmxSettings,
         resume: &[(u16, Pulse)],
     ) -> Result<DmxOutput, OutputError> {
         // Broadcast only where the config opted in (the loader refuses a broadcast address
         // otherwise); multicast stays on the local network.
-        let socket = super::udp_to(settings.target)?;
+        let socket = super::udp_to(settings.target, true)?;
         let _ = socket.set_multicast_ttl_v4(1);
         let channels: Vec<Channel> = settings
             .channels
             .iter()
             .map(|c| {
-                let pulse = resume.iter().find(|(slot, _)| *slot == c.slot);
+                let pulse = resume.iter().find(|(key, _)| *key == c.key());
                 Channel::resuming(c.spec.clone(), pulse.map(|p| p.1))
             })
             .collect();
@@ -183,12 +190,13 @@ impl DmxOutput {
         })
     }
 
-    /// Each channel's first slot and the value last commanded (as a pulse), for a reload.
+    /// Each channel's key ([`DmxChannel::key`]) and the value last commanded (as a pulse), for
+    /// a reload.
     pub fn channel_values(&self) -> Vec<(u16, Pulse)> {
         self.slots
             .iter()
             .zip(&self.channels)
-            .map(|(d, c)| (d.slot, c.pulse()))
+            .map(|(d, c)| (d.key(), c.pulse()))
             .collect()
     }
 
@@ -252,8 +260,10 @@ fn send_loop(
     let mut was_on = true;
     let mut reported: Option<Instant> = None;
     loop {
-        let on = shared.on.load(Ordering::SeqCst);
+        // `stop` first: a stop that turns `on` off before setting `stop` is then seen whole,
+        // and its stream-terminated packets go out.
         let stop = shared.stop.load(Ordering::SeqCst);
+        let on = shared.on.load(Ordering::SeqCst);
         if let Ok(u) = shared.universe.lock() {
             data = *u;
         }

@@ -105,8 +105,8 @@ impl AnyOutput {
         }
     }
 
-    /// Servo and DMX outputs: each channel's number (a DMX channel's first slot) and the
-    /// pulse last commanded, for a reload to start from.
+    /// Servo and DMX outputs: each channel's number (a DMX channel's key, its first slot and
+    /// resolution: `DmxChannel::key`) and the pulse last commanded, for a reload to start from.
     pub fn channel_pulses(&self) -> Vec<(u16, servo::channel::Pulse)> {
         match self {
             AnyOutput::Servo(s) => s
@@ -185,9 +185,9 @@ pub enum OutputError {
 }
 
 /// A UDP socket connected to `addr` (from any local port of its address family), allowed to
-/// send to a broadcast address (harmless for unicast; the loaders say when a broadcast target
-/// is allowed).
-fn udp_to(addr: std::net::SocketAddr) -> Result<std::net::UdpSocket, OutputError> {
+/// send to a broadcast address when `broadcast` (the caller's loader decides when that is
+/// meant).
+fn udp_to(addr: std::net::SocketAddr, broadcast: bool) -> Result<std::net::UdpSocket, OutputError> {
     let local: std::net::SocketAddr = if addr.is_ipv4() {
         "0.0.0.0:0"
     } else {
@@ -197,7 +197,7 @@ fn udp_to(addr: std::net::SocketAddr) -> Result<std::net::UdpSocket, OutputError
     .expect("address");
     let socket =
         std::net::UdpSocket::bind(local).map_err(|source| OutputError::Bind { addr, source })?;
-    if addr.is_ipv4() {
+    if broadcast && addr.is_ipv4() {
         let _ = socket.set_broadcast(true);
     }
     socket

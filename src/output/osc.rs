@@ -232,7 +232,8 @@ impl Destination {
         addr: SocketAddr,
         rate_hz: f64,
     ) -> Result<Destination, OutputError> {
-        let socket = super::udp_to(addr)?;
+        // OSC to a subnet's broadcast address is how many VJ setups reach every screen.
+        let socket = super::udp_to(addr, protocol == "osc")?;
         socket
             .set_nonblocking(true)
             .map_err(|source| OutputError::Socket { addr, source })?;

@@ -296,15 +296,7 @@ impl Running {
         };
         let web_changed = new.service.http != old.service.http
             || new.service.http_token != old.service.http_token;
-        if web_changed {
-            // The old server lets go of its port first.
-            self.web = None;
-        }
-        let web = if web_changed {
-            Some(open_web(&new.service)?)
-        } else {
-            None
-        };
+        let old_service = web_changed.then(|| old.service.clone());
         if new.source != old.source {
             // The old source may hold what the new one needs (a port, the device): let it go,
             // and take it back if the new one will not open.
@@ -351,9 +343,20 @@ impl Running {
             }
             // A servo output lets go of its port first (the new one opens the same port) and
             // hands on its pulses, so the new one starts where the servos are, not at neutral.
+            // Only between outputs of the same kind: a servo's pulses are not a DMX
+            // channel's values.
             let resume = match old_outputs.get_mut(k).and_then(Option::take) {
                 Some(mut gone) => {
-                    let pulses = gone.channel_pulses();
+                    let same = matches!(
+                        (&gone, s),
+                        (AnyOutput::Servo(_), OutputSettings::Servo(_))
+                            | (AnyOutput::Dmx(_), OutputSettings::Dmx(_))
+                    );
+                    let pulses = if same {
+                        gone.channel_pulses()
+                    } else {
+                        Vec::new()
+                    };
                     gone.close();
                     pulses
                 }
@@ -394,11 +397,20 @@ impl Running {
             report::info(format_args!("reload: output {} removed", gone.name()));
             gone.close();
         }
-        if let Some(w) = web {
-            self.web = w;
+        if let Some(old_service) = old_service {
+            // The old server lets go of its port first; a new one that will not start leaves
+            // the old one running again (the rest of the reload stands).
+            self.web = None;
+            match open_web(&new.service) {
+                Ok(w) => self.web = w,
+                Err(e) => {
+                    report::error(format_args!("reload: {e}; the live view stays as it was"));
+                    self.web = open_web(&old_service).ok().flatten();
+                }
+            }
         }
         if let Some(w) = &self.web {
-            w.set_secret(new.service.secret.clone());
+            w.set_access(new.service.secret.clone(), new.service.auth_window);
         }
         self.generation += 1;
         if let Some(w) = &self.web {

@@ -6,20 +6,27 @@
 //! into a buffer of its own and hands it over with `try_lock` (a browser reading the last one
 //! at that moment makes the loop skip a publication, not wait); the server's threads read
 //! only what was handed over. Each request is answered on a short-lived thread of its own (at
-//! most [`MAX_REQUESTS`] at once), and each live page (`/events`, server-sent events at up to
-//! [`EVENTS_HZ`] a second) holds one of [`MAX_LIVE`] places: a browser that never reads blocks
-//! only its own thread, and a crowd of them fills the places (later ones are told so, 503),
-//! never the service. A request is read only to 1 KB.
+//! most [`MAX_REQUESTS`] at once; more are told 503), and each live page (`/events`,
+//! server-sent events at up to [`EVENTS_HZ`] a second) holds one of [`MAX_LIVE`] places. A
+//! browser that never reads blocks only the thread answering it (tiny_http gives no hold on the
+//! socket to time it out), so a crowd of them can fill the places and the request threads, but
+//! not the service; and `POST /estop` is answered on the serving thread itself, so the e-stop
+//! button works even then. tiny_http reads each connection's request on a thread of its own
+//! before rigmap sees it: serve the view on the loopback or a network you trust. A release's
+//! body is read only to 1 KB.
 //!
 //! Access: beyond the loopback the config must give `[service] http_token`, and every request
 //! must carry it (`?token=`, as the page's own links do, or `Authorization: Bearer`). The only
 //! thing the page changes is the e-stop: engaging it is open to whoever may load the page;
 //! releasing it needs the service's secret (`[service] secret`), either signed in the browser
-//! (the page signs `/rigmap/release` and a time stamp with HMAC-SHA256 where the browser offers
-//! WebCrypto, as on `http://localhost`: the secret never travels) or, where it does not, typed
-//! and sent over the connection (on a network you trust, or through an SSH tunnel). A signed
-//! release is taken once, and only within `[service] auth_window_s` of the box's clock, as over
-//! OSC.
+//! (the page signs `/rigmap/web/release` and a time stamp with HMAC-SHA256 where the browser
+//! offers WebCrypto, as on `http://localhost`: the secret never travels; the address is not
+//! OSC's `/rigmap/release`, so a release seen on the network cannot be replayed here, nor the
+//! reverse) or, where it does not, typed and sent over the connection (on a network you trust,
+//! or through an SSH tunnel; a wrong one costs half a second). A signed release is taken once,
+//! and only within `[service] auth_window_s` of the box's clock, as over OSC. A request from
+//! another site's page (an `Origin` that is not this server) is refused, and without a token a
+//! `Host` that is not an address or `localhost` (DNS rebinding) too.
 
 use std::io::{Read, Write as _};
 use std::net::SocketAddr;
@@ -69,9 +76,12 @@ struct Shared {
     stop: AtomicBool,
     token: Option<Secret>,
     secret: Mutex<Option<Secret>>,
-    window: Duration,
+    window: Mutex<Duration>,
     last_stamp_ms: Mutex<i64>,
 }
+
+/// What the page signs a release with (see the module's doc).
+pub const RELEASE_ADDRESS: &str = "/rigmap/web/release";
 
 /// The live view's server, and the loop's side of it.
 pub struct Web {
@@ -129,7 +139,7 @@ impl Web {
             stop: AtomicBool::new(false),
             token,
             secret: Mutex::new(secret),
-            window,
+            window: Mutex::new(window),
             last_stamp_ms: Mutex::new(now_ms()),
         });
         let thread = {
@@ -159,10 +169,13 @@ impl Web {
         self.addr
     }
 
-    /// A reload's secret.
-    pub fn set_secret(&self, secret: Option<Secret>) {
+    /// A reload's secret and time window.
+    pub fn set_access(&self, secret: Option<Secret>, window: Duration) {
         if let Ok(mut s) = self.shared.secret.lock() {
             *s = secret;
+        }
+        if let Ok(mut w) = self.shared.window.lock() {
+            *w = window;
         }
     }
 
@@ -238,6 +251,14 @@ fn serve(server: &tiny_http::Server, shared: &Arc<Shared>) {
             Ok(None) => continue,
             Err(_) => break,
         };
+        // The e-stop here and now: its answer is a few bytes, and no crowd of requests may
+        // keep it waiting for a thread.
+        if *request.method() == tiny_http::Method::Post
+            && request.url().split('?').next() == Some("/estop")
+        {
+            let _ = crate::guard::catch("live view", || answer(request, shared));
+            continue;
+        }
         if shared.busy.load(Ordering::SeqCst) >= MAX_REQUESTS {
             let _ = request.respond(text(503, "busy: too many requests at once"));
             continue;
@@ -326,6 +347,32 @@ fn answer(mut request: tiny_http::Request, shared: &Shared) {
             ));
             return;
         }
+    }
+    let header = |name: &'static str| {
+        request
+            .headers()
+            .iter()
+            .find(|h| h.field.equiv(name))
+            .map(|h| h.value.as_str().to_string())
+    };
+    let host = header("Host").unwrap_or_default();
+    // Another site's page posting here (cross-site), or a name that resolves here only to
+    // reach this server from a browser (DNS rebinding): refused.
+    if let Some(origin) = header("Origin")
+        && origin != "null"
+        && origin.split_once("://").map(|o| o.1) != Some(host.as_str())
+    {
+        let _ = request.respond(text(403, "a request from another site's page: refused"));
+        return;
+    }
+    let name = host.rsplit_once(':').map_or(host.as_str(), |h| h.0);
+    let literal = name
+        .trim_matches(['[', ']'])
+        .parse::<std::net::IpAddr>()
+        .is_ok();
+    if shared.token.is_none() && !(literal || name == "localhost" || host.is_empty()) {
+        let _ = request.respond(text(403, "open the live view by address or as localhost"));
+        return;
     }
     let method = request.method().clone();
     use tiny_http::Method::{Get, Post};
@@ -416,16 +463,15 @@ fn release(shared: &Shared, body: &str) -> Result<(), &'static str> {
     };
     if let (Some(stamp), Some(mac)) = (field(body, "stamp"), field(body, "mac")) {
         let stamp: i64 = stamp.parse().map_err(|_| "the stamp is not a number")?;
-        if !secret.verify("/rigmap/release", stamp, &mac) {
+        if !secret.verify(RELEASE_ADDRESS, stamp, &mac) {
             return Err("the signature does not match the secret");
         }
         let mut last = shared.last_stamp_ms.lock().map_err(|_| "busy")?;
         if stamp <= *last {
             return Err("that release was sent before (a replay)");
         }
-        if !shared.window.is_zero()
-            && (stamp - now_ms()).unsigned_abs() > shared.window.as_millis() as u64
-        {
+        let window = shared.window.lock().map(|w| *w).unwrap_or_default();
+        if !window.is_zero() && (stamp - now_ms()).unsigned_abs() > window.as_millis() as u64 {
             return Err("the browser's clock is too far from the box's");
         }
         *last = stamp;

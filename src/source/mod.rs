@@ -414,12 +414,12 @@ pub trait Source: Send {
     /// For logs and status lines: `demo`, `osc 127.0.0.1:7110`, ...
     fn name(&self) -> String;
     fn next(&mut self, timeout: Duration) -> Result<Option<Event>, SourceError>;
-    /// Show the service's state on the device, where it has a display (the Kinect's LED).
     /// A depth source's last frame and its users, for the live view (see
     /// [`tracked::DepthView`]); `false` for sources of skeletons.
     fn depth_view(&self, _view: &mut tracked::DepthView) -> bool {
         false
     }
+    /// Show the service's state on the device, where it has a display (the Kinect's LED).
     fn indicate(&mut self, _state: Indicator) {}
 }
 

@@ -32,7 +32,7 @@ pub fn http(port: u16, method: &str, path: &str, body: &str) -> (u16, String) {
     exchange(
         &format!("127.0.0.1:{port}"),
         &format!(
-            "{method} {path} HTTP/1.0\r\nHost: rigmap\r\nConnection: close\r\nContent-Type: application/x-www-form-urlencoded\r\nContent-Length: {}\r\n\r\n{body}",
+            "{method} {path} HTTP/1.0\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\nContent-Type: application/x-www-form-urlencoded\r\nContent-Length: {}\r\n\r\n{body}",
             body.len()
         ),
     )

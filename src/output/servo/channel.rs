@@ -297,8 +297,8 @@ impl Channel {
         self.pulse == l.clamp(l.min_us()) || self.pulse == l.clamp(l.max_us())
     }
 
-    /// Short of its target by more than a quarter-µs step: the slew limit (or the easing)
-    /// holds it back.
+    /// Short of its target by more than half a µs (two quarter-µs steps): the slew limit (or
+    /// the easing) holds it back.
     pub fn slewing(&self) -> bool {
         (f64::from(self.pulse.quarter_us()) / 4.0 - self.target_us).abs() > 0.5
     }

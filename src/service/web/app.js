@@ -19,10 +19,10 @@ function fmt(x, digits) {
   return x === null || x === undefined ? "–" : Number(x).toFixed(digits);
 }
 
-// A view of points: front (x, y), the performer's left on the right as seen facing them;
-// side (z, y).
+// A view of points: front (x, y), as seen facing them (+X, their left, on the viewer's right);
+// side (z, y), facing right.
 function project(p, side) {
-  return side ? [p[2], -p[1]] : [-p[0], -p[1]];
+  return side ? [p[2], -p[1]] : [p[0], -p[1]];
 }
 
 function drawHuman(state) {
@@ -148,7 +148,7 @@ $("estop").addEventListener("click", () => {
 async function sign(secret, stamp) {
   const key = await crypto.subtle.importKey("raw", new TextEncoder().encode(secret),
     { name: "HMAC", hash: "SHA-256" }, false, ["sign"]);
-  const mac = await crypto.subtle.sign("HMAC", key, new TextEncoder().encode("/rigmap/release\n" + stamp));
+  const mac = await crypto.subtle.sign("HMAC", key, new TextEncoder().encode("/rigmap/web/release\n" + stamp));
   return Array.from(new Uint8Array(mac)).map((b) => b.toString(16).padStart(2, "0")).join("");
 }
 

@@ -139,7 +139,10 @@ impl Assembler {
                 let mut touched: heapless::Vec<u32, MAX_USERS> = heapless::Vec::new();
                 let in_bundle = matches!(packet, OscPacket::Bundle(_));
                 self.walk(&packet, now_s, in_bundle, &mut touched, out, 0);
-                if self.settings.format == Format::Vmc && touched.contains(&vmc::VMC_USER) {
+                if self.settings.format == Format::Vmc
+                    && touched.contains(&vmc::VMC_USER)
+                    && !self.vmc_body.as_ref().is_some_and(|b| b.timed)
+                {
                     self.vmc_frame(now_s, &mut touched, out);
                 }
                 // A bundle is a frame for each user it carried.

@@ -7,8 +7,9 @@
 //! finger and thumb bones (or, for a performer without fingers, at rigmap's humanoid's offsets
 //! turned with the hand, so the hand's turn still comes through), the feet at the toes.
 //!
-//! A bundle is a frame (one holding any bone); loose messages make a frame at `/VMC/Ext/T` or
-//! `/VMC/Ext/OK`. A bone sent with no position (all zero: some performers send rotations only)
+//! A frame ends at `/VMC/Ext/T`, which performers send once a frame (so a pose spread over
+//! several bundles is one frame); from a performer that sends no `T`, at the end of each bundle
+//! holding a bone, or at `/VMC/Ext/OK` for loose messages. A bone sent with no position (all zero: some performers send rotations only)
 //! takes rigmap's humanoid's rest offset; a body bone never sent (a rig without UpperChest)
 //! passes its parent's transform on. Joints whose bones never came are untracked.
 //! `/VMC/Ext/OK 0` (no avatar loaded) loses the performer. One performer: user 1.
@@ -43,6 +44,9 @@ pub(super) struct VmcBody {
     root: (Vector3<f64>, UnitQuaternion<f64>),
     /// Bones came since the last frame.
     changed: bool,
+    /// The performer sends `/VMC/Ext/T`: frames end there (a pose spread over several
+    /// bundles is one frame), not at each bundle's end.
+    pub(super) timed: bool,
     world: [(Vector3<f64>, UnitQuaternion<f64>); BONES],
 }
 
@@ -54,6 +58,7 @@ impl Default for VmcBody {
             given: [false; BONES],
             root: (Vector3::zeros(), UnitQuaternion::identity()),
             changed: false,
+            timed: false,
             world: [(Vector3::zeros(), UnitQuaternion::identity()); BONES],
         }
     }
@@ -181,14 +186,15 @@ impl Assembler {
             }
             vmc::OK => match args.first().and_then(int) {
                 Some(0) => self.lose(i64::from(VMC_USER), out),
-                Some(_) if !in_bundle => self.vmc_frame(now_s, touched, out),
+                Some(_) if !in_bundle && !self.vmc_body.as_ref().is_some_and(|b| b.timed) => {
+                    self.vmc_frame(now_s, touched, out)
+                }
                 Some(_) => {}
                 None => OscStats::add(&self.stats.bad_arguments),
             },
             vmc::TIME => {
-                if !in_bundle {
-                    self.vmc_frame(now_s, touched, out);
-                }
+                self.vmc_body.get_or_insert_with(Box::default).timed = true;
+                self.vmc_frame(now_s, touched, out);
             }
             addr if addr.starts_with("/VMC/") => {}
             _ => OscStats::add(&self.stats.unknown),
