@@ -445,7 +445,7 @@ fn a_depth_recording_replays_as_a_tracked_performer() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(
-        err.contains("source.tracker = \"nite\": expected \"extrema\" or \"baseline\""),
+        err.contains("source.tracker = \"nite\": expected \"rigmap\", \"extrema\" or \"baseline\""),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
