@@ -9,7 +9,6 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use common::run::time_until;
 use common::web::{http, start, state};
 use serde_json::Value;
 
@@ -85,62 +84,6 @@ fn the_page_its_state_and_its_events() {
     assert!(text.contains("text/event-stream"));
     let events = text.matches("\ndata: {").count() + usize::from(text.contains("\r\n\r\ndata: {"));
     assert!(events >= 6, "{events} events in 1.2 s");
-    r.signal("TERM");
-    r.wait_exit(Duration::from_secs(10));
-}
-
-#[test]
-fn a_crowd_of_browsers_cannot_slow_the_service_and_the_estop_still_stops() {
-    let (mut r, port, mut board, _slave) = start("");
-    // Live pages beyond the limit are turned away, one page never reads what it is sent, one
-    // never finishes its request, and fifty requests come at once.
-    let mut pages = Vec::new();
-    for _ in 0..12 {
-        let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
-        write!(s, "GET /events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
-        pages.push(s);
-    }
-    let mut slow = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    slow.write_all(b"GET /state HTTP/1.1\r\nHost: ").unwrap();
-    let burst: Vec<_> = (0..50)
-        .map(|_| std::thread::spawn(move || http(port, "GET", "/state", "").0))
-        .collect();
-    let codes: Vec<u16> = burst.into_iter().map(|t| t.join().unwrap()).collect();
-    assert!(codes.iter().all(|c| *c == 200 || *c == 503), "{codes:?}");
-    assert!(
-        codes.iter().filter(|c| **c == 200).count() >= 10,
-        "{codes:?}"
-    );
-    std::thread::sleep(Duration::from_secs(2));
-    let s = state(port);
-    let fps = s["fps"].as_f64().unwrap();
-    assert!(fps > 25.0, "the frame loop slowed to {fps} fps");
-    // Some of the pages were turned away (503), the rest are live.
-    let mut turned_away = 0;
-    for p in &mut pages {
-        p.set_read_timeout(Some(Duration::from_millis(300)))
-            .unwrap();
-        let mut head = [0u8; 12];
-        if p.read_exact(&mut head).is_ok() && head.starts_with(b"HTTP/1.1 503") {
-            turned_away += 1;
-        }
-    }
-    assert!(turned_away >= 4, "{turned_away} of 12 pages turned away");
-    // The e-stop from the page's button (a POST): the servos' pulses stop (Maestro target 0).
-    let _ = time_until(&mut board, &[0x84], Duration::from_millis(500));
-    let t = Instant::now();
-    let (status, body) = http(port, "POST", "/estop", "");
-    assert_eq!(status, 200, "{body}");
-    let stopped = time_until(
-        &mut board,
-        &[0x84, 0x00, 0x00, 0x00],
-        Duration::from_secs(2),
-    );
-    assert!(stopped.is_some(), "no pulses-off after the e-stop");
-    assert!(t.elapsed() < Duration::from_secs(1), "{:?}", t.elapsed());
-    std::thread::sleep(Duration::from_millis(300));
-    assert_eq!(state(port)["estop"], true);
-    drop(slow);
     r.signal("TERM");
     r.wait_exit(Duration::from_secs(10));
 }

@@ -86,7 +86,8 @@ pub const RELEASE_ADDRESS: &str = "/rigmap/web/release";
 /// The live view's server, and the loop's side of it.
 pub struct Web {
     shared: Arc<Shared>,
-    server: Arc<tiny_http::Server>,
+    /// The server running now (the serving thread starts a new one when tiny_http's stops).
+    server: Arc<Mutex<Arc<tiny_http::Server>>>,
     thread: Option<JoinHandle<()>>,
     addr: SocketAddr,
     /// The loop writes the state here, then [`Web::publish`] hands it over.
@@ -126,7 +127,7 @@ impl Web {
             why: e.to_string(),
         })?;
         let local = server.server_addr().to_ip().unwrap_or(addr);
-        let server = Arc::new(server);
+        let server = Arc::new(Mutex::new(Arc::new(server)));
         let shared = Arc::new(Shared {
             state: Mutex::new(String::new()),
             version: AtomicU64::new(0),
@@ -146,7 +147,7 @@ impl Web {
             let (server, shared) = (Arc::clone(&server), Arc::clone(&shared));
             std::thread::Builder::new()
                 .name("rigmap-web".into())
-                .spawn(move || serve(&server, &shared))
+                .spawn(move || serve(local, &server, &shared))
                 .map_err(|e| WebError {
                     addr,
                     why: e.to_string(),
@@ -237,19 +238,44 @@ impl Web {
 impl Drop for Web {
     fn drop(&mut self) {
         self.shared.stop.store(true, Ordering::SeqCst);
-        self.server.unblock();
+        if let Ok(s) = self.server.lock() {
+            s.unblock();
+        }
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
     }
 }
 
-fn serve(server: &tiny_http::Server, shared: &Arc<Shared>) {
+/// Serves until stopped. tiny_http's accept thread ends at the first error accepting a
+/// connection (a client gone before it was accepted, descriptors run out): then a new server is
+/// started on the same address, a second later, and again until one starts.
+fn serve(addr: SocketAddr, slot: &Mutex<Arc<tiny_http::Server>>, shared: &Arc<Shared>) {
+    let Ok(mut server) = slot.lock().map(|s| Arc::clone(&s)) else {
+        return;
+    };
     while !shared.stop.load(Ordering::SeqCst) {
         let request = match server.recv_timeout(Duration::from_millis(200)) {
             Ok(Some(r)) => r,
             Ok(None) => continue,
-            Err(_) => break,
+            Err(e) => {
+                report::warn(format_args!("live view: {e}; starting its server again"));
+                drop(server);
+                loop {
+                    std::thread::sleep(Duration::from_secs(1));
+                    if shared.stop.load(Ordering::SeqCst) {
+                        return;
+                    }
+                    if let Ok(s) = tiny_http::Server::http(addr) {
+                        server = Arc::new(s);
+                        if let Ok(mut current) = slot.lock() {
+                            *current = Arc::clone(&server);
+                        }
+                        break;
+                    }
+                }
+                continue;
+            }
         };
         // The e-stop here and now: its answer is a few bytes, and no crowd of requests may
         // keep it waiting for a thread.

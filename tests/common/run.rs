@@ -72,6 +72,14 @@ impl Rigmap {
         panic!("no {text:?} in rigmap's log:\n{}", self.seen.join("\n"));
     }
 
+    /// Everything it has logged so far.
+    pub fn log_so_far(&mut self) -> String {
+        while let Ok(l) = self.log.try_recv() {
+            self.seen.push(l);
+        }
+        self.seen.join("\n")
+    }
+
     pub fn signal(&self, sig: &str) {
         let ok = Command::new("kill")
             .arg(format!("-{sig}"))
