@@ -208,6 +208,11 @@ fn another_sites_page_and_a_rebound_name_are_refused() {
         "POST /estop HTTP/1.0\r\nHost: 127.0.0.1:{port}\r\nOrigin: http://evil.example\r\nContent-Length: 0\r\n\r\n"
     ));
     assert!(forged.starts_with("HTTP/1.0 403"), "{forged}");
+    // A sandboxed or local page (Origin: null) neither.
+    let null = raw(format!(
+        "POST /estop HTTP/1.0\r\nHost: 127.0.0.1:{port}\r\nOrigin: null\r\nContent-Length: 0\r\n\r\n"
+    ));
+    assert!(null.starts_with("HTTP/1.0 403"), "{null}");
     // The page's own origin is fine.
     let own = raw(format!(
         "POST /estop HTTP/1.0\r\nHost: 127.0.0.1:{port}\r\nOrigin: http://127.0.0.1:{port}\r\nContent-Length: 0\r\n\r\n"
@@ -220,6 +225,8 @@ fn another_sites_page_and_a_rebound_name_are_refused() {
         "GET /state HTTP/1.0\r\nHost: localhost:{port}\r\n\r\n"
     ));
     assert!(local.starts_with("HTTP/1.0 200"), "{local}");
+    let v6 = raw("GET /state HTTP/1.0\r\nHost: [::1]\r\n\r\n".into());
+    assert!(v6.starts_with("HTTP/1.0 200"), "{v6}");
     r.signal("TERM");
     r.wait_exit(Duration::from_secs(10));
 }

@@ -384,18 +384,19 @@ fn answer(mut request: tiny_http::Request, shared: &Shared) {
     let host = header("Host").unwrap_or_default();
     // Another site's page posting here (cross-site), or a name that resolves here only to
     // reach this server from a browser (DNS rebinding): refused.
+    // (`null` is a sandboxed or local page: never this one.)
     if let Some(origin) = header("Origin")
-        && origin != "null"
         && origin.split_once("://").map(|o| o.1) != Some(host.as_str())
     {
         let _ = request.respond(text(403, "a request from another site's page: refused"));
         return;
     }
-    let name = host.rsplit_once(':').map_or(host.as_str(), |h| h.0);
-    let literal = name
-        .trim_matches(['[', ']'])
-        .parse::<std::net::IpAddr>()
-        .is_ok();
+    // The name without its port: `[::1]:8080` → `::1`, `127.0.0.1:8080` → `127.0.0.1`.
+    let name = match host.strip_prefix('[') {
+        Some(v6) => v6.split_once(']').map_or(v6, |h| h.0),
+        None => host.rsplit_once(':').map_or(host.as_str(), |h| h.0),
+    };
+    let literal = name.parse::<std::net::IpAddr>().is_ok();
     if shared.token.is_none() && !(literal || name == "localhost" || host.is_empty()) {
         let _ = request.respond(text(403, "open the live view by address or as localhost"));
         return;
