@@ -67,9 +67,10 @@ impl Receiver {
     fn spawn(mut cmd: Command, ready: &str, port: u16) -> Receiver {
         let mut child = cmd
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
+            .stderr(Stdio::piped())
             .spawn()
             .unwrap();
+        let mut err = child.stderr.take().unwrap();
         let out = child.stdout.take().unwrap();
         let (tx, lines) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
@@ -79,7 +80,7 @@ impl Receiver {
                 }
             }
         });
-        let r = Receiver { child, lines };
+        let mut r = Receiver { child, lines };
         // Probe until the receiver shows it is listening.
         let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
         let msg = rosc::encoder::encode(&rosc::OscPacket::Message(rosc::OscMessage {
@@ -89,7 +90,13 @@ impl Receiver {
         .unwrap();
         let deadline = Instant::now() + Duration::from_secs(10);
         loop {
-            assert!(Instant::now() < deadline, "the receiver never came up");
+            let exited = r.child.try_wait().unwrap();
+            if exited.is_some() || Instant::now() > deadline {
+                let _ = r.child.kill();
+                let mut said = String::new();
+                let _ = std::io::Read::read_to_string(&mut err, &mut said);
+                panic!("the receiver never came up on port {port} ({exited:?}): {said}");
+            }
             let _ = probe.send_to(&msg, ("127.0.0.1", port));
             if let Ok(l) = r.lines.recv_timeout(Duration::from_millis(100))
                 && l.contains(ready)

@@ -47,13 +47,31 @@ pub fn missing(what: &str) {
     eprintln!("{what}; skipping the tests that need it");
 }
 
-/// A UDP port on 127.0.0.1 that was free a moment ago.
+/// A port that was free a moment ago, for UDP and TCP, on every address.
+///
+/// It is taken below Linux's ephemeral range (32768–60999), so no socket bound to port 0 by this
+/// process, a peer or a rigmap under test can be handed it before the peer meant to listen there
+/// binds it; ports handed out here are never handed out twice by this process.
 pub fn free_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+    use std::sync::atomic::{AtomicU32, Ordering};
+    const FIRST: u32 = 20_000;
+    const COUNT: u32 = 12_000;
+    static NEXT: AtomicU32 = AtomicU32::new(u32::MAX);
+    let _ = NEXT.compare_exchange(
+        u32::MAX,
+        std::process::id().wrapping_mul(7919) % COUNT,
+        Ordering::SeqCst,
+        Ordering::SeqCst,
+    );
+    for _ in 0..COUNT {
+        let port = (FIRST + NEXT.fetch_add(1, Ordering::SeqCst) % COUNT) as u16;
+        let free = std::net::UdpSocket::bind(("0.0.0.0", port)).is_ok()
+            && std::net::TcpListener::bind(("0.0.0.0", port)).is_ok();
+        if free {
+            return port;
+        }
+    }
+    panic!("no free port between {FIRST} and {}", FIRST + COUNT)
 }
 
 /// An empty folder of this test process's own under the temporary directory.
