@@ -1,19 +1,26 @@
-//! Geodesic extrema (after Plagemann et al. 2010 and Skeltrack): the head, hands and feet are
-//! the points of a person's surface farthest from their middle, walking over the surface.
+//! Geodesic extrema and the outline (after Plagemann et al. 2010 and Skeltrack): the head,
+//! hands and feet are the points of a person's surface farthest from their middle, walking over
+//! the surface; the neck, shoulders and hips are read from the person's outline.
 //!
 //! Per frame: the floor and the people on it ([`super::floor`], [`super::segment`]); per
 //! person, Dijkstra over their pixels (8 neighbours, continuous depth, steps weighted by their
 //! length in space) from the pixel nearest their middle, then again from each extremity found,
 //! up to five, while the farthest point is at least 25 cm away. Of the extremities well above
-//! the middle, the one nearest the body's axis is the head; those in the lowest third are the feet; the rest are the hands,
-//! left and right by side (the performer faces the sensor). An elbow is 45% of the way back
-//! from its hand to the middle along the shortest path, a knee half way from its foot. The
-//! neck, shoulders and hips stand in fixed proportions of the person's height. Joints lie 5 cm
-//! behind the surface point they were found at. What is not found (a hand held in front of the
-//! body is no extremity) stands where the proportions put it, at half confidence.
+//! the middle, the one nearest the body's axis is the head; those in the lowest third are the
+//! feet; the rest are the hands, left and right by side (the performer faces the sensor).
 //!
-//! This is the simplest tracker that reads a pose from depth: the baseline the model-based
-//! tracker is measured against.
+//! The outline ([`Silhouette`]) is read row by row down from the crown along the body's axis:
+//! the head's middle is its widest row, the neck the narrowest row below it, the shoulders where
+//! the outline widens to half again the neck's width (inside its edge by an arm's half-width,
+//! or at the chest's edge when the arms are raised), the hips just above where the legs part,
+//! each in the middle of its leg. The hand's middle is a share of the height in from the
+//! fingertips (a straight distance, which noise does not lengthen), the foot's from the toes;
+//! an elbow is a share of the way along the surface from the fingertips to where that path
+//! passes the shoulder, a knee from the toes to the hip. Each joint lies behind the surface the
+//! sensor sees by a share of the height ([`TORSO_BEHIND`] and the rest), as the body's
+//! thickness hides it. What is not found (a hand held in front of the body is no extremity,
+//! an outline hidden by the arms) stands where ordinary proportions of the height put it, at
+//! half confidence.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -30,11 +37,6 @@ use crate::skeleton::frame::{JointSample, SkeletonFrame};
 const EXTREMA: usize = 5;
 const MIN_REACH_MM: f64 = 250.0;
 const BEHIND_MM: f64 = 50.0;
-/// From an extremity to the middle of its part: the head's centre below the crown, the palm's
-/// behind the fingertips, the foot's behind the toes.
-const HEAD_IN_MM: f64 = 110.0;
-const HAND_IN_MM: f64 = 80.0;
-const FOOT_IN_MM: f64 = 70.0;
 
 #[derive(Default)]
 pub struct Extrema {
@@ -200,7 +202,7 @@ impl Tracker for Extrema {
 }
 
 impl Extrema {
-    /// The skeleton of one person from their extremities.
+    /// The skeleton of one person from their extremities and their silhouette.
     fn pose(
         &self,
         info: &DepthInfo,
@@ -210,15 +212,19 @@ impl Extrema {
         extrema: &[usize],
     ) -> TrackedUser {
         let w = usize::from(frame.width);
-        let at = |i: usize| {
+        let labels = self.segmenter.labels();
+        let at = |i: usize, behind: f64| {
             info.point(
                 (i % w) as f64,
                 (i / w) as f64,
-                f64::from(frame.depth_mm[i]) + BEHIND_MM,
+                f64::from(frame.depth_mm[i]) + behind,
             )
         };
-        let middle = at(start);
-        let points: Vec<(usize, Point3<f64>)> = extrema.iter().map(|&i| (i, at(i))).collect();
+        let middle = at(start, BEHIND_MM);
+        let mut points: heapless::Vec<(usize, Point3<f64>), EXTREMA> = heapless::Vec::new();
+        for &i in extrema.iter().take(EXTREMA) {
+            let _ = points.push((i, at(i, BEHIND_MM)));
+        }
         // Heights from the person's lowest to highest extent: the person's top is their
         // highest point; the feet are near the bottom of their pixels.
         let top_y = points.iter().map(|(_, p)| p.y).fold(middle.y, f64::max);
@@ -227,15 +233,15 @@ impl Extrema {
             person.rows.1 as f64,
             middle.z,
         );
-        let height = (top_y - bottom.y).max(500.0);
-        let mut used = vec![false; points.len()];
+        let first_height = (top_y - bottom.y).max(500.0);
+        let mut used = [false; EXTREMA];
         // The head: of the extremities well above the middle, the one nearest the body's axis
         // (a hand raised to wave is higher, but off to the side).
         let head = points
             .iter()
             .enumerate()
             .filter(|(_, (_, p))| {
-                (p.x - middle.x).abs() < 0.25 * height && p.y > middle.y + 0.2 * height
+                (p.x - middle.x).abs() < 0.25 * first_height && p.y > middle.y + 0.2 * first_height
             })
             .min_by(|a, b| {
                 (a.1.1.x - middle.x)
@@ -246,61 +252,52 @@ impl Extrema {
         if let Some(k) = head {
             used[k] = true;
         }
+        // The top of the head, not of a hand raised above it.
+        let top_y = head.map_or(top_y, |k| points[k].1.y);
+        let height = (top_y - bottom.y).max(500.0);
         let low = bottom.y + height / 3.0;
-        let mut feet: Vec<usize> = (0..points.len())
-            .filter(|&k| !used[k] && points[k].1.y < low)
-            .collect();
-        feet.truncate(2);
-        for &k in &feet {
-            used[k] = true;
+        let mut feet: heapless::Vec<usize, EXTREMA> = heapless::Vec::new();
+        for k in 0..points.len() {
+            if !used[k] && points[k].1.y < low && feet.len() < 2 {
+                used[k] = true;
+                let _ = feet.push(k);
+            }
         }
-        let mut hands: Vec<usize> = (0..points.len()).filter(|&k| !used[k]).collect();
-        hands.truncate(2);
+        let mut hands: heapless::Vec<usize, EXTREMA> = heapless::Vec::new();
+        for (k, _) in used
+            .iter()
+            .enumerate()
+            .take(points.len())
+            .filter(|(_, u)| !**u)
+        {
+            if hands.len() < 2 {
+                let _ = hands.push(k);
+            }
+        }
         // The performer faces the sensor: their left is the sensor's right, −X.
-        let by_side = |mut ks: Vec<usize>| -> (Option<usize>, Option<usize>) {
-            ks.sort_by(|&a, &b| points[a].1.x.total_cmp(&points[b].1.x));
-            match ks.as_slice() {
+        let by_side = |ks: &[usize]| -> (Option<usize>, Option<usize>) {
+            match ks {
                 [] => (None, None),
                 [k] if points[*k].1.x < middle.x => (Some(*k), None),
                 [k] => (None, Some(*k)),
-                [l, r, ..] => (Some(*l), Some(*r)),
+                [a, b, ..] if points[*a].1.x <= points[*b].1.x => (Some(*a), Some(*b)),
+                [a, b, ..] => (Some(*b), Some(*a)),
             }
         };
-        let (left_hand, right_hand) = by_side(hands);
-        let (left_foot, right_foot) = by_side(feet);
-        // Proportions from the top, for what is not found.
+        let (left_hand, right_hand) = by_side(&hands);
+        let (left_foot, right_foot) = by_side(&feet);
+        // Proportions from the top, for what the silhouette does not show.
         let top = Point3::new(middle.x, top_y, middle.z);
         let place = |across: f64, down: f64| {
             Point3::new(top.x - across * height, top.y - down * height, middle.z)
         };
-        // Along the shortest path from an extremity back to the middle, `share` of the way, or
-        // (with `share` over 1) that many millimetres.
-        let along = |i: usize, share: f64| -> Point3<f64> {
-            let mut path = vec![i];
-            let mut k = i;
-            while self.previous[k] as usize != k && k != start && path.len() < 100_000 {
-                k = self.previous[k] as usize;
-                path.push(k);
-            }
-            let steps: Vec<f64> = path
-                .windows(2)
-                .map(|s| (at(s[1]) - at(s[0])).norm())
-                .collect();
-            let total: f64 = steps.iter().sum();
-            let goal = if share > 1.0 {
-                share.min(total)
-            } else {
-                share * total
-            };
-            let mut walked = 0.0;
-            for (k, step) in steps.iter().enumerate() {
-                if walked >= goal {
-                    return at(path[k]);
-                }
-                walked += step;
-            }
-            at(*path.last().expect("the path starts at i"))
-        };
+        let found = |k: Option<usize>| k.map(|k| points[k].0);
+        let body = found(head).and_then(|crown| {
+            Silhouette::measure(labels, frame, info, person, crown, start, height)
+        });
+        let inward =
+            |i: usize, mm: f64, behind: f64| self.inward(info, frame, start, i, mm, behind);
+        let head_radius = HEAD_RADIUS * height;
         let mut s = SkeletonFrame::empty(Profile::Nite, frame.time_s, person.id);
         let mut set = |name: &str, p: Point3<f64>, confidence: f32| {
             s.joints[joint(name)] = JointSample {
@@ -308,28 +305,56 @@ impl Extrema {
                 ..JointSample::tracked(to_performer(&p))
             };
         };
-        let found = |k: Option<usize>| k.map(|k| points[k].0);
-        // An extremity is the surface's farthest point (the crown, a fingertip, a toe); the
-        // joint is the middle of the part, some way back along the path.
-        set(
-            "head",
-            found(head).map_or(place(0.0, 0.07), |i| along(i, HEAD_IN_MM)),
-            if head.is_some() { 0.8 } else { 0.4 },
-        );
-        set("neck", place(0.0, 0.17), 0.5);
-        set("torso", middle, 0.8);
-        set("left_shoulder", place(0.11, 0.19), 0.5);
-        set("right_shoulder", place(-0.11, 0.19), 0.5);
-        set("left_hip", place(0.06, 0.5), 0.5);
-        set("right_hip", place(-0.06, 0.5), 0.5);
-        for (hand, elbow, k, across) in [
-            ("left_hand", "left_elbow", found(left_hand), 0.16),
-            ("right_hand", "right_elbow", found(right_hand), -0.16),
+        set("torso", at(start, TORSO_BEHIND * height), 0.8);
+        let crown = found(head);
+        match &body {
+            Some(b) => set("head", b.head, 0.8),
+            None => set(
+                "head",
+                crown.map_or(place(0.0, 0.07), |i| inward(i, head_radius, head_radius)),
+                if crown.is_some() { 0.8 } else { 0.4 },
+            ),
+        }
+        let (neck, shoulders, upper) = match body.as_ref().and_then(|b| b.upper) {
+            Some((neck, shoulders)) => (neck, shoulders, 0.7),
+            None => (
+                place(0.0, 0.17),
+                [place(0.11, 0.19), place(-0.11, 0.19)],
+                0.5,
+            ),
+        };
+        set("neck", neck, upper);
+        set("left_shoulder", shoulders[0], upper);
+        set("right_shoulder", shoulders[1], upper);
+        let (hips, lower) = match body.as_ref().and_then(|b| b.hips) {
+            Some(hips) => (hips, 0.7),
+            None => ([place(0.06, 0.5), place(-0.06, 0.5)], 0.5),
+        };
+        set("left_hip", hips[0], lower);
+        set("right_hip", hips[1], lower);
+        let between = |i: usize, joint: &Point3<f64>, share: f64| {
+            self.between(info, frame, start, i, joint, share, LIMB_BEHIND * height)
+        };
+        for (hand, elbow, k, across, shoulder) in [
+            (
+                "left_hand",
+                "left_elbow",
+                found(left_hand),
+                0.16,
+                shoulders[0],
+            ),
+            (
+                "right_hand",
+                "right_elbow",
+                found(right_hand),
+                -0.16,
+                shoulders[1],
+            ),
         ] {
             match k {
                 Some(i) => {
-                    set(hand, along(i, HAND_IN_MM), 0.8);
-                    set(elbow, along(i, 0.45), 0.6);
+                    set(hand, inward(i, HAND_IN * height, HAND_BEHIND * height), 0.8);
+                    set(elbow, between(i, &shoulder, ELBOW_SHARE), 0.6);
                 }
                 None => {
                     set(hand, place(across, 0.52), 0.4);
@@ -337,14 +362,20 @@ impl Extrema {
                 }
             }
         }
-        for (foot, knee, k, across) in [
-            ("left_foot", "left_knee", found(left_foot), 0.06),
-            ("right_foot", "right_knee", found(right_foot), -0.06),
+        for (foot, knee, k, across, hip) in [
+            ("left_foot", "left_knee", found(left_foot), 0.06, hips[0]),
+            (
+                "right_foot",
+                "right_knee",
+                found(right_foot),
+                -0.06,
+                hips[1],
+            ),
         ] {
             match k {
                 Some(i) => {
-                    set(foot, along(i, FOOT_IN_MM), 0.8);
-                    set(knee, along(i, 0.5), 0.6);
+                    set(foot, inward(i, FOOT_IN * height, FOOT_BEHIND * height), 0.8);
+                    set(knee, between(i, &hip, KNEE_SHARE), 0.6);
                 }
                 None => {
                     set(foot, place(across, 0.95), 0.4);
@@ -356,5 +387,291 @@ impl Extrema {
             id: person.id,
             skeleton: s,
         }
+    }
+
+    /// The pixels of the shortest path from `i` back to the middle, `i` first.
+    fn path(&self, start: usize, i: usize) -> impl Iterator<Item = usize> + '_ {
+        let mut next = Some(i);
+        let mut steps = 0usize;
+        std::iter::from_fn(move || {
+            let k = next?;
+            let before = self.previous[k] as usize;
+            steps += 1;
+            next = (before != k && k != start && steps < self.previous.len()).then_some(before);
+            Some(k)
+        })
+    }
+
+    /// The point `share` of the way along the shortest path from `i` back to the middle to
+    /// where that path passes nearest `joint` (an elbow between the hand and the shoulder),
+    /// `behind` mm behind the surface.
+    #[allow(clippy::too_many_arguments)]
+    fn between(
+        &self,
+        info: &DepthInfo,
+        frame: &DepthFrame,
+        start: usize,
+        i: usize,
+        joint: &Point3<f64>,
+        share: f64,
+        behind: f64,
+    ) -> Point3<f64> {
+        let w = usize::from(frame.width);
+        let at = |k: usize| {
+            info.point(
+                (k % w) as f64,
+                (k / w) as f64,
+                f64::from(frame.depth_mm[k]) + behind,
+            )
+        };
+        let (mut walked, mut last) = (0.0, at(i));
+        let (mut nearest, mut to_joint) = (f64::INFINITY, 0.0);
+        for k in self.path(start, i) {
+            let p = at(k);
+            walked += (p - last).norm();
+            last = p;
+            let d = (p - joint).norm();
+            if d < nearest {
+                (nearest, to_joint) = (d, walked);
+            }
+        }
+        let goal = share * to_joint;
+        let (mut walked, mut last) = (0.0, at(i));
+        for k in self.path(start, i) {
+            let p = at(k);
+            walked += (p - last).norm();
+            last = p;
+            if walked >= goal {
+                return p;
+            }
+        }
+        last
+    }
+
+    /// The first point of the shortest path from `i` back to the middle at least `mm` from
+    /// the surface point at `i` (a straight distance, which the sensor's noise does not
+    /// lengthen), `behind` mm behind the surface.
+    fn inward(
+        &self,
+        info: &DepthInfo,
+        frame: &DepthFrame,
+        start: usize,
+        i: usize,
+        mm: f64,
+        behind: f64,
+    ) -> Point3<f64> {
+        let w = usize::from(frame.width);
+        let at = |k: usize, behind: f64| {
+            info.point(
+                (k % w) as f64,
+                (k / w) as f64,
+                f64::from(frame.depth_mm[k]) + behind,
+            )
+        };
+        let tip = at(i, 0.0);
+        let mut last = i;
+        for k in self.path(start, i) {
+            last = k;
+            if (at(k, 0.0) - tip).norm() >= mm {
+                break;
+            }
+        }
+        at(last, behind)
+    }
+}
+
+/// Sizes of the body as shares of its height (crown to soles), for a body of ordinary
+/// proportions: the head's radius where the outline cannot be read; how far the middle of the
+/// hand is from the fingertips and of the foot from the toes; and how far behind the surface
+/// the sensor sees lie the torso's joints (neck, torso), the limbs' (shoulders, hips, elbows,
+/// knees), the hand's and the foot's.
+const HEAD_RADIUS: f64 = 0.06;
+/// The elbow's share of the way from the fingertips to the shoulder, and the knee's from the
+/// toes to the hip, along the surface.
+const ELBOW_SHARE: f64 = 0.58;
+const KNEE_SHARE: f64 = 0.54;
+const HAND_IN: f64 = 0.08;
+const FOOT_IN: f64 = 0.04;
+const TORSO_BEHIND: f64 = 0.05;
+const LIMB_BEHIND: f64 = 0.03;
+const HAND_BEHIND: f64 = 0.02;
+const FOOT_BEHIND: f64 = 0.06;
+
+/// What a person's outline shows of their head, neck, shoulders and hips, read row by row
+/// down from the crown: the head is widest at its middle, the neck narrowest below it, the
+/// shoulders where the outline widens again, the hips above the gap between the legs.
+struct Silhouette {
+    head: Point3<f64>,
+    /// The neck and the shoulders (left, right), where the outline widens below the neck.
+    upper: Option<(Point3<f64>, [Point3<f64>; 2])>,
+    /// The hips (left, right), where the legs part.
+    hips: Option<[Point3<f64>; 2]>,
+}
+
+/// The narrowest a head is, as a share of the height (a tuft of hair or a hat's crown is
+/// narrower).
+const MIN_HEAD: f64 = 0.07;
+
+/// Columns of gap a row of the outline may have and still be one row (sensor dropouts).
+const GAP: usize = 1;
+
+/// The row `v` of `label`'s outline through column `u` (or the nearest of theirs within a few
+/// columns): its first and last columns.
+fn span(
+    labels: &[u32],
+    w: usize,
+    label: u32,
+    v: usize,
+    u: usize,
+    columns: (usize, usize),
+) -> Option<(usize, usize)> {
+    let (c0, c1) = columns;
+    let row = &labels[v * w..(v + 1) * w];
+    let seed = (0..=4usize).find_map(|d| {
+        [u.checked_sub(d), Some(u + d)]
+            .into_iter()
+            .flatten()
+            .find(|&c| c >= c0 && c <= c1 && row[c] == label)
+    })?;
+    let (mut left, mut right) = (seed, seed);
+    let (mut c, mut misses) = (seed, 0);
+    while c > c0 && misses <= GAP {
+        c -= 1;
+        if row[c] == label {
+            (left, misses) = (c, 0);
+        } else {
+            misses += 1;
+        }
+    }
+    (c, misses) = (seed, 0);
+    while c < c1 && misses <= GAP {
+        c += 1;
+        if row[c] == label {
+            (right, misses) = (c, 0);
+        } else {
+            misses += 1;
+        }
+    }
+    Some((left, right))
+}
+
+impl Silhouette {
+    fn measure(
+        labels: &[u32],
+        frame: &DepthFrame,
+        info: &DepthInfo,
+        person: &Person,
+        crown: usize,
+        middle: usize,
+        height: f64,
+    ) -> Option<Silhouette> {
+        let w = usize::from(frame.width);
+        let label = person.label;
+        let (uc, vc) = (crown % w, crown / w);
+        let (um, vm) = (middle % w, middle / w);
+        if vm <= vc + 8 {
+            return None;
+        }
+        let z = f64::from(frame.depth_mm[middle]);
+        let mm_per_px = z / info.intrinsics.fx;
+        // The body's axis from the crown down to the middle, and on down.
+        let axis = |v: usize| -> usize {
+            let t = (v.min(vm) - vc) as f64 / (vm - vc) as f64;
+            (uc as f64 + t * (um as f64 - uc as f64)).round() as usize
+        };
+        let width = |v: usize| {
+            span(labels, w, label, v, axis(v), person.columns).map(|(a, b)| (a, b, b - a + 1))
+        };
+        // The head's widest row: going down from the crown, the widest before the outline
+        // narrows into the neck (arms out at the shoulders are wider, but below the neck).
+        let upper_half = vc + (vm - vc) / 2;
+        let mut head_row_w: Option<(usize, usize)> = None;
+        for v in vc..=upper_half {
+            let Some((_, _, n)) = width(v) else { continue };
+            match head_row_w {
+                Some((_, m)) if 20 * n < 17 * m && m as f64 * mm_per_px >= MIN_HEAD * height => {
+                    break;
+                }
+                Some((_, m)) if n <= m => {}
+                _ => head_row_w = Some((v, n)),
+            }
+        }
+        let (head_row, head_w) = head_row_w?;
+        let head_radius_mm = (0.5 * head_w as f64 * mm_per_px).clamp(0.03 * height, 0.08 * height);
+        let r_px = (head_w / 2).max(1);
+        let point = |u: f64, v: usize, behind: f64| -> Point3<f64> {
+            let i = v * w + (u.round().max(0.0) as usize).min(w - 1);
+            let d = f64::from(frame.depth_mm[i]);
+            // Where the sensor has nothing there, the middle's depth.
+            let d = if d > 0.0 && labels[i] == label { d } else { z };
+            info.point(u, v as f64, d + behind)
+        };
+        let (h0, h1, _) = width(head_row)?;
+        let head = point(0.5 * (h0 + h1) as f64, head_row, head_radius_mm);
+        // The performer faces the sensor: their left is the sensor's right, −X, which is the
+        // image's right unless the image is mirrored.
+        let left_is_right = info.point(1.0, 0.0, 1000.0).x < info.point(0.0, 0.0, 1000.0).x;
+        let sides =
+            |lo: Point3<f64>, hi: Point3<f64>| if left_is_right { [hi, lo] } else { [lo, hi] };
+        // The neck: the narrowest row below the head's widest; the shoulders: where the
+        // outline is half again as wide as the neck.
+        let mut neck = None;
+        let mut shoulder_row = None;
+        for v in head_row + head_w / 4..vm {
+            let Some((_, _, n)) = width(v) else { continue };
+            let narrowest = neck.map_or(usize::MAX, |(_, m)| m);
+            if n < narrowest && 5 * n < 4 * head_w {
+                neck = Some((v, n));
+            } else if neck.is_some() && 2 * n >= 3 * narrowest {
+                shoulder_row = Some(v);
+                break;
+            }
+        }
+        let upper = neck
+            .zip(shoulder_row)
+            .and_then(|((neck_row, neck_w), shoulder_row)| {
+                let (n0, n1, _) = width(neck_row)?;
+                let neck_u = 0.5 * (n0 + n1) as f64;
+                // The shoulders a little below the outline's shoulder line, inside it by an
+                // arm's half-width: of the rows there and a head lower (where raised arms have
+                // left the chest), the narrower.
+                let below = (shoulder_row + r_px / 2).min(vm);
+                let chest = (shoulder_row + 2 * r_px).min(vm);
+                let arm = 0.5 * neck_w as f64;
+                let (s0, s1, _) = width(below)?;
+                let (c0, c1, _) = width(chest)?;
+                let lo = (neck_u - s0 as f64 - arm).min(neck_u - c0 as f64);
+                let hi = (s1 as f64 - neck_u - arm).min(c1 as f64 - neck_u);
+                let neck = point(neck_u, shoulder_row, TORSO_BEHIND * height);
+                let shoulders = sides(
+                    point(neck_u - lo.max(0.0), below, LIMB_BEHIND * height),
+                    point(neck_u + hi.max(0.0), below, LIMB_BEHIND * height),
+                );
+                Some((neck, shoulders))
+            });
+        // The hips: just above the first row below the middle where the legs part, each in
+        // the middle of its leg.
+        let h = usize::from(frame.height);
+        let last = person.rows.1.min(h - 1);
+        let hips = (vm..last)
+            .find(|&v| {
+                let row = &labels[v * w..(v + 1) * w];
+                !(um.saturating_sub(1)..=(um + 1).min(w - 1)).any(|c| row[c] == label)
+            })
+            .and_then(|crotch| {
+                let hip_row = crotch.saturating_sub(r_px / 2).max(vm);
+                let leg = (crotch + 2).min(last);
+                let row = &labels[leg * w..(leg + 1) * w];
+                let (c0, c1) = person.columns;
+                let a = (c0..um).rev().find(|&c| row[c] == label)?;
+                let b = (um..=c1).find(|&c| row[c] == label)?;
+                let a = span(labels, w, label, leg, a, (c0, um))?;
+                let b = span(labels, w, label, leg, b, (um, c1))?;
+                Some(sides(
+                    point(0.5 * (a.0 + a.1) as f64, hip_row, LIMB_BEHIND * height),
+                    point(0.5 * (b.0 + b.1) as f64, hip_row, LIMB_BEHIND * height),
+                ))
+            });
+        Some(Silhouette { head, upper, hips })
     }
 }
