@@ -1,6 +1,6 @@
 //! Depth frames: reading each replay form, writing and reading rigmap's own recordings, the
 //! hand-off of a frame to its reader, libfreenect's raw-to-millimetre conversion, the baseline
-//! tracker, and rendering synthetic frames. All on the data in `tests/data`.
+//! tracker and rigmap's own (320x240 and 640x480), and rendering synthetic frames. All on the data in `tests/data`.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -139,6 +139,37 @@ fn bench(c: &mut Criterion) {
     c.bench_function("baseline tracker: a 640x480 frame", |b| {
         b.iter(|| baseline.track(&info, &frames[0], &mut users))
     });
+
+    // rigmap's tracker, depth frame to skeletons, on a synthetic performer waving at 2.5 m.
+    for (width, height) in [(320u16, 240u16), (640, 480)] {
+        let take = dir.join(format!("wave-{width}.rdepth"));
+        let settings = SynthSettings {
+            person: Person {
+                body: data("gltf/CesiumMan.glb"),
+                motion: data("bvh/animdrawings_fair1_wave_hello.bvh"),
+            },
+            width,
+            height,
+            max_frames: Some(30),
+            ..SynthSettings::default()
+        };
+        synth(&settings, &take).unwrap();
+        let mut reader = Reader::open(&take).unwrap();
+        let info = reader.info().clone();
+        let mut frames = Vec::new();
+        let mut f = DepthFrame::new(width, height);
+        while reader.next_frame(&mut f).unwrap() {
+            frames.push(f.clone());
+        }
+        let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+        let mut k = 0;
+        c.bench_function(&format!("rigmap tracker: a {width}x{height} frame"), |b| {
+            b.iter(|| {
+                tracker.track(&info, &frames[k % frames.len()], &mut users);
+                k += 1;
+            })
+        });
+    }
 
     let settings = SynthSettings {
         person: Person {

@@ -1,7 +1,7 @@
 //! The frame loop allocates nothing in steady state: a counting global allocator watches the
 //! thread that steps the retargeter through real motion, on a puppet (transfer mode, with
 //! options, limits, a spread run and both filters) and on a human rig (match mode), and every
-//! kind of output (OSC, servo, VMC, DMX).
+//! kind of output (OSC, servo, VMC, DMX); and the open tracker, depth frame to skeletons.
 
 mod common;
 
@@ -308,5 +308,68 @@ fn the_service_loop_allocates_nothing_in_steady_state() {
     );
     drop(slave);
     let _ = drain.join();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_open_tracker_allocates_nothing_in_steady_state() {
+    use rigmap::depth::DepthFrame;
+    use rigmap::depth::paced::Frames;
+    use rigmap::depth::rdepth::Reader;
+    use rigmap::synth::{Person, SynthSettings, synth};
+
+    // Two people, one waving, one walking, at 320x240: the floor, the segmentation with its
+    // joins and splits, the ids, the extrema and the outline all run.
+    let dir = scratch("alloc", "tracker");
+    let take = dir.join("two.rdepth");
+    let person = |motion: &str| Person {
+        body: root().join("tests/data/gltf/CesiumMan.glb"),
+        motion: root().join("tests/data/bvh").join(motion),
+    };
+    let settings = SynthSettings {
+        person: person("animdrawings_fair1_wave_hello.bvh"),
+        second: Some(person("cmu_131_01_start_walk_stop.bvh")),
+        width: 320,
+        height: 240,
+        max_frames: Some(20),
+        ..SynthSettings::default()
+    };
+    synth(&settings, &take).unwrap();
+    let mut reader = Reader::open(&take).unwrap();
+    let info = reader.info().clone();
+    let mut frames = Vec::new();
+    let mut f = DepthFrame::new(info.width, info.height);
+    while reader.next_frame(&mut f).unwrap() {
+        frames.push(f.clone());
+    }
+    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+    let mut users = Vec::with_capacity(8);
+    // The first pass sizes every buffer; the second, on the same frames, is steady state.
+    let mut seen = 0;
+    let sizing = allocations();
+    for frame in &frames {
+        tracker.track(&info, frame, &mut users);
+        seen += users.len();
+    }
+    assert!(
+        seen >= 2 * frames.len() - 2,
+        "{seen} users in {} frames",
+        frames.len()
+    );
+    assert!(allocations() > sizing, "the first frame sizes the buffers");
+    let before = allocations();
+    let mut tracked = 0;
+    for frame in &frames {
+        tracker.track(&info, frame, &mut users);
+        tracked += users.len();
+    }
+    let made = allocations() - before;
+    assert_eq!(
+        made,
+        0,
+        "{made} allocations tracking {} frames",
+        frames.len()
+    );
+    assert_eq!(tracked, seen);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -176,7 +176,7 @@ impl Tracker for Extrema {
             let Some(start) = start else { continue };
             self.spread(frame, label, &[start], true);
             // Each extremity: the farthest pixel from the middle and the extremities so far.
-            let mut extrema: Vec<usize> = Vec::with_capacity(EXTREMA);
+            let mut extrema: heapless::Vec<usize, EXTREMA> = heapless::Vec::new();
             for _ in 0..EXTREMA {
                 let mut far = None;
                 let mut reach = 0.0;
@@ -192,7 +192,7 @@ impl Tracker for Extrema {
                 let Some(far) = far.filter(|_| reach >= MIN_REACH_MM) else {
                     break;
                 };
-                extrema.push(far);
+                let _ = extrema.push(far);
                 self.spread(frame, label, &[far], false);
             }
             users.push(self.pose(info, frame, person, start, &extrema));

@@ -108,16 +108,18 @@ pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) 
 
 /// The least-squares plane of `plane`'s inliers.
 fn refit(plane: &Plane, points: &[Point3<f64>]) -> Option<Plane> {
-    let inliers: Vec<&Point3<f64>> = points
-        .iter()
-        .filter(|p| plane.height_mm(p).abs() <= tolerance_mm(p))
-        .collect();
-    if inliers.len() < 3 {
+    let inliers = || {
+        points
+            .iter()
+            .filter(|p| plane.height_mm(p).abs() <= tolerance_mm(p))
+    };
+    let count = inliers().count();
+    if count < 3 {
         return None;
     }
-    let centre = inliers.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / inliers.len() as f64;
+    let centre = inliers().fold(Vector3::zeros(), |s, p| s + p.coords) / count as f64;
     let mut cov = Matrix3::zeros();
-    for p in &inliers {
+    for p in inliers() {
         let d = p.coords - centre;
         cov += d * d.transpose();
     }

@@ -92,6 +92,21 @@ pub struct Segmenter {
     regions: Vec<Region>,
     tracks: Vec<Track>,
     next_id: u32,
+    /// Buffers kept from frame to frame, so steady state allocates nothing.
+    scratch: Scratch,
+}
+
+#[derive(Default)]
+struct Scratch {
+    into: Vec<u32>,
+    top: Vec<Option<(f64, f64)>>,
+    raw: Vec<f64>,
+    smooth: Vec<f64>,
+    cuts: Vec<usize>,
+    parts: Vec<Region>,
+    pairs: Vec<(f64, usize, usize)>,
+    person_done: Vec<bool>,
+    track_done: Vec<bool>,
 }
 
 /// Whether two neighbouring depths lie on one surface.
@@ -226,7 +241,9 @@ impl Segmenter {
     /// upper; its pixels are relabelled.
     fn join_stacked(&mut self) {
         let n = self.regions.len();
-        let mut into: Vec<u32> = (0..n as u32).collect();
+        let mut into = std::mem::take(&mut self.scratch.into);
+        into.clear();
+        into.extend(0..n as u32);
         let eligible = |r: &Region| r.pixels >= 30 && r.hi_h <= 2400.0;
         for a in 1..n {
             for b in 1..n {
@@ -248,6 +265,7 @@ impl Segmenter {
             }
         }
         if into.iter().enumerate().all(|(k, &t)| k as u32 == t) {
+            self.scratch.into = into;
             return;
         }
         for l in self.labels.iter_mut() {
@@ -271,6 +289,7 @@ impl Segmenter {
                 );
             }
         }
+        self.scratch.into = into;
     }
 
     /// Cuts region `label` at the lowest point of its outline between two heads: columns whose
@@ -281,7 +300,16 @@ impl Segmenter {
         let (c0, c1) = r.columns;
         let (r0, r1) = r.rows;
         // Per column, the region's highest point: its height and its x.
-        let mut top: Vec<Option<(f64, f64)>> = vec![None; c1 - c0 + 1];
+        let Scratch {
+            top,
+            raw,
+            smooth,
+            cuts,
+            parts,
+            ..
+        } = &mut self.scratch;
+        top.clear();
+        top.resize(c1 - c0 + 1, None);
         for u in c0..=c1 {
             for v in r0..=r1 {
                 let i = v * w + u;
@@ -292,16 +320,16 @@ impl Segmenter {
             }
         }
         // Smoothed over 5 columns; a missing column is as low as the region's lowest.
-        let raw: Vec<f64> = top.iter().map(|t| t.map_or(r.lo_h, |t| t.0)).collect();
-        let smooth: Vec<f64> = (0..raw.len())
-            .map(|k| {
-                let (a, b) = (k.saturating_sub(2), (k + 2).min(raw.len() - 1));
-                raw[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
-            })
-            .collect();
+        raw.clear();
+        raw.extend(top.iter().map(|t| t.map_or(r.lo_h, |t| t.0)));
+        smooth.clear();
+        smooth.extend((0..raw.len()).map(|k| {
+            let (a, b) = (k.saturating_sub(2), (k + 2).min(raw.len() - 1));
+            raw[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
+        }));
         let x_of = |k: usize| top[k].map(|t| t.1);
         // Heads: local maxima, then the cut between each pair that stands out from it.
-        let mut cuts = Vec::new();
+        cuts.clear();
         let mut last_peak: Option<usize> = None;
         for k in 1..smooth.len().saturating_sub(1) {
             if !(smooth[k] >= smooth[k - 1] && smooth[k] > smooth[k + 1]) {
@@ -331,7 +359,8 @@ impl Segmenter {
             return;
         }
         // Relabel: columns from each cut on go to a new region.
-        let mut parts: Vec<Region> = (0..=cuts.len()).map(|_| Region::new()).collect();
+        parts.clear();
+        parts.extend((0..=cuts.len()).map(|_| Region::new()));
         let first_new = self.regions.len() as u32;
         for v in r0..=r1 {
             for u in c0..=c1 {
@@ -346,16 +375,21 @@ impl Segmenter {
                 parts[part].add(&self.points[i], self.heights[i], u, v);
             }
         }
-        let mut parts = parts.into_iter();
-        self.regions[label as usize] = parts.next().expect("the first part");
-        self.regions.extend(parts);
+        self.regions[label as usize] = parts[0].clone();
+        self.regions.extend(parts.drain(1..));
     }
 
     /// Gives each person the id of the nearest person remembered, or a new one.
     fn identify(&mut self, people: &mut [Person], time_s: f64) {
         self.tracks.retain(|t| time_s - t.seen_s <= FORGET_S);
         let ground = |p: &Point3<f64>| nalgebra::Vector2::new(p.x, p.z);
-        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        let Scratch {
+            pairs,
+            person_done,
+            track_done,
+            ..
+        } = &mut self.scratch;
+        pairs.clear();
         for (k, person) in people.iter().enumerate() {
             for (t, track) in self.tracks.iter().enumerate() {
                 let d = (ground(&person.centroid) - ground(&track.centroid)).norm();
@@ -365,9 +399,11 @@ impl Segmenter {
             }
         }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut person_done = vec![false; people.len()];
-        let mut track_done = vec![false; self.tracks.len()];
-        for (_, k, t) in pairs {
+        person_done.clear();
+        person_done.resize(people.len(), false);
+        track_done.clear();
+        track_done.resize(self.tracks.len(), false);
+        for &(_, k, t) in pairs.iter() {
             if person_done[k] || track_done[t] {
                 continue;
             }
