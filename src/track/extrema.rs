@@ -5,7 +5,7 @@
 //! Per frame: the floor and the people on it ([`super::floor`], [`super::segment`]); per
 //! person, Dijkstra over their pixels (8 neighbours, continuous depth, steps weighted by their
 //! length in space) from the pixel nearest their middle, then again from each extremity found,
-//! up to five, while the farthest point is at least 25 cm away. Of the extremities well above
+//! up to five, while the farthest point is at least 25 cm and a fifth of the person's height away. Of the extremities well above
 //! the middle, the one nearest the body's axis is the head; those in the lowest third are the
 //! feet; the rest are the hands, left and right by side (the performer faces the sensor).
 //!
@@ -36,6 +36,9 @@ use crate::skeleton::frame::{JointSample, SkeletonFrame};
 
 const EXTREMA: usize = 5;
 const MIN_REACH_MM: f64 = 250.0;
+/// An extremity stands at least this share of the person's height from their middle and
+/// the extremities found before it (less is an elbow or a knee of a limb already found).
+const MIN_REACH: f64 = 0.2;
 const BEHIND_MM: f64 = 50.0;
 
 #[derive(Default)]
@@ -189,7 +192,8 @@ impl Tracker for Extrema {
                         }
                     }
                 }
-                let Some(far) = far.filter(|_| reach >= MIN_REACH_MM) else {
+                let least = MIN_REACH_MM.max(MIN_REACH * person.top_mm);
+                let Some(far) = far.filter(|_| reach >= least) else {
                     break;
                 };
                 let _ = extrema.push(far);
@@ -335,42 +339,28 @@ impl Extrema {
         let between = |i: usize, joint: &Point3<f64>, share: f64| {
             self.between(info, frame, start, i, joint, share, LIMB_BEHIND * height)
         };
-        for (hand, elbow, k, across, shoulder) in [
-            (
-                "left_hand",
-                "left_elbow",
-                found(left_hand),
-                0.16,
-                shoulders[0],
-            ),
-            (
-                "right_hand",
-                "right_elbow",
-                found(right_hand),
-                -0.16,
-                shoulders[1],
-            ),
+        for (hand, elbow, k, shoulder) in [
+            ("left_hand", "left_elbow", found(left_hand), shoulders[0]),
+            ("right_hand", "right_elbow", found(right_hand), shoulders[1]),
         ] {
             match k {
                 Some(i) => {
                     set(hand, inward(i, HAND_IN * height, HAND_BEHIND * height), 0.8);
                     set(elbow, between(i, &shoulder, ELBOW_SHARE), 0.6);
                 }
+                // Not an extremity: most often the arm hangs by the body, the hand in front
+                // of the thigh.
                 None => {
-                    set(hand, place(across, 0.52), 0.4);
-                    set(elbow, place(across * 0.95, 0.35), 0.4);
+                    let down =
+                        |share: f64| shoulder - nalgebra::Vector3::new(0.0, share * height, 0.0);
+                    set(hand, down(HANG_HAND), 0.4);
+                    set(elbow, down(HANG_ELBOW), 0.4);
                 }
             }
         }
-        for (foot, knee, k, across, hip) in [
-            ("left_foot", "left_knee", found(left_foot), 0.06, hips[0]),
-            (
-                "right_foot",
-                "right_knee",
-                found(right_foot),
-                -0.06,
-                hips[1],
-            ),
+        for (foot, knee, k, hip) in [
+            ("left_foot", "left_knee", found(left_foot), hips[0]),
+            ("right_foot", "right_knee", found(right_foot), hips[1]),
         ] {
             match k {
                 Some(i) => {
@@ -378,8 +368,9 @@ impl Extrema {
                     set(knee, between(i, &hip, KNEE_SHARE), 0.6);
                 }
                 None => {
-                    set(foot, place(across, 0.95), 0.4);
-                    set(knee, place(across, 0.73), 0.4);
+                    let down = |share: f64| hip - nalgebra::Vector3::new(0.0, share * height, 0.0);
+                    set(foot, down(HANG_FOOT), 0.4);
+                    set(knee, down(HANG_KNEE), 0.4);
                 }
             }
         }
@@ -490,6 +481,12 @@ const HEAD_RADIUS: f64 = 0.06;
 /// toes to the hip, along the surface.
 const ELBOW_SHARE: f64 = 0.58;
 const KNEE_SHARE: f64 = 0.54;
+/// Where a limb that is no extremity hangs below its shoulder or hip, in shares of the height:
+/// the elbow and the hand of an arm by the body, the knee and the foot of a leg.
+const HANG_ELBOW: f64 = 0.19;
+const HANG_HAND: f64 = 0.33;
+const HANG_KNEE: f64 = 0.25;
+const HANG_FOOT: f64 = 0.48;
 const HAND_IN: f64 = 0.08;
 const FOOT_IN: f64 = 0.04;
 const TORSO_BEHIND: f64 = 0.05;
