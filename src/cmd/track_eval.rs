@@ -40,7 +40,8 @@ pub struct Args {
     /// the tracker's in red.
     #[arg(long, value_name = "FILE.png")]
     pub worst_png: Option<PathBuf>,
-    /// Write the worst frames into this folder, truth (white) and estimate (red) side by side.
+    /// Write the worst frames into this folder, truth (white, over the true people) and estimate
+    /// (red, over the people the tracker segmented) side by side.
     #[arg(long, value_name = "DIR")]
     pub png: Option<PathBuf>,
     /// How many worst frames `--png` writes.

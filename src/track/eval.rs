@@ -111,6 +111,8 @@ struct Worst {
     mean_mm: f64,
     frame: DepthFrame,
     labels: Vec<u8>,
+    /// The tracker's own segmentation (its k-th person as k), where it has one.
+    tracked: Option<Vec<u8>>,
     truth: Vec<BTreeMap<String, [f64; 3]>>,
     estimate: Vec<BTreeMap<String, [f64; 3]>>,
 }
@@ -228,6 +230,17 @@ pub fn evaluate(
                     mean_mm: mean,
                     frame: frame.clone(),
                     labels: reader.labels().to_vec(),
+                    tracked: tracker.labels().map(|(regions, people)| {
+                        regions
+                            .iter()
+                            .map(|r| {
+                                people
+                                    .iter()
+                                    .position(|p| p == r)
+                                    .map_or(0, |k| k as u8 + 1)
+                            })
+                            .collect()
+                    }),
                     truth: truth
                         .users
                         .iter()
@@ -240,7 +253,12 @@ pub fn evaluate(
     }
     use crate::depth::picture;
     let draw = |w: &Worst, truth: bool, estimate: bool| {
-        let mut rgb = picture::rgb(&w.frame, (!w.labels.is_empty()).then_some(&w.labels[..]));
+        // The truth's people tinted under the truth, the tracker's own under its estimate.
+        let labels = match (&w.tracked, truth) {
+            (Some(t), false) => &t[..],
+            _ => &w.labels[..],
+        };
+        let mut rgb = picture::rgb(&w.frame, (!labels.is_empty()).then_some(labels));
         for t in w.truth.iter().filter(|_| truth) {
             picture::skeleton(&mut rgb, &info, Profile::Nite, t, [255, 255, 255]);
         }

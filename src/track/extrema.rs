@@ -5,7 +5,7 @@
 //! Per frame: the floor and the people on it ([`super::floor`], [`super::segment`]); per
 //! person, Dijkstra over their pixels (8 neighbours, continuous depth, steps weighted by their
 //! length in space) from the pixel nearest their middle, then again from each extremity found,
-//! up to five, while the farthest point is at least 25 cm and a fifth of the person's height away. Of the extremities well above
+//! up to seven, while the farthest point is at least 25 cm and a fifth of the person's height away. Of the extremities well above
 //! the middle, the one nearest the body's axis is the head; those in the lowest third are the
 //! feet; the rest are the hands, left and right by side (the performer faces the sensor).
 //!
@@ -34,12 +34,17 @@ use crate::depth::{DepthFrame, DepthInfo};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{JointSample, SkeletonFrame};
 
-const EXTREMA: usize = 5;
+/// Extremities looked for: the head, hands and feet, and two more, as a leg half hidden behind
+/// the other or a shoulder seen edge-on can stand out farther than the head.
+const EXTREMA: usize = 7;
 const MIN_REACH_MM: f64 = 250.0;
 /// An extremity stands at least this share of the person's height from their middle and
 /// the extremities found before it (less is an elbow or a knee of a limb already found).
 const MIN_REACH: f64 = 0.2;
 const BEHIND_MM: f64 = 50.0;
+/// The crown stands at least this share of the height above the middle (a shoulder's edge,
+/// which may be an extremity, is lower).
+const HEAD_ABOVE: f64 = 0.3;
 
 #[derive(Default)]
 pub struct Extrema {
@@ -51,6 +56,8 @@ pub struct Extrema {
     distance: Vec<f64>,
     previous: Vec<u32>,
     heap: BinaryHeap<Reverse<(u64, u32)>>,
+    /// Each user's last skeleton, for [`Extrema::hold`].
+    last: heapless::Vec<TrackedUser, 8>,
 }
 
 impl Extrema {
@@ -199,9 +206,56 @@ impl Tracker for Extrema {
                 let _ = extrema.push(far);
                 self.spread(frame, label, &[far], false);
             }
-            users.push(self.pose(info, frame, person, start, &extrema));
+            let mut user = self.pose(info, frame, person, start, &extrema);
+            self.hold(&mut user);
+            users.push(user);
         }
         self.people = people;
+        // Remember this frame's users (the oldest make room for the new).
+        for u in users.iter() {
+            match self.last.iter_mut().find(|l| l.id == u.id) {
+                Some(l) => l.clone_from(u),
+                None => {
+                    if self.last.is_full() {
+                        self.last.remove(0);
+                    }
+                    let _ = self.last.push(u.clone());
+                }
+            }
+        }
+    }
+}
+
+/// How long a joint found in one frame is held, moving with the torso, through frames where it
+/// is not (a hand passing in front of the body, a frame of noise), and at what confidence.
+const HOLD_S: f64 = 0.3;
+const HELD: f32 = 0.5;
+
+impl Extrema {
+    /// Where a joint was found recently and is only guessed now, it stays where it was found,
+    /// carried along by the torso, for up to [`HOLD_S`]: a limb the extremities lose for a few
+    /// frames does not jump to its resting guess and back.
+    fn hold(&self, user: &mut TrackedUser) {
+        let Some(last) = self.last.iter().find(|l| l.id == user.id) else {
+            return;
+        };
+        let age = user.skeleton.time_s - last.skeleton.time_s;
+        if !(0.0..=HOLD_S).contains(&age) {
+            return;
+        }
+        let torso = joint("torso");
+        let moved = user.skeleton.joints[torso].position - last.skeleton.joints[torso].position;
+        for (now, before) in user.skeleton.joints.iter_mut().zip(&last.skeleton.joints) {
+            if now.confidence < HELD && before.confidence >= HELD {
+                now.position = before.position + moved;
+                now.confidence = if before.confidence > HELD {
+                    HELD
+                } else {
+                    // Held once already: let it go at the next frame.
+                    HELD - 0.01
+                };
+            }
+        }
     }
 }
 
@@ -245,7 +299,8 @@ impl Extrema {
             .iter()
             .enumerate()
             .filter(|(_, (_, p))| {
-                (p.x - middle.x).abs() < 0.25 * first_height && p.y > middle.y + 0.2 * first_height
+                (p.x - middle.x).abs() < 0.25 * first_height
+                    && p.y > middle.y + HEAD_ABOVE * first_height
             })
             .min_by(|a, b| {
                 (a.1.1.x - middle.x)
@@ -297,7 +352,7 @@ impl Extrema {
         };
         let found = |k: Option<usize>| k.map(|k| points[k].0);
         let body = found(head).and_then(|crown| {
-            Silhouette::measure(labels, frame, info, person, crown, start, height)
+            Silhouette::measure(labels, frame, info, person, crown, start, height, bottom.y)
         });
         let inward =
             |i: usize, mm: f64, behind: f64| self.inward(info, frame, start, i, mm, behind);
@@ -365,7 +420,10 @@ impl Extrema {
             match k {
                 Some(i) => {
                     set(foot, inward(i, FOOT_IN * height, FOOT_BEHIND * height), 0.8);
-                    set(knee, between(i, &hip, KNEE_SHARE), 0.6);
+                    let ankle_y = bottom.y + ANKLE * height;
+                    let behind = LIMB_BEHIND * height;
+                    let knee_at = self.knee(info, frame, start, i, &hip, ankle_y, behind);
+                    set(knee, knee_at, 0.6);
                 }
                 None => {
                     let down = |share: f64| hip - nalgebra::Vector3::new(0.0, share * height, 0.0);
@@ -439,6 +497,59 @@ impl Extrema {
         last
     }
 
+    /// The knee: half way along the surface from where the shortest path from the foot's tip
+    /// `i` rises above the ankle's height `ankle_y` (past the foot, which may point at the
+    /// sensor) to where it passes nearest the hip, `behind` mm behind the surface.
+    #[allow(clippy::too_many_arguments)]
+    fn knee(
+        &self,
+        info: &DepthInfo,
+        frame: &DepthFrame,
+        start: usize,
+        i: usize,
+        hip: &Point3<f64>,
+        ankle_y: f64,
+        behind: f64,
+    ) -> Point3<f64> {
+        let w = usize::from(frame.width);
+        let at = |k: usize, behind: f64| {
+            info.point(
+                (k % w) as f64,
+                (k / w) as f64,
+                f64::from(frame.depth_mm[k]) + behind,
+            )
+        };
+        let (mut walked, mut last) = (0.0, at(i, 0.0));
+        let mut ankle: Option<f64> = None;
+        let (mut nearest, mut to_hip) = (f64::INFINITY, 0.0);
+        for k in self.path(start, i) {
+            let p = at(k, 0.0);
+            walked += (p - last).norm();
+            last = p;
+            if ankle.is_none() && p.y >= ankle_y {
+                ankle = Some(walked);
+            }
+            let d = (p - hip).norm();
+            if d < nearest {
+                (nearest, to_hip) = (d, walked);
+            }
+        }
+        let from = ankle.unwrap_or(0.0).min(to_hip);
+        let goal = from + KNEE_SHARE * (to_hip - from);
+        let mut found = i;
+        let (mut walked, mut last) = (0.0, at(i, 0.0));
+        for k in self.path(start, i) {
+            let p = at(k, 0.0);
+            walked += (p - last).norm();
+            last = p;
+            found = k;
+            if walked >= goal {
+                break;
+            }
+        }
+        at(found, behind)
+    }
+
     /// The first point of the shortest path from `i` back to the middle at least `mm` from
     /// the surface point at `i` (a straight distance, which the sensor's noise does not
     /// lengthen), `behind` mm behind the surface.
@@ -478,9 +589,10 @@ impl Extrema {
 /// knees), the hand's and the foot's.
 const HEAD_RADIUS: f64 = 0.06;
 /// The elbow's share of the way from the fingertips to the shoulder, and the knee's from the
-/// toes to the hip, along the surface.
+/// ankle to the hip, along the surface; the ankle's height above the soles.
 const ELBOW_SHARE: f64 = 0.58;
-const KNEE_SHARE: f64 = 0.54;
+const KNEE_SHARE: f64 = 0.5;
+const ANKLE: f64 = 0.05;
 /// Where a limb that is no extremity hangs below its shoulder or hip, in shares of the height:
 /// the elbow and the hand of an arm by the body, the knee and the foot of a leg.
 const HANG_ELBOW: f64 = 0.19;
@@ -508,6 +620,9 @@ struct Silhouette {
 /// The narrowest a head is, as a share of the height (a tuft of hair or a hat's crown is
 /// narrower).
 const MIN_HEAD: f64 = 0.07;
+
+/// Where the legs part, as shares of the height above the soles.
+const CROTCH: (f64, f64) = (0.36, 0.56);
 
 /// Columns of gap a row of the outline may have and still be one row (sensor dropouts).
 const GAP: usize = 1;
@@ -553,6 +668,7 @@ fn span(
 }
 
 impl Silhouette {
+    #[allow(clippy::too_many_arguments)]
     fn measure(
         labels: &[u32],
         frame: &DepthFrame,
@@ -561,6 +677,7 @@ impl Silhouette {
         crown: usize,
         middle: usize,
         height: f64,
+        sole_y: f64,
     ) -> Option<Silhouette> {
         let w = usize::from(frame.width);
         let label = person.label;
@@ -654,6 +771,12 @@ impl Silhouette {
             .find(|&v| {
                 let row = &labels[v * w..(v + 1) * w];
                 !(um.saturating_sub(1)..=(um + 1).min(w - 1)).any(|c| row[c] == label)
+            })
+            .filter(|&crotch| {
+                // Where the legs part is between a third and a little over half the height up
+                // (lower, the legs overlap in view down to the knees or below).
+                let up = info.point(um as f64, crotch as f64, z).y - sole_y;
+                (CROTCH.0 * height..=CROTCH.1 * height).contains(&up)
             })
             .and_then(|crotch| {
                 let hip_row = crotch.saturating_sub(r_px / 2).max(vm);

@@ -109,6 +109,11 @@ struct Scratch {
     track_done: Vec<bool>,
 }
 
+/// At most this share of a region's rows may hold it in the column where it is cut in two.
+const MAX_CUT_SHARE: f64 = 0.5;
+/// Each part of a region cut in two reaches down to within this of the region's lowest point.
+const MAX_FEET_MM: f64 = 300.0;
+
 /// Whether two neighbouring depths lie on one surface.
 pub(super) fn continuous(a: u16, b: u16) -> bool {
     let (a, b) = (f64::from(a), f64::from(b));
@@ -294,7 +299,11 @@ impl Segmenter {
 
     /// Cuts region `label` at the lowest point of its outline between two heads: columns whose
     /// highest point stands at least 15 cm above the outline between them, 25 cm or more
-    /// apart (shoulder to shoulder, heads are 35–50 cm apart). The part right of each cut becomes a region of its own.
+    /// apart (shoulder to shoulder, heads are 35–50 cm apart), where the column between them
+    /// holds the region in under half its rows (a hand raised beside the head is no second
+    /// person: the column between them runs down through the body), and each part stands: it
+    /// reaches down to the region's feet and is at least 90 cm tall. The part right of each cut
+    /// becomes a region of its own.
     fn split(&mut self, label: u32, w: usize) {
         let r = self.regions[label as usize].clone();
         let (c0, c1) = r.columns;
@@ -344,7 +353,15 @@ impl Segmenter {
                     (Some(a), Some(b)) => (a - b).abs(),
                     _ => 0.0,
                 };
-                if smooth[p].min(smooth[k]) - depth >= 150.0 && apart >= 250.0 {
+                // Between two people the outline's column holds little of them (where they
+                // touch, shoulder to shoulder); between a head and a raised hand it runs down
+                // through the shoulder, the torso and on.
+                let cut = c0 + valley;
+                let held = (r0..=r1)
+                    .filter(|&v| self.labels[v * w + cut] == label)
+                    .count();
+                let apart_below = (held as f64) < MAX_CUT_SHARE * (r1 - r0 + 1) as f64;
+                if smooth[p].min(smooth[k]) - depth >= 150.0 && apart >= 250.0 && apart_below {
                     cuts.push(c0 + valley);
                     last_peak = Some(k);
                     continue;
@@ -358,21 +375,33 @@ impl Segmenter {
         if cuts.is_empty() {
             return;
         }
-        // Relabel: columns from each cut on go to a new region.
+        // The parts, columns from each cut on: each must be a person standing on the floor
+        // (a raised arm cut off at the shoulder stands on nothing).
         parts.clear();
         parts.extend((0..=cuts.len()).map(|_| Region::new()));
+        for v in r0..=r1 {
+            for u in c0..=c1 {
+                let i = v * w + u;
+                if self.labels[i] == label {
+                    let part = cuts.iter().filter(|&&c| u >= c).count();
+                    parts[part].add(&self.points[i], self.heights[i], u, v);
+                }
+            }
+        }
+        let standing = |p: &Region| p.lo_h <= r.lo_h + MAX_FEET_MM && p.hi_h - p.lo_h >= 900.0;
+        if !parts.iter().all(standing) {
+            return;
+        }
         let first_new = self.regions.len() as u32;
         for v in r0..=r1 {
             for u in c0..=c1 {
                 let i = v * w + u;
-                if self.labels[i] != label {
-                    continue;
+                if self.labels[i] == label {
+                    let part = cuts.iter().filter(|&&c| u >= c).count();
+                    if part > 0 {
+                        self.labels[i] = first_new + part as u32 - 1;
+                    }
                 }
-                let part = cuts.iter().filter(|&&c| u >= c).count();
-                if part > 0 {
-                    self.labels[i] = first_new + part as u32 - 1;
-                }
-                parts[part].add(&self.points[i], self.heights[i], u, v);
             }
         }
         self.regions[label as usize] = parts[0].clone();
