@@ -303,10 +303,11 @@ fn track_eval_scores_the_baseline_with_the_keys_scripts_read() {
         plain.to_str().unwrap(),
     ]);
     assert!(o.status.success());
+    // Without truth (a real sensor's recording), track-eval measures steadiness instead.
     let o = rigmap(&["track-eval", plain.to_str().unwrap()]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success());
-    assert!(err.contains("without ground truth"), "{err}");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("(no truth: steadiness): 6 frames"), "{out}");
     let o = rigmap(&["track-eval", take.to_str().unwrap(), "--tracker", "nite2"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(

@@ -125,3 +125,30 @@ fn two_synthetic_people_are_two_ids() {
         assert_eq!(ids, [1, 2], "frame {}", f.seq);
     }
 }
+
+#[test]
+fn the_tracker_keeps_a_waving_performer_and_their_bones_steady() {
+    // What `rigmap track-eval` reports on a recording without truth, on one whose truth says
+    // the performer is in view throughout.
+    let path = take("steady", false, 45);
+    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+    let s = rigmap::track::eval::steadiness(&path, tracker.as_mut()).unwrap();
+    eprintln!("{s:?}");
+    assert_eq!(s.frames, 45);
+    assert_eq!(s.ids, 1, "{s:?}");
+    assert_eq!((s.followed_frames, s.longest_run), (45, 45), "{s:?}");
+    let bone = |name: &str| s.bones.iter().find(|b| b.0 == name).unwrap().clone();
+    for name in [
+        "upper_arm.L",
+        "upper_arm.R",
+        "forearm.L",
+        "forearm.R",
+        "thigh.L",
+        "shin.R",
+    ] {
+        let (_, median, steady) = bone(name);
+        assert!((100.0..600.0).contains(&median), "{name}: {median} mm");
+        assert!(steady >= 0.8, "{name}: {:.0}% within 10%", 100.0 * steady);
+    }
+    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+}

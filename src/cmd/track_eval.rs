@@ -19,6 +19,13 @@
 //! ```
 //!
 //! Fractions are in 0..1; a median or mean with no joint found is `null`.
+//!
+//! A recording without truth (a real sensor's: a fakenect folder, a `.pcd`, PNGs, an
+//! `.rdepth` that `rigmap record` wrote) is measured for steadiness instead: the user seen in
+//! most frames, how long they were kept, and per nite bone its median length and the share of
+//! frames it stays within 10% of it (`--json`: `{"frames", "frames_with_users", "ids",
+//! "followed", "followed_frames", "longest_run", "bones": [[name, median_mm, share], ...],
+//! "ms_per_frame"}`).
 
 use std::path::PathBuf;
 
@@ -28,7 +35,8 @@ use crate::track::{self, eval};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A depth recording with ground truth (from `rigmap synth`).
+    /// A depth recording with ground truth (from `rigmap synth`), or any depth file rigmap
+    /// reads without it (a real sensor's), whose skeletons are then measured for steadiness.
     pub take: PathBuf,
     /// The tracker to score: rigmap (rigmap's own), extrema, baseline (the simplest), nite.
     #[arg(long, default_value = "rigmap", value_name = "NAME")]
@@ -67,7 +75,16 @@ pub fn run(args: &Args) -> Result<()> {
         dir: args.png.as_deref(),
         count: args.worst,
     };
-    let r = eval::evaluate(&args.take, tracker.as_mut(), &pictures)?;
+    let synthetic = args.take.extension().is_some_and(|e| e == "rdepth");
+    let r = match synthetic.then(|| eval::evaluate(&args.take, tracker.as_mut(), &pictures)) {
+        Some(Ok(r)) => r,
+        Some(Err(eval::EvalError::NoTruth(_))) | None => {
+            // A recording without truth (a real sensor's): how steady the skeletons are.
+            let mut tracker = track::by_name(&args.tracker).expect("known above");
+            return steadiness(args, tracker.as_mut());
+        }
+        Some(Err(e)) => return Err(e.into()),
+    };
     if args.json {
         println!("{}", serde_json::to_string(&r)?);
         return Ok(());
@@ -97,6 +114,32 @@ pub fn run(args: &Args) -> Result<()> {
             s.median_mm,
             s.mean_mm
         );
+    }
+    Ok(())
+}
+
+/// The report on a recording without truth.
+fn steadiness(args: &Args, tracker: &mut dyn track::Tracker) -> Result<()> {
+    let r = eval::steadiness(&args.take, tracker)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&r)?);
+        return Ok(());
+    }
+    println!(
+        "{} on {} (no truth: steadiness): {} frames, someone seen in {}, {} ids, {:.2} ms a frame",
+        r.tracker, r.recording, r.frames, r.frames_with_users, r.ids, r.ms_per_frame
+    );
+    let Some(id) = r.followed else {
+        println!("nobody was found");
+        return Ok(());
+    };
+    println!(
+        "followed user {id}: seen in {} frames, {} in a row at most",
+        r.followed_frames, r.longest_run
+    );
+    println!("{:<16} {:>10} {:>12}", "bone", "median mm", "within 10%");
+    for (name, median, steady) in &r.bones {
+        println!("{name:<16} {median:>10.0} {:>11.1}%", 100.0 * steady);
     }
     Ok(())
 }

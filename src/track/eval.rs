@@ -120,6 +120,9 @@ struct Worst {
 /// Runs `tracker` over every frame of the recording at `path`, and draws the frames it did
 /// worst on as `pictures` asks (the depth, each person tinted, the true skeletons in white and
 /// the tracker's in red).
+/// A frame's error, for the worst frames, where someone in view was not found.
+const MISSED_MM: f64 = 1e9;
+
 pub fn evaluate(
     path: &Path,
     tracker: &mut dyn Tracker,
@@ -160,6 +163,8 @@ pub fn evaluate(
         };
         let mut taken = vec![false; users.len()];
         let (mut frame_sum, mut frame_count) = (0.0, 0usize);
+        // A person in view whom the tracker did not find makes the frame worse than any error.
+        let mut missed = false;
         for person in &truth.users {
             if pixels[usize::from(person.id)] < MIN_PIXELS {
                 continue;
@@ -185,6 +190,7 @@ pub fn evaluate(
                 taken[k] = true;
                 &users[k]
             });
+            missed |= matched.is_none();
             if let Some(u) = matched {
                 found += 1;
                 if let Some(&before) = last_id.get(&person.id)
@@ -216,9 +222,13 @@ pub fn evaluate(
                 }
             }
         }
-        let mean = frame_sum / frame_count.max(1) as f64;
+        let mean = if missed {
+            MISSED_MM
+        } else {
+            frame_sum / frame_count.max(1) as f64
+        };
         let beats = worst.len() < keep || worst.last().is_some_and(|w| mean > w.mean_mm);
-        if keep > 0 && frame_count > 0 && beats {
+        if keep > 0 && (frame_count > 0 || missed) && beats {
             if worst.len() == keep {
                 worst.pop();
             }
@@ -301,6 +311,118 @@ pub fn evaluate(
             found as f64 / seen as f64
         },
         id_swaps: swaps,
+        ms_per_frame: if frames == 0 {
+            0.0
+        } else {
+            1000.0 * tracking_s / frames as f64
+        },
+    })
+}
+
+/// How steady a tracker's skeletons are on a recording without truth (a real sensor's): the
+/// user seen in most frames is the one followed; per nite bone, its median length and the
+/// share of that user's frames in which it stays within 10% of it.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Steadiness {
+    pub recording: String,
+    pub tracker: String,
+    pub frames: usize,
+    /// Frames in which the tracker saw anyone.
+    pub frames_with_users: usize,
+    /// Distinct ids the tracker gave.
+    pub ids: usize,
+    /// The followed user: their id, the frames they were seen in, and the longest run of
+    /// frames in a row.
+    pub followed: Option<u32>,
+    pub followed_frames: usize,
+    pub longest_run: usize,
+    /// Per bone: (name, median length mm, share of frames within 10% of it).
+    pub bones: Vec<(String, f64, f64)>,
+    pub ms_per_frame: f64,
+}
+
+/// Runs `tracker` over every frame of the depth file at `path` (any form rigmap reads) and
+/// measures how steady its skeletons are ([`Steadiness`]).
+pub fn steadiness(path: &Path, tracker: &mut dyn Tracker) -> Result<Steadiness, EvalError> {
+    use crate::depth::{Playback, Read, open_file};
+    let mut source = open_file(
+        path,
+        Playback {
+            speed: 0.0,
+            looping: false,
+        },
+    )?;
+    let info = source.info().clone();
+    let mut frame = DepthFrame::new(info.width, info.height);
+    let mut users: Vec<TrackedUser> = Vec::with_capacity(8);
+    // Per frame, each user's id and skeleton.
+    let mut seen: Vec<Vec<TrackedUser>> = Vec::new();
+    let mut tracking_s = 0.0;
+    loop {
+        match source.read(&mut frame, std::time::Duration::from_secs(5))? {
+            Read::Frame => {}
+            Read::Waiting => continue,
+            Read::Ended => break,
+        }
+        let start = Instant::now();
+        tracker.track(&info, &frame, &mut users);
+        tracking_s += start.elapsed().as_secs_f64();
+        seen.push(users.clone());
+    }
+    let frames = seen.len();
+    let mut count: BTreeMap<u32, usize> = BTreeMap::new();
+    for u in seen.iter().flatten() {
+        *count.entry(u.id).or_default() += 1;
+    }
+    let followed = count.iter().max_by_key(|(_, n)| **n).map(|(id, _)| *id);
+    let (mut longest, mut run) = (0, 0);
+    let mut lengths: Vec<Vec<f64>> = Vec::new();
+    let nite = Profile::Nite.skeleton();
+    lengths.resize(nite.bones.len(), Vec::new());
+    for users in &seen {
+        match users.iter().find(|u| Some(u.id) == followed) {
+            Some(u) => {
+                run += 1;
+                longest = longest.max(run);
+                for (k, bone) in nite.bones.iter().enumerate() {
+                    let (a, b) = (u.skeleton.joints[bone.head], u.skeleton.joints[bone.tail]);
+                    if a.confidence > 0.0 && b.confidence > 0.0 {
+                        lengths[k].push(1000.0 * (a.position - b.position).norm());
+                    }
+                }
+            }
+            None => run = 0,
+        }
+    }
+    let bones = nite
+        .bones
+        .iter()
+        .zip(&mut lengths)
+        .filter(|(_, l)| !l.is_empty())
+        .map(|(bone, l)| {
+            l.sort_by(f64::total_cmp);
+            let median = l[l.len() / 2];
+            let steady = l
+                .iter()
+                .filter(|&&x| (x - median).abs() <= 0.1 * median)
+                .count();
+            (
+                bone.name.to_string(),
+                median,
+                steady as f64 / l.len() as f64,
+            )
+        })
+        .collect();
+    Ok(Steadiness {
+        recording: path.display().to_string(),
+        tracker: tracker.name().to_string(),
+        frames,
+        frames_with_users: seen.iter().filter(|u| !u.is_empty()).count(),
+        ids: count.len(),
+        followed,
+        followed_frames: followed.map_or(0, |id| count[&id]),
+        longest_run: longest,
+        bones,
         ms_per_frame: if frames == 0 {
             0.0
         } else {

@@ -92,6 +92,10 @@ pub struct Segmenter {
     regions: Vec<Region>,
     tracks: Vec<Track>,
     next_id: u32,
+    /// Per pixel, the farthest depth seen there (0: none yet).
+    background: Vec<u16>,
+    /// Per pixel, whether it may belong to a region this frame.
+    open: Vec<bool>,
     /// Buffers kept from frame to frame, so steady state allocates nothing.
     scratch: Scratch,
 }
@@ -113,6 +117,12 @@ struct Scratch {
 const MAX_CUT_SHARE: f64 = 0.5;
 /// Each part of a region cut in two reaches down to within this of the region's lowest point.
 const MAX_FEET_MM: f64 = 300.0;
+
+/// Whether depth `d` stands clearly in front of the background depth `b` there.
+fn in_front(d: u16, b: u16) -> bool {
+    let (d, b) = (f64::from(d), f64::from(b));
+    d > 0.0 && d < b - (60.0 + 0.03 * b)
+}
 
 /// Whether two neighbouring depths lie on one surface.
 pub(super) fn continuous(a: u16, b: u16) -> bool {
@@ -160,44 +170,24 @@ impl Segmenter {
             self.points[i] = p;
             self.heights[i] = floor.map_or(p.y, |f| f.height_mm(&p));
         }
-        let candidate = |i: usize, heights: &[f64]| match floor {
-            Some(_) => heights[i] > ABOVE_FLOOR_MM,
-            None => heights[i] > f64::NEG_INFINITY,
-        };
+        // The background: each pixel's farthest depth so far (what stands behind whoever
+        // passes in front of it).
+        if self.background.len() != n {
+            self.background = vec![0; n];
+            self.open = vec![false; n];
+        }
+        for (b, &d) in self.background.iter_mut().zip(&frame.depth_mm) {
+            *b = (*b).max(d);
+        }
+        for (i, open) in self.open.iter_mut().enumerate() {
+            *open = match floor {
+                Some(_) => self.heights[i] > ABOVE_FLOOR_MM,
+                None => self.heights[i] > f64::NEG_INFINITY,
+            };
+        }
         self.regions.clear();
         self.regions.push(Region::new()); // label 0: none
-        for start in 0..n {
-            if self.labels[start] != 0 || !candidate(start, &self.heights) {
-                continue;
-            }
-            let label = self.regions.len() as u32;
-            let mut region = Region::new();
-            self.stack.clear();
-            self.stack.push(start as u32);
-            self.labels[start] = label;
-            while let Some(i) = self.stack.pop() {
-                let i = i as usize;
-                let (u, v) = (i % w, i / w);
-                region.add(&self.points[i], self.heights[i], u, v);
-                let d = frame.depth_mm[i];
-                let neighbours = [
-                    (u > 0).then(|| i - 1),
-                    (u + 1 < w).then(|| i + 1),
-                    (v > 0).then(|| i - w),
-                    (v + 1 < h).then(|| i + w),
-                ];
-                for j in neighbours.into_iter().flatten() {
-                    if self.labels[j] == 0
-                        && candidate(j, &self.heights)
-                        && continuous(d, frame.depth_mm[j])
-                    {
-                        self.labels[j] = label;
-                        self.stack.push(j as u32);
-                    }
-                }
-            }
-            self.regions.push(region);
-        }
+        self.flood(frame);
         self.join_stacked();
         // People side by side, touching: cut wide regions between their heads.
         let regions = self.regions.len();
@@ -206,6 +196,30 @@ impl Segmenter {
             // Only what could be people: a wall or a ceiling is left whole.
             if r.pixels >= 30 && r.hi_x - r.lo_x > 600.0 && r.hi_h <= 2400.0 {
                 self.split(label as u32, w);
+            }
+        }
+        // A region bigger than anyone (a person against a wall, or touching the table, is one
+        // with it) is taken apart again from only the pixels in front of the background there.
+        let mut refill = false;
+        for label in 1..self.regions.len() {
+            let r = &self.regions[label];
+            if r.pixels >= 30 && (r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM || r.hi_h > 2400.0) {
+                self.regions[label].pixels = 0;
+                refill = true;
+                for i in 0..n {
+                    if self.labels[i] as usize == label {
+                        self.labels[i] = 0;
+                        let (d, b) = (frame.depth_mm[i], self.background[i]);
+                        self.open[i] = self.open[i] && in_front(d, b);
+                    }
+                }
+            }
+        }
+        if refill {
+            let before = self.regions.len();
+            self.flood(frame);
+            if self.regions.len() > before {
+                self.join_stacked();
             }
         }
         // A person 5 m away, 1.7 m × 0.4 m, in pixels.
@@ -238,6 +252,41 @@ impl Segmenter {
             });
         }
         self.identify(people, time_s);
+    }
+
+    /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
+    /// neighbouring depths are continuous.
+    fn flood(&mut self, frame: &DepthFrame) {
+        let (w, h) = (usize::from(frame.width), usize::from(frame.height));
+        for start in 0..w * h {
+            if self.labels[start] != 0 || !self.open[start] {
+                continue;
+            }
+            let label = self.regions.len() as u32;
+            let mut region = Region::new();
+            self.stack.clear();
+            self.stack.push(start as u32);
+            self.labels[start] = label;
+            while let Some(i) = self.stack.pop() {
+                let i = i as usize;
+                let (u, v) = (i % w, i / w);
+                region.add(&self.points[i], self.heights[i], u, v);
+                let d = frame.depth_mm[i];
+                let neighbours = [
+                    (u > 0).then(|| i - 1),
+                    (u + 1 < w).then(|| i + 1),
+                    (v > 0).then(|| i - w),
+                    (v + 1 < h).then(|| i + w),
+                ];
+                for j in neighbours.into_iter().flatten() {
+                    if self.labels[j] == 0 && self.open[j] && continuous(d, frame.depth_mm[j]) {
+                        self.labels[j] = label;
+                        self.stack.push(j as u32);
+                    }
+                }
+            }
+            self.regions.push(region);
+        }
     }
 
     /// Joins regions one above the other that are one person cut in two (an arm across them,
@@ -453,5 +502,64 @@ impl Segmenter {
                 });
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::depth::Intrinsics;
+
+    fn info() -> DepthInfo {
+        DepthInfo {
+            sensor: "test".into(),
+            width: 320,
+            height: 240,
+            intrinsics: Intrinsics::kinect_v1(320, 240),
+            mirrored: false,
+            rate_hz: 30.0,
+        }
+    }
+
+    /// A wall at 4 m, and with `person`, someone 1 m in front of it, 40 by 200 pixels, whose
+    /// hand (a ramp of depth) rests on the wall: one surface with it.
+    fn frame(person: bool, time_s: f64) -> DepthFrame {
+        let mut f = DepthFrame::new(320, 240);
+        f.time_s = time_s;
+        f.depth_mm.fill(4000);
+        if person {
+            for v in 20..220 {
+                for u in 140..180 {
+                    f.depth_mm[v * 320 + u] = 3000;
+                }
+            }
+            // The arm: from the body to the wall in steps the flood fill joins.
+            for v in 60..70 {
+                for (k, u) in (180..220).enumerate() {
+                    f.depth_mm[v * 320 + u] = 3000 + 25 * k as u16;
+                }
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn someone_against_the_wall_is_taken_apart_from_it_by_the_background() {
+        let info = info();
+        let mut seg = Segmenter::default();
+        let mut people = Vec::new();
+        // The empty room first: the wall is the background.
+        seg.segment(&info, &frame(false, 0.0), None, 0.0, &mut people);
+        assert!(people.is_empty(), "{people:?}");
+        seg.segment(&info, &frame(true, 0.1), None, 0.1, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        let p = &people[0];
+        assert!((2900.0..3100.0).contains(&p.centroid.z), "{p:?}");
+        assert_eq!(p.rows, (20, 219), "{p:?}");
+        // Without a background behind them (the first frame already shows them), they stay
+        // one with the wall and nobody is found.
+        let mut fresh = Segmenter::default();
+        fresh.segment(&info, &frame(true, 0.0), None, 0.0, &mut people);
+        assert!(people.is_empty(), "{people:?}");
     }
 }
