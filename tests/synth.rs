@@ -381,6 +381,10 @@ fn the_extrema_tracker_reads_a_pose_the_baseline_does_not() {
     assert!(within(&extrema) > within(&baseline) + 0.1);
     assert_eq!(extrema["found_fraction"], 1.0);
     assert_eq!(extrema["id_swaps"], 0);
+    // In view from the first frame, found in it.
+    assert_eq!(extrema["acquisitions"], 1, "{extrema}");
+    assert_eq!(extrema["slowest_acquisition_s"], 0.0, "{extrema}");
+    assert_eq!(extrema["acquired_within_half_s"], 1.0, "{extrema}");
     // The waving hand, out to the side, is found as an extremity.
     let hand = |d: &serde_json::Value, j: &str| d["joints"][j]["median_mm"].as_f64().unwrap();
     let best_hand = hand(&extrema, "left_hand").min(hand(&extrema, "right_hand"));

@@ -8,14 +8,16 @@
 //! Runs the tracker (`rigmap`, rigmap's own, by default) over every frame of a recording
 //! `rigmap synth` made and scores its nite joints against the truth ([`crate::track::eval`]):
 //! per joint and overall the fraction within 10 cm, the median and mean error; the fraction of
-//! frames the person was found in, identity swaps, the time per frame. `--json` prints one
+//! frames the person was found in, identity swaps, how soon people were found each time they
+//! came into view (first, or again after being out of view or hidden), the time per frame. `--json` prints one
 //! document, with these keys kept stable for scripts:
 //!
 //! ```text
 //! {"frames": N, "tracker": "...", "recording": "...",
 //!  "overall": {"within_10cm": f, "median_mm": x, "mean_mm": x, "count": n},
 //!  "joints": {"head": {"within_10cm": f, "median_mm": x, "mean_mm": x, "count": n}, ...},
-//!  "found_fraction": f, "id_swaps": n, "ms_per_frame": x}
+//!  "found_fraction": f, "id_swaps": n, "acquisitions": n, "slowest_acquisition_s": x,
+//!  "acquired_within_half_s": f, "ms_per_frame": x}
 //! ```
 //!
 //! Fractions are in 0..1; a median or mean with no joint found is `null`.
@@ -97,6 +99,12 @@ pub fn run(args: &Args) -> Result<()> {
         100.0 * r.found_fraction,
         r.id_swaps,
         r.ms_per_frame
+    );
+    println!(
+        "came into view {} times: found within 0.5 s in {:.0}%, the slowest after {:.2} s",
+        r.acquisitions,
+        100.0 * r.acquired_within_half_s,
+        r.slowest_acquisition_s
     );
     println!(
         "{:<16} {:>10} {:>10} {:>9}",

@@ -53,6 +53,12 @@ pub struct Report {
     pub joints: BTreeMap<String, Score>,
     pub found_fraction: f64,
     pub id_swaps: usize,
+    /// Each time someone came into view (first, or again after being out of view or hidden),
+    /// how long until the tracker found them, seconds (until they left, or the end, when it
+    /// never did); the slowest, and the share found within half a second.
+    pub acquisitions: usize,
+    pub slowest_acquisition_s: f64,
+    pub acquired_within_half_s: f64,
     pub ms_per_frame: f64,
 }
 
@@ -146,6 +152,12 @@ pub fn evaluate(
     let mut overall = Tally::default();
     let (mut seen, mut found, mut swaps, mut frames) = (0usize, 0usize, 0usize, 0usize);
     let mut last_id: BTreeMap<u8, u32> = BTreeMap::new();
+    // Who is in view, who has come into view and is not yet found (since when), and how long
+    // each such wait lasted.
+    let mut in_view: std::collections::BTreeSet<u8> = std::collections::BTreeSet::new();
+    let mut waiting: BTreeMap<u8, f64> = BTreeMap::new();
+    let mut delays: Vec<f64> = Vec::new();
+    let mut end_s = 0.0;
     let mut tracking_s = 0.0;
     let mut pixels = [0usize; 256];
     let mut worst: Vec<Worst> = Vec::new();
@@ -158,6 +170,7 @@ pub fn evaluate(
         for &l in reader.labels() {
             pixels[usize::from(l)] += 1;
         }
+        end_s = frame.time_s;
         let Some(truth) = reader.truth() else {
             continue;
         };
@@ -165,9 +178,18 @@ pub fn evaluate(
         let (mut frame_sum, mut frame_count) = (0.0, 0usize);
         // A person in view whom the tracker did not find makes the frame worse than any error.
         let mut missed = false;
+        let now = frame.time_s;
         for person in &truth.users {
             if pixels[usize::from(person.id)] < MIN_PIXELS {
+                // Out of view: a wait for them that never ended counts in full.
+                if let Some(since) = waiting.remove(&person.id) {
+                    delays.push(now - since);
+                }
+                in_view.remove(&person.id);
                 continue;
+            }
+            if in_view.insert(person.id) {
+                waiting.insert(person.id, now);
             }
             let Some(joints) = person.joints.get(Profile::Nite.name()) else {
                 continue;
@@ -193,6 +215,9 @@ pub fn evaluate(
             missed |= matched.is_none();
             if let Some(u) = matched {
                 found += 1;
+                if let Some(since) = waiting.remove(&person.id) {
+                    delays.push(now - since);
+                }
                 if let Some(&before) = last_id.get(&person.id)
                     && before != u.id
                 {
@@ -261,6 +286,14 @@ pub fn evaluate(
             );
         }
     }
+    // Still waiting at the end: a failure if it has lasted longer than half a second (a wait
+    // the take cut short says nothing).
+    delays.extend(
+        waiting
+            .values()
+            .map(|since| end_s - since)
+            .filter(|&d| d > 0.5),
+    );
     use crate::depth::picture;
     let draw = |w: &Worst, truth: bool, estimate: bool| {
         // The truth's people tinted under the truth, the tracker's own under its estimate.
@@ -311,6 +344,13 @@ pub fn evaluate(
             found as f64 / seen as f64
         },
         id_swaps: swaps,
+        acquisitions: delays.len(),
+        slowest_acquisition_s: delays.iter().copied().fold(0.0, f64::max),
+        acquired_within_half_s: if delays.is_empty() {
+            1.0
+        } else {
+            delays.iter().filter(|&&d| d <= 0.5).count() as f64 / delays.len() as f64
+        },
         ms_per_frame: if frames == 0 {
             0.0
         } else {
