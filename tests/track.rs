@@ -152,3 +152,65 @@ fn the_tracker_keeps_a_waving_performer_and_their_bones_steady() {
     }
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
+
+#[test]
+fn a_performer_hidden_for_a_moment_goes_out_of_view_and_comes_back_under_their_id() {
+    use rigmap::depth::rdepth::Writer;
+    use rigmap::depth::{Playback, open_file};
+    use rigmap::source::follow::Follow;
+    use rigmap::source::tracked::TrackedSource;
+    use rigmap::source::{Event, Source, SourceError};
+
+    // The waving performer, their pixels blanked (as a passer-by's shadow would) for 10
+    // frames, a third of a second.
+    let path = take("hidden", false, 45);
+    let hidden = path.with_file_name("hidden.rdepth");
+    let mut r = Reader::open(&path).unwrap();
+    let info = r.info().clone();
+    let mut w = Writer::create(&hidden, &info, true).unwrap();
+    let mut f = DepthFrame::new(1, 1);
+    while r.next_frame(&mut f).unwrap() {
+        if (15..25).contains(&f.seq) {
+            for (d, &l) in f.depth_mm.iter_mut().zip(r.labels()) {
+                if l == 1 {
+                    *d = 0;
+                }
+            }
+        }
+        w.write(&f, Some(r.labels()), r.truth()).unwrap();
+    }
+    w.finish().unwrap();
+
+    let depth = open_file(
+        &hidden,
+        Playback {
+            speed: 0.0,
+            looping: false,
+        },
+    )
+    .unwrap();
+    let tracker = rigmap::track::by_name("rigmap").unwrap();
+    let mut source = TrackedSource::new(depth, tracker, Follow::First, false);
+    let (mut events, mut frames) = (Vec::new(), 0);
+    loop {
+        match source.next(std::time::Duration::from_secs(5)) {
+            Ok(Some(Event::Frame(_))) => frames += 1,
+            Ok(Some(e)) => events.push(e),
+            Ok(None) => {}
+            Err(SourceError::Finished(_)) => break,
+            Err(e) => panic!("{e}"),
+        }
+    }
+    assert_eq!(
+        events,
+        [
+            Event::UserFound(1),
+            Event::UserOutOfView(1),
+            Event::UserInView(1),
+            Event::UserLost(1)
+        ],
+        "{frames} frames"
+    );
+    assert_eq!(frames, 35);
+    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+}

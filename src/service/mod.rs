@@ -767,6 +767,18 @@ impl Daemon {
                     o.event(&e);
                 }
             }
+            Ok(Some(e @ (Event::UserOutOfView(_) | Event::UserInView(_)))) => {
+                // Frames stop while out of view: the safety holds, then eases, as for any
+                // silence; the log says why.
+                match e {
+                    Event::UserOutOfView(u) => report::info(format_args!("user {u} out of view")),
+                    Event::UserInView(u) => report::info(format_args!("user {u} in view again")),
+                    _ => {}
+                }
+                for o in &mut self.r.outputs {
+                    o.event(&e);
+                }
+            }
             Ok(Some(Event::DeviceLost(why))) => {
                 report::warn(format_args!("source: {why}; reopening"));
                 self.safety.lost(received);

@@ -388,6 +388,12 @@ pub enum Event {
     UserFound(u32),
     /// The followed performer is gone.
     UserLost(u32),
+    /// The followed performer is still kept but not seen this frame (hidden behind something,
+    /// or stepped out of view), as NiTE2's "out of view"; frames stop until they are seen
+    /// again, or lost.
+    UserOutOfView(u32),
+    /// The followed performer, out of view, is seen again, under the same id.
+    UserInView(u32),
     /// The device went away (unplugged); the source will not deliver until reopened.
     DeviceLost(String),
 }

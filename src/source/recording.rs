@@ -18,6 +18,7 @@
 //!  "orientations": [[w, x, y, z] or null, ...]}
 //! {"t": 1.25, "event": "user-found", "user": 1}
 //! {"t": 9.5, "event": "user-lost", "user": 1}
+//! {"t": 4.0, "event": "user-out-of-view", "user": 1}   (and "user-in-view" when seen again)
 //! {"t": 12.0, "event": "device-lost", "detail": "..."}
 //! ```
 //!
@@ -152,16 +153,20 @@ impl<W: Write> Writer<W> {
                     detail: None,
                 }
             }
-            Event::UserFound(u) | Event::UserLost(u) => Line {
+            Event::UserFound(u)
+            | Event::UserLost(u)
+            | Event::UserOutOfView(u)
+            | Event::UserInView(u) => Line {
                 t,
                 user: Some(*u),
                 joints: None,
                 orientations: None,
                 event: Some(
-                    if matches!(event, Event::UserFound(_)) {
-                        "user-found"
-                    } else {
-                        "user-lost"
+                    match event {
+                        Event::UserFound(_) => "user-found",
+                        Event::UserLost(_) => "user-lost",
+                        Event::UserOutOfView(_) => "user-out-of-view",
+                        _ => "user-in-view",
                     }
                     .into(),
                 ),
@@ -322,6 +327,14 @@ pub fn parse(text: &str, path: &Path) -> Result<Recording, TakeError> {
                 line.user
                     .ok_or_else(|| err(n, "user-lost without a user".into()))?,
             ),
+            (Some("user-out-of-view"), None) => Event::UserOutOfView(
+                line.user
+                    .ok_or_else(|| err(n, "user-out-of-view without a user".into()))?,
+            ),
+            (Some("user-in-view"), None) => Event::UserInView(
+                line.user
+                    .ok_or_else(|| err(n, "user-in-view without a user".into()))?,
+            ),
             (Some("device-lost"), None) => Event::DeviceLost(line.detail.unwrap_or_default()),
             (Some(other), _) => return Err(err(n, format!("unknown event {other:?}"))),
             (None, None) => {
@@ -360,13 +373,17 @@ mod tests {
         w.write(2.0, &Event::UserLost(7)).unwrap();
         w.write(3.0, &Event::DeviceLost("unplugged".into()))
             .unwrap();
+        w.write(4.0, &Event::UserOutOfView(8)).unwrap();
+        w.write(4.5, &Event::UserInView(8)).unwrap();
         let text = String::from_utf8(buf).unwrap();
         let r = parse(&text, Path::new("r.jsonl")).unwrap();
         assert_eq!(r.profile, Profile::Nite);
-        assert_eq!(r.entries.len(), 4);
+        assert_eq!(r.entries.len(), 6);
         assert_eq!(r.entries[1].1, Event::Frame(f));
         assert_eq!(r.entries[2], (2.0, Event::UserLost(7)));
         assert_eq!(r.entries[3].1, Event::DeviceLost("unplugged".into()));
+        assert_eq!(r.entries[4], (4.0, Event::UserOutOfView(8)));
+        assert_eq!(r.entries[5], (4.5, Event::UserInView(8)));
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //! ([`crate::track`]), the followed user's skeleton delivered as a nite frame.
 //!
 //! Users come and go as the tracker keeps its ids: a user seen is found (and followed, as
-//! `follow` says), one unseen for [`LOST_AFTER_S`] is lost; at the end of a file every user is
+//! `follow` says); the followed user not seen in a frame is out of view, and in view again
+//! when seen; one unseen for [`LOST_AFTER_S`] is lost; at the end of a file every user is
 //! lost, then the source is finished. `mirror` exchanges left and right, as for NiTE.
 
 use std::time::Duration;
@@ -28,6 +29,8 @@ pub struct TrackedSource {
     pending: heapless::Deque<Event, 16>,
     mirror: bool,
     ended: bool,
+    /// The followed user, when the last frames did not show them.
+    out_of_view: Option<u32>,
 }
 
 impl TrackedSource {
@@ -48,6 +51,7 @@ impl TrackedSource {
             pending: heapless::Deque::new(),
             mirror,
             ended: false,
+            out_of_view: None,
         }
     }
 
@@ -189,7 +193,24 @@ impl Source for TrackedSource {
                     self.follower.seen(u.id, now, Some(off_axis), &mut out);
                 }
                 self.follower.tick(now, &mut out);
-                if let Some(id) = self.follower.followed()
+                // The followed user kept but not seen is out of view until seen again (or
+                // lost, or someone else is followed).
+                let followed = self.follower.followed();
+                let seen = followed.is_some_and(|id| self.users.iter().any(|u| u.id == id));
+                match (followed, self.out_of_view) {
+                    (Some(id), None) if !seen => {
+                        self.out_of_view = Some(id);
+                        out(Event::UserOutOfView(id));
+                    }
+                    (Some(id), Some(hidden)) if id == hidden && seen => {
+                        self.out_of_view = None;
+                        out(Event::UserInView(id));
+                    }
+                    (Some(id), Some(hidden)) if id != hidden => self.out_of_view = None,
+                    (None, _) => self.out_of_view = None,
+                    _ => {}
+                }
+                if let Some(id) = followed
                     && let Some(u) = self.users.iter().find(|u| u.id == id)
                 {
                     let mut f = if self.mirror {
