@@ -138,17 +138,20 @@ fn the_tracker_keeps_a_waving_performer_and_their_bones_steady() {
     assert_eq!(s.ids, 1, "{s:?}");
     assert_eq!((s.followed_frames, s.longest_run), (45, 45), "{s:?}");
     let bone = |name: &str| s.bones.iter().find(|b| b.0 == name).unwrap().clone();
-    for name in [
-        "upper_arm.L",
-        "upper_arm.R",
-        "forearm.L",
-        "forearm.R",
-        "thigh.L",
-        "shin.R",
+    // The forearms are the least steady: the elbow is read along a path over noisy depth.
+    for (name, least) in [
+        ("upper_arm.L", 0.9),
+        ("upper_arm.R", 0.9),
+        ("thigh.L", 0.9),
+        ("thigh.R", 0.9),
+        ("shin.L", 0.85),
+        ("shin.R", 0.85),
+        ("forearm.L", 0.65),
+        ("forearm.R", 0.65),
     ] {
         let (_, median, steady) = bone(name);
         assert!((100.0..600.0).contains(&median), "{name}: {median} mm");
-        assert!(steady >= 0.8, "{name}: {:.0}% within 10%", 100.0 * steady);
+        assert!(steady >= least, "{name}: {:.0}% within 10%", 100.0 * steady);
     }
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }

@@ -12,7 +12,7 @@
 //! The outline ([`Silhouette`]) is read row by row down from the crown along the body's axis:
 //! the head's middle is its widest row, the neck the narrowest row below it, the shoulders where
 //! the outline widens to half again the neck's width (inside its edge by an arm's half-width,
-//! or at the chest's edge when the arms are raised), the hips just above where the legs part,
+//! or at the chest's edge when the arms are raised), the hips where the legs part,
 //! each in the middle of its leg. The hand's middle is a share of the height in from the
 //! fingertips (a straight distance, which noise does not lengthen), the foot's from the toes;
 //! an elbow is a share of the way along the surface from the fingertips to where that path
@@ -591,7 +591,7 @@ const HEAD_RADIUS: f64 = 0.06;
 /// The elbow's share of the way from the fingertips to the shoulder, and the knee's from the
 /// ankle to the hip, along the surface; the ankle's height above the soles.
 const ELBOW_SHARE: f64 = 0.58;
-const KNEE_SHARE: f64 = 0.5;
+const KNEE_SHARE: f64 = 0.58;
 const ANKLE: f64 = 0.05;
 /// Where a limb that is no extremity hangs below its shoulder or hip, in shares of the height:
 /// the elbow and the hand of an arm by the body, the knee and the foot of a leg.
@@ -599,12 +599,12 @@ const HANG_ELBOW: f64 = 0.19;
 const HANG_HAND: f64 = 0.33;
 const HANG_KNEE: f64 = 0.25;
 const HANG_FOOT: f64 = 0.48;
-const HAND_IN: f64 = 0.08;
+const HAND_IN: f64 = 0.1;
 const FOOT_IN: f64 = 0.04;
 const TORSO_BEHIND: f64 = 0.05;
 const LIMB_BEHIND: f64 = 0.03;
 const HAND_BEHIND: f64 = 0.02;
-const FOOT_BEHIND: f64 = 0.06;
+const FOOT_BEHIND: f64 = 0.1;
 
 /// What a person's outline shows of their head, neck, shoulders and hips, read row by row
 /// down from the crown: the head is widest at its middle, the neck narrowest below it, the
@@ -763,7 +763,7 @@ impl Silhouette {
                 );
                 Some((neck, shoulders))
             });
-        // The hips: just above the first row below the middle where the legs part, each in
+        // The hips: at the first row below the middle where the legs part, each in
         // the middle of its leg.
         let h = usize::from(frame.height);
         let last = person.rows.1.min(h - 1);
@@ -779,7 +779,7 @@ impl Silhouette {
                 (CROTCH.0 * height..=CROTCH.1 * height).contains(&up)
             })
             .and_then(|crotch| {
-                let hip_row = crotch.saturating_sub(r_px / 2).max(vm);
+                let hip_row = crotch.max(vm);
                 let leg = (crotch + 2).min(last);
                 let row = &labels[leg * w..(leg + 1) * w];
                 let (c0, c1) = person.columns;
