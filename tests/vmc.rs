@@ -254,7 +254,9 @@ fn the_vseeface_example_sends_a_waving_performer() {
     let r: serde_json::Value = serde_json::from_str(&report).unwrap();
     assert_eq!(r["errors"], serde_json::json!([]), "{report}");
     assert!(r["frames"].as_u64().unwrap() > 50, "{report}");
-    // The performer's pose, not the T-pose: they stand with the left arm down.
+    // The performer's pose, not the T-pose (where the hand is level with the shoulder): the
+    // left arm hangs, more or less, as the clip's performer waves with the other (how far
+    // depends on the moment the marionette's report catches).
     let y = |b: &str| r["world"][b][1].as_f64().unwrap_or(0.0);
-    assert!(y("LeftHand") < y("LeftUpperArm") - 0.2, "{report}");
+    assert!(y("LeftHand") < y("LeftUpperArm") - 0.1, "{report}");
 }

@@ -354,8 +354,13 @@ impl Extrema {
         let body = found(head).and_then(|crown| {
             Silhouette::measure(labels, frame, info, person, crown, start, height, bottom.y)
         });
-        let inward =
-            |i: usize, mm: f64, behind: f64| self.inward(info, frame, start, i, mm, behind);
+        let paths = Paths {
+            previous: &self.previous,
+            info,
+            frame,
+            start,
+        };
+        let inward = |i: usize, mm: f64, behind: f64| paths.inward(i, mm, behind);
         let head_radius = HEAD_RADIUS * height;
         let mut s = SkeletonFrame::empty(Profile::Nite, frame.time_s, person.id);
         let mut set = |name: &str, p: Point3<f64>, confidence: f32| {
@@ -392,7 +397,7 @@ impl Extrema {
         set("left_hip", hips[0], lower);
         set("right_hip", hips[1], lower);
         let between = |i: usize, joint: &Point3<f64>, share: f64| {
-            self.between(info, frame, start, i, joint, share, LIMB_BEHIND * height)
+            paths.between(i, joint, share, LIMB_BEHIND * height)
         };
         for (hand, elbow, k, shoulder) in [
             ("left_hand", "left_elbow", found(left_hand), shoulders[0]),
@@ -422,8 +427,7 @@ impl Extrema {
                     set(foot, inward(i, FOOT_IN * height, FOOT_BEHIND * height), 0.8);
                     let ankle_y = bottom.y + ANKLE * height;
                     let behind = LIMB_BEHIND * height;
-                    let knee_at = self.knee(info, frame, start, i, &hip, ankle_y, behind);
-                    set(knee, knee_at, 0.6);
+                    set(knee, paths.knee(i, &hip, ankle_y, behind), 0.6);
                 }
                 None => {
                     let down = |share: f64| hip - nalgebra::Vector3::new(0.0, share * height, 0.0);
@@ -437,148 +441,100 @@ impl Extrema {
             skeleton: s,
         }
     }
+}
 
-    /// The pixels of the shortest path from `i` back to the middle, `i` first.
-    fn path(&self, start: usize, i: usize) -> impl Iterator<Item = usize> + '_ {
+/// The shortest paths over a person's surface back to their middle, as the last Dijkstra from
+/// the middle left them, walked from an extremity.
+struct Paths<'a> {
+    previous: &'a [u32],
+    info: &'a DepthInfo,
+    frame: &'a DepthFrame,
+    /// The middle's pixel, where every path ends.
+    start: usize,
+}
+
+impl Paths<'_> {
+    /// The point seen at pixel `k`, `behind` mm behind the surface.
+    fn at(&self, k: usize, behind: f64) -> Point3<f64> {
+        let w = usize::from(self.frame.width);
+        self.info.point(
+            (k % w) as f64,
+            (k / w) as f64,
+            f64::from(self.frame.depth_mm[k]) + behind,
+        )
+    }
+
+    /// The path from `i` back to the middle, `i` first: each pixel, its surface point, and the
+    /// length walked from `i` to it.
+    fn walk(&self, i: usize) -> impl Iterator<Item = (usize, Point3<f64>, f64)> + '_ {
         let mut next = Some(i);
-        let mut steps = 0usize;
+        let (mut steps, mut walked, mut last) = (0usize, 0.0, self.at(i, 0.0));
         std::iter::from_fn(move || {
             let k = next?;
             let before = self.previous[k] as usize;
             steps += 1;
-            next = (before != k && k != start && steps < self.previous.len()).then_some(before);
-            Some(k)
+            next =
+                (before != k && k != self.start && steps < self.previous.len()).then_some(before);
+            let p = self.at(k, 0.0);
+            walked += (p - last).norm();
+            last = p;
+            Some((k, p, walked))
         })
     }
 
-    /// The point `share` of the way along the shortest path from `i` back to the middle to
-    /// where that path passes nearest `joint` (an elbow between the hand and the shoulder),
-    /// `behind` mm behind the surface.
-    #[allow(clippy::too_many_arguments)]
-    fn between(
-        &self,
-        info: &DepthInfo,
-        frame: &DepthFrame,
-        start: usize,
-        i: usize,
-        joint: &Point3<f64>,
-        share: f64,
-        behind: f64,
-    ) -> Point3<f64> {
-        let w = usize::from(frame.width);
-        let at = |k: usize| {
-            info.point(
-                (k % w) as f64,
-                (k / w) as f64,
-                f64::from(frame.depth_mm[k]) + behind,
-            )
-        };
-        let (mut walked, mut last) = (0.0, at(i));
-        let (mut nearest, mut to_joint) = (f64::INFINITY, 0.0);
-        for k in self.path(start, i) {
-            let p = at(k);
-            walked += (p - last).norm();
-            last = p;
-            let d = (p - joint).norm();
-            if d < nearest {
-                (nearest, to_joint) = (d, walked);
-            }
-        }
-        let goal = share * to_joint;
-        let (mut walked, mut last) = (0.0, at(i));
-        for k in self.path(start, i) {
-            let p = at(k);
-            walked += (p - last).norm();
-            last = p;
-            if walked >= goal {
-                return p;
-            }
-        }
-        last
-    }
-
-    /// The knee: half way along the surface from where the shortest path from the foot's tip
-    /// `i` rises above the ankle's height `ankle_y` (past the foot, which may point at the
-    /// sensor) to where it passes nearest the hip, `behind` mm behind the surface.
-    #[allow(clippy::too_many_arguments)]
-    fn knee(
-        &self,
-        info: &DepthInfo,
-        frame: &DepthFrame,
-        start: usize,
-        i: usize,
-        hip: &Point3<f64>,
-        ankle_y: f64,
-        behind: f64,
-    ) -> Point3<f64> {
-        let w = usize::from(frame.width);
-        let at = |k: usize, behind: f64| {
-            info.point(
-                (k % w) as f64,
-                (k / w) as f64,
-                f64::from(frame.depth_mm[k]) + behind,
-            )
-        };
-        let (mut walked, mut last) = (0.0, at(i, 0.0));
-        let mut ankle: Option<f64> = None;
-        let (mut nearest, mut to_hip) = (f64::INFINITY, 0.0);
-        for k in self.path(start, i) {
-            let p = at(k, 0.0);
-            walked += (p - last).norm();
-            last = p;
-            if ankle.is_none() && p.y >= ankle_y {
-                ankle = Some(walked);
-            }
-            let d = (p - hip).norm();
-            if d < nearest {
-                (nearest, to_hip) = (d, walked);
-            }
-        }
-        let from = ankle.unwrap_or(0.0).min(to_hip);
-        let goal = from + KNEE_SHARE * (to_hip - from);
+    /// The first pixel of the path from `i` at least `length` mm along it (the last, short of
+    /// that).
+    fn along(&self, i: usize, length: f64) -> usize {
         let mut found = i;
-        let (mut walked, mut last) = (0.0, at(i, 0.0));
-        for k in self.path(start, i) {
-            let p = at(k, 0.0);
-            walked += (p - last).norm();
-            last = p;
+        for (k, _, walked) in self.walk(i) {
             found = k;
-            if walked >= goal {
+            if walked >= length {
                 break;
             }
         }
-        at(found, behind)
+        found
     }
 
-    /// The first point of the shortest path from `i` back to the middle at least `mm` from
-    /// the surface point at `i` (a straight distance, which the sensor's noise does not
-    /// lengthen), `behind` mm behind the surface.
-    fn inward(
-        &self,
-        info: &DepthInfo,
-        frame: &DepthFrame,
-        start: usize,
-        i: usize,
-        mm: f64,
-        behind: f64,
-    ) -> Point3<f64> {
-        let w = usize::from(frame.width);
-        let at = |k: usize, behind: f64| {
-            info.point(
-                (k % w) as f64,
-                (k / w) as f64,
-                f64::from(frame.depth_mm[k]) + behind,
-            )
-        };
-        let tip = at(i, 0.0);
+    /// How far along the path from `i` it passes nearest `joint`, mm.
+    fn nearest(&self, i: usize, joint: &Point3<f64>) -> f64 {
+        self.walk(i)
+            .map(|(_, p, walked)| ((p - joint).norm(), walked))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or(0.0, |(_, walked)| walked)
+    }
+
+    /// The point `share` of the way along the path from `i` to where it passes nearest `joint`
+    /// (an elbow between the fingertips and the shoulder), `behind` mm behind the surface.
+    fn between(&self, i: usize, joint: &Point3<f64>, share: f64, behind: f64) -> Point3<f64> {
+        self.at(self.along(i, share * self.nearest(i, joint)), behind)
+    }
+
+    /// The knee: [`KNEE_SHARE`] of the way along the path from a foot's tip `i`, counted from
+    /// where it rises above the ankle's height `ankle_y` (past the foot, which may point at the
+    /// sensor), to where it passes nearest the hip; `behind` mm behind the surface.
+    fn knee(&self, i: usize, hip: &Point3<f64>, ankle_y: f64, behind: f64) -> Point3<f64> {
+        let to_hip = self.nearest(i, hip);
+        let ankle = self
+            .walk(i)
+            .find(|(_, p, _)| p.y >= ankle_y)
+            .map_or(0.0, |(_, _, walked)| walked)
+            .min(to_hip);
+        self.at(self.along(i, ankle + KNEE_SHARE * (to_hip - ankle)), behind)
+    }
+
+    /// The first point of the path from `i` at least `mm` from the surface point at `i` (a
+    /// straight distance, which the sensor's noise does not lengthen), `behind` mm behind the
+    /// surface.
+    fn inward(&self, i: usize, mm: f64, behind: f64) -> Point3<f64> {
+        let tip = self.at(i, 0.0);
         let mut last = i;
-        for k in self.path(start, i) {
+        for (k, p, _) in self.walk(i) {
             last = k;
-            if (at(k, 0.0) - tip).norm() >= mm {
+            if (p - tip).norm() >= mm {
                 break;
             }
         }
-        at(last, behind)
+        self.at(last, behind)
     }
 }
 
