@@ -14,9 +14,10 @@ use common::run::{Rigmap, pty};
 use common::*;
 use rigmap::synth::{Person, SynthSettings, synth};
 
-/// A clip standing still with the arms down for 1.5 s, then raising the left arm forward and
-/// up, a little out to the side, over 1.5 s, then holding it for a second: CMU's walk's first pose with the
-/// arms' own turns cleared (their rest hangs them down), the left shoulder turned.
+/// A clip standing still with the arms down (a little away from the body) for 1.5 s, then
+/// raising the left arm forward, a little out to the side, over 1.5 s, then holding it for a
+/// second: CMU's walk's first pose with the arms' own turns cleared (their rest hangs them
+/// down), the shoulders turned.
 fn raise_left_arm() -> String {
     let walk =
         std::fs::read_to_string(root().join("tests/data/bvh/cmu_131_01_start_walk_stop.bvh"))
@@ -63,7 +64,11 @@ fn raise_left_arm() -> String {
             .map(|((j, c), &v)| {
                 let v = match (j.as_str(), c.as_str()) {
                     ("LeftShoulder", "Xrotation") => -90.0 * t,
-                    ("LeftShoulder", "Zrotation") => 30.0 * t,
+                    // Both arms hang a little away from the body (a hand resting against the
+                    // thigh is no extremity, and the tracker only guesses where it hangs: the
+                    // README's limits); the left one ends 30° out.
+                    ("LeftShoulder", "Zrotation") => 20.0 + 10.0 * t,
+                    ("RightShoulder", "Zrotation") => -20.0,
                     (j, c) if arm.contains(&j) && c.ends_with("rotation") => 0.0,
                     _ => v,
                 };

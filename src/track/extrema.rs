@@ -32,7 +32,7 @@ use super::segment::{Person, Segmenter, continuous};
 use super::{TrackedUser, Tracker, to_performer};
 use crate::depth::{DepthFrame, DepthInfo};
 use crate::skeleton::Profile;
-use crate::skeleton::frame::{JointSample, SkeletonFrame};
+use crate::skeleton::frame::{JointSample, MAX_JOINTS, SkeletonFrame};
 
 /// Extremities looked for: the head, hands and feet, and two more, as a leg half hidden behind
 /// the other or a shoulder seen edge-on can stand out farther than the head.
@@ -57,7 +57,7 @@ pub struct Extrema {
     previous: Vec<u32>,
     heap: BinaryHeap<Reverse<(u64, u32)>>,
     /// Each user's last skeleton, for [`Extrema::hold`].
-    last: heapless::Vec<TrackedUser, 8>,
+    last: heapless::Vec<Memory, 8>,
 }
 
 impl Extrema {
@@ -211,19 +211,37 @@ impl Tracker for Extrema {
             users.push(user);
         }
         self.people = people;
-        // Remember this frame's users (the oldest make room for the new).
+        // Remember this frame's users (the oldest make room for the new), and when each of
+        // their joints was last found.
         for u in users.iter() {
-            match self.last.iter_mut().find(|l| l.id == u.id) {
-                Some(l) => l.clone_from(u),
+            let k = match self.last.iter().position(|m| m.user.id == u.id) {
+                Some(k) => k,
                 None => {
                     if self.last.is_full() {
                         self.last.remove(0);
                     }
-                    let _ = self.last.push(u.clone());
+                    let _ = self.last.push(Memory {
+                        user: u.clone(),
+                        found_s: [f64::NEG_INFINITY; MAX_JOINTS],
+                    });
+                    self.last.len() - 1
+                }
+            };
+            let m = &mut self.last[k];
+            m.user.clone_from(u);
+            for (found_s, j) in m.found_s.iter_mut().zip(&u.skeleton.joints) {
+                if j.confidence > HELD {
+                    *found_s = u.skeleton.time_s;
                 }
             }
         }
     }
+}
+
+/// A user's last skeleton (with what was held), and when each joint was last found.
+struct Memory {
+    user: TrackedUser,
+    found_s: [f64; MAX_JOINTS],
 }
 
 /// How long a joint found in one frame is held, moving with the torso, through frames where it
@@ -236,24 +254,17 @@ impl Extrema {
     /// carried along by the torso, for up to [`HOLD_S`]: a limb the extremities lose for a few
     /// frames does not jump to its resting guess and back.
     fn hold(&self, user: &mut TrackedUser) {
-        let Some(last) = self.last.iter().find(|l| l.id == user.id) else {
+        let Some(m) = self.last.iter().find(|m| m.user.id == user.id) else {
             return;
         };
-        let age = user.skeleton.time_s - last.skeleton.time_s;
-        if !(0.0..=HOLD_S).contains(&age) {
-            return;
-        }
+        let now = user.skeleton.time_s;
         let torso = joint("torso");
-        let moved = user.skeleton.joints[torso].position - last.skeleton.joints[torso].position;
-        for (now, before) in user.skeleton.joints.iter_mut().zip(&last.skeleton.joints) {
-            if now.confidence < HELD && before.confidence >= HELD {
-                now.position = before.position + moved;
-                now.confidence = if before.confidence > HELD {
-                    HELD
-                } else {
-                    // Held once already: let it go at the next frame.
-                    HELD - 0.01
-                };
+        let moved = user.skeleton.joints[torso].position - m.user.skeleton.joints[torso].position;
+        let last = m.user.skeleton.joints.iter().zip(&m.found_s);
+        for (j, (before, &found_s)) in user.skeleton.joints.iter_mut().zip(last) {
+            if j.confidence < HELD && before.confidence >= HELD && now - found_s <= HOLD_S {
+                j.position = before.position + moved;
+                j.confidence = HELD;
             }
         }
     }
@@ -495,10 +506,11 @@ impl Paths<'_> {
         found
     }
 
-    /// How far along the path from `i` it passes nearest `joint`, mm.
-    fn nearest(&self, i: usize, joint: &Point3<f64>) -> f64 {
+    /// How far along the path from `i` it passes nearest `joint` (which lies `behind` mm behind
+    /// the surface, as the path's points are taken), mm.
+    fn nearest(&self, i: usize, joint: &Point3<f64>, behind: f64) -> f64 {
         self.walk(i)
-            .map(|(_, p, walked)| ((p - joint).norm(), walked))
+            .map(|(k, _, walked)| ((self.at(k, behind) - joint).norm(), walked))
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map_or(0.0, |(_, walked)| walked)
     }
@@ -506,14 +518,17 @@ impl Paths<'_> {
     /// The point `share` of the way along the path from `i` to where it passes nearest `joint`
     /// (an elbow between the fingertips and the shoulder), `behind` mm behind the surface.
     fn between(&self, i: usize, joint: &Point3<f64>, share: f64, behind: f64) -> Point3<f64> {
-        self.at(self.along(i, share * self.nearest(i, joint)), behind)
+        self.at(
+            self.along(i, share * self.nearest(i, joint, behind)),
+            behind,
+        )
     }
 
     /// The knee: [`KNEE_SHARE`] of the way along the path from a foot's tip `i`, counted from
     /// where it rises above the ankle's height `ankle_y` (past the foot, which may point at the
     /// sensor), to where it passes nearest the hip; `behind` mm behind the surface.
     fn knee(&self, i: usize, hip: &Point3<f64>, ankle_y: f64, behind: f64) -> Point3<f64> {
-        let to_hip = self.nearest(i, hip);
+        let to_hip = self.nearest(i, hip, behind);
         let ankle = self
             .walk(i)
             .find(|(_, p, _)| p.y >= ankle_y)
