@@ -5,7 +5,11 @@
 //! 4 cm + 4% of the depth). A region is a person when it is person-sized: its top 0.9–2.4 m
 //! above the floor (without a floor: at least 0.4 m tall), at most 1.3 m across, and at least
 //! as many pixels as a person 5 m away would fill. A region wider than a person (people side by
-//! side, touching) is cut at its emptiest columns.
+//! side, touching) is cut between their heads, where the column between them is mostly empty
+//! and each part stands on the floor. A region bigger than anyone (someone against a wall, or
+//! touching a table, is one surface with it) is taken apart again from only the pixels clearly
+//! in front of the background: each pixel's farthest depth so far, which learns what stands
+//! behind a person once they have moved.
 //!
 //! Ids: each person is matched to the nearest person of the last frames (by floor position,
 //! within 0.5 m, nearest pairs first); one unmatched is new; a person not seen is remembered
