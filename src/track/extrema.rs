@@ -10,20 +10,20 @@
 //! axis is the head; those in the lowest third are the feet; the rest are the hands, left and
 //! right by side (the performer faces the sensor).
 //!
-//! The outline ([`Silhouette`]) is read row by row down from the crown along the body's axis:
+//! The outline (`Silhouette`) is read row by row down from the crown along the body's axis:
 //! the head's middle is its widest row, the neck the narrowest row below it, the shoulders where
 //! the outline widens to half again the neck's width (inside its edge by an arm's half-width,
 //! or at the chest's edge when the arms are raised), the hips where the legs part, each in the
 //! middle of its leg. The hand's middle is a share of the height in from the fingertips (a
 //! straight distance, which noise does not lengthen), the foot's from the toes; an elbow is a
 //! share of the way along the surface from the fingertips to where that path passes the
-//! shoulder, a knee from the ankle to the hip ([`Paths`]). Each joint lies behind the surface
-//! the sensor sees by a share of the height ([`TORSO_BEHIND`] and the rest), as the body's
+//! shoulder, a knee from the ankle to the hip (`Paths`). Each joint lies behind the surface
+//! the sensor sees by a share of the height (`TORSO_BEHIND` and the rest), as the body's
 //! thickness hides it. What is not found stands where ordinary proportions put it, at half
 //! confidence: an outline hidden by the arms in proportion to the height, a limb that is no
 //! extremity (a hand against the thigh or in front of the body) hanging below its shoulder or
 //! hip. A joint found and then only guessed is held where it was, carried by the torso, for
-//! [`HOLD_S`].
+//! `HOLD_S`.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
