@@ -9,8 +9,8 @@
 //! `rigmap synth` made and scores its nite joints against the truth ([`crate::track::eval`]):
 //! per joint and overall the fraction within 10 cm, the median and mean error; the fraction of
 //! frames the person was found in, identity swaps, how soon people were found each time they
-//! came into view (first, or again after being out of view or hidden), the time per frame. `--json` prints one
-//! document, with these keys kept stable for scripts:
+//! came into view (first, or again after being out of view or hidden), the time per frame.
+//! `--json` prints one document, with these keys kept stable for scripts:
 //!
 //! ```text
 //! {"frames": N, "tracker": "...", "recording": "...",

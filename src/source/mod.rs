@@ -388,9 +388,9 @@ pub enum Event {
     UserFound(u32),
     /// The followed performer is gone.
     UserLost(u32),
-    /// The followed performer is still kept but not seen this frame (hidden behind something,
-    /// or stepped out of view), as NiTE2's "out of view"; frames stop until they are seen
-    /// again, or lost.
+    /// The followed performer is still kept but has not been seen for a moment (hidden behind
+    /// something, or stepped out of view), as NiTE2's "out of view"; frames stop until they
+    /// are seen again, or lost.
     UserOutOfView(u32),
     /// The followed performer, out of view, is seen again, under the same id.
     UserInView(u32),

@@ -3,8 +3,8 @@
 //! ([`crate::track`]), the followed user's skeleton delivered as a nite frame.
 //!
 //! Users come and go as the tracker keeps its ids: a user seen is found (and followed, as
-//! `follow` says); the followed user not seen in a frame is out of view, and in view again
-//! when seen; one unseen for [`LOST_AFTER_S`] is lost; at the end of a file every user is
+//! `follow` says); the followed user unseen for [`OUT_OF_VIEW_S`] is out of view, and in view
+//! again when seen; one unseen for [`LOST_AFTER_S`] is lost; at the end of a file every user is
 //! lost, then the source is finished. `mirror` exchanges left and right, as for NiTE.
 
 use std::time::Duration;
@@ -18,6 +18,8 @@ use crate::track::{TrackedUser, Tracker};
 
 /// A user the tracker has not reported for this long is lost.
 pub const LOST_AFTER_S: f64 = 1.0;
+/// The followed user not reported for this long is out of view.
+pub const OUT_OF_VIEW_S: f64 = 0.2;
 
 pub struct TrackedSource {
     name: String,
@@ -29,8 +31,9 @@ pub struct TrackedSource {
     pending: heapless::Deque<Event, 16>,
     mirror: bool,
     ended: bool,
-    /// The followed user, when the last frames did not show them.
-    out_of_view: Option<u32>,
+    /// The followed user, when the last frames did not show them: who, since when, and
+    /// whether they have been said to be out of view.
+    unseen: Option<(u32, f64, bool)>,
 }
 
 impl TrackedSource {
@@ -51,7 +54,7 @@ impl TrackedSource {
             pending: heapless::Deque::new(),
             mirror,
             ended: false,
-            out_of_view: None,
+            unseen: None,
         }
     }
 
@@ -193,23 +196,30 @@ impl Source for TrackedSource {
                     self.follower.seen(u.id, now, Some(off_axis), &mut out);
                 }
                 self.follower.tick(now, &mut out);
-                // The followed user kept but not seen is out of view until seen again (or
-                // lost, or someone else is followed).
+                // The followed user kept but not seen for [`OUT_OF_VIEW_S`] is out of view
+                // until seen again (or lost, or someone else is followed); a frame or two
+                // missed says nothing.
                 let followed = self.follower.followed();
                 let seen = followed.is_some_and(|id| self.users.iter().any(|u| u.id == id));
-                match (followed, self.out_of_view) {
-                    (Some(id), None) if !seen => {
-                        self.out_of_view = Some(id);
-                        out(Event::UserOutOfView(id));
+                self.unseen = match (followed, self.unseen) {
+                    (None, _) => None,
+                    (Some(id), Some((was, _, said))) if seen && id == was => {
+                        if said {
+                            out(Event::UserInView(id));
+                        }
+                        None
                     }
-                    (Some(id), Some(hidden)) if id == hidden && seen => {
-                        self.out_of_view = None;
-                        out(Event::UserInView(id));
+                    (Some(_), _) if seen => None,
+                    (Some(id), Some((was, since, said))) if id == was => {
+                        if !said && now - since >= OUT_OF_VIEW_S {
+                            out(Event::UserOutOfView(id));
+                            Some((id, since, true))
+                        } else {
+                            Some((id, since, said))
+                        }
                     }
-                    (Some(id), Some(hidden)) if id != hidden => self.out_of_view = None,
-                    (None, _) => self.out_of_view = None,
-                    _ => {}
-                }
+                    (Some(id), _) => Some((id, now, false)),
+                };
                 if let Some(id) = followed
                     && let Some(u) = self.users.iter().find(|u| u.id == id)
                 {
