@@ -123,12 +123,12 @@ struct Worst {
     estimate: Vec<BTreeMap<String, [f64; 3]>>,
 }
 
-/// Runs `tracker` over every frame of the recording at `path`, and draws the frames it did
-/// worst on as `pictures` asks (the depth, each person tinted, the true skeletons in white and
-/// the tracker's in red).
 /// A frame's error, for the worst frames, where someone in view was not found.
 const MISSED_MM: f64 = 1e9;
 
+/// Runs `tracker` over every frame of the recording at `path`, and draws the frames it did
+/// worst on as `pictures` asks (the depth, each person tinted, the true skeletons in white and
+/// the tracker's in red; frames where someone in view was not found first).
 pub fn evaluate(
     path: &Path,
     tracker: &mut dyn Tracker,
