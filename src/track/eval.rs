@@ -40,6 +40,9 @@ pub struct Score {
     pub within_10cm: f64,
     pub median_mm: f64,
     pub mean_mm: f64,
+    /// The mean of estimate minus truth over the joints found, in the sensor's frame (x right,
+    /// y up, z away from the sensor), millimetres: the tracker's bias, where it has one.
+    pub bias_mm: [f64; 3],
     /// True joints counted (found or not).
     pub count: usize,
 }
@@ -65,6 +68,7 @@ pub struct Report {
 #[derive(Default)]
 struct Tally {
     errors: Vec<f64>,
+    offset: nalgebra::Vector3<f64>,
     count: usize,
     within: usize,
 }
@@ -84,6 +88,11 @@ impl Tally {
                 f64::NAN
             } else {
                 self.errors.iter().sum::<f64>() / n as f64
+            },
+            bias_mm: if n == 0 {
+                [f64::NAN; 3]
+            } else {
+                (self.offset / n as f64).into()
             },
             count: self.count,
         }
@@ -236,11 +245,13 @@ pub fn evaluate(
                 if s.confidence <= 0.0 {
                     continue;
                 }
-                let e = (to_sensor(&s.position) - point(t)).norm();
+                let offset = to_sensor(&s.position) - point(t);
+                let e = offset.norm();
                 frame_sum += e;
                 frame_count += 1;
                 for tally in [&mut per_joint[j], &mut overall] {
                     tally.errors.push(e);
+                    tally.offset += offset;
                     if e <= 100.0 {
                         tally.within += 1;
                     }
