@@ -3,8 +3,8 @@
 //! # Format
 //!
 //! `rigmap synth --body B.glb --motion M.bvh [--distance 2.5] [--yaw 0]
-//! [--resolution 640x480|320x240] [--seed N] [--second-body B2.glb --second-motion M2.bvh]
-//! [--frames N] --out take.rdepth`
+//! [--resolution 640x480|320x240] [--seed N] [--second-body B2.glb --second-motion M2.bvh
+//! [--second-crosses]] [--frames N] --out take.rdepth`
 //!
 //! Poses the skinned glTF body by the BVH clip (rigmap's mapping and match-mode retargeting),
 //! places it `--distance` metres before a simulated Kinect v1, turned by `--yaw` degrees, in a
@@ -50,6 +50,10 @@ pub struct Args {
     /// The second person's clip.
     #[arg(long, value_name = "M2.bvh", requires = "second_body")]
     pub second_motion: Option<PathBuf>,
+    /// The second person walks across the room behind the first (from the sensor's left to its
+    /// right, passing behind them halfway through) instead of standing beside them.
+    #[arg(long, requires = "second_body")]
+    pub second_crosses: bool,
     /// At most this many frames (the whole clip by default, at 30 a second).
     #[arg(long, value_name = "N")]
     pub frames: Option<usize>,
@@ -83,6 +87,7 @@ pub fn run(args: &Args) -> Result<()> {
             .clone()
             .zip(args.second_motion.clone())
             .map(|(body, motion)| Person { body, motion }),
+        second_crosses: args.second_crosses,
         distance_m: args.distance,
         yaw_deg: args.yaw,
         width,

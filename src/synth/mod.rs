@@ -20,7 +20,10 @@
 //! the clip's travel is centred there (a walk passes through that distance), and the hips'
 //! rise and fall is kept. A back wall 1.5 m behind the body, side walls 2.5 m either side, and
 //! a table beside the body. A second person stands 0.9 m to the first one's right and 0.6 m
-//! farther away.
+//! farther away; or, with [`SynthSettings::second_crosses`], walks across the room 0.8 m
+//! behind the first, from the sensor's left to its right, turned the way they walk (the clip's
+//! own travel dropped, its rise and fall kept), passing behind the first person halfway through
+//! the take; the table is left out then, so nothing but the first person hides them.
 
 pub mod body;
 pub mod render;
@@ -65,6 +68,8 @@ pub struct Person {
 pub struct SynthSettings {
     pub person: Person,
     pub second: Option<Person>,
+    /// The second person walks across behind the first instead of standing beside them.
+    pub second_crosses: bool,
     pub distance_m: f64,
     pub yaw_deg: f64,
     pub width: u16,
@@ -84,6 +89,7 @@ impl Default for SynthSettings {
                 motion: PathBuf::new(),
             },
             second: None,
+            second_crosses: false,
             distance_m: 2.5,
             yaw_deg: 0.0,
             width: 640,
@@ -113,6 +119,11 @@ struct Actor {
     sensor_vertices: Vec<Point3<f64>>,
     /// The clip's travel at the last pose.
     travel_now: Vector3<f64>,
+    /// Where the body walks instead of the clip's own travel, as (start, velocity) in sensor
+    /// metres and metres a second.
+    walk: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// The walk's offset at the last pose, sensor metres.
+    walk_now: Vector3<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -276,6 +287,8 @@ impl Actor {
             frames: Vec::new(),
             sensor_vertices: Vec::new(),
             travel_now: Vector3::zeros(),
+            walk: None,
+            walk_now: Vector3::zeros(),
         })
     }
 
@@ -284,19 +297,26 @@ impl Actor {
         f[f.len() - 1].time_s - f[0].time_s
     }
 
-    /// Poses the body at clip time `t` (clamped to the clip); its vertices in sensor mm.
-    fn pose_at(&mut self, t: f64) {
+    /// Poses the body at clip time `t` (clamped to the clip), `take_s` into the take; its
+    /// vertices in sensor mm.
+    fn pose_at(&mut self, t: f64, take_s: f64) {
         let f = &self.take.frames;
         let t0 = f[0].time_s;
         let k = f.partition_point(|x| x.time_s - t0 < t).min(f.len() - 1);
         let pose = self.retargeter.step(&f[k]);
         self.body.skin(pose, &mut self.vertices, &mut self.frames);
-        let travel = self.travel[k];
+        let mut travel = self.travel[k];
+        self.walk_now = Vector3::zeros();
+        if let Some((start, velocity)) = self.walk {
+            travel.x = 0.0;
+            travel.z = 0.0;
+            self.walk_now = start + velocity * take_s;
+        }
         self.travel_now = travel;
         self.sensor_vertices.clear();
         for p in &self.vertices {
-            self.sensor_vertices
-                .push(to_sensor(&self.place, &(p + travel)));
+            let q = to_sensor(&self.place, &(p + travel));
+            self.sensor_vertices.push(q + self.walk_now * 1000.0);
         }
     }
 
@@ -304,13 +324,16 @@ impl Actor {
     /// (`None` where the body has no bone for one).
     fn truth(&self) -> Vec<Option<Point3<f64>>> {
         let travel = self.travel_now;
+        let walk = self.walk_now * 1000.0;
         self.truth_of
             .iter()
             .map(|s| match s {
-                TruthSource::Head(a) => Some(to_sensor(
-                    &self.place,
-                    &(Point3::from(self.frames[*a].translation.vector) + travel),
-                )),
+                TruthSource::Head(a) => Some(
+                    to_sensor(
+                        &self.place,
+                        &(Point3::from(self.frames[*a].translation.vector) + travel),
+                    ) + walk,
+                ),
                 TruthSource::Skin(bones, a) => {
                     let (mut sum, mut count) = (Vector3::zeros(), 0usize);
                     for (v, &d) in self.sensor_vertices.iter().zip(&self.body.dominant) {
@@ -324,7 +347,7 @@ impl Actor {
                     } else {
                         let tail = self.frames[*a]
                             * Point3::new(0.0, self.body.armature.bones[*a].length(), 0.0);
-                        Some(to_sensor(&self.place, &(tail + travel)))
+                        Some(to_sensor(&self.place, &(tail + travel)) + walk)
                     }
                 }
                 TruthSource::Missing => None,
@@ -386,23 +409,47 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         Vector3::new(0.0, floor, d),
         settings.yaw_deg,
     )?];
+    let crossing = settings.second.is_some() && settings.second_crosses;
     if let Some(second) = &settings.second {
-        actors.push(Actor::new(
-            second,
-            2,
-            Vector3::new(-0.9, floor, d + 0.6),
-            settings.yaw_deg,
-        )?);
+        if crossing {
+            // Turned a quarter to its left (the sensor's right), walking that way from the
+            // sensor's left to its right across the take, level with nothing in its way.
+            let behind = Vector3::new(0.0, floor, d + CROSS_BEHIND_M);
+            let mut a = Actor::new(second, 2, behind, settings.yaw_deg + 90.0)?;
+            let take_s = take_frames(settings, actors[0].duration_s()) as f64 / settings.rate_hz;
+            let half = CROSS_HALF_WIDTH_M;
+            a.walk = Some((
+                Vector3::new(half, 0.0, 0.0),
+                Vector3::new(-2.0 * half / take_s.max(1e-3), 0.0, 0.0),
+            ));
+            actors.push(a);
+        } else {
+            actors.push(Actor::new(
+                second,
+                2,
+                Vector3::new(-0.9, floor, d + 0.6),
+                settings.yaw_deg,
+            )?);
+        }
     }
+    let behind = match (&settings.second, crossing) {
+        (None, _) => 0.0,
+        (Some(_), false) => 0.6,
+        (Some(_), true) => CROSS_BEHIND_M,
+    };
     let room = Room {
         floor_y: floor * 1000.0,
-        back_z: (d + 1.5 + if settings.second.is_some() { 0.6 } else { 0.0 }) * 1000.0,
+        back_z: (d + 1.5 + behind) * 1000.0,
         side_x: 2500.0,
-        blocks: vec![Block {
-            // A table 0.75 m high beside the performer, on the sensor's left.
-            min: Point3::new(900.0, floor * 1000.0, (d + 0.2) * 1000.0),
-            max: Point3::new(1700.0, (floor + 0.75) * 1000.0, (d + 1.0) * 1000.0),
-        }],
+        blocks: if crossing {
+            Vec::new()
+        } else {
+            vec![Block {
+                // A table 0.75 m high beside the performer, on the sensor's left.
+                min: Point3::new(900.0, floor * 1000.0, (d + 0.2) * 1000.0),
+                max: Point3::new(1700.0, (floor + 0.75) * 1000.0, (d + 1.0) * 1000.0),
+            }]
+        },
     };
     let mut kinect = Kinect::new(settings.width, settings.height, &room, settings.seed);
     let info = DepthInfo {
@@ -425,11 +472,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         rate_hz: settings.rate_hz,
     };
     let mut writer = Writer::create(out, &info, true)?;
-    let duration = actors[0].duration_s();
-    let mut frames = (duration * settings.rate_hz).floor() as usize + 1;
-    if let Some(m) = settings.max_frames {
-        frames = frames.min(m);
-    }
+    let frames = take_frames(settings, actors[0].duration_s());
     let mut frame = DepthFrame::new(settings.width, settings.height);
     let mut labels = vec![0u8; frame.depth_mm.len()];
     let v1 = Profile::KinectV1.skeleton();
@@ -441,7 +484,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         let began = std::time::Instant::now();
         kinect.clear();
         for a in &mut actors {
-            a.pose_at(t % (a.duration_s() + 1e-9));
+            a.pose_at(t % (a.duration_s() + 1e-9), t);
             kinect
                 .camera
                 .draw(&a.sensor_vertices, &a.body.triangles, a.user);
@@ -495,6 +538,18 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         seconds: start.elapsed().as_secs_f64(),
         render_s,
     })
+}
+
+/// How far behind the first person a crossing second person walks, metres.
+const CROSS_BEHIND_M: f64 = 0.8;
+/// A crossing person walks from this far on one side of the first person to as far on the
+/// other, metres.
+const CROSS_HALF_WIDTH_M: f64 = 1.6;
+
+/// The frames of a take: the first person's clip at the rate, or fewer if asked.
+fn take_frames(settings: &SynthSettings, duration_s: f64) -> usize {
+    let frames = (duration_s * settings.rate_hz).floor() as usize + 1;
+    settings.max_frames.map_or(frames, |m| frames.min(m))
 }
 
 fn file_name(p: &Path) -> String {

@@ -1,8 +1,9 @@
 //! Scores a tracker against a synthetic take's truth (`rigmap track-eval`).
 //!
 //! Per frame, each true person seen (at least [`MIN_PIXELS`] pixels of them in the label
-//! plane) is matched with the tracked user whose torso is nearest theirs, within 0.6 m, each
-//! tracked user used once. Per nite joint of a matched person: the distance from the truth, in
+//! plane) is matched with the tracked user whose torso is nearest theirs, within 0.6 m, nearest
+//! pairs first, each tracked user used once (so someone walking past in front of a person
+//! hidden behind them is not taken for that person). Per nite joint of a matched person: the distance from the truth, in
 //! millimetres. The measure of Shotton et al. (CVPR 2011): the fraction of true joints
 //! estimated within 10 cm, counting every joint of a person seen but not found as a miss. Also
 //! the mean and median error of the joints found, the fraction of (frame, person seen) pairs
@@ -132,6 +133,16 @@ struct Worst {
     estimate: Vec<BTreeMap<String, [f64; 3]>>,
 }
 
+/// A true person's nite joints, if they are in view (`pixels`: each label's pixel count).
+fn in_sight<'a>(
+    person: &'a crate::depth::rdepth::TruthUser,
+    pixels: &[usize; 256],
+) -> Option<&'a BTreeMap<String, [f64; 3]>> {
+    (pixels[usize::from(person.id)] >= MIN_PIXELS)
+        .then(|| person.joints.get(Profile::Nite.name()))
+        .flatten()
+}
+
 /// A frame's error, for the worst frames, where someone in view was not found.
 const MISSED_MM: f64 = 1e9;
 
@@ -183,12 +194,36 @@ pub fn evaluate(
         let Some(truth) = reader.truth() else {
             continue;
         };
+        let point = |p: &[f64; 3]| Point3::new(p[0], p[1], p[2]);
+        // Each person in view with the tracked user nearest them, nearest pairs first.
+        let in_sight = |person| in_sight(person, &pixels);
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for (i, person) in truth.users.iter().enumerate() {
+            let Some(t) = in_sight(person).and_then(|j| j.get(nite.joints[torso].name)) else {
+                continue;
+            };
+            for (k, u) in users.iter().enumerate() {
+                let s = u.skeleton.joints[torso];
+                let d = (to_sensor(&s.position) - point(t)).norm();
+                if s.confidence > 0.0 && d <= MATCH_MM {
+                    pairs.push((d, i, k));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut match_of: Vec<Option<usize>> = vec![None; truth.users.len()];
         let mut taken = vec![false; users.len()];
+        for &(_, i, k) in &pairs {
+            if match_of[i].is_none() && !taken[k] {
+                match_of[i] = Some(k);
+                taken[k] = true;
+            }
+        }
         let (mut frame_sum, mut frame_count) = (0.0, 0usize);
         // A person in view whom the tracker did not find makes the frame worse than any error.
         let mut missed = false;
         let now = frame.time_s;
-        for person in &truth.users {
+        for (i, person) in truth.users.iter().enumerate() {
             if pixels[usize::from(person.id)] < MIN_PIXELS {
                 // Out of view: a wait for them that never ended counts in full.
                 if let Some(since) = waiting.remove(&person.id) {
@@ -200,27 +235,11 @@ pub fn evaluate(
             if in_view.insert(person.id) {
                 waiting.insert(person.id, now);
             }
-            let Some(joints) = person.joints.get(Profile::Nite.name()) else {
+            let Some(joints) = in_sight(person) else {
                 continue;
             };
             seen += 1;
-            let point = |p: &[f64; 3]| Point3::new(p[0], p[1], p[2]);
-            let their_torso = joints.get(nite.joints[torso].name).map(point);
-            let best = users
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| !taken[*k])
-                .filter_map(|(k, u)| {
-                    let s = u.skeleton.joints[torso];
-                    let t = their_torso?;
-                    (s.confidence > 0.0).then(|| (k, (to_sensor(&s.position) - t).norm()))
-                })
-                .filter(|&(_, d)| d <= MATCH_MM)
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            let matched = best.map(|(k, _)| {
-                taken[k] = true;
-                &users[k]
-            });
+            let matched = match_of[i].map(|k| &users[k]);
             missed |= matched.is_none();
             if let Some(u) = matched {
                 found += 1;

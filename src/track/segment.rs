@@ -12,8 +12,12 @@
 //! behind a person once they have moved.
 //!
 //! Ids: each person is matched to the nearest person of the last frames (by floor position,
-//! within 0.5 m, nearest pairs first); one unmatched is new; a person not seen is remembered
-//! for [`FORGET_S`], so someone hidden for a moment comes back under their own id.
+//! within 0.5 m of where their walk would have taken them, nearest pairs first); a person not
+//! seen is remembered for [`FORGET_S`], so someone hidden for a moment comes back under their
+//! own id. Someone who walks behind a nearer person and comes out on the other side is still
+//! themselves: one unmatched, appearing beside a nearer person, takes the id of someone
+//! remembered who vanished beside that same person, if they could have walked the distance
+//! between (at [`MAX_SPEED_MM_S`]) in the time. Only one not matched in either way is new.
 
 use nalgebra::Point3;
 
@@ -22,6 +26,17 @@ use crate::depth::{DepthFrame, DepthInfo};
 
 /// How long an unseen person keeps their id.
 pub const FORGET_S: f64 = 1.0;
+/// The fastest anyone walks across the floor, mm a second.
+pub const MAX_SPEED_MM_S: f64 = 2500.0;
+/// How much of each new measure of a person's walking speed is taken in.
+const VELOCITY_GAIN: f64 = 0.3;
+/// Someone unseen is predicted to have walked on at their speed for at most this long.
+const PREDICT_S: f64 = 0.5;
+/// A person hides another when at least this much nearer the sensor.
+const NEARER_MM: f64 = 300.0;
+/// Two people touch in the image when at most this far apart across it, at the farther one's
+/// depth.
+const BESIDE_MM: f64 = 300.0;
 const ABOVE_FLOOR_MM: f64 = 80.0;
 const MATCH_MM: f64 = 500.0;
 const MAX_WIDTH_MM: f64 = 1300.0;
@@ -46,6 +61,10 @@ pub struct Person {
 struct Track {
     id: u32,
     centroid: Point3<f64>,
+    /// Across the floor, mm a second (sensor x and z), smoothed.
+    velocity: nalgebra::Vector2<f64>,
+    /// Their image columns when last seen.
+    columns: (usize, usize),
     seen_s: f64,
 }
 
@@ -255,7 +274,7 @@ impl Segmenter {
                 columns: r.columns,
             });
         }
-        self.identify(people, time_s);
+        self.identify(people, time_s, info.intrinsics.fx);
     }
 
     /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
@@ -325,6 +344,14 @@ impl Segmenter {
         if into.iter().enumerate().all(|(k, &t)| k as u32 == t) {
             self.scratch.into = into;
             return;
+        }
+        // Joined into one that was itself joined into another: into the last of the chain.
+        for b in 1..n {
+            let mut root = into[b];
+            while into[root as usize] != root {
+                root = into[root as usize];
+            }
+            into[b] = root;
         }
         for l in self.labels.iter_mut() {
             *l = into[*l as usize];
@@ -461,10 +488,11 @@ impl Segmenter {
         self.regions.extend(parts.drain(1..));
     }
 
-    /// Gives each person the id of the nearest person remembered, or a new one.
-    fn identify(&mut self, people: &mut [Person], time_s: f64) {
+    /// Gives each person the id of the nearest person remembered (where their walk would have
+    /// taken them), of someone who went behind the nearer person they appear beside, or a new
+    /// one. `fx` is the focal length in pixels.
+    fn identify(&mut self, people: &mut [Person], time_s: f64, fx: f64) {
         self.tracks.retain(|t| time_s - t.seen_s <= FORGET_S);
-        let ground = |p: &Point3<f64>| nalgebra::Vector2::new(p.x, p.z);
         let Scratch {
             pairs,
             person_done,
@@ -474,7 +502,7 @@ impl Segmenter {
         pairs.clear();
         for (k, person) in people.iter().enumerate() {
             for (t, track) in self.tracks.iter().enumerate() {
-                let d = (ground(&person.centroid) - ground(&track.centroid)).norm();
+                let d = (ground(&person.centroid) - track.predicted(time_s)).norm();
                 if d <= MATCH_MM {
                     pairs.push((d, k, t));
                 }
@@ -492,8 +520,49 @@ impl Segmenter {
             person_done[k] = true;
             track_done[t] = true;
             people[k].id = self.tracks[t].id;
-            self.tracks[t].centroid = people[k].centroid;
-            self.tracks[t].seen_s = time_s;
+            self.tracks[t].seen(&people[k], time_s);
+        }
+        // Out from behind someone nearer: whoever went behind them, if they could have walked
+        // here in the time.
+        for k in 0..people.len() {
+            if person_done[k] {
+                continue;
+            }
+            let person = &people[k];
+            let behind = |columns: (usize, usize), z: f64| {
+                people.iter().enumerate().any(|(o, p)| {
+                    o != k
+                        && p.centroid.z < z - NEARER_MM
+                        && p.centroid.z < person.centroid.z - NEARER_MM
+                        && touches(columns, p.columns, BESIDE_MM * fx / z)
+                        && touches(person.columns, p.columns, BESIDE_MM * fx / person.centroid.z)
+                })
+            };
+            let came_back = self
+                .tracks
+                .iter()
+                .enumerate()
+                .filter(|&(t, track)| !track_done[t] && track.seen_s < time_s)
+                .filter(|(_, track)| {
+                    let d = (ground(&person.centroid) - ground(&track.centroid)).norm();
+                    d <= MATCH_MM + MAX_SPEED_MM_S * (time_s - track.seen_s)
+                })
+                .filter(|(_, track)| behind(track.columns, track.centroid.z))
+                .min_by(|a, b| {
+                    let d = |t: &Track| (ground(&person.centroid) - ground(&t.centroid)).norm();
+                    d(a.1).total_cmp(&d(b.1))
+                })
+                .map(|(t, _)| t);
+            if let Some(t) = came_back {
+                person_done[k] = true;
+                track_done[t] = true;
+                people[k].id = self.tracks[t].id;
+                // Their speed behind the other is unknown: start it again.
+                self.tracks[t].velocity = nalgebra::Vector2::zeros();
+                self.tracks[t].seen_s = time_s;
+                self.tracks[t].centroid = people[k].centroid;
+                self.tracks[t].columns = people[k].columns;
+            }
         }
         for (k, person) in people.iter_mut().enumerate() {
             if !person_done[k] {
@@ -502,10 +571,51 @@ impl Segmenter {
                 self.tracks.push(Track {
                     id: person.id,
                     centroid: person.centroid,
+                    velocity: nalgebra::Vector2::zeros(),
+                    columns: person.columns,
                     seen_s: time_s,
                 });
             }
         }
+    }
+}
+
+/// A point's place on the floor: its sensor x and z.
+fn ground(p: &Point3<f64>) -> nalgebra::Vector2<f64> {
+    nalgebra::Vector2::new(p.x, p.z)
+}
+
+/// Whether two column spans overlap or lie within `gap` columns of each other.
+fn touches(a: (usize, usize), b: (usize, usize), gap: f64) -> bool {
+    let apart = if a.1 < b.0 {
+        b.0 - a.1
+    } else if b.1 < a.0 {
+        a.0 - b.1
+    } else {
+        0
+    };
+    apart as f64 <= gap
+}
+
+impl Track {
+    /// Where on the floor they would be at `time_s`, walking on as they were.
+    fn predicted(&self, time_s: f64) -> nalgebra::Vector2<f64> {
+        ground(&self.centroid) + self.velocity * (time_s - self.seen_s).clamp(0.0, PREDICT_S)
+    }
+
+    /// They are `person` at `time_s`: their speed from where they were.
+    fn seen(&mut self, person: &Person, time_s: f64) {
+        let dt = time_s - self.seen_s;
+        if dt > 0.0 {
+            let mut v = (ground(&person.centroid) - ground(&self.centroid)) / dt;
+            if v.norm() > MAX_SPEED_MM_S {
+                v *= MAX_SPEED_MM_S / v.norm();
+            }
+            self.velocity += (v - self.velocity) * VELOCITY_GAIN;
+        }
+        self.centroid = person.centroid;
+        self.columns = person.columns;
+        self.seen_s = time_s;
     }
 }
 
