@@ -217,3 +217,93 @@ fn a_performer_hidden_for_a_moment_goes_out_of_view_and_comes_back_under_their_i
     assert_eq!(frames, 35);
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
+
+#[test]
+fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once() {
+    use rigmap::synth::{Person, SynthSettings, synth};
+    // CesiumMan waves at 2.5 m; RiggedFigure walks across 0.8 m behind them, from the sensor's
+    // left to its right in 3 s), hidden behind them halfway.
+    let out = common::scratch("track", "crossing").join("take.rdepth");
+    let settings = SynthSettings {
+        person: Person {
+            body: common::third_party("gltf/CesiumMan.glb"),
+            motion: common::third_party("bvh/animdrawings_fair1_wave_hello.bvh"),
+        },
+        second: Some(Person {
+            body: common::third_party("gltf/RiggedFigure.glb"),
+            motion: common::third_party("bvh/cmu_131_01_start_walk_stop.bvh"),
+        }),
+        second_crosses: true,
+        width: 320,
+        height: 240,
+        max_frames: Some(90),
+        ..SynthSettings::default()
+    };
+    synth(&settings, &out).unwrap();
+    // Per true person, the ids the segmenter gave them, each frame they were found (a found
+    // person is the true one most of whose pixels they hold).
+    let mut r = Reader::open(&out).unwrap();
+    let info = r.info().clone();
+    let (mut floor, mut seg, mut people) = (Floor::default(), Segmenter::default(), Vec::new());
+    let mut f = DepthFrame::new(1, 1);
+    let mut ids: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
+    let mut crosser_pixels = Vec::new();
+    let mut crosser_x = Vec::new();
+    while r.next_frame(&mut f).unwrap() {
+        let plane = floor.update(&info, &f);
+        seg.segment(&info, &f, plane, f.time_s, &mut people);
+        let truth = r.labels();
+        crosser_pixels.push(truth.iter().filter(|&&l| l == 2).count());
+        let t = r.truth().unwrap();
+        crosser_x.push(t.users[1].joints["nite"]["torso"][0]);
+        for p in &people {
+            let mut counts = [0usize; 3];
+            for (i, &l) in seg.labels().iter().enumerate() {
+                if l == p.label && truth[i] <= 2 {
+                    counts[usize::from(truth[i])] += 1;
+                }
+            }
+            for who in 1..=2 {
+                if 2 * counts[who] > p.pixels {
+                    ids[who - 1].push(p.id);
+                }
+            }
+        }
+    }
+    // The crosser did cross: from well on one side to well on the other, hidden on the way.
+    assert!(
+        crosser_x[0] > 1000.0 && crosser_x[89] < -1000.0,
+        "{crosser_x:?}"
+    );
+    // Mostly hidden: under a third of their pixels in sight, for a few frames.
+    let most = *crosser_pixels.iter().max().unwrap();
+    let hidden = crosser_pixels.iter().filter(|&&n| 3 * n < most).count();
+    assert!(hidden >= 3, "hidden in {hidden} frames: {crosser_pixels:?}");
+    for (who, seen) in ids.iter().enumerate() {
+        eprintln!("person {}: ids {seen:?}", who + 1);
+        assert!(
+            seen.len() >= 75,
+            "person {} found in {} frames",
+            who + 1,
+            seen.len()
+        );
+        assert!(
+            seen.iter().all(|&i| i == seen[0]),
+            "person {}: {seen:?}",
+            who + 1
+        );
+    }
+    assert_ne!(ids[0][0], ids[1][0]);
+    // And so the whole tracker, as `rigmap track-eval` scores it.
+    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+    let report = rigmap::track::eval::evaluate(
+        &out,
+        tracker.as_mut(),
+        &rigmap::track::eval::Pictures::default(),
+    )
+    .unwrap();
+    eprintln!("{report:?}");
+    assert_eq!(report.id_swaps, 0);
+    assert_eq!(report.acquired_within_half_s, 1.0, "{report:?}");
+    assert!(report.found_fraction > 0.9, "{report:?}");
+}

@@ -21,7 +21,7 @@
 //! rise and fall is kept. A back wall 1.5 m behind the body, side walls 2.5 m either side, and
 //! a table beside the body. A second person stands 0.9 m to the first one's right and 0.6 m
 //! farther away; or, with [`SynthSettings::second_crosses`], walks across the room 0.8 m
-//! behind the first, from the sensor's left to its right, turned the way they walk (the clip's
+//! behind the farthest the first one's clip takes them, from the sensor's left to its right, turned the way they walk (the clip's
 //! own travel dropped, its rise and fall kept), passing behind the first person halfway through
 //! the take; the table is left out then, so nothing but the first person hides them.
 
@@ -292,6 +292,15 @@ impl Actor {
         })
     }
 
+    /// How much farther from the sensor than where it stands the clip's travel takes the body,
+    /// at most, metres.
+    fn farthest_m(&self) -> f64 {
+        self.travel
+            .iter()
+            .map(|t| (self.place.rotation * t).z)
+            .fold(0.0, f64::max)
+    }
+
     fn duration_s(&self) -> f64 {
         let f = &self.take.frames;
         f[f.len() - 1].time_s - f[0].time_s
@@ -414,7 +423,8 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         if crossing {
             // Turned a quarter to its left (the sensor's right), walking that way from the
             // sensor's left to its right across the take, level with nothing in its way.
-            let behind = Vector3::new(0.0, floor, d + CROSS_BEHIND_M);
+            let farthest = actors[0].farthest_m();
+            let behind = Vector3::new(0.0, floor, d + farthest + CROSS_BEHIND_M);
             let mut a = Actor::new(second, 2, behind, settings.yaw_deg + 90.0)?;
             let take_s = take_frames(settings, actors[0].duration_s()) as f64 / settings.rate_hz;
             let half = CROSS_HALF_WIDTH_M;
@@ -435,7 +445,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
     let behind = match (&settings.second, crossing) {
         (None, _) => 0.0,
         (Some(_), false) => 0.6,
-        (Some(_), true) => CROSS_BEHIND_M,
+        (Some(_), true) => actors[0].farthest_m() + CROSS_BEHIND_M,
     };
     let room = Room {
         floor_y: floor * 1000.0,

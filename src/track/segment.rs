@@ -535,7 +535,11 @@ impl Segmenter {
                         && p.centroid.z < z - NEARER_MM
                         && p.centroid.z < person.centroid.z - NEARER_MM
                         && touches(columns, p.columns, BESIDE_MM * fx / z)
-                        && touches(person.columns, p.columns, BESIDE_MM * fx / person.centroid.z)
+                        && touches(
+                            person.columns,
+                            p.columns,
+                            BESIDE_MM * fx / person.centroid.z,
+                        )
                 })
             };
             let came_back = self
@@ -587,13 +591,7 @@ fn ground(p: &Point3<f64>) -> nalgebra::Vector2<f64> {
 
 /// Whether two column spans overlap or lie within `gap` columns of each other.
 fn touches(a: (usize, usize), b: (usize, usize), gap: f64) -> bool {
-    let apart = if a.1 < b.0 {
-        b.0 - a.1
-    } else if b.1 < a.0 {
-        a.0 - b.1
-    } else {
-        0
-    };
+    let apart = b.0.saturating_sub(a.1).max(a.0.saturating_sub(b.1));
     apart as f64 <= gap
 }
 
