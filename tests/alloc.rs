@@ -208,7 +208,13 @@ fn the_frame_loop_with_its_outputs_allocates_nothing() {
         osc.contains(&format!("127.0.0.1:{port} 1800 sent 0 failed")),
         "{osc}"
     );
-    let servo = status_line(&outputs[1]);
+    // The servo writer keeps its own period: an optimised loop may outrun its first write.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    let mut servo = status_line(&outputs[1]);
+    while servo.contains(" 0 frames") && std::time::Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        servo = status_line(&outputs[1]);
+    }
     assert!(
         servo.contains(": connected,") && !servo.contains(" 0 frames"),
         "{servo}"
