@@ -366,7 +366,13 @@ impl Extrema {
         };
         let found = |k: Option<usize>| k.map(|k| points[k].0);
         let body = found(head).and_then(|crown| {
-            Silhouette::measure(labels, frame, info, person, crown, start, height, bottom.y)
+            let figure = Figure {
+                labels,
+                frame,
+                info,
+                person,
+            };
+            Silhouette::measure(figure, crown, start, height, bottom.y)
         });
         let paths = Paths {
             previous: &self.previous,
@@ -641,18 +647,31 @@ fn span(
     Some((left, right))
 }
 
+/// One person as the frame shows them: the segmentation's labels, the depth, the sensor.
+#[derive(Clone, Copy)]
+struct Figure<'a> {
+    labels: &'a [u32],
+    frame: &'a DepthFrame,
+    info: &'a DepthInfo,
+    person: &'a Person,
+}
+
 impl Silhouette {
-    #[allow(clippy::too_many_arguments)]
+    /// Reads the outline of `figure` down from its `crown` pixel, its `middle` pixel the
+    /// centre of its points, `height` mm tall with soles at `sole_y`.
     fn measure(
-        labels: &[u32],
-        frame: &DepthFrame,
-        info: &DepthInfo,
-        person: &Person,
+        figure: Figure<'_>,
         crown: usize,
         middle: usize,
         height: f64,
         sole_y: f64,
     ) -> Option<Silhouette> {
+        let Figure {
+            labels,
+            frame,
+            info,
+            person,
+        } = figure;
         let w = usize::from(frame.width);
         let label = person.label;
         let (uc, vc) = (crown % w, crown / w);

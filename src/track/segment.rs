@@ -134,6 +134,8 @@ struct Scratch {
     pairs: Vec<(f64, usize, usize)>,
     person_done: Vec<bool>,
     track_done: Vec<bool>,
+    /// Per region, whether it is bigger than anyone.
+    oversized: Vec<bool>,
 }
 
 /// At most this share of a region's rows may hold it in the column where it is cut in two.
@@ -223,22 +225,25 @@ impl Segmenter {
         }
         // A region bigger than anyone (a person against a wall, or touching the table, is one
         // with it) is taken apart again from only the pixels in front of the background there.
-        let mut refill = false;
-        for label in 1..self.regions.len() {
-            let r = &self.regions[label];
-            if r.pixels >= 30 && (r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM || r.hi_h > 2400.0) {
-                self.regions[label].pixels = 0;
-                refill = true;
-                for i in 0..n {
-                    if self.labels[i] as usize == label {
-                        self.labels[i] = 0;
-                        let (d, b) = (frame.depth_mm[i], self.background[i]);
-                        self.open[i] = self.open[i] && in_front(d, b);
-                    }
+        let oversized = &mut self.scratch.oversized;
+        oversized.clear();
+        oversized.extend(
+            self.regions.iter().map(|r| {
+                r.pixels >= 30 && (r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM || r.hi_h > 2400.0)
+            }),
+        );
+        if oversized.iter().any(|&o| o) {
+            for (label, r) in self.regions.iter_mut().enumerate() {
+                if oversized[label] {
+                    r.pixels = 0;
                 }
             }
-        }
-        if refill {
+            for i in 0..n {
+                if oversized[self.labels[i] as usize] {
+                    self.labels[i] = 0;
+                    self.open[i] = self.open[i] && in_front(frame.depth_mm[i], self.background[i]);
+                }
+            }
             let before = self.regions.len();
             self.flood(frame);
             if self.regions.len() > before {
