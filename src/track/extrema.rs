@@ -30,7 +30,7 @@ use std::collections::BinaryHeap;
 
 use nalgebra::Point3;
 
-use super::floor::Floor;
+use super::floor::{Floor, Plane};
 use super::segment::{Person, Segmenter, continuous};
 use super::{TrackedUser, Tracker, to_performer};
 use crate::depth::{DepthFrame, DepthInfo};
@@ -209,7 +209,7 @@ impl Tracker for Extrema {
                 let _ = extrema.push(far);
                 self.spread(frame, label, &[far], false);
             }
-            let mut user = self.pose(info, frame, person, start, &extrema);
+            let mut user = self.pose(info, frame, plane, person, start, &extrema);
             self.hold(&mut user);
             users.push(user);
         }
@@ -279,6 +279,7 @@ impl Extrema {
         &self,
         info: &DepthInfo,
         frame: &DepthFrame,
+        floor: Option<Plane>,
         person: &Person,
         start: usize,
         extrema: &[usize],
@@ -298,13 +299,21 @@ impl Extrema {
             let _ = points.push((i, at(i, BEHIND_MM)));
         }
         // Heights from the person's lowest to highest extent: the person's top is their
-        // highest point; the feet are near the bottom of their pixels.
+        // highest point; their soles are on the floor under them (where it is known: their
+        // feet may be below the view, and the last few centimetres above the floor are never
+        // theirs), or at the bottom of their pixels.
         let top_y = points.iter().map(|(_, p)| p.y).fold(middle.y, f64::max);
-        let bottom = info.point(
+        let mut bottom = info.point(
             ((person.columns.0 + person.columns.1) / 2) as f64,
             person.rows.1 as f64,
             middle.z,
         );
+        if let Some(f) = floor {
+            bottom.y = (middle - f.normal * f.height_mm(&middle)).y;
+        }
+        // A leg that runs out of the bottom of the view ends in no foot.
+        let h = usize::from(frame.height);
+        let cut = |i: usize| i / w + EDGE_ROWS >= h;
         let first_height = (top_y - bottom.y).max(500.0);
         let mut used = [false; EXTREMA];
         // The head: of the extremities well above the middle, the one nearest the body's axis
@@ -333,7 +342,9 @@ impl Extrema {
         for k in 0..points.len() {
             if !used[k] && points[k].1.y < low && feet.len() < 2 {
                 used[k] = true;
-                let _ = feet.push(k);
+                if !cut(points[k].0) {
+                    let _ = feet.push(k);
+                }
             }
         }
         let mut hands: heapless::Vec<usize, EXTREMA> = heapless::Vec::new();
@@ -565,14 +576,16 @@ impl Paths<'_> {
 /// Sizes of the body as shares of its height (crown to soles), for a body of ordinary
 /// proportions: the head's radius where the outline cannot be read; how far the middle of the
 /// hand is from the fingertips and of the foot from the toes; and how far behind the surface
-/// the sensor sees lie the torso's joints (neck, torso), the limbs' (shoulders, hips, elbows,
-/// knees), the hand's and the foot's.
+/// the sensor sees lie the torso's joints (neck, torso), the hips (deep in the pelvis), the
+/// limbs' (shoulders, elbows, knees), the hand's and the foot's.
 const HEAD_RADIUS: f64 = 0.06;
 /// The elbow's share of the way from the fingertips to the shoulder, and the knee's from the
 /// ankle to the hip, along the surface; the ankle's height above the soles.
 const ELBOW_SHARE: f64 = 0.58;
 const KNEE_SHARE: f64 = 0.58;
 const ANKLE: f64 = 0.05;
+/// An extremity within this many rows of the bottom of the view is where a leg leaves it.
+const EDGE_ROWS: usize = 2;
 /// Where a limb that is no extremity hangs below its shoulder or hip, in shares of the height:
 /// the elbow and the hand of an arm by the body, the knee and the foot of a leg.
 const HANG_ELBOW: f64 = 0.19;
@@ -581,7 +594,8 @@ const HANG_KNEE: f64 = 0.25;
 const HANG_FOOT: f64 = 0.48;
 const HAND_IN: f64 = 0.1;
 const FOOT_IN: f64 = 0.04;
-const TORSO_BEHIND: f64 = 0.05;
+const TORSO_BEHIND: f64 = 0.065;
+const HIP_BEHIND: f64 = 0.055;
 const LIMB_BEHIND: f64 = 0.03;
 const HAND_BEHIND: f64 = 0.02;
 const FOOT_BEHIND: f64 = 0.1;
@@ -781,8 +795,8 @@ impl Silhouette {
                 let a = span(labels, w, label, leg, a, (c0, um))?;
                 let b = span(labels, w, label, leg, b, (um, c1))?;
                 Some(sides(
-                    point(0.5 * (a.0 + a.1) as f64, hip_row, LIMB_BEHIND * height),
-                    point(0.5 * (b.0 + b.1) as f64, hip_row, LIMB_BEHIND * height),
+                    point(0.5 * (a.0 + a.1) as f64, hip_row, HIP_BEHIND * height),
+                    point(0.5 * (b.0 + b.1) as f64, hip_row, HIP_BEHIND * height),
                 ))
             });
         Some(Silhouette { head, upper, hips })
