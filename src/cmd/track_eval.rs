@@ -22,7 +22,7 @@
 //! ```
 //!
 //! Fractions are in 0..1; a median or mean with no joint found is `null`. `bias_mm` is the mean
-//! of estimate minus truth in the sensor's frame (x right, y up, z away), millimetres.
+//! of estimate minus truth in the sensor's frame (x to its left, y up, z away), millimetres.
 //!
 //! A recording without truth (a real sensor's: a fakenect folder, a `.pcd`, PNGs, an
 //! `.rdepth` that `rigmap record` wrote) is measured for steadiness instead: the user seen in
@@ -109,7 +109,7 @@ pub fn run(args: &Args) -> Result<()> {
         r.slowest_acquisition_s
     );
     println!(
-        "{:<16} {:>10} {:>10} {:>9}  bias mm (x right, y up, z away)",
+        "{:<16} {:>10} {:>10} {:>9}  bias mm (x to the sensor's left, y up, z away)",
         "joint", "within 10cm", "median mm", "mean mm"
     );
     for (name, s) in r

@@ -41,8 +41,8 @@ pub struct Score {
     pub within_10cm: f64,
     pub median_mm: f64,
     pub mean_mm: f64,
-    /// The mean of estimate minus truth over the joints found, in the sensor's frame (x right,
-    /// y up, z away from the sensor), millimetres: the tracker's bias, where it has one.
+    /// The mean of estimate minus truth over the joints found, in the sensor's frame (x to its
+    /// left, y up, z away from it), millimetres: the tracker's bias, where it has one.
     pub bias_mm: [f64; 3],
     /// True joints counted (found or not).
     pub count: usize,
