@@ -8,8 +8,9 @@
 //! Runs the tracker (`rigmap`, rigmap's own, by default) over every frame of a recording
 //! `rigmap synth` made and scores its nite joints against the truth ([`crate::track::eval`]):
 //! per joint and overall the fraction within 10 cm, the median and mean error; the fraction of
-//! frames the person was found in, identity swaps, how soon people were found each time they
-//! came into view (first, or again after being out of view or hidden), the time per frame.
+//! frames the person was found in, of frames with a phantom (a user who is no one), identity
+//! swaps, how soon people were found each time they came into view (first, or again after
+//! being out of view or hidden), the time per frame.
 //! `--json` prints one document, with these keys kept stable for scripts:
 //!
 //! ```text
@@ -17,8 +18,8 @@
 //!  "overall": {"within_10cm": f, "median_mm": x, "mean_mm": x, "bias_mm": [x, y, z], "count": n},
 //!  "joints": {"head": {"within_10cm": f, "median_mm": x, "mean_mm": x, "bias_mm": [x, y, z],
 //!                      "count": n}, ...},
-//!  "found_fraction": f, "id_swaps": n, "acquisitions": n, "slowest_acquisition_s": x,
-//!  "acquired_within_half_s": f, "ms_per_frame": x}
+//!  "found_fraction": f, "phantom_fraction": f, "id_swaps": n, "acquisitions": n,
+//!  "slowest_acquisition_s": x, "acquired_within_half_s": f, "ms_per_frame": x}
 //! ```
 //!
 //! Fractions are in 0..1; a median or mean with no joint found is `null`. `bias_mm` is the mean
@@ -94,11 +95,12 @@ pub fn run(args: &Args) -> Result<()> {
         return Ok(());
     }
     println!(
-        "{} on {}: {} frames, found in {:.0}%, {} id swaps, {:.2} ms a frame",
+        "{} on {}: {} frames, found in {:.0}%, a phantom in {:.0}%, {} id swaps, {:.2} ms a frame",
         r.tracker,
         r.recording,
         r.frames,
         100.0 * r.found_fraction,
+        100.0 * r.phantom_fraction,
         r.id_swaps,
         r.ms_per_frame
     );

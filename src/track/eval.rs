@@ -8,7 +8,7 @@
 //! estimated within 10 cm, counting every joint of a person seen but not found as a miss. Also
 //! the mean and median error of the joints found, the fraction of (frame, person seen) pairs
 //! found, identity swaps (a person's tracked id changing between two frames in which they were
-//! found), and the tracker's time per frame.
+//! found), frames with a phantom (a user who is no one), and the tracker's time per frame.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -56,6 +56,9 @@ pub struct Report {
     pub overall: Score,
     pub joints: BTreeMap<String, Score>,
     pub found_fraction: f64,
+    /// The share of frames in which the tracker reports someone who is no one: a user whose
+    /// torso is farther than [`MATCH_MM`] from every true person's (a piece of wall, a table).
+    pub phantom_fraction: f64,
     pub id_swaps: usize,
     /// Each time someone came into view (first, or again after being out of view or hidden),
     /// how long until the tracker found them, seconds (until they left, or the end, when it
@@ -171,6 +174,7 @@ pub fn evaluate(
     let mut per_joint: Vec<Tally> = nite.joints.iter().map(|_| Tally::default()).collect();
     let mut overall = Tally::default();
     let (mut seen, mut found, mut swaps, mut frames) = (0usize, 0usize, 0usize, 0usize);
+    let mut phantom_frames = 0usize;
     let mut last_id: BTreeMap<u8, u32> = BTreeMap::new();
     // Who is in view, who has come into view and is not yet found (since when), and how long
     // each such wait lasted.
@@ -211,6 +215,18 @@ pub fn evaluate(
             }
         }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Someone no one is near, in view or not.
+        let phantom = users.iter().any(|u| {
+            let s = to_sensor(&u.skeleton.joints[torso].position);
+            !truth.users.iter().any(|person| {
+                person
+                    .joints
+                    .get(Profile::Nite.name())
+                    .and_then(|j| j.get(nite.joints[torso].name))
+                    .is_some_and(|t| (s - point(t)).norm() <= MATCH_MM)
+            })
+        });
+        phantom_frames += usize::from(phantom);
         let mut match_of: Vec<Option<usize>> = vec![None; truth.users.len()];
         let mut taken = vec![false; users.len()];
         for &(_, i, k) in &pairs {
@@ -372,6 +388,11 @@ pub fn evaluate(
             0.0
         } else {
             found as f64 / seen as f64
+        },
+        phantom_fraction: if frames == 0 {
+            0.0
+        } else {
+            phantom_frames as f64 / frames as f64
         },
         id_swaps: swaps,
         acquisitions: delays.len(),

@@ -4,9 +4,11 @@
 //! are joined into 4-connected regions wherever neighbouring depths are continuous (within
 //! 4 cm + 4% of the depth). A region is a person when it is person-sized: its top 0.9–2.4 m
 //! above the floor (without a floor: at least 0.4 m tall), at most 1.3 m across, and at least
-//! as many pixels as a person 5 m away would fill. A region wider than a person (people side by
-//! side, touching) is cut between their heads, where the column between them is mostly empty
-//! and each part stands on the floor. A region bigger than anyone (someone against a wall, or
+//! as many pixels as a person 5 m away would fill, and not flat: at least 3% of its points
+//! stand clearly off the plane that fits it best (a piece of wall seen between people is flat
+//! but for the sensor's noise; a person's head, arms and chest are not). A region wider than
+//! a person (people side by side, touching) is cut between their heads, where the column
+//! between them is mostly empty and each part stands on the floor. A region bigger than anyone (someone against a wall, or
 //! touching a table, is one surface with it) is taken apart again from only the pixels clearly
 //! in front of the background: each pixel's farthest depth so far, which learns what stands
 //! behind a person once they have moved.
@@ -72,6 +74,8 @@ struct Track {
 struct Region {
     pixels: usize,
     sum: nalgebra::Vector3<f64>,
+    /// The sum of each point times itself (p pᵀ), for the spread of the points.
+    moments: nalgebra::Matrix3<f64>,
     lo_h: f64,
     hi_h: f64,
     lo_x: f64,
@@ -93,9 +97,36 @@ impl Region {
         }
     }
 
+    /// The share of the region's points (its `label` in `labels`, image `w` wide) that stand
+    /// clearly off the plane that fits them best, by more than the sensor's noise there: a
+    /// wall's or a door's few, a person's head, arms and chest many, even seen close up.
+    fn off_plane_share(&self, label: u32, labels: &[u32], points: &[Point3<f64>], w: usize) -> f64 {
+        if self.pixels < 3 {
+            return 0.0;
+        }
+        let n = self.pixels as f64;
+        let mean = self.sum / n;
+        let spread = self.moments / n - mean * mean.transpose();
+        let eigen = spread.symmetric_eigen();
+        let k = eigen.eigenvalues.imin();
+        let normal = eigen.eigenvectors.column(k).into_owned();
+        let margin = OFF_PLANE_NOISES * noise_mm(mean.z) + OFF_PLANE_MM;
+        let mut off = 0usize;
+        for v in self.rows.0..=self.rows.1 {
+            for u in self.columns.0..=self.columns.1 {
+                let i = v * w + u;
+                if labels[i] == label && normal.dot(&(points[i].coords - mean)).abs() > margin {
+                    off += 1;
+                }
+            }
+        }
+        off as f64 / n
+    }
+
     fn add(&mut self, p: &Point3<f64>, height: f64, u: usize, v: usize) {
         self.pixels += 1;
         self.sum += p.coords;
+        self.moments += p.coords * p.coords.transpose();
         self.lo_h = self.lo_h.min(height);
         self.hi_h = self.hi_h.max(height);
         self.lo_x = self.lo_x.min(p.x);
@@ -136,6 +167,19 @@ struct Scratch {
     track_done: Vec<bool>,
     /// Per region, whether it is bigger than anyone.
     oversized: Vec<bool>,
+}
+
+/// A point stands clearly off a plane when farther from it than this many times the sensor's
+/// noise at its depth, and this many millimetres.
+const OFF_PLANE_NOISES: f64 = 3.0;
+const OFF_PLANE_MM: f64 = 20.0;
+/// A region with fewer of its points clearly off its plane than this is flat: no one.
+const MIN_OFF_PLANE_SHARE: f64 = 0.03;
+
+/// A Kinect's depth noise at depth `z` mm (one standard deviation, mm): about 1 mm at 1 m,
+/// growing with the square of the depth (Khoshelham and Elberink 2012).
+fn noise_mm(z: f64) -> f64 {
+    1e-6 * z * z
 }
 
 /// At most this share of a region's rows may hold it in the column where it is cut in two.
@@ -265,6 +309,10 @@ impl Segmenter {
             if !tall || r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM {
                 continue;
             }
+            let share = r.off_plane_share(label as u32, &self.labels, &self.points, w);
+            if share < MIN_OFF_PLANE_SHARE {
+                continue;
+            }
             people.push(Person {
                 id: 0,
                 label: label as u32,
@@ -368,6 +416,7 @@ impl Segmenter {
                 let ra = &mut self.regions[a];
                 ra.pixels += rb.pixels;
                 ra.sum += rb.sum;
+                ra.moments += rb.moments;
                 ra.lo_h = ra.lo_h.min(rb.lo_h);
                 ra.hi_h = ra.hi_h.max(rb.hi_h);
                 ra.lo_x = ra.lo_x.min(rb.lo_x);
