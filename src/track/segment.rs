@@ -687,6 +687,17 @@ mod tests {
         }
     }
 
+    /// Someone (rounded: 20 cm deeper at their sides than in their middle) or a flat board,
+    /// `depth` mm away, 40 by 200 pixels, from column `left`.
+    fn stand(f: &mut DepthFrame, left: usize, depth: u16, rounded: bool) {
+        for v in 20..220 {
+            for u in left..left + 40 {
+                let off = u.abs_diff(left + 20) as u16;
+                f.depth_mm[v * 320 + u] = depth + if rounded { off * off / 2 } else { 0 };
+            }
+        }
+    }
+
     /// A wall at 4 m, and with `person`, someone 1 m in front of it, 40 by 200 pixels, whose
     /// hand (a ramp of depth) rests on the wall: one surface with it.
     fn frame(person: bool, time_s: f64) -> DepthFrame {
@@ -694,15 +705,11 @@ mod tests {
         f.time_s = time_s;
         f.depth_mm.fill(4000);
         if person {
-            for v in 20..220 {
-                for u in 140..180 {
-                    f.depth_mm[v * 320 + u] = 3000;
-                }
-            }
+            stand(&mut f, 140, 3000, true);
             // The arm: from the body to the wall in steps the flood fill joins.
             for v in 60..70 {
                 for (k, u) in (180..220).enumerate() {
-                    f.depth_mm[v * 320 + u] = 3000 + 25 * k as u16;
+                    f.depth_mm[v * 320 + u] = 3200 + 20 * k as u16;
                 }
             }
         }
@@ -720,12 +727,26 @@ mod tests {
         seg.segment(&info, &frame(true, 0.1), None, 0.1, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         let p = &people[0];
-        assert!((2900.0..3100.0).contains(&p.centroid.z), "{p:?}");
+        assert!((2950.0..3150.0).contains(&p.centroid.z), "{p:?}");
         assert_eq!(p.rows, (20, 219), "{p:?}");
         // Without a background behind them (the first frame already shows them), they stay
         // one with the wall and nobody is found.
         let mut fresh = Segmenter::default();
         fresh.segment(&info, &frame(true, 0.0), None, 0.0, &mut people);
         assert!(people.is_empty(), "{people:?}");
+    }
+
+    #[test]
+    fn a_flat_board_the_size_of_someone_is_no_one() {
+        let info = info();
+        let mut seg = Segmenter::default();
+        let mut people = Vec::new();
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        stand(&mut f, 60, 3000, false);
+        stand(&mut f, 200, 3000, true);
+        seg.segment(&info, &f, None, 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        assert_eq!(people[0].columns, (200, 239), "{people:?}");
     }
 }
