@@ -78,7 +78,14 @@ fn key(d: f64) -> u64 {
 impl Extrema {
     /// Dijkstra over the person's pixels from `sources`, lowering `distance` where shorter;
     /// with `record`, the shortest paths' predecessors too.
-    fn spread(&mut self, frame: &DepthFrame, label: u32, sources: &[usize], record: bool) {
+    fn spread(
+        &mut self,
+        frame: &DepthFrame,
+        label: u32,
+        sources: &[usize],
+        record: bool,
+        step: usize,
+    ) {
         let (w, h) = (usize::from(frame.width), usize::from(frame.height));
         // The segmenter has unprojected every pixel of this frame already.
         let (labels, points) = (self.segmenter.labels(), self.segmenter.points());
@@ -98,8 +105,9 @@ impl Extrema {
             let (u, v) = (i % w, i / w);
             let d = frame.depth_mm[i];
             let p = points[i];
-            for dv in -1i64..=1 {
-                for du in -1i64..=1 {
+            let step = step as i64;
+            for dv in [-step, 0, step] {
+                for du in [-step, 0, step] {
                     if du == 0 && dv == 0 {
                         continue;
                     }
@@ -172,10 +180,13 @@ impl Tracker for Extrema {
             let Some(middle) = info.pixel(&person.centroid) else {
                 continue;
             };
+            // A large person (near the sensor, or at 640×480) is walked on every other pixel
+            // of every other row: the same extremities at a quarter of the work.
+            let step = if person.pixels > LATTICE_PIXELS { 2 } else { 1 };
             let mut start = None;
             let mut best = f64::INFINITY;
-            for v in r0..=r1 {
-                for u in c0..=c1 {
+            for v in (r0..=r1).step_by(step) {
+                for u in (c0..=c1).step_by(step) {
                     let i = v * w + u;
                     if self.segmenter.labels()[i] == label {
                         let d = (u as f64 - middle.0).powi(2) + (v as f64 - middle.1).powi(2);
@@ -187,7 +198,7 @@ impl Tracker for Extrema {
                 }
             }
             let Some(start) = start else { continue };
-            self.spread(frame, label, &[start], true);
+            self.spread(frame, label, &[start], true, step);
             // Each extremity: the farthest pixel from the middle and the extremities so far.
             let mut extrema: heapless::Vec<usize, EXTREMA> = heapless::Vec::new();
             for _ in 0..EXTREMA {
@@ -207,7 +218,7 @@ impl Tracker for Extrema {
                     break;
                 };
                 let _ = extrema.push(far);
-                self.spread(frame, label, &[far], false);
+                self.spread(frame, label, &[far], false, step);
             }
             let mut user = self.pose(info, frame, plane, person, start, &extrema);
             self.hold(&mut user);
@@ -584,6 +595,9 @@ const HEAD_RADIUS: f64 = 0.06;
 const ELBOW_SHARE: f64 = 0.58;
 const KNEE_SHARE: f64 = 0.58;
 const ANKLE: f64 = 0.05;
+/// A person of more pixels than this (one standing 2.5 m from a sensor at 320×240 fills about
+/// 4700) has their surface walked on every other pixel of every other row.
+const LATTICE_PIXELS: usize = 8000;
 /// An extremity within this many rows of the bottom of the view is where a leg leaves it.
 const EDGE_ROWS: usize = 2;
 /// Where a limb that is no extremity hangs below its shoulder or hip, in shares of the height:
