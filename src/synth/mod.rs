@@ -21,9 +21,10 @@
 //! rise and fall is kept. A back wall 1.5 m behind the body, side walls 2.5 m either side, and
 //! a table beside the body. A second person stands 0.9 m to the first one's right and 0.6 m
 //! farther away; or, with [`SynthSettings::second_crosses`], walks across the room 0.8 m
-//! behind the farthest the first one's clip takes them, from the sensor's left to its right, turned the way they walk (the clip's
-//! own travel dropped, its rise and fall kept), passing behind the first person halfway through
-//! the take; the table is left out then, so nothing but the first person hides them.
+//! behind the farthest the first one's clip takes them, from the sensor's left to its right,
+//! turned the way they walk (the clip's own travel dropped, its rise and fall kept), passing
+//! behind the first person halfway through the take; the table is left out then, so nothing
+//! but the first person hides them.
 
 pub mod body;
 pub mod render;
@@ -421,8 +422,8 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
     let crossing = settings.second.is_some() && settings.second_crosses;
     if let Some(second) = &settings.second {
         if crossing {
-            // Turned a quarter to its left (the sensor's right), walking that way from the
-            // sensor's left to its right across the take, level with nothing in its way.
+            // Turned a quarter to its left (towards the sensor's right), walking that way from
+            // the sensor's left to its right over the take.
             let farthest = actors[0].farthest_m();
             let behind = Vector3::new(0.0, floor, d + farthest + CROSS_BEHIND_M);
             let mut a = Actor::new(second, 2, behind, settings.yaw_deg + 90.0)?;

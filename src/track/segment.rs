@@ -8,10 +8,10 @@
 //! stand clearly off the plane that fits it best (a piece of wall seen between people is flat
 //! but for the sensor's noise; a person's head, arms and chest are not). A region wider than
 //! a person (people side by side, touching) is cut between their heads, where the column
-//! between them is mostly empty and each part stands on the floor. A region bigger than anyone (someone against a wall, or
-//! touching a table, is one surface with it) is taken apart again from only the pixels clearly
-//! in front of the background: each pixel's farthest depth so far, which learns what stands
-//! behind a person once they have moved.
+//! between them is mostly empty and each part stands on the floor. A region bigger than
+//! anyone (someone against a wall, or touching a table, is one surface with it) is taken apart
+//! again from only the pixels clearly in front of the background: each pixel's farthest depth
+//! so far, which learns what stands behind a person once they have moved.
 //!
 //! Ids: each person is matched to the nearest person of the last frames (by floor position,
 //! within 0.5 m of where their walk would have taken them, nearest pairs first); a person not
