@@ -306,4 +306,6 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
     assert_eq!(report.id_swaps, 0);
     assert_eq!(report.acquired_within_half_s, 1.0, "{report:?}");
     assert!(report.found_fraction > 0.9, "{report:?}");
+    // Nothing but the two of them is taken for anyone.
+    assert_eq!(report.phantom_fraction, 0.0, "{report:?}");
 }

@@ -3,8 +3,8 @@
 //! Per frame, each true person seen (at least [`MIN_PIXELS`] pixels of them in the label
 //! plane) is matched with the tracked user whose torso is nearest theirs, within 0.6 m, nearest
 //! pairs first, each tracked user used once (so someone walking past in front of a person
-//! hidden behind them is not taken for that person). Per nite joint of a matched person: the distance from the truth, in
-//! millimetres. The measure of Shotton et al. (CVPR 2011): the fraction of true joints
+//! hidden behind them is not taken for that person). Per nite joint of a matched person: the
+//! distance from the truth, in millimetres. The measure of Shotton et al. (CVPR 2011): the fraction of true joints
 //! estimated within 10 cm, counting every joint of a person seen but not found as a miss. Also
 //! the mean and median error of the joints found, the fraction of (frame, person seen) pairs
 //! found, identity swaps (a person's tracked id changing between two frames in which they were
@@ -174,7 +174,7 @@ pub fn evaluate(
     let mut per_joint: Vec<Tally> = nite.joints.iter().map(|_| Tally::default()).collect();
     let mut overall = Tally::default();
     let (mut seen, mut found, mut swaps, mut frames) = (0usize, 0usize, 0usize, 0usize);
-    let mut phantom_frames = 0usize;
+    let (mut phantom_frames, mut truth_frames) = (0usize, 0usize);
     let mut last_id: BTreeMap<u8, u32> = BTreeMap::new();
     // Who is in view, who has come into view and is not yet found (since when), and how long
     // each such wait lasted.
@@ -227,6 +227,7 @@ pub fn evaluate(
             })
         });
         phantom_frames += usize::from(phantom);
+        truth_frames += 1;
         let mut match_of: Vec<Option<usize>> = vec![None; truth.users.len()];
         let mut taken = vec![false; users.len()];
         for &(_, i, k) in &pairs {
@@ -389,10 +390,10 @@ pub fn evaluate(
         } else {
             found as f64 / seen as f64
         },
-        phantom_fraction: if frames == 0 {
+        phantom_fraction: if truth_frames == 0 {
             0.0
         } else {
-            phantom_frames as f64 / frames as f64
+            phantom_frames as f64 / truth_frames as f64
         },
         id_swaps: swaps,
         acquisitions: delays.len(),
