@@ -221,7 +221,7 @@ fn a_performer_hidden_for_a_moment_goes_out_of_view_and_comes_back_under_their_i
 #[test]
 fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once() {
     use rigmap::synth::{Person, SynthSettings, synth};
-    // CesiumMan waves at 2.5 m; RiggedFigure walks across 0.8 m behind them, from the sensor's
+    // CesiumMan waves at 2.5 m; RiggedFigure walks across 0.8 m behind them (from the sensor's
     // left to its right in 3 s), hidden behind them halfway.
     let out = common::scratch("track", "crossing").join("take.rdepth");
     let settings = SynthSettings {
@@ -308,4 +308,5 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
     assert!(report.found_fraction > 0.9, "{report:?}");
     // Nothing but the two of them is taken for anyone.
     assert_eq!(report.phantom_fraction, 0.0, "{report:?}");
+    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }

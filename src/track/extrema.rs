@@ -4,11 +4,13 @@
 //!
 //! Per frame: the floor and the people on it ([`super::floor`], [`super::segment`]); per
 //! person, Dijkstra over their pixels (8 neighbours, continuous depth, steps weighted by their
-//! length in space) from the pixel nearest their middle, then again from each extremity found,
+//! length in space; over every other pixel of every other row for a person of more than
+//! `LATTICE_PIXELS`) from the pixel nearest their middle, then again from each extremity found,
 //! up to seven, while the farthest point is at least 25 cm and a fifth of the person's height
-//! away. Of the extremities a third of the height above the middle, the one nearest the body's
-//! axis is the head; those in the lowest third are the feet; the rest are the hands, left and
-//! right by side (the performer faces the sensor).
+//! away. Heights run from the floor under the person, where it is known. Of the extremities a
+//! third of the height above the middle, the one nearest the body's axis is the head; those in
+//! the lowest third are the feet (but for one at the bottom of the view, where a leg leaves
+//! it); the rest are the hands, left and right by side (the performer faces the sensor).
 //!
 //! The outline (`Silhouette`) is read row by row down from the crown along the body's axis:
 //! the head's middle is its widest row, the neck the narrowest row below it, the shoulders where
@@ -76,8 +78,9 @@ fn key(d: f64) -> u64 {
 }
 
 impl Extrema {
-    /// Dijkstra over the person's pixels from `sources`, lowering `distance` where shorter;
-    /// with `record`, the shortest paths' predecessors too.
+    /// Dijkstra over the person's pixels (those `step` apart across and down from the
+    /// sources) from `sources`, lowering `distance` where shorter; with `record`, the shortest
+    /// paths' predecessors too.
     fn spread(
         &mut self,
         frame: &DepthFrame,
