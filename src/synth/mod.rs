@@ -420,11 +420,12 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         settings.yaw_deg,
     )?];
     let crossing = settings.second.is_some() && settings.second_crosses;
+    // How far the first person's clip takes them back from their place.
+    let farthest = actors[0].farthest_m();
     if let Some(second) = &settings.second {
         if crossing {
             // Turned a quarter to its left (towards the sensor's right), walking that way from
             // the sensor's left to its right over the take.
-            let farthest = actors[0].farthest_m();
             let behind = Vector3::new(0.0, floor, d + farthest + CROSS_BEHIND_M);
             let mut a = Actor::new(second, 2, behind, settings.yaw_deg + 90.0)?;
             let take_s = take_frames(settings, actors[0].duration_s()) as f64 / settings.rate_hz;
@@ -446,7 +447,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
     let behind = match (&settings.second, crossing) {
         (None, _) => 0.0,
         (Some(_), false) => 0.6,
-        (Some(_), true) => actors[0].farthest_m() + CROSS_BEHIND_M,
+        (Some(_), true) => farthest + CROSS_BEHIND_M,
     };
     let room = Room {
         floor_y: floor * 1000.0,

@@ -300,13 +300,13 @@ impl Extrema {
     ) -> TrackedUser {
         let w = usize::from(frame.width);
         let labels = self.segmenter.labels();
-        let at = |i: usize, behind: f64| {
-            info.point(
-                (i % w) as f64,
-                (i / w) as f64,
-                f64::from(frame.depth_mm[i]) + behind,
-            )
+        let paths = Paths {
+            previous: &self.previous,
+            info,
+            frame,
+            start,
         };
+        let at = |i: usize, behind: f64| paths.at(i, behind);
         let middle = at(start, BEHIND_MM);
         let mut points: heapless::Vec<(usize, Point3<f64>), EXTREMA> = heapless::Vec::new();
         for &i in extrema.iter().take(EXTREMA) {
@@ -399,12 +399,6 @@ impl Extrema {
             };
             Silhouette::measure(figure, crown, start, height, bottom.y)
         });
-        let paths = Paths {
-            previous: &self.previous,
-            info,
-            frame,
-            start,
-        };
         let inward = |i: usize, mm: f64, behind: f64| paths.inward(i, mm, behind);
         let head_radius = HEAD_RADIUS * height;
         let mut s = SkeletonFrame::empty(Profile::Nite, frame.time_s, person.id);

@@ -615,11 +615,9 @@ impl Segmenter {
                 person_done[k] = true;
                 track_done[t] = true;
                 people[k].id = self.tracks[t].id;
+                self.tracks[t].seen(&people[k], time_s);
                 // Their speed behind the other is unknown: start it again.
                 self.tracks[t].velocity = nalgebra::Vector2::zeros();
-                self.tracks[t].seen_s = time_s;
-                self.tracks[t].centroid = people[k].centroid;
-                self.tracks[t].columns = people[k].columns;
             }
         }
         for (k, person) in people.iter_mut().enumerate() {
