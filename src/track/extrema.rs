@@ -30,7 +30,7 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 
 use super::floor::{Floor, Plane};
 use super::segment::{Person, Segmenter, continuous};
@@ -390,16 +390,16 @@ impl Extrema {
             Point3::new(top.x - across * height, top.y - down * height, middle.z)
         };
         let found = |k: Option<usize>| k.map(|k| points[k].0);
-        let body = found(head).and_then(|crown| {
-            let figure = Figure {
-                labels,
-                frame,
-                info,
-                person,
-            };
-            Silhouette::measure(figure, crown, start, height, bottom.y)
-        });
+        let figure = Figure {
+            labels,
+            frame,
+            info,
+            person,
+        };
+        let body = found(head)
+            .and_then(|crown| Silhouette::measure(figure, crown, start, height, bottom.y));
         let inward = |i: usize, mm: f64, behind: f64| paths.inward(i, mm, behind);
+        let back = backwards(figure, self.segmenter.points(), &middle, bottom.y, height);
         let head_radius = HEAD_RADIUS * height;
         let mut s = SkeletonFrame::empty(Profile::Nite, frame.time_s, person.id);
         let mut set = |name: &str, p: Point3<f64>, confidence: f32| {
@@ -431,7 +431,14 @@ impl Extrema {
         set("right_shoulder", shoulders[1], upper);
         let (hips, lower) = match body.as_ref().and_then(|b| b.hips) {
             Some(hips) => (hips, 0.7),
-            None => ([place(0.06, 0.5), place(-0.06, 0.5)], 0.5),
+            // The legs do not part in view (a body turned, or side on): either side of the
+            // middle, across the body as it is turned.
+            None => {
+                let mut pelvis = at(start, HIP_BEHIND * height);
+                pelvis.y = bottom.y + HIP_UP * height;
+                let left = Vector3::new(-back.z, 0.0, back.x) * (HIP_HALF * height);
+                ([pelvis + left, pelvis - left], 0.5)
+            }
         };
         set("left_hip", hips[0], lower);
         set("right_hip", hips[1], lower);
@@ -463,7 +470,11 @@ impl Extrema {
         ] {
             match k {
                 Some(i) => {
-                    set(foot, inward(i, FOOT_IN * height, FOOT_BEHIND * height), 0.8);
+                    // Behind the toes, towards the body's back.
+                    let toes = inward(i, FOOT_IN * height, 0.0);
+                    let mut p = toes + back * (FOOT_BEHIND * height);
+                    p.y = (bottom.y + FOOT_UP * height).min(p.y);
+                    set(foot, p, 0.8);
                     let ankle_y = bottom.y + ANKLE * height;
                     let behind = LIMB_BEHIND * height;
                     set(knee, paths.knee(i, &hip, ankle_y, behind), 0.6);
@@ -581,6 +592,62 @@ impl Paths<'_> {
     }
 }
 
+/// The band of the torso whose visible surface gives the body's turn, as shares of the height
+/// above the soles (the belly to the chest, below the arms of a body at rest), and how far to
+/// either side of the middle, as a share of the height (wider is an arm).
+const TURN_BAND: (f64, f64) = (0.5, 0.7);
+const TURN_HALF_WIDTH: f64 = 0.13;
+
+/// The direction, across the floor, from the front of the body to its back (sensor space,
+/// unit): the normal of the line the torso's visible surface makes seen from above, fitted to
+/// its points between [`TURN_BAND`]'s heights, the one of the two that points away from the
+/// sensor (the performer faces it). Straight away from the sensor when the torso shows too
+/// little to tell.
+fn backwards(
+    figure: Figure<'_>,
+    points: &[Point3<f64>],
+    middle: &Point3<f64>,
+    sole_y: f64,
+    height: f64,
+) -> Vector3<f64> {
+    let Figure {
+        labels,
+        frame,
+        person,
+        ..
+    } = figure;
+    let w = usize::from(frame.width);
+    let (lo, hi) = (sole_y + TURN_BAND.0 * height, sole_y + TURN_BAND.1 * height);
+    let half = TURN_HALF_WIDTH * height;
+    let (mut n, mut sx, mut sz, mut sxx, mut sxz, mut szz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for v in person.rows.0..=person.rows.1 {
+        for u in person.columns.0..=person.columns.1 {
+            let i = v * w + u;
+            if labels[i] != person.label {
+                continue;
+            }
+            let p = points[i];
+            if p.y < lo || p.y > hi || (p.x - middle.x).abs() > half {
+                continue;
+            }
+            n += 1.0;
+            (sx, sz) = (sx + p.x, sz + p.z);
+            (sxx, sxz, szz) = (sxx + p.x * p.x, sxz + p.x * p.z, szz + p.z * p.z);
+        }
+    }
+    let away = Vector3::new(0.0, 0.0, 1.0);
+    if n < 20.0 {
+        return away;
+    }
+    let (mx, mz) = (sx / n, sz / n);
+    let (cxx, cxz, czz) = (sxx / n - mx * mx, sxz / n - mx * mz, szz / n - mz * mz);
+    // The major axis of the points seen from above runs across the body.
+    let angle = 0.5 * (2.0 * cxz).atan2(cxx - czz);
+    let across = Vector3::new(angle.cos(), 0.0, angle.sin());
+    let back = Vector3::new(-across.z, 0.0, across.x);
+    if back.z < 0.0 { -back } else { back }
+}
+
 /// Sizes of the body as shares of its height (crown to soles), for a body of ordinary
 /// proportions: the head's radius where the outline cannot be read; how far the middle of the
 /// hand is from the fingertips and of the foot from the toes; and how far behind the surface
@@ -602,14 +669,18 @@ const EDGE_ROWS: usize = 2;
 const HANG_ELBOW: f64 = 0.19;
 const HANG_HAND: f64 = 0.33;
 const HANG_KNEE: f64 = 0.25;
-const HANG_FOOT: f64 = 0.48;
+const HANG_FOOT: f64 = 0.44;
 const HAND_IN: f64 = 0.1;
 const FOOT_IN: f64 = 0.04;
 const TORSO_BEHIND: f64 = 0.065;
 const HIP_BEHIND: f64 = 0.055;
+const HIP_HALF: f64 = 0.06;
+const HIP_UP: f64 = 0.49;
+const ABOVE_CROTCH: f64 = 0.03;
 const LIMB_BEHIND: f64 = 0.03;
 const HAND_BEHIND: f64 = 0.02;
 const FOOT_BEHIND: f64 = 0.1;
+const FOOT_UP: f64 = 0.07;
 
 /// What a person's outline shows of their head, neck, shoulders and hips, read row by row
 /// down from the crown: the head is widest at its middle, the neck narrowest below it, the
@@ -805,9 +876,14 @@ impl Silhouette {
                 let b = (um..=c1).find(|&c| row[c] == label)?;
                 let a = span(labels, w, label, leg, a, (c0, um))?;
                 let b = span(labels, w, label, leg, b, (um, c1))?;
+                let hip = |u: f64| {
+                    let mut p = point(u, hip_row, HIP_BEHIND * height);
+                    p.y += ABOVE_CROTCH * height;
+                    p
+                };
                 Some(sides(
-                    point(0.5 * (a.0 + a.1) as f64, hip_row, HIP_BEHIND * height),
-                    point(0.5 * (b.0 + b.1) as f64, hip_row, HIP_BEHIND * height),
+                    hip(0.5 * (a.0 + a.1) as f64),
+                    hip(0.5 * (b.0 + b.1) as f64),
                 ))
             });
         Some(Silhouette { head, upper, hips })

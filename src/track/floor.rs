@@ -106,34 +106,63 @@ pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) 
     refit(&plane, points)
 }
 
-/// The least-squares plane of `plane`'s inliers.
-fn refit(plane: &Plane, points: &[Point3<f64>]) -> Option<Plane> {
-    let inliers = || {
-        points
-            .iter()
-            .filter(|p| plane.height_mm(p).abs() <= tolerance_mm(p))
-    };
-    let count = inliers().count();
-    if count < 3 {
-        return None;
-    }
-    let centre = inliers().fold(Vector3::zeros(), |s, p| s + p.coords) / count as f64;
-    let mut cov = Matrix3::zeros();
-    for p in inliers() {
-        let d = p.coords - centre;
-        cov += d * d.transpose();
-    }
-    let eigen = cov.symmetric_eigen();
-    let k = eigen.eigenvalues.imin();
-    let mut n: Vector3<f64> = eigen.eigenvectors.column(k).into_owned();
-    if n.y < 0.0 {
-        n = -n;
-    }
-    Some(Plane {
-        normal: n,
-        offset_mm: -n.dot(&centre),
-    })
+/// How far the sensor's depth may put a point of `plane` off it: its noise and its steps along
+/// the ray, which grow with the square of the distance (a Kinect v1's are about 4 cm at 4 m),
+/// seen at the grazing angle the ray meets the floor (the sensor's height over the distance),
+/// and a few millimetres of the floor itself.
+fn spread_mm(plane: &Plane, p: &Point3<f64>) -> f64 {
+    let along = 2.5e-6 * p.z * p.z;
+    5.0 + along * plane.offset_mm.abs() / p.coords.norm().max(1.0)
 }
+
+/// Refits: the least-squares plane of `plane`'s inliers, each weighted by how well the sensor
+/// sees it there (the inverse square of [`spread_mm`]: the far floor, seen coarsely, does not
+/// tilt the near one); then again on the points within [`SPREADS`] of that plane, so the foot
+/// of a wall or a person's soles, close to the floor, do not lift it.
+fn refit(plane: &Plane, points: &[Point3<f64>]) -> Option<Plane> {
+    let mut plane = *plane;
+    for round in 0..REFITS {
+        let near = |p: &Point3<f64>| {
+            let e = plane.height_mm(p).abs();
+            if round == 0 {
+                e <= tolerance_mm(p)
+            } else {
+                e <= SPREADS * spread_mm(&plane, p)
+            }
+        };
+        let (mut total, mut centre, mut count) = (0.0, Vector3::zeros(), 0usize);
+        for p in points.iter().filter(|p| near(p)) {
+            let weight = spread_mm(&plane, p).powi(-2);
+            total += weight;
+            centre += p.coords * weight;
+            count += 1;
+        }
+        if count < 3 {
+            return None;
+        }
+        centre /= total;
+        let mut cov = Matrix3::zeros();
+        for p in points.iter().filter(|p| near(p)) {
+            let d = p.coords - centre;
+            cov += d * d.transpose() * spread_mm(&plane, p).powi(-2);
+        }
+        let eigen = cov.symmetric_eigen();
+        let k = eigen.eigenvalues.imin();
+        let mut n: Vector3<f64> = eigen.eigenvectors.column(k).into_owned();
+        if n.y < 0.0 {
+            n = -n;
+        }
+        plane = Plane {
+            normal: n,
+            offset_mm: -n.dot(&centre),
+        };
+    }
+    Some(plane)
+}
+
+/// Rounds of [`refit`], and the band of the later ones in spreads.
+const REFITS: usize = 3;
+const SPREADS: f64 = 2.5;
 
 /// The floor as it is kept over time.
 #[derive(Debug, Default)]

@@ -167,6 +167,8 @@ struct Scratch {
     track_done: Vec<bool>,
     /// Per region, whether it is bigger than anyone.
     oversized: Vec<bool>,
+    /// Per pixel, whether its depth is the farthest seen there (it may be the background).
+    seen_before: Vec<bool>,
 }
 
 /// A point stands clearly off a plane when farther from it than this many times the sensor's
@@ -198,6 +200,19 @@ pub(super) fn continuous(a: u16, b: u16) -> bool {
     let (a, b) = (f64::from(a), f64::from(b));
     (a - b).abs() <= 40.0 + 0.04 * a.min(b)
 }
+
+/// Whether two neighbouring depths lie on one surface, allowing no more than the sensor's
+/// noise: two of a Kinect v1's depth steps there (which grow with the square of the depth,
+/// about 4 cm at 3.7 m) and 2 cm. Someone standing a hand's breadth from a wall is apart
+/// from it by this, not by [`continuous`].
+fn closely_continuous(a: u16, b: u16) -> bool {
+    let (a, b) = (f64::from(a), f64::from(b));
+    let near = a.min(b);
+    (a - b).abs() <= 20.0 + 2.0 * DEPTH_STEP_PER_MM2 * near * near
+}
+
+/// A Kinect v1's depth step at depth z is about this times z² (mm).
+const DEPTH_STEP_PER_MM2: f64 = 2.85e-6;
 
 impl Segmenter {
     /// Per pixel, the region it belongs to (a person's `label`), 0 for none.
@@ -256,7 +271,7 @@ impl Segmenter {
         }
         self.regions.clear();
         self.regions.push(Region::new()); // label 0: none
-        self.flood(frame);
+        self.flood(frame, None);
         self.join_stacked();
         // People side by side, touching: cut wide regions between their heads.
         let regions = self.regions.len();
@@ -282,14 +297,23 @@ impl Segmenter {
                     r.pixels = 0;
                 }
             }
-            for i in 0..n {
-                if oversized[self.labels[i] as usize] {
-                    self.labels[i] = 0;
-                    self.open[i] = self.open[i] && in_front(frame.depth_mm[i], self.background[i]);
+            // Their pixels again: those clearly in front of the background there, joined as
+            // before; those at it (a wall, or someone there since the first frame, before
+            // anything behind them was seen) apart, joined only where the depth steps by no
+            // more than the sensor's noise, so that a wall and someone before it part; then
+            // what is no bigger than someone is joined to what moved in front of it.
+            let mut seen_before = std::mem::take(&mut self.scratch.seen_before);
+            seen_before.clear();
+            seen_before.extend((0..n).map(|i| !in_front(frame.depth_mm[i], self.background[i])));
+            for l in self.labels.iter_mut() {
+                if oversized[*l as usize] {
+                    *l = 0;
                 }
             }
             let before = self.regions.len();
-            self.flood(frame);
+            self.flood(frame, Some(&seen_before));
+            self.join_still(frame, &seen_before, before);
+            self.scratch.seen_before = seen_before;
             if self.regions.len() > before {
                 self.join_stacked();
             }
@@ -331,8 +355,9 @@ impl Segmenter {
     }
 
     /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
-    /// neighbouring depths are continuous.
-    fn flood(&mut self, frame: &DepthFrame) {
+    /// neighbouring depths are continuous; with `seen_before`, pixels at the background join
+    /// only each other, and only if closely continuous.
+    fn flood(&mut self, frame: &DepthFrame, seen_before: Option<&[bool]>) {
         let (w, h) = (usize::from(frame.width), usize::from(frame.height));
         for start in 0..w * h {
             if self.labels[start] != 0 || !self.open[start] {
@@ -355,7 +380,13 @@ impl Segmenter {
                     (v + 1 < h).then(|| i + w),
                 ];
                 for j in neighbours.into_iter().flatten() {
-                    if self.labels[j] == 0 && self.open[j] && continuous(d, frame.depth_mm[j]) {
+                    let dj = frame.depth_mm[j];
+                    let joined = match seen_before {
+                        Some(b) if b[i] && b[j] => closely_continuous(d, dj),
+                        Some(b) if b[i] || b[j] => false,
+                        _ => continuous(d, dj),
+                    };
+                    if self.labels[j] == 0 && self.open[j] && joined {
                         self.labels[j] = label;
                         self.stack.push(j as u32);
                     }
@@ -394,8 +425,15 @@ impl Segmenter {
                 }
             }
         }
+        self.merge(&mut into);
+        self.scratch.into = into;
+    }
+
+    /// Merges each region `b` into `into[b]` (following chains to their last), relabelling
+    /// its pixels.
+    fn merge(&mut self, into: &mut [u32]) {
+        let n = into.len();
         if into.iter().enumerate().all(|(k, &t)| k as u32 == t) {
-            self.scratch.into = into;
             return;
         }
         // Joined into one that was itself joined into another: into the last of the chain.
@@ -428,6 +466,40 @@ impl Segmenter {
                 );
             }
         }
+    }
+
+    /// Joins each region of pixels at the background (`seen_before`) that is no bigger than
+    /// someone to the region of pixels in front of it that it touches, closely continuous
+    /// (the parts of someone there since the first frame that have not moved yet, to those
+    /// that have); a wall, bigger than anyone, is joined to nothing. Regions from `first` on.
+    fn join_still(&mut self, frame: &DepthFrame, seen_before: &[bool], first: usize) {
+        let (w, h) = (usize::from(frame.width), usize::from(frame.height));
+        let n = self.regions.len();
+        let mut into = std::mem::take(&mut self.scratch.into);
+        into.clear();
+        into.extend(0..n as u32);
+        let small = |r: &Region| r.hi_x - r.lo_x <= 2.0 * MAX_WIDTH_MM && r.hi_h <= 2400.0;
+        for i in 0..w * h {
+            let a = self.labels[i] as usize;
+            if a < first || seen_before[i] || into[a] != a as u32 {
+                continue;
+            }
+            let (u, v) = (i % w, i / w);
+            let neighbours = [(u + 1 < w).then(|| i + 1), (v + 1 < h).then(|| i + w)];
+            for j in neighbours.into_iter().flatten() {
+                let b = self.labels[j] as usize;
+                if b >= first
+                    && b != a
+                    && seen_before[j]
+                    && into[b] == b as u32
+                    && small(&self.regions[b])
+                    && closely_continuous(frame.depth_mm[i], frame.depth_mm[j])
+                {
+                    into[b] = a as u32;
+                }
+            }
+        }
+        self.merge(&mut into);
         self.scratch.into = into;
     }
 
@@ -732,6 +804,21 @@ mod tests {
         let mut fresh = Segmenter::default();
         fresh.segment(&info, &frame(true, 0.0), None, 0.0, &mut people);
         assert!(people.is_empty(), "{people:?}");
+    }
+
+    #[test]
+    fn someone_before_a_wall_from_the_first_frame_is_found() {
+        // Rounded, their sides 20 cm deeper than their middle at 3 m, 15 cm before a wall:
+        // near enough that their outline is one surface with it, far enough for the depth to
+        // step by more than the sensor's noise.
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(3350);
+        stand(&mut f, 140, 3000, true);
+        let mut people = Vec::new();
+        Segmenter::default().segment(&info(), &f, None, 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        assert_eq!(people[0].columns, (140, 179), "{people:?}");
+        assert_eq!(people[0].rows, (20, 219), "{people:?}");
     }
 
     #[test]
