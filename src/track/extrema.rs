@@ -169,6 +169,8 @@ impl Tracker for Extrema {
         self.segmenter
             .segment(info, frame, plane, frame.time_s, &mut people);
         let w = usize::from(frame.width);
+        // Each user's turn this frame, for the next.
+        let mut backs: heapless::Vec<(u32, Vector3<f64>), 16> = heapless::Vec::new();
         for person in &people {
             let label = person.label;
             // Reset this person's pixels only.
@@ -223,8 +225,9 @@ impl Tracker for Extrema {
                 let _ = extrema.push(far);
                 self.spread(frame, label, &[far], false, step);
             }
-            let mut user = self.pose(info, frame, plane, person, start, &extrema);
+            let (mut user, back) = self.pose(info, frame, plane, person, start, &extrema);
             self.hold(&mut user);
+            let _ = backs.push((user.id, back));
             users.push(user);
         }
         self.people = people;
@@ -240,12 +243,16 @@ impl Tracker for Extrema {
                     let _ = self.last.push(Memory {
                         user: u.clone(),
                         found_s: [f64::NEG_INFINITY; MAX_JOINTS],
+                        back: Vector3::z(),
                     });
                     self.last.len() - 1
                 }
             };
             let m = &mut self.last[k];
             m.user.clone_from(u);
+            if let Some((_, back)) = backs.iter().find(|(id, _)| *id == u.id) {
+                m.back = *back;
+            }
             for (found_s, j) in m.found_s.iter_mut().zip(&u.skeleton.joints) {
                 if j.confidence > HELD {
                     *found_s = u.skeleton.time_s;
@@ -255,11 +262,17 @@ impl Tracker for Extrema {
     }
 }
 
-/// A user's last skeleton (with what was held), and when each joint was last found.
+/// A user's last skeleton (with what was held), when each joint was last found, and which
+/// way their back was turned.
 struct Memory {
     user: TrackedUser,
     found_s: [f64; MAX_JOINTS],
+    back: Vector3<f64>,
 }
+
+/// The share of a frame's own reading of the turn that goes into the turn kept (the rest is
+/// the last frame's): the reading wavers with the arms crossing the torso's band.
+const TURN_GAIN: f64 = 0.3;
 
 /// How long a joint found in one frame is held, moving with the torso, through frames where it
 /// is not (a hand passing in front of the body, a frame of noise), and at what confidence.
@@ -288,7 +301,8 @@ impl Extrema {
 }
 
 impl Extrema {
-    /// The skeleton of one person from their extremities and their silhouette.
+    /// The skeleton of one person from their extremities and their silhouette, and the way
+    /// their back is turned.
     fn pose(
         &self,
         info: &DepthInfo,
@@ -297,7 +311,7 @@ impl Extrema {
         person: &Person,
         start: usize,
         extrema: &[usize],
-    ) -> TrackedUser {
+    ) -> (TrackedUser, Vector3<f64>) {
         let w = usize::from(frame.width);
         let labels = self.segmenter.labels();
         let paths = Paths {
@@ -400,6 +414,11 @@ impl Extrema {
             .and_then(|crown| Silhouette::measure(figure, crown, start, height, bottom.y));
         let inward = |i: usize, mm: f64, behind: f64| paths.inward(i, mm, behind);
         let back = backwards(figure, self.segmenter.points(), &middle, bottom.y, height);
+        // Steadied by the turn of the frames before.
+        let turned = self.last.iter().find(|m| m.user.id == person.id);
+        let back = turned.map_or(back, |m| {
+            (m.back * (1.0 - TURN_GAIN) + back * TURN_GAIN).normalize()
+        });
         let head_radius = HEAD_RADIUS * height;
         let mut s = SkeletonFrame::empty(Profile::Nite, frame.time_s, person.id);
         let mut set = |name: &str, p: Point3<f64>, confidence: f32| {
@@ -486,10 +505,11 @@ impl Extrema {
                 }
             }
         }
-        TrackedUser {
+        let user = TrackedUser {
             id: person.id,
             skeleton: s,
-        }
+        };
+        (user, back)
     }
 }
 

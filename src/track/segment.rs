@@ -21,7 +21,7 @@
 //! remembered who vanished beside that same person, if they could have walked the distance
 //! between (at [`MAX_SPEED_MM_S`]) in the time. Only one not matched in either way is new.
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 
 use super::floor::Plane;
 use crate::depth::{DepthFrame, DepthInfo};
@@ -104,23 +104,32 @@ impl Region {
         if self.pixels < 3 {
             return 0.0;
         }
-        let n = self.pixels as f64;
-        let mean = self.sum / n;
-        let spread = self.moments / n - mean * mean.transpose();
-        let eigen = spread.symmetric_eigen();
-        let k = eigen.eigenvalues.imin();
-        let normal = eigen.eigenvectors.column(k).into_owned();
-        let margin = OFF_PLANE_NOISES * noise_mm(mean.z) + OFF_PLANE_MM;
+        let plane = self.plane();
         let mut off = 0usize;
         for v in self.rows.0..=self.rows.1 {
             for u in self.columns.0..=self.columns.1 {
                 let i = v * w + u;
-                if labels[i] == label && normal.dot(&(points[i].coords - mean)).abs() > margin {
+                if labels[i] == label && plane.off(&points[i]) {
                     off += 1;
                 }
             }
         }
-        off as f64 / n
+        off as f64 / self.pixels as f64
+    }
+
+    /// The plane that fits the region's points best: the least eigenvector of their second
+    /// moments, through their mean.
+    fn plane(&self) -> FittedPlane {
+        let n = self.pixels.max(1) as f64;
+        let mean = self.sum / n;
+        let spread = self.moments / n - mean * mean.transpose();
+        let eigen = spread.symmetric_eigen();
+        let k = eigen.eigenvalues.imin();
+        FittedPlane {
+            normal: eigen.eigenvectors.column(k).into_owned(),
+            mean,
+            margin: OFF_PLANE_NOISES * noise_mm(mean.z) + OFF_PLANE_MM,
+        }
     }
 
     fn add(&mut self, p: &Point3<f64>, height: f64, u: usize, v: usize) {
@@ -167,13 +176,32 @@ struct Scratch {
     track_done: Vec<bool>,
     /// Per region, whether it is bigger than anyone.
     oversized: Vec<bool>,
-    /// Per pixel, whether its depth is the farthest seen there (it may be the background).
-    seen_before: Vec<bool>,
+    /// Per region, its plane, and its points near that plane.
+    planes: Vec<FittedPlane>,
+    near: Vec<Region>,
 }
 
 /// A point stands clearly off a plane when farther from it than this many times the sensor's
 /// noise at its depth, and this many millimetres.
+/// A region's plane, and how far off it a point stands clearly off it (the sensor's noise at
+/// the region's depth).
+#[derive(Debug, Clone, Copy)]
+struct FittedPlane {
+    normal: Vector3<f64>,
+    mean: Vector3<f64>,
+    margin: f64,
+}
+
+impl FittedPlane {
+    fn off(&self, p: &Point3<f64>) -> bool {
+        self.normal.dot(&(p.coords - self.mean)).abs() > self.margin
+    }
+}
+
 const OFF_PLANE_NOISES: f64 = 3.0;
+/// A region bigger than anyone is refitted to its points within this many margins of its
+/// plane.
+const NEAR_PLANES: f64 = 3.0;
 const OFF_PLANE_MM: f64 = 20.0;
 /// A region with fewer of its points clearly off its plane than this is flat: no one.
 const MIN_OFF_PLANE_SHARE: f64 = 0.03;
@@ -200,19 +228,6 @@ pub(super) fn continuous(a: u16, b: u16) -> bool {
     let (a, b) = (f64::from(a), f64::from(b));
     (a - b).abs() <= 40.0 + 0.04 * a.min(b)
 }
-
-/// Whether two neighbouring depths lie on one surface, allowing no more than the sensor's
-/// noise: two of a Kinect v1's depth steps there (which grow with the square of the depth,
-/// about 4 cm at 3.7 m) and 2 cm. Someone standing a hand's breadth from a wall is apart
-/// from it by this, not by [`continuous`].
-fn closely_continuous(a: u16, b: u16) -> bool {
-    let (a, b) = (f64::from(a), f64::from(b));
-    let near = a.min(b);
-    (a - b).abs() <= 20.0 + 2.0 * DEPTH_STEP_PER_MM2 * near * near
-}
-
-/// A Kinect v1's depth step at depth z is about this times z² (mm).
-const DEPTH_STEP_PER_MM2: f64 = 2.85e-6;
 
 impl Segmenter {
     /// Per pixel, the region it belongs to (a person's `label`), 0 for none.
@@ -271,7 +286,7 @@ impl Segmenter {
         }
         self.regions.clear();
         self.regions.push(Region::new()); // label 0: none
-        self.flood(frame, None);
+        self.flood(frame);
         self.join_stacked();
         // People side by side, touching: cut wide regions between their heads.
         let regions = self.regions.len();
@@ -292,28 +307,49 @@ impl Segmenter {
             }),
         );
         if oversized.iter().any(|&o| o) {
+            // Their pixels again, those that stand clearly in front of the background there
+            // or clearly off the plane of the region (a wall, the larger part of it): someone
+            // before a wall from the first frame, before anything behind them was seen, parts
+            // from it too.
+            // The plane of the points near the plane of them all: a wall's own, which
+            // someone before it does not pull forward.
+            let planes = &mut self.scratch.planes;
+            planes.clear();
+            planes.extend(self.regions.iter().map(Region::plane));
+            let near = &mut self.scratch.near;
+            near.clear();
+            near.resize(self.regions.len(), Region::new());
+            for i in 0..n {
+                let label = self.labels[i] as usize;
+                let plane = &planes[label];
+                let p = &self.points[i];
+                if oversized[label]
+                    && plane.normal.dot(&(p.coords - plane.mean)).abs()
+                        <= NEAR_PLANES * plane.margin
+                {
+                    near[label].add(p, self.heights[i], i % w, i / w);
+                }
+            }
+            for (plane, near) in planes.iter_mut().zip(near.iter()) {
+                if near.pixels >= 3 {
+                    *plane = near.plane();
+                }
+            }
+            for i in 0..n {
+                let label = self.labels[i] as usize;
+                if oversized[label] {
+                    self.labels[i] = 0;
+                    let front = in_front(frame.depth_mm[i], self.background[i]);
+                    self.open[i] = self.open[i] && (front || planes[label].off(&self.points[i]));
+                }
+            }
             for (label, r) in self.regions.iter_mut().enumerate() {
                 if oversized[label] {
                     r.pixels = 0;
                 }
             }
-            // Their pixels again: those clearly in front of the background there, joined as
-            // before; those at it (a wall, or someone there since the first frame, before
-            // anything behind them was seen) apart, joined only where the depth steps by no
-            // more than the sensor's noise, so that a wall and someone before it part; then
-            // what is no bigger than someone is joined to what moved in front of it.
-            let mut seen_before = std::mem::take(&mut self.scratch.seen_before);
-            seen_before.clear();
-            seen_before.extend((0..n).map(|i| !in_front(frame.depth_mm[i], self.background[i])));
-            for l in self.labels.iter_mut() {
-                if oversized[*l as usize] {
-                    *l = 0;
-                }
-            }
             let before = self.regions.len();
-            self.flood(frame, Some(&seen_before));
-            self.join_still(frame, &seen_before, before);
-            self.scratch.seen_before = seen_before;
+            self.flood(frame);
             if self.regions.len() > before {
                 self.join_stacked();
             }
@@ -355,9 +391,8 @@ impl Segmenter {
     }
 
     /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
-    /// neighbouring depths are continuous; with `seen_before`, pixels at the background join
-    /// only each other, and only if closely continuous.
-    fn flood(&mut self, frame: &DepthFrame, seen_before: Option<&[bool]>) {
+    /// neighbouring depths are continuous.
+    fn flood(&mut self, frame: &DepthFrame) {
         let (w, h) = (usize::from(frame.width), usize::from(frame.height));
         for start in 0..w * h {
             if self.labels[start] != 0 || !self.open[start] {
@@ -380,13 +415,7 @@ impl Segmenter {
                     (v + 1 < h).then(|| i + w),
                 ];
                 for j in neighbours.into_iter().flatten() {
-                    let dj = frame.depth_mm[j];
-                    let joined = match seen_before {
-                        Some(b) if b[i] && b[j] => closely_continuous(d, dj),
-                        Some(b) if b[i] || b[j] => false,
-                        _ => continuous(d, dj),
-                    };
-                    if self.labels[j] == 0 && self.open[j] && joined {
+                    if self.labels[j] == 0 && self.open[j] && continuous(d, frame.depth_mm[j]) {
                         self.labels[j] = label;
                         self.stack.push(j as u32);
                     }
@@ -466,41 +495,6 @@ impl Segmenter {
                 );
             }
         }
-    }
-
-    /// Joins each region of pixels at the background (`seen_before`) that is no bigger than
-    /// someone to the region of pixels in front of it that it touches, closely continuous
-    /// (the parts of someone there since the first frame that have not moved yet, to those
-    /// that have); a wall, bigger than anyone, is joined to nothing. Regions from `first` on.
-    fn join_still(&mut self, frame: &DepthFrame, seen_before: &[bool], first: usize) {
-        let (w, h) = (usize::from(frame.width), usize::from(frame.height));
-        let n = self.regions.len();
-        let mut into = std::mem::take(&mut self.scratch.into);
-        into.clear();
-        into.extend(0..n as u32);
-        let small = |r: &Region| r.hi_x - r.lo_x <= 2.0 * MAX_WIDTH_MM && r.hi_h <= 2400.0;
-        for i in 0..w * h {
-            let a = self.labels[i] as usize;
-            if a < first || seen_before[i] || into[a] != a as u32 {
-                continue;
-            }
-            let (u, v) = (i % w, i / w);
-            let neighbours = [(u + 1 < w).then(|| i + 1), (v + 1 < h).then(|| i + w)];
-            for j in neighbours.into_iter().flatten() {
-                let b = self.labels[j] as usize;
-                if b >= first
-                    && b != a
-                    && seen_before[j]
-                    && into[b] == b as u32
-                    && small(&self.regions[b])
-                    && closely_continuous(frame.depth_mm[i], frame.depth_mm[j])
-                {
-                    into[b] = a as u32;
-                }
-            }
-        }
-        self.merge(&mut into);
-        self.scratch.into = into;
     }
 
     /// Cuts region `label` at the lowest point of its outline between two heads: columns whose
@@ -799,11 +793,18 @@ mod tests {
         let p = &people[0];
         assert!((2950.0..3150.0).contains(&p.centroid.z), "{p:?}");
         assert_eq!(p.rows, (20, 219), "{p:?}");
-        // Without a background behind them (the first frame already shows them), they stay
-        // one with the wall and nobody is found.
+        // Without a background behind them (the first frame already shows them), the wall's
+        // plane takes them apart from it: they are found, their hand cut where it is within
+        // the sensor's noise of the wall.
         let mut fresh = Segmenter::default();
         fresh.segment(&info, &frame(true, 0.0), None, 0.0, &mut people);
-        assert!(people.is_empty(), "{people:?}");
+        assert_eq!(people.len(), 1, "{people:?}");
+        let p = &people[0];
+        assert_eq!(p.rows, (20, 219), "{p:?}");
+        assert!(
+            p.columns.0 == 140 && (200..220).contains(&p.columns.1),
+            "{p:?}"
+        );
     }
 
     #[test]
