@@ -88,9 +88,10 @@ fn a_synthetic_performer_is_found_on_the_floor_and_keeps_one_id() {
     let mut ids = Vec::new();
     while r.next_frame(&mut f).unwrap() {
         let plane = floor.update(&info, &f).expect("the floor is in view");
-        // The sensor stands 0.9 m above the floor, level.
-        assert!((plane.offset_mm - 900.0).abs() < 40.0, "{plane:?}");
-        assert!(plane.normal.y > 0.999, "{plane:?}");
+        // The sensor stands 0.9 m above the floor, level: the far floor, seen coarsely, and
+        // the foot of the wall do not tilt or lift it.
+        assert!((plane.offset_mm - 900.0).abs() < 15.0, "{plane:?}");
+        assert!(plane.normal.y.acos().to_degrees() < 0.5, "{plane:?}");
         seg.segment(&info, &f, Some(plane), f.time_s, &mut people);
         assert_eq!(people.len(), 1, "frame {}: {people:?}", f.seq);
         ids.push(people[0].id);

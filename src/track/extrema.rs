@@ -12,6 +12,12 @@
 //! the lowest third are the feet (but for one at the bottom of the view, where a leg leaves
 //! it); the rest are the hands, left and right by side (the performer faces the sensor).
 //!
+//! The body's turn is read from its torso seen from above: the line its visible surface makes
+//! between the belly and the chest (a least-squares fit of the points there), steadied over
+//! frames. Its normal, the way the body's back is turned, places what the outline cannot: the
+//! foot behind the toes, and the hips either side of the middle where the legs do not part in
+//! view (turned, or side on).
+//!
 //! The outline (`Silhouette`) is read row by row down from the crown along the body's axis:
 //! the head's middle is its widest row, the neck the narrowest row below it, the shoulders where
 //! the outline widens to half again the neck's width (inside its edge by an arm's half-width,
@@ -694,13 +700,20 @@ const HAND_IN: f64 = 0.1;
 const FOOT_IN: f64 = 0.04;
 const TORSO_BEHIND: f64 = 0.065;
 const HIP_BEHIND: f64 = 0.055;
+const LIMB_BEHIND: f64 = 0.03;
+const HAND_BEHIND: f64 = 0.02;
+/// The foot lies this share of the height behind the toes, towards the body's back (the toes
+/// point the way the body faces), and no higher than `FOOT_UP` above the soles.
+const FOOT_BEHIND: f64 = 0.1;
+const FOOT_UP: f64 = 0.07;
+/// Where the legs do not part in view, the hips stand this share of the height either side of
+/// the middle, across the body as it is turned, and `HIP_UP` above the soles; where they part,
+/// `ABOVE_CROTCH` above the crotch. The bodies rigmap is scored on put the hip joints between
+/// 0.45 and 0.53 of the height (their rigs disagree); these are the middle, as anatomy has it
+/// (the hip joint's centre about half the height up).
 const HIP_HALF: f64 = 0.06;
 const HIP_UP: f64 = 0.49;
 const ABOVE_CROTCH: f64 = 0.03;
-const LIMB_BEHIND: f64 = 0.03;
-const HAND_BEHIND: f64 = 0.02;
-const FOOT_BEHIND: f64 = 0.1;
-const FOOT_UP: f64 = 0.07;
 
 /// What a person's outline shows of their head, neck, shoulders and hips, read row by row
 /// down from the crown: the head is widest at its middle, the neck narrowest below it, the

@@ -4,8 +4,12 @@
 //! sees the floor there), RANSAC over planes whose normal is within 35° of up (a wall is not a
 //! floor), each scored by its inliers (within 15 mm + 1% of the distance) minus ten times the
 //! points clearly below it (nothing stands under the floor: this is what makes the floor win
-//! over a table top or a bench); then a least-squares refit on the inliers. The RNG has a
-//! fixed seed, so a frame always gives the same floor.
+//! over a table top or a bench); then least-squares refits, each point weighted by how well
+//! the sensor sees the floor there (its depth noise and steps, which grow with the square of
+//! the distance, seen at the grazing angle of the ray), the first on the inliers, the later
+//! ones on the points within 2.5 of those spreads of the plane before (the foot of a wall or a
+//! person's soles, a few centimetres up, do not lift or tilt it). The RNG has a fixed seed, so
+//! a frame always gives the same floor.
 //!
 //! Over time ([`Floor::update`]): a fit close to the current floor (within 5° and 10 cm) is
 //! blended in by a tenth; a different one replaces it only after 15 frames in a row agree

@@ -10,8 +10,11 @@
 //! a person (people side by side, touching) is cut between their heads, where the column
 //! between them is mostly empty and each part stands on the floor. A region bigger than
 //! anyone (someone against a wall, or touching a table, is one surface with it) is taken apart
-//! again from only the pixels clearly in front of the background: each pixel's farthest depth
-//! so far, which learns what stands behind a person once they have moved.
+//! again from only the pixels clearly in front of the background (each pixel's farthest depth
+//! so far, which learns what stands behind a person once they have moved) or clearly off the
+//! region's own plane (fitted to its points near the plane of them all: the wall's), so that
+//! someone before a wall from the first frame, before anything behind them was seen, parts
+//! from it too.
 //!
 //! Ids: each person is matched to the nearest person of the last frames (by floor position,
 //! within 0.5 m of where their walk would have taken them, nearest pairs first); a person not
@@ -298,7 +301,7 @@ impl Segmenter {
             }
         }
         // A region bigger than anyone (a person against a wall, or touching the table, is one
-        // with it) is taken apart again from only the pixels in front of the background there.
+        // with it) is taken apart again.
         let oversized = &mut self.scratch.oversized;
         oversized.clear();
         oversized.extend(
