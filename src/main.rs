@@ -58,6 +58,15 @@ fn broken_pipe(e: &anyhow::Error) -> bool {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    // A command's output piped into `head` and cut short ends it quietly, as it does any Unix
+    // tool. The service keeps SIGPIPE ignored: a reader of its output going away must not stop
+    // a show.
+    if !matches!(cli.command, None | Some(Command::Run(_))) {
+        // SAFETY: restores the default disposition of one signal before any thread starts.
+        unsafe {
+            libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        }
+    }
     let result = match &cli.command {
         None => rigmap::cmd::run::run(&rigmap::cmd::run::Args::default()),
         Some(Command::Run(args)) => rigmap::cmd::run::run(args),

@@ -343,6 +343,23 @@ fn retarget_prints_one_json_line_per_frame() {
 }
 
 #[test]
+fn output_cut_short_by_its_reader_ends_the_command_quietly() {
+    // `rigmap map dog.toml | head -0`: the reader is gone before rigmap writes; rigmap must
+    // stop as any Unix tool does, without a panic's backtrace.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rigmap"))
+        .args(["map", s(&armature("dog.toml"))])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run rigmap");
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!o.status.success(), "{:?}", o.status);
+}
+
+#[test]
 fn retarget_summary_and_errors() {
     let o = rigmap(&[
         "retarget",
