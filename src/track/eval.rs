@@ -1,7 +1,7 @@
 //! Scores a tracker against a synthetic take's truth (`rigmap track-eval`).
 //!
 //! Per frame, each true person seen (at least [`MIN_PIXELS`] pixels of them in the label
-//! plane) is matched with the tracked user whose torso is nearest theirs, within 0.6 m, nearest
+//! plane where the sensor measured a depth: someone beyond its range is out of view) is matched with the tracked user whose torso is nearest theirs, within 0.6 m, nearest
 //! pairs first, each tracked user used once (so someone walking past in front of a person
 //! hidden behind them is not taken for that person). Per nite joint of a matched person: the
 //! distance from the truth, in millimetres. The measure of Shotton et al. (CVPR 2011): the fraction of true joints
@@ -22,7 +22,7 @@ use crate::depth::rdepth::Reader;
 use crate::depth::{DepthError, DepthFrame};
 use crate::skeleton::Profile;
 
-/// Fewer labelled pixels than this, and a person counts as out of view.
+/// Fewer labelled pixels with a depth than this, and a person counts as out of view.
 pub const MIN_PIXELS: usize = 500;
 /// A tracked user farther than this from a person (torso to torso) is not them.
 pub const MATCH_MM: f64 = 600.0;
@@ -190,9 +190,13 @@ pub fn evaluate(
         let start = Instant::now();
         tracker.track(&info, &frame, &mut users);
         tracking_s += start.elapsed().as_secs_f64();
+        // A person's pixels the sensor measured: one beyond its range, or in its shadow, is
+        // not in view however much of the picture they fill.
         pixels.fill(0);
-        for &l in reader.labels() {
-            pixels[usize::from(l)] += 1;
+        for (&l, &d) in reader.labels().iter().zip(&frame.depth_mm) {
+            if d > 0 {
+                pixels[usize::from(l)] += 1;
+            }
         }
         end_s = frame.time_s;
         let Some(truth) = reader.truth() else {

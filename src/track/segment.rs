@@ -196,6 +196,13 @@ struct FittedPlane {
 }
 
 impl FittedPlane {
+    /// In place of the plane of a region that needs none.
+    const NONE: FittedPlane = FittedPlane {
+        normal: Vector3::new(0.0, 0.0, 1.0),
+        mean: Vector3::new(0.0, 0.0, 0.0),
+        margin: 0.0,
+    };
+
     fn off(&self, p: &Point3<f64>) -> bool {
         self.normal.dot(&(p.coords - self.mean)).abs() > self.margin
     }
@@ -318,11 +325,17 @@ impl Segmenter {
             // someone before it does not pull forward.
             let planes = &mut self.scratch.planes;
             planes.clear();
-            planes.extend(self.regions.iter().map(Region::plane));
+            planes.extend(
+                self.regions
+                    .iter()
+                    .zip(oversized.iter())
+                    .map(|(r, &o)| if o { r.plane() } else { FittedPlane::NONE }),
+            );
             let near = &mut self.scratch.near;
             near.clear();
             near.resize(self.regions.len(), Region::new());
-            for i in 0..n {
+            // (Every other pixel of every other row is plenty for a wall.)
+            for i in (0..n).filter(|i| (i % w) % 2 == 0 && (i / w) % 2 == 0) {
                 let label = self.labels[i] as usize;
                 let plane = &planes[label];
                 let p = &self.points[i];
@@ -333,7 +346,12 @@ impl Segmenter {
                     near[label].add(p, self.heights[i], i % w, i / w);
                 }
             }
-            for (plane, near) in planes.iter_mut().zip(near.iter()) {
+            for ((plane, near), _) in planes
+                .iter_mut()
+                .zip(near.iter())
+                .zip(oversized.iter())
+                .filter(|(_, o)| **o)
+            {
                 if near.pixels >= 3 {
                     *plane = near.plane();
                 }
