@@ -11,9 +11,10 @@
 //! person's soles, a few centimetres up, do not lift or tilt it). The RNG has a fixed seed, so
 //! a frame always gives the same floor.
 //!
-//! Over time ([`Floor::update`]): a fit close to the current floor (within 5° and 10 cm) is
-//! blended in by a tenth; a different one replaces it only after 15 frames in a row agree
-//! (the sensor was moved). Buffers are sized at the first frame.
+//! Over time ([`Floor::update`]): once found, the floor is fitted again every fourth frame; a
+//! fit close to the current floor (within 5° and 10 cm) is blended in by a tenth; a different
+//! one replaces it only after 15 fits in a row agree (the sensor was moved; while one is being
+//! confirmed, every frame is fitted). Buffers are sized at the first frame.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
@@ -175,7 +176,13 @@ pub struct Floor {
     /// A different floor, and how many frames in a row have agreed on it.
     candidate: Option<(Plane, u32)>,
     points: Vec<Point3<f64>>,
+    /// Frames since the last fit.
+    since_fit: u32,
 }
+
+/// A floor once found is fitted again every this many frames (every frame while a different
+/// one is being confirmed): it moves only when the sensor does.
+const FIT_EVERY: u32 = 4;
 
 impl Floor {
     /// The floor now, if one has been seen.
@@ -183,8 +190,14 @@ impl Floor {
         self.plane
     }
 
-    /// Fits this frame and folds the fit in.
+    /// Fits this frame (or, for a floor already found, every [`FIT_EVERY`]th) and folds the
+    /// fit in.
     pub fn update(&mut self, info: &DepthInfo, frame: &DepthFrame) -> Option<Plane> {
+        self.since_fit += 1;
+        if self.plane.is_some() && self.candidate.is_none() && self.since_fit < FIT_EVERY {
+            return self.plane;
+        }
+        self.since_fit = 0;
         let Some(fitted) = fit(info, frame, &mut self.points) else {
             return self.plane;
         };
