@@ -1,7 +1,8 @@
 //! Scores a tracker against a synthetic take's truth (`rigmap track-eval`).
 //!
 //! Per frame, each true person seen (at least [`MIN_PIXELS`] pixels of them in the label
-//! plane where the sensor measured a depth: someone beyond its range is out of view) is matched with the tracked user whose torso is nearest theirs, within 0.6 m, nearest
+//! plane where the sensor measured a depth: someone beyond its range is out of view) is
+//! matched with the tracked user whose torso is nearest theirs, within 0.6 m, nearest
 //! pairs first, each tracked user used once (so someone walking past in front of a person
 //! hidden behind them is not taken for that person). Per nite joint of a matched person: the
 //! distance from the truth, in millimetres. The measure of Shotton et al. (CVPR 2011): the fraction of true joints

@@ -184,8 +184,6 @@ struct Scratch {
     near: Vec<Region>,
 }
 
-/// A point stands clearly off a plane when farther from it than this many times the sensor's
-/// noise at its depth, and this many millimetres.
 /// A region's plane, and how far off it a point stands clearly off it (the sensor's noise at
 /// the region's depth).
 #[derive(Debug, Clone, Copy)]
@@ -208,11 +206,13 @@ impl FittedPlane {
     }
 }
 
+/// A point stands clearly off a plane when farther from it than this many times the sensor's
+/// noise at its depth, and this many millimetres.
 const OFF_PLANE_NOISES: f64 = 3.0;
+const OFF_PLANE_MM: f64 = 20.0;
 /// A region bigger than anyone is refitted to its points within this many margins of its
 /// plane.
 const NEAR_PLANES: f64 = 3.0;
-const OFF_PLANE_MM: f64 = 20.0;
 /// A region with fewer of its points clearly off its plane than this is flat: no one.
 const MIN_OFF_PLANE_SHARE: f64 = 0.03;
 
@@ -320,9 +320,8 @@ impl Segmenter {
             // Their pixels again, those that stand clearly in front of the background there
             // or clearly off the plane of the region (a wall, the larger part of it): someone
             // before a wall from the first frame, before anything behind them was seen, parts
-            // from it too.
-            // The plane of the points near the plane of them all: a wall's own, which
-            // someone before it does not pull forward.
+            // from it too. The plane is refitted to the points near the plane of them all: the
+            // wall's own, which someone before it does not pull forward.
             let planes = &mut self.scratch.planes;
             planes.clear();
             planes.extend(
