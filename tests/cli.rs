@@ -354,9 +354,15 @@ fn output_cut_short_by_its_reader_ends_the_command_quietly() {
         .expect("run rigmap");
     drop(child.stdout.take());
     let o = child.wait_with_output().unwrap();
-    let err = stderr(&o);
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(!o.status.success(), "{:?}", o.status);
+    assert!(quiet_end(&o.status), "{:?}: {}", o.status, stderr(&o));
+    assert!(stderr(&o).is_empty(), "{}", stderr(&o));
+}
+
+/// How a command whose reader went away may end: done, or stopped by SIGPIPE as `cat` or
+/// `grep` are (a shell reports 141).
+fn quiet_end(status: &std::process::ExitStatus) -> bool {
+    use std::os::unix::process::ExitStatusExt;
+    status.success() || status.signal() == Some(libc::SIGPIPE)
 }
 
 #[test]
@@ -543,7 +549,7 @@ fn a_newcomers_mistakes_get_errors_that_say_what_to_do() {
         // The pipe closes here.
     }
     let o = child.wait_with_output().unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(quiet_end(&o.status), "{:?}: {}", o.status, stderr(&o));
     assert!(stderr(&o).is_empty(), "{}", stderr(&o));
     std::fs::remove_dir_all(dir).ok();
 }
