@@ -226,6 +226,10 @@ fn noise_mm(z: f64) -> f64 {
 const MAX_CUT_SHARE: f64 = 0.5;
 /// Each part of a region cut in two reaches down to within this of the region's lowest point.
 const MAX_FEET_MM: f64 = 300.0;
+/// A head's column holds the region in this share of the rows from its top down this far (the
+/// head, the neck, the chest).
+const HEAD_TORSO_MM: f64 = 500.0;
+const HEAD_HELD: f64 = 0.8;
 
 /// Whether depth `d` stands clearly in front of the background depth `b` there.
 fn in_front(d: u16, b: u16) -> bool {
@@ -304,7 +308,7 @@ impl Segmenter {
             let r = &self.regions[label];
             // Only what could be people: a wall or a ceiling is left whole.
             if r.pixels >= 30 && r.hi_x - r.lo_x > 600.0 && r.hi_h <= 2400.0 {
-                self.split(label as u32, w);
+                self.split(label as u32, w, info.intrinsics.fy);
             }
         }
         // A region bigger than anyone (a person against a wall, or touching the table, is one
@@ -524,7 +528,7 @@ impl Segmenter {
     /// person: the column between them runs down through the body), and each part stands: it
     /// reaches down to the region's feet and is at least 90 cm tall. The part right of each cut
     /// becomes a region of its own.
-    fn split(&mut self, label: u32, w: usize) {
+    fn split(&mut self, label: u32, w: usize, fy: f64) {
         let r = self.regions[label as usize].clone();
         let (c0, c1) = r.columns;
         let (r0, r1) = r.rows;
@@ -557,6 +561,26 @@ impl Segmenter {
             raw[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
         }));
         let x_of = |k: usize| top[k].map(|t| t.1);
+        // A head has a neck and shoulders under it: the region fills the column below its top
+        // for `HEAD_TORSO_MM`. A hand held out, or raised at an angle, has its arm going off
+        // to the side instead.
+        let labels = &self.labels;
+        let points = &self.points;
+        let headlike = |k: usize| {
+            let u = c0 + k;
+            let Some(top_v) = (r0..=r1).find(|&v| labels[v * w + u] == label) else {
+                return false;
+            };
+            let z = points[top_v * w + u].z.max(1.0);
+            let rows = ((HEAD_TORSO_MM * fy / z).round() as usize).max(1);
+            let end = (top_v + rows).min(r1 + 1);
+            let held = (top_v..end)
+                .filter(|&v| {
+                    (u.saturating_sub(1)..=(u + 1).min(c1)).any(|c| labels[v * w + c] == label)
+                })
+                .count();
+            held as f64 >= HEAD_HELD * rows as f64
+        };
         // Heads: local maxima, then the cut between each pair that stands out from it.
         cuts.clear();
         let mut last_peak: Option<usize> = None;
@@ -581,7 +605,12 @@ impl Segmenter {
                     .filter(|&v| self.labels[v * w + cut] == label)
                     .count();
                 let apart_below = (held as f64) < MAX_CUT_SHARE * (r1 - r0 + 1) as f64;
-                if smooth[p].min(smooth[k]) - depth >= 150.0 && apart >= 250.0 && apart_below {
+                if smooth[p].min(smooth[k]) - depth >= 150.0
+                    && apart >= 250.0
+                    && apart_below
+                    && headlike(p)
+                    && headlike(k)
+                {
                     cuts.push(c0 + valley);
                     last_peak = Some(k);
                     continue;
@@ -854,5 +883,57 @@ mod tests {
         seg.segment(&info, &f, None, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         assert_eq!(people[0].columns, (200, 239), "{people:?}");
+    }
+
+    /// Someone with a head, `depth` mm away, from column `left`: a head 16 pixels wide from
+    /// row 20, shoulders sloping down from row 50 beside it to 40 wide, and 30 wide from row
+    /// 100 down to row 219.
+    fn someone(f: &mut DepthFrame, left: usize, depth: u16) {
+        for v in 20..220 {
+            let (a, b) = if v < 100 { (0, 40) } else { (5, 35) };
+            for u in left + a..left + b {
+                let top = match u.abs_diff(left + 20) {
+                    ..8 => 20,
+                    side => 42 + side,
+                };
+                if v < top {
+                    continue;
+                }
+                let off = u.abs_diff(left + 20) as u16;
+                f.depth_mm[v * 320 + u] = depth + off * off / 2;
+            }
+        }
+    }
+
+    #[test]
+    fn an_arm_held_out_over_a_striding_leg_is_no_second_person_and_two_side_by_side_are() {
+        let info = info();
+        let mut people = Vec::new();
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        someone(&mut f, 140, 2500);
+        let mut put = |rows: std::ops::Range<usize>, columns: std::ops::Range<usize>| {
+            for v in rows {
+                for u in columns.clone() {
+                    f.depth_mm[v * 320 + u] = 2690;
+                }
+            }
+        };
+        // The arm out at the shoulder, the hand raised at its end; the leg striding out under
+        // it down to the floor (at the depth of the body's side, where they join it).
+        put(60..70, 180..240);
+        put(35..60, 230..240);
+        put(140..150, 180..225);
+        put(150..220, 215..235);
+        Segmenter::default().segment(&info, &f, None, 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        assert_eq!(people[0].columns, (140, 239), "{people:?}");
+
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        someone(&mut f, 120, 2500);
+        someone(&mut f, 160, 2500);
+        Segmenter::default().segment(&info, &f, None, 0.0, &mut people);
+        assert_eq!(people.len(), 2, "{people:?}");
     }
 }
