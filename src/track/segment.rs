@@ -33,6 +33,11 @@ use crate::depth::{DepthFrame, DepthInfo};
 pub const FORGET_S: f64 = 1.0;
 /// The fastest anyone walks across the floor, mm a second.
 pub const MAX_SPEED_MM_S: f64 = 2500.0;
+/// Someone new beside someone known is reported once seen in this many frames in a row (0.1 s
+/// at 30 frames a second): a region that looks like someone for a frame or two next to them
+/// (a piece of them cut off by whoever passes in front) is no one. Someone new anywhere else
+/// is reported at once.
+pub const CONFIRM_FRAMES: u32 = 3;
 /// How much of each new measure of a person's walking speed is taken in.
 const VELOCITY_GAIN: f64 = 0.3;
 /// Someone unseen is predicted to have walked on at their speed for at most this long.
@@ -71,6 +76,8 @@ struct Track {
     /// Their image columns when last seen.
     columns: (usize, usize),
     seen_s: f64,
+    /// The frames they were seen in (up to [`CONFIRM_FRAMES`]).
+    frames: u32,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -182,6 +189,8 @@ struct Scratch {
     /// Per region, its plane, and its points near that plane.
     planes: Vec<FittedPlane>,
     near: Vec<Region>,
+    /// Per region, whether it is a person.
+    person: Vec<bool>,
 }
 
 /// A region's plane, and how far off it a point stands clearly off it (the sensor's noise at
@@ -382,19 +391,23 @@ impl Segmenter {
         let min_pixels = ((1700.0 * info.intrinsics.fy / 5000.0)
             * (400.0 * info.intrinsics.fx / 5000.0)
             * 0.3) as usize;
-        for (label, r) in self.regions.iter().enumerate().skip(1) {
-            if r.pixels < min_pixels.max(30) {
-                continue;
-            }
+        let mut person = std::mem::take(&mut self.scratch.person);
+        person.clear();
+        person.extend(self.regions.iter().enumerate().map(|(label, r)| {
             let tall = match floor {
                 Some(_) => (900.0..=2400.0).contains(&r.hi_h),
                 None => r.hi_h - r.lo_h >= 400.0,
             };
-            if !tall || r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM {
-                continue;
-            }
-            let share = r.off_plane_share(label as u32, &self.labels, &self.points, w);
-            if share < MIN_OFF_PLANE_SHARE {
+            label > 0
+                && r.pixels >= min_pixels.max(30)
+                && tall
+                && r.hi_x - r.lo_x <= 2.0 * MAX_WIDTH_MM
+                && r.off_plane_share(label as u32, &self.labels, &self.points, w)
+                    >= MIN_OFF_PLANE_SHARE
+        }));
+        self.join_hidden(&mut person);
+        for (label, r) in self.regions.iter().enumerate() {
+            if !person[label] {
                 continue;
             }
             people.push(Person {
@@ -411,7 +424,53 @@ impl Segmenter {
                 columns: r.columns,
             });
         }
+        self.scratch.person = person;
         self.identify(people, time_s, info.intrinsics.fx);
+        let tracks = &self.tracks;
+        people.retain(|p| {
+            tracks
+                .iter()
+                .any(|t| t.id == p.id && t.frames >= CONFIRM_FRAMES)
+        });
+    }
+
+    /// Joins the two sides of someone seen either side of a nearer person who hides their
+    /// middle (walking behind them): two people's regions at one depth (within
+    /// [`NEARER_MM`]), no wider together than anyone, with a region at least [`NEARER_MM`]
+    /// nearer spanning the columns between them. The right side joins the left.
+    fn join_hidden(&mut self, person: &mut [bool]) {
+        let n = self.regions.len();
+        let mut into = std::mem::take(&mut self.scratch.into);
+        into.clear();
+        into.extend(0..n as u32);
+        let depth = |r: &Region| r.sum.z / r.pixels.max(1) as f64;
+        for a in 1..n {
+            for b in 1..n {
+                if !person[a] || !person[b] || into[a] != a as u32 || into[b] != b as u32 {
+                    continue;
+                }
+                let (ra, rb) = (&self.regions[a], &self.regions[b]);
+                let (za, zb) = (depth(ra), depth(rb));
+                if ra.columns.1 >= rb.columns.0
+                    || (za - zb).abs() > NEARER_MM
+                    || ra.hi_x.max(rb.hi_x) - ra.lo_x.min(rb.lo_x) > MAX_WIDTH_MM
+                {
+                    continue;
+                }
+                let hidden = self.regions.iter().skip(1).any(|rc| {
+                    rc.pixels >= 30
+                        && depth(rc) < za.min(zb) - NEARER_MM
+                        && rc.columns.0 <= ra.columns.1 + 1
+                        && rc.columns.1 + 1 >= rb.columns.0
+                });
+                if hidden {
+                    into[b] = a as u32;
+                    person[b] = false;
+                }
+            }
+        }
+        self.merge(&mut into);
+        self.scratch.into = into;
     }
 
     /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
@@ -735,8 +794,19 @@ impl Segmenter {
                 self.tracks[t].velocity = nalgebra::Vector2::zeros();
             }
         }
-        for (k, person) in people.iter_mut().enumerate() {
+        for k in 0..people.len() {
             if !person_done[k] {
+                // Beside someone known, a new region may be a piece of them: it waits.
+                let person = &people[k];
+                let beside_known = people.iter().enumerate().any(|(o, p)| {
+                    person_done[o]
+                        && touches(
+                            person.columns,
+                            p.columns,
+                            BESIDE_MM * fx / person.centroid.z,
+                        )
+                });
+                let person = &mut people[k];
                 self.next_id += 1;
                 person.id = self.next_id;
                 self.tracks.push(Track {
@@ -745,9 +815,13 @@ impl Segmenter {
                     velocity: nalgebra::Vector2::zeros(),
                     columns: person.columns,
                     seen_s: time_s,
+                    frames: if beside_known { 1 } else { CONFIRM_FRAMES },
                 });
             }
         }
+        // Someone not yet reported who was not seen in this frame starts again.
+        self.tracks
+            .retain(|t| t.frames >= CONFIRM_FRAMES || t.seen_s == time_s);
     }
 }
 
@@ -781,6 +855,7 @@ impl Track {
         self.centroid = person.centroid;
         self.columns = person.columns;
         self.seen_s = time_s;
+        self.frames = (self.frames + 1).min(CONFIRM_FRAMES);
     }
 }
 
@@ -788,6 +863,20 @@ impl Track {
 mod tests {
     use super::*;
     use crate::depth::Intrinsics;
+
+    /// The people in `frame` once it has been seen for long enough that anyone in it is
+    /// reported: [`CONFIRM_FRAMES`] frames a thirtieth of a second apart from `time_s`.
+    fn segment_still(
+        seg: &mut Segmenter,
+        info: &DepthInfo,
+        frame: &DepthFrame,
+        time_s: f64,
+        people: &mut Vec<Person>,
+    ) {
+        for k in 0..CONFIRM_FRAMES {
+            seg.segment(info, frame, None, time_s + f64::from(k) / 30.0, people);
+        }
+    }
 
     fn info() -> DepthInfo {
         DepthInfo {
@@ -837,7 +926,7 @@ mod tests {
         // The empty room first: the wall is the background.
         seg.segment(&info, &frame(false, 0.0), None, 0.0, &mut people);
         assert!(people.is_empty(), "{people:?}");
-        seg.segment(&info, &frame(true, 0.1), None, 0.1, &mut people);
+        segment_still(&mut seg, &info, &frame(true, 0.1), 0.1, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         let p = &people[0];
         assert!((2950.0..3150.0).contains(&p.centroid.z), "{p:?}");
@@ -846,7 +935,7 @@ mod tests {
         // plane takes them apart from it: they are found, their hand cut where it is within
         // the sensor's noise of the wall.
         let mut fresh = Segmenter::default();
-        fresh.segment(&info, &frame(true, 0.0), None, 0.0, &mut people);
+        segment_still(&mut fresh, &info, &frame(true, 0.0), 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         let p = &people[0];
         assert_eq!(p.rows, (20, 219), "{p:?}");
@@ -865,7 +954,7 @@ mod tests {
         f.depth_mm.fill(3350);
         stand(&mut f, 140, 3000, true);
         let mut people = Vec::new();
-        Segmenter::default().segment(&info(), &f, None, 0.0, &mut people);
+        segment_still(&mut Segmenter::default(), &info(), &f, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         assert_eq!(people[0].columns, (140, 179), "{people:?}");
         assert_eq!(people[0].rows, (20, 219), "{people:?}");
@@ -880,7 +969,7 @@ mod tests {
         f.depth_mm.fill(0);
         stand(&mut f, 60, 3000, false);
         stand(&mut f, 200, 3000, true);
-        seg.segment(&info, &f, None, 0.0, &mut people);
+        segment_still(&mut seg, &info, &f, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         assert_eq!(people[0].columns, (200, 239), "{people:?}");
     }
@@ -925,7 +1014,7 @@ mod tests {
         put(35..60, 230..240);
         put(140..150, 180..225);
         put(150..220, 215..235);
-        Segmenter::default().segment(&info, &f, None, 0.0, &mut people);
+        segment_still(&mut Segmenter::default(), &info, &f, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         assert_eq!(people[0].columns, (140, 239), "{people:?}");
 
@@ -933,7 +1022,40 @@ mod tests {
         f.depth_mm.fill(0);
         someone(&mut f, 120, 2500);
         someone(&mut f, 160, 2500);
-        Segmenter::default().segment(&info, &f, None, 0.0, &mut people);
+        segment_still(&mut Segmenter::default(), &info, &f, 0.0, &mut people);
         assert_eq!(people.len(), 2, "{people:?}");
+    }
+
+    #[test]
+    fn someone_new_beside_someone_known_is_reported_from_their_third_frame_and_a_blip_never() {
+        let info = info();
+        let (mut alone, mut two) = (DepthFrame::new(320, 240), DepthFrame::new(320, 240));
+        alone.depth_mm.fill(0);
+        stand(&mut alone, 100, 3000, true);
+        two.depth_mm.copy_from_slice(&alone.depth_mm);
+        stand(&mut two, 150, 3000, true);
+        let mut seg = Segmenter::default();
+        let mut people = Vec::new();
+        let mut ids = Vec::new();
+        // Alone in the room: found in the first frame. Then a region beside them for two
+        // frames (a blip), gone, and back from the sixth frame on.
+        for (k, frame) in [&alone, &two, &two, &alone, &two, &two, &two, &two]
+            .into_iter()
+            .enumerate()
+        {
+            seg.segment(&info, frame, None, k as f64 / 30.0, &mut people);
+            ids.push(people.iter().map(|p| p.id).collect::<Vec<_>>());
+        }
+        let first = ids[0].clone();
+        assert_eq!(first.len(), 1, "{ids:?}");
+        for k in 1..6 {
+            assert_eq!(ids[k], first, "frame {k}: {ids:?}");
+        }
+        assert_eq!(ids[6].len(), 2, "{ids:?}");
+        assert_eq!(ids[7], ids[6]);
+        // The second, hidden for a moment, is back at once.
+        seg.segment(&info, &alone, None, 8.0 / 30.0, &mut people);
+        seg.segment(&info, &two, None, 9.0 / 30.0, &mut people);
+        assert_eq!(people.iter().map(|p| p.id).collect::<Vec<_>>(), ids[6]);
     }
 }
