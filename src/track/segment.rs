@@ -7,8 +7,9 @@
 //! as many pixels as a person 5 m away would fill, and not flat: at least 3% of its points
 //! stand clearly off the plane that fits it best (a piece of wall seen between people is flat
 //! but for the sensor's noise; a person's head, arms and chest are not). A region wider than
-//! a person (people side by side, touching) is cut between their heads, where the column
-//! between them is mostly empty and each part stands on the floor. A region bigger than
+//! a person (people side by side, touching) is cut between their heads (peaks of the outline
+//! with a neck and chest under them, not a hand held out), where the column between them is
+//! mostly empty and each part stands on the floor. A region bigger than
 //! anyone (someone against a wall, or touching a table, is one surface with it) is taken apart
 //! again from only the pixels clearly in front of the background (each pixel's farthest depth
 //! so far, which learns what stands behind a person once they have moved) or clearly off the
@@ -22,7 +23,9 @@
 //! own id. Someone who walks behind a nearer person and comes out on the other side is still
 //! themselves: one unmatched, appearing beside a nearer person, takes the id of someone
 //! remembered who vanished beside that same person, if they could have walked the distance
-//! between (at [`MAX_SPEED_MM_S`]) in the time. Only one not matched in either way is new.
+//! between (at [`MAX_SPEED_MM_S`]) in the time. Only one not matched in either way is new;
+//! someone new beside someone known (often a piece of them, cut off by whoever passes in
+//! front) is reported only once seen in [`CONFIRM_FRAMES`] frames in a row.
 
 use nalgebra::{Point3, Vector3};
 
@@ -189,8 +192,6 @@ struct Scratch {
     /// Per region, its plane, and its points near that plane.
     planes: Vec<FittedPlane>,
     near: Vec<Region>,
-    /// Per region, whether it is a person.
-    person: Vec<bool>,
 }
 
 /// A region's plane, and how far off it a point stands clearly off it (the sensor's noise at
@@ -391,23 +392,19 @@ impl Segmenter {
         let min_pixels = ((1700.0 * info.intrinsics.fy / 5000.0)
             * (400.0 * info.intrinsics.fx / 5000.0)
             * 0.3) as usize;
-        let mut person = std::mem::take(&mut self.scratch.person);
-        person.clear();
-        person.extend(self.regions.iter().enumerate().map(|(label, r)| {
+        for (label, r) in self.regions.iter().enumerate().skip(1) {
+            if r.pixels < min_pixels.max(30) {
+                continue;
+            }
             let tall = match floor {
                 Some(_) => (900.0..=2400.0).contains(&r.hi_h),
                 None => r.hi_h - r.lo_h >= 400.0,
             };
-            label > 0
-                && r.pixels >= min_pixels.max(30)
-                && tall
-                && r.hi_x - r.lo_x <= 2.0 * MAX_WIDTH_MM
-                && r.off_plane_share(label as u32, &self.labels, &self.points, w)
-                    >= MIN_OFF_PLANE_SHARE
-        }));
-        self.join_hidden(&mut person);
-        for (label, r) in self.regions.iter().enumerate() {
-            if !person[label] {
+            if !tall || r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM {
+                continue;
+            }
+            let share = r.off_plane_share(label as u32, &self.labels, &self.points, w);
+            if share < MIN_OFF_PLANE_SHARE {
                 continue;
             }
             people.push(Person {
@@ -424,7 +421,6 @@ impl Segmenter {
                 columns: r.columns,
             });
         }
-        self.scratch.person = person;
         self.identify(people, time_s, info.intrinsics.fx);
         let tracks = &self.tracks;
         people.retain(|p| {
@@ -432,45 +428,6 @@ impl Segmenter {
                 .iter()
                 .any(|t| t.id == p.id && t.frames >= CONFIRM_FRAMES)
         });
-    }
-
-    /// Joins the two sides of someone seen either side of a nearer person who hides their
-    /// middle (walking behind them): two people's regions at one depth (within
-    /// [`NEARER_MM`]), no wider together than anyone, with a region at least [`NEARER_MM`]
-    /// nearer spanning the columns between them. The right side joins the left.
-    fn join_hidden(&mut self, person: &mut [bool]) {
-        let n = self.regions.len();
-        let mut into = std::mem::take(&mut self.scratch.into);
-        into.clear();
-        into.extend(0..n as u32);
-        let depth = |r: &Region| r.sum.z / r.pixels.max(1) as f64;
-        for a in 1..n {
-            for b in 1..n {
-                if !person[a] || !person[b] || into[a] != a as u32 || into[b] != b as u32 {
-                    continue;
-                }
-                let (ra, rb) = (&self.regions[a], &self.regions[b]);
-                let (za, zb) = (depth(ra), depth(rb));
-                if ra.columns.1 >= rb.columns.0
-                    || (za - zb).abs() > NEARER_MM
-                    || ra.hi_x.max(rb.hi_x) - ra.lo_x.min(rb.lo_x) > MAX_WIDTH_MM
-                {
-                    continue;
-                }
-                let hidden = self.regions.iter().skip(1).any(|rc| {
-                    rc.pixels >= 30
-                        && depth(rc) < za.min(zb) - NEARER_MM
-                        && rc.columns.0 <= ra.columns.1 + 1
-                        && rc.columns.1 + 1 >= rb.columns.0
-                });
-                if hidden {
-                    into[b] = a as u32;
-                    person[b] = false;
-                }
-            }
-        }
-        self.merge(&mut into);
-        self.scratch.into = into;
     }
 
     /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
@@ -864,20 +821,6 @@ mod tests {
     use super::*;
     use crate::depth::Intrinsics;
 
-    /// The people in `frame` once it has been seen for long enough that anyone in it is
-    /// reported: [`CONFIRM_FRAMES`] frames a thirtieth of a second apart from `time_s`.
-    fn segment_still(
-        seg: &mut Segmenter,
-        info: &DepthInfo,
-        frame: &DepthFrame,
-        time_s: f64,
-        people: &mut Vec<Person>,
-    ) {
-        for k in 0..CONFIRM_FRAMES {
-            seg.segment(info, frame, None, time_s + f64::from(k) / 30.0, people);
-        }
-    }
-
     fn info() -> DepthInfo {
         DepthInfo {
             sensor: "test".into(),
@@ -926,7 +869,7 @@ mod tests {
         // The empty room first: the wall is the background.
         seg.segment(&info, &frame(false, 0.0), None, 0.0, &mut people);
         assert!(people.is_empty(), "{people:?}");
-        segment_still(&mut seg, &info, &frame(true, 0.1), 0.1, &mut people);
+        seg.segment(&info, &frame(true, 0.1), None, 0.1, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         let p = &people[0];
         assert!((2950.0..3150.0).contains(&p.centroid.z), "{p:?}");
@@ -935,7 +878,7 @@ mod tests {
         // plane takes them apart from it: they are found, their hand cut where it is within
         // the sensor's noise of the wall.
         let mut fresh = Segmenter::default();
-        segment_still(&mut fresh, &info, &frame(true, 0.0), 0.0, &mut people);
+        fresh.segment(&info, &frame(true, 0.0), None, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         let p = &people[0];
         assert_eq!(p.rows, (20, 219), "{p:?}");
@@ -954,7 +897,7 @@ mod tests {
         f.depth_mm.fill(3350);
         stand(&mut f, 140, 3000, true);
         let mut people = Vec::new();
-        segment_still(&mut Segmenter::default(), &info(), &f, 0.0, &mut people);
+        Segmenter::default().segment(&info(), &f, None, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         assert_eq!(people[0].columns, (140, 179), "{people:?}");
         assert_eq!(people[0].rows, (20, 219), "{people:?}");
@@ -969,7 +912,7 @@ mod tests {
         f.depth_mm.fill(0);
         stand(&mut f, 60, 3000, false);
         stand(&mut f, 200, 3000, true);
-        segment_still(&mut seg, &info, &f, 0.0, &mut people);
+        seg.segment(&info, &f, None, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         assert_eq!(people[0].columns, (200, 239), "{people:?}");
     }
@@ -1014,7 +957,7 @@ mod tests {
         put(35..60, 230..240);
         put(140..150, 180..225);
         put(150..220, 215..235);
-        segment_still(&mut Segmenter::default(), &info, &f, 0.0, &mut people);
+        Segmenter::default().segment(&info, &f, None, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         assert_eq!(people[0].columns, (140, 239), "{people:?}");
 
@@ -1022,7 +965,7 @@ mod tests {
         f.depth_mm.fill(0);
         someone(&mut f, 120, 2500);
         someone(&mut f, 160, 2500);
-        segment_still(&mut Segmenter::default(), &info, &f, 0.0, &mut people);
+        Segmenter::default().segment(&info, &f, None, 0.0, &mut people);
         assert_eq!(people.len(), 2, "{people:?}");
     }
 
