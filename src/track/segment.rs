@@ -236,6 +236,14 @@ fn noise_mm(z: f64) -> f64 {
 const MAX_CUT_SHARE: f64 = 0.5;
 /// Each part of a region cut in two reaches down to within this of the region's lowest point.
 const MAX_FEET_MM: f64 = 300.0;
+/// Furniture someone touches (see [`Segmenter::take_off_furniture`]): what stands on the
+/// floor starts within `FLOOR_CONTACT_MM` of it, with up to `GAP_ROWS` rows missing; a table's
+/// top is lower than anyone's, and flat.
+const FLOOR_CONTACT_MM: f64 = 250.0;
+const GAP_ROWS: usize = 2;
+const FURNITURE_TOP_MM: f64 = 900.0;
+const FURNITURE_MM: f64 = 400.0;
+const FLAT_TOP_MM: f64 = 60.0;
 /// A head's column holds the region in this share of the rows from its top down this far (the
 /// head, the neck, the chest).
 const HEAD_TORSO_MM: f64 = 500.0;
@@ -388,6 +396,20 @@ impl Segmenter {
                 self.join_stacked();
             }
         }
+        // Someone touching a table: the table's top stands flat and low beside them.
+        if floor.is_some() {
+            let mut taken = false;
+            for label in 1..self.regions.len() {
+                let r = &self.regions[label];
+                if r.pixels >= 30 && (900.0..=2400.0).contains(&r.hi_h) {
+                    taken |= self.take_off_furniture(label as u32, w);
+                }
+            }
+            if taken {
+                self.flood(frame);
+                self.join_stacked();
+            }
+        }
         // A person 5 m away, 1.7 m × 0.4 m, in pixels.
         let min_pixels = ((1700.0 * info.intrinsics.fy / 5000.0)
             * (400.0 * info.intrinsics.fx / 5000.0)
@@ -428,6 +450,89 @@ impl Segmenter {
                 .iter()
                 .any(|t| t.id == p.id && t.frames >= CONFIRM_FRAMES)
         });
+    }
+
+    /// Takes off region `label` what stands on the floor at one end of it, lower than anyone
+    /// and flat on top: a table or a box that someone touches, one surface with them. Per
+    /// column, the region's pixels from the floor up (allowing [`GAP_ROWS`] missing) end at
+    /// its height there; where, from the region's left or right end, that is under
+    /// [`FURNITURE_TOP_MM`] over at least [`FURNITURE_MM`] across, within
+    /// [`FLAT_TOP_MM`] (a leg stretched out to the side slopes down instead), those
+    /// pixels are no longer open, and what is left of the region is joined into regions
+    /// again.
+    fn take_off_furniture(&mut self, label: u32, w: usize) -> bool {
+        let r = self.regions[label as usize].clone();
+        let (c0, c1) = r.columns;
+        let (r0, r1) = r.rows;
+        let (labels, heights, points) = (&self.labels, &self.heights, &self.points);
+        // The pixels of column `u` standing on the floor, bottom up.
+        let standing = |u: usize| {
+            let mut started = false;
+            let mut gap = 0;
+            (r0..=r1)
+                .rev()
+                .map_while(move |v| {
+                    let i = v * w + u;
+                    if labels[i] == label {
+                        if !started && heights[i] > FLOOR_CONTACT_MM {
+                            return None;
+                        }
+                        started = true;
+                        gap = 0;
+                        Some(Some(i))
+                    } else if started {
+                        gap += 1;
+                        (gap <= GAP_ROWS).then_some(None)
+                    } else {
+                        Some(None)
+                    }
+                })
+                .flatten()
+        };
+        // Per column, the height and x of the top of what stands on the floor there.
+        let top = &mut self.scratch.top;
+        top.clear();
+        top.extend((c0..=c1).map(|u| standing(u).last().map(|i| (heights[i], points[i].x))));
+        let low = |t: &Option<(f64, f64)>| t.is_some_and(|(h, _)| h < FURNITURE_TOP_MM);
+        let left = top.iter().take_while(|t| low(t)).count();
+        let right = top.iter().rev().take_while(|t| low(t)).count();
+        let flat = |run: &[Option<(f64, f64)>]| {
+            let (Some(Some(a)), Some(Some(b))) = (run.first(), run.last()) else {
+                return false;
+            };
+            // Its edges aside (the corner, the sensor's shadow).
+            let inner = &run[run.len() / 8..run.len() - run.len() / 8];
+            let (lo, hi) = inner
+                .iter()
+                .flatten()
+                .fold((f64::MAX, f64::MIN), |(lo, hi), t| {
+                    (lo.min(t.0), hi.max(t.0))
+                });
+            (a.1 - b.1).abs() >= FURNITURE_MM && hi - lo <= FLAT_TOP_MM
+        };
+        let n = top.len();
+        let columns = if left < n && flat(&top[..left]) {
+            c0..c0 + left
+        } else if right < n && flat(&top[n - right..]) {
+            c1 + 1 - right..c1 + 1
+        } else {
+            return false;
+        };
+        for u in columns {
+            for i in standing(u) {
+                self.open[i] = false;
+            }
+        }
+        for v in r0..=r1 {
+            for u in c0..=c1 {
+                let i = v * w + u;
+                if self.labels[i] == label {
+                    self.labels[i] = 0;
+                }
+            }
+        }
+        self.regions[label as usize] = Region::new();
+        true
     }
 
     /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
@@ -1000,5 +1105,80 @@ mod tests {
         seg.segment(&info, &alone, None, 8.0 / 30.0, &mut people);
         seg.segment(&info, &two, None, 9.0 / 30.0, &mut people);
         assert_eq!(people.iter().map(|p| p.id).collect::<Vec<_>>(), ids[6]);
+    }
+
+    /// The floor 0.9 m below a level sensor.
+    fn floor() -> Plane {
+        Plane {
+            normal: Vector3::new(0.0, 1.0, 0.0),
+            offset_mm: 900.0,
+        }
+    }
+
+    /// Fills the pixels showing what stands between `across` (sensor x, mm) and from `up.0` to
+    /// `up.1` above the floor, `depth` mm away, at each column `column(k)` mm deeper, `k`
+    /// counted from its first column.
+    fn block(
+        f: &mut DepthFrame,
+        across: (f64, f64),
+        up: (f64, f64),
+        depth: f64,
+        column: impl Fn(usize) -> f64,
+    ) {
+        let info = info();
+        let corner = |x: f64, h: f64| {
+            let p = Point3::new(x, h - 900.0, depth);
+            let (u, v) = info.pixel(&p).expect("in front of the sensor");
+            (u.round() as usize, v.round() as usize)
+        };
+        let (a, b) = (corner(across.0, up.1), corner(across.1, up.0));
+        let (u0, u1) = (a.0.min(b.0), a.0.max(b.0));
+        for v in a.1..b.1 {
+            for u in u0..u1 {
+                f.depth_mm[v * 320 + u] = (depth + column(u - u0)) as u16;
+            }
+        }
+    }
+
+    #[test]
+    fn a_table_someone_touches_is_taken_off_them_and_a_leg_stretched_out_is_not() {
+        let info = info();
+        let mut people = Vec::new();
+        // Someone 40 cm wide and 1.75 m tall, rounded, 3 m away; beside them, touching, a table
+        // 0.75 m high and 80 cm across, as deep as their side.
+        let body = |k: usize| (k.abs_diff(19) * k.abs_diff(19) / 4) as f64;
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        block(&mut f, (-200.0, 200.0), (0.0, 1750.0), 3000.0, body);
+        let edge = 3000.0 + body(0);
+        block(&mut f, (200.0, 1000.0), (0.0, 750.0), edge, |_| 0.0);
+        Segmenter::default().segment(&info, &f, Some(floor()), 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        let alone = {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            block(&mut f, (-200.0, 200.0), (0.0, 1750.0), 3000.0, body);
+            let mut alone = Vec::new();
+            Segmenter::default().segment(&info, &f, Some(floor()), 0.0, &mut alone);
+            alone
+        };
+        assert_eq!(alone.len(), 1, "{alone:?}");
+        let (p, q) = (&people[0], &alone[0]);
+        assert!(p.columns.0.abs_diff(q.columns.0) <= 1, "{p:?} {q:?}");
+        assert!(p.columns.1.abs_diff(q.columns.1) <= 1, "{p:?} {q:?}");
+        assert!(p.pixels.abs_diff(q.pixels) * 50 < q.pixels, "{p:?} {q:?}");
+
+        // A leg stretched out to the side instead: its top slopes from the hip to the floor.
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        block(&mut f, (-200.0, 200.0), (0.0, 1750.0), 3000.0, body);
+        for k in 0..8 {
+            let x = 200.0 + 60.0 * k as f64;
+            let top = 900.0 - 110.0 * k as f64;
+            block(&mut f, (x, x + 60.0), (0.0, top), edge, |_| 0.0);
+        }
+        Segmenter::default().segment(&info, &f, Some(floor()), 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        assert!(people[0].columns.0 + 5 < q.columns.0, "{people:?} {q:?}");
     }
 }
