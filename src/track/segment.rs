@@ -9,8 +9,9 @@
 //! but for the sensor's noise; a person's head, arms and chest are not). A region wider than
 //! a person (people side by side, touching) is cut between their heads (peaks of the outline
 //! with a neck and chest under them, not a hand held out), where the column between them is
-//! mostly empty and each part stands on the floor. A region bigger than
-//! anyone (someone against a wall, or touching a table, is one surface with it) is taken apart
+//! mostly empty and each part stands on the floor. What stands on the floor at one end of a
+//! region, lower than anyone and flat on top (a table someone touches), is taken off it. A
+//! region bigger than anyone (someone against a wall is one surface with it) is taken apart
 //! again from only the pixels clearly in front of the background (each pixel's farthest depth
 //! so far, which learns what stands behind a person once they have moved) or clearly off the
 //! region's own plane (fitted to its points near the plane of them all: the wall's), so that
