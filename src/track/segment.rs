@@ -212,8 +212,13 @@ impl FittedPlane {
         margin: 0.0,
     };
 
+    /// How far `p` is from the plane, mm.
+    fn distance(&self, p: &Point3<f64>) -> f64 {
+        self.normal.dot(&(p.coords - self.mean)).abs()
+    }
+
     fn off(&self, p: &Point3<f64>) -> bool {
-        self.normal.dot(&(p.coords - self.mean)).abs() > self.margin
+        self.distance(p) > self.margin
     }
 }
 
@@ -357,15 +362,16 @@ impl Segmenter {
             near.clear();
             near.resize(self.regions.len(), Region::new());
             // (Every other pixel of every other row is plenty for a wall.)
-            for i in (0..n).filter(|i| (i % w) % 2 == 0 && (i / w) % 2 == 0) {
+            for (u, v) in (0..n / w)
+                .step_by(2)
+                .flat_map(|v| (0..w).step_by(2).map(move |u| (u, v)))
+            {
+                let i = v * w + u;
                 let label = self.labels[i] as usize;
                 let plane = &planes[label];
                 let p = &self.points[i];
-                if oversized[label]
-                    && plane.normal.dot(&(p.coords - plane.mean)).abs()
-                        <= NEAR_PLANES * plane.margin
-                {
-                    near[label].add(p, self.heights[i], i % w, i / w);
+                if oversized[label] && plane.distance(p) <= NEAR_PLANES * plane.margin {
+                    near[label].add(p, self.heights[i], u, v);
                 }
             }
             for ((plane, near), _) in planes
