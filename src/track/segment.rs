@@ -180,6 +180,8 @@ pub struct Segmenter {
 #[derive(Default)]
 struct Scratch {
     into: Vec<u32>,
+    /// The regions [`Segmenter::join_stacked`] may join.
+    eligible: Vec<usize>,
     top: Vec<Option<(f64, f64)>>,
     raw: Vec<f64>,
     smooth: Vec<f64>,
@@ -586,15 +588,20 @@ impl Segmenter {
         let mut into = std::mem::take(&mut self.scratch.into);
         into.clear();
         into.extend(0..n as u32);
-        let eligible = |r: &Region| r.pixels >= 30 && r.hi_h <= 2400.0;
-        for a in 1..n {
-            for b in 1..n {
+        // Only regions of some size below the ceiling (most are a few pixels of noise).
+        let mut eligible = std::mem::take(&mut self.scratch.eligible);
+        eligible.clear();
+        eligible.extend(
+            (1..n).filter(|&k| self.regions[k].pixels >= 30 && self.regions[k].hi_h <= 2400.0),
+        );
+        for &a in &eligible {
+            for &b in &eligible {
                 if a == b || into[b] != b as u32 || into[a] != a as u32 {
                     continue;
                 }
                 let (ra, rb) = (&self.regions[a], &self.regions[b]);
                 // `a` above `b` (they may interleave a little where they meet).
-                if !eligible(ra) || !eligible(rb) || ra.hi_h <= rb.hi_h || ra.lo_h <= rb.lo_h {
+                if ra.hi_h <= rb.hi_h || ra.lo_h <= rb.lo_h {
                     continue;
                 }
                 let overlap = ra.hi_x.min(rb.hi_x) - ra.lo_x.max(rb.lo_x);
@@ -608,6 +615,7 @@ impl Segmenter {
         }
         self.merge(&mut into);
         self.scratch.into = into;
+        self.scratch.eligible = eligible;
     }
 
     /// Merges each region `b` into `into[b]` (following chains to their last), relabelling
