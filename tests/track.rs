@@ -311,3 +311,35 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
     assert_eq!(report.phantom_fraction, 0.0, "{report:?}");
     std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
+
+#[test]
+fn someone_hopping_beside_the_table_is_found_apart_from_it() {
+    // Turned 45° towards the table, the hop takes CesiumMan against it: the table and they
+    // were one region, found in 17% of the frames and a phantom in 83%.
+    use rigmap::synth::{Person, SynthSettings, synth};
+    let dir = common::scratch("track", "table");
+    let path = dir.join("take.rdepth");
+    let settings = SynthSettings {
+        person: Person {
+            body: common::third_party("gltf/CesiumMan.glb"),
+            motion: common::third_party("bvh/cmu_131_03_start_hop_stop.bvh"),
+        },
+        yaw_deg: 45.0,
+        width: 320,
+        height: 240,
+        max_frames: Some(60),
+        ..SynthSettings::default()
+    };
+    synth(&settings, &path).unwrap();
+    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+    let report = rigmap::track::eval::evaluate(
+        &path,
+        tracker.as_mut(),
+        &rigmap::track::eval::Pictures::default(),
+    )
+    .unwrap();
+    eprintln!("{report:?}");
+    assert!(report.found_fraction >= 0.9, "{report:?}");
+    assert!(report.phantom_fraction <= 0.1, "{report:?}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
