@@ -78,6 +78,19 @@ fn take(name: &str, second: bool, frames: usize) -> std::path::PathBuf {
     out
 }
 
+/// rigmap's tracker on the take at `path`, as `rigmap track-eval` scores it.
+fn score(path: &std::path::Path) -> rigmap::track::eval::Report {
+    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+    let report = rigmap::track::eval::evaluate(
+        path,
+        tracker.as_mut(),
+        &rigmap::track::eval::Pictures::default(),
+    )
+    .unwrap();
+    eprintln!("{report:?}");
+    report
+}
+
 #[test]
 fn a_synthetic_performer_is_found_on_the_floor_and_keeps_one_id() {
     let path = take("one", false, 30);
@@ -296,14 +309,7 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
     }
     assert_ne!(ids[0][0], ids[1][0]);
     // And so the whole tracker, as `rigmap track-eval` scores it.
-    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
-    let report = rigmap::track::eval::evaluate(
-        &out,
-        tracker.as_mut(),
-        &rigmap::track::eval::Pictures::default(),
-    )
-    .unwrap();
-    eprintln!("{report:?}");
+    let report = score(&out);
     assert_eq!(report.id_swaps, 0);
     assert_eq!(report.acquired_within_half_s, 1.0, "{report:?}");
     assert!(report.found_fraction > 0.9, "{report:?}");
@@ -331,14 +337,7 @@ fn someone_hopping_beside_the_table_is_found_apart_from_it() {
         ..SynthSettings::default()
     };
     synth(&settings, &path).unwrap();
-    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
-    let report = rigmap::track::eval::evaluate(
-        &path,
-        tracker.as_mut(),
-        &rigmap::track::eval::Pictures::default(),
-    )
-    .unwrap();
-    eprintln!("{report:?}");
+    let report = score(&path);
     assert!(report.found_fraction >= 0.9, "{report:?}");
     assert!(report.phantom_fraction <= 0.1, "{report:?}");
     std::fs::remove_dir_all(dir).unwrap();
