@@ -140,8 +140,16 @@ fn chromium_shows_the_show_and_its_estop_stops_the_servos() {
         a["mapping"].as_u64().unwrap() > 100,
         "the mapping picture loaded: {a}"
     );
-    std::thread::sleep(Duration::from_millis(1000));
-    let b: Value = serde_json::from_str(dt.eval(READ).as_str().unwrap()).unwrap();
+    // The demo performer moves the lamp: its values change within a few seconds (on a loaded
+    // machine the page may take more than one to show the next ones).
+    let mut b: Value = a.clone();
+    for _ in 0..10 {
+        std::thread::sleep(Duration::from_millis(500));
+        b = serde_json::from_str(dt.eval(READ).as_str().unwrap()).unwrap();
+        if a["values"] != b["values"] {
+            break;
+        }
+    }
     assert_ne!(
         a["values"], b["values"],
         "the channel values on the page never changed"
