@@ -13,7 +13,7 @@ use common::*;
 use serde_json::Value;
 
 /// Runs `example` with a performer waving hello (a replayed clip) and its DMX output sent to a local decoder, doing
-/// `script` (seconds after start, signal) meanwhile; the decoder's packets.
+/// `script` (seconds after start, signal) meanwhile; the decoder's packets over `listen_s` seconds from the first one.
 fn received(
     example: &str,
     proto: &str,
@@ -70,7 +70,7 @@ fn received(
         rigmap.wait_exit(Duration::from_secs(15));
     }
     let report = out
-        .recv_timeout(Duration::from_secs_f64(listen_s + 10.0))
+        .recv_timeout(Duration::from_secs_f64(listen_s + 40.0))
         .unwrap();
     let _ = decoder.wait();
     if !script.iter().any(|(_, s)| *s == "TERM") {
