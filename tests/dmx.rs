@@ -12,8 +12,9 @@ use common::run::{Rigmap, lines};
 use common::*;
 use serde_json::Value;
 
-/// Runs `example` with a performer waving hello (a replayed clip) and its DMX output sent to a local decoder, doing
-/// `script` (seconds after start, signal) meanwhile; the decoder's packets over `listen_s` seconds from the first one.
+/// Runs `example` with a performer waving hello (a replayed clip) and its DMX output sent to a
+/// local decoder, doing `script` (seconds after start, signal) meanwhile; the decoder's packets
+/// over `listen_s` seconds from the first one.
 fn received(
     example: &str,
     proto: &str,
