@@ -342,3 +342,29 @@ fn someone_hopping_beside_the_table_is_found_apart_from_it() {
     assert!(report.phantom_fraction <= 0.1, "{report:?}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_walkers_feet_are_read_at_their_ankles_from_the_whole_foot_not_its_tip() {
+    // RiggedFigure walking towards the sensor: placed from the toes' tip alone, the feet were
+    // within 10 cm in 78% (left) and 50% (right) of the frames, 64% together.
+    use rigmap::synth::{Person, SynthSettings, synth};
+    let dir = common::scratch("track", "feet");
+    let path = dir.join("take.rdepth");
+    let settings = SynthSettings {
+        person: Person {
+            body: common::third_party("gltf/RiggedFigure.glb"),
+            motion: common::third_party("bvh/cmu_131_01_start_walk_stop.bvh"),
+        },
+        width: 320,
+        height: 240,
+        max_frames: Some(60),
+        ..SynthSettings::default()
+    };
+    synth(&settings, &path).unwrap();
+    let report = score(&path);
+    let within = |joint: &str| report.joints[joint].within_10cm;
+    let (left, right) = (within("left_foot"), within("right_foot"));
+    assert!(left >= 0.6 && right >= 0.6, "{left} {right}");
+    assert!(left + right >= 1.5, "{left} {right}");
+    std::fs::remove_dir_all(dir).unwrap();
+}

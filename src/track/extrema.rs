@@ -22,16 +22,17 @@
 //! the head's middle is its widest row, the neck the narrowest row below it, the shoulders where
 //! the outline widens to half again the neck's width (inside its edge by an arm's half-width,
 //! or at the chest's edge when the arms are raised), the hips where the legs part, each in the
-//! middle of its leg. The hand's middle is a share of the height in from the fingertips (a
-//! straight distance, which noise does not lengthen), the foot's from the toes; an elbow is a
-//! share of the way along the surface from the fingertips to where that path passes the
-//! shoulder, a knee from the ankle to the hip (`Paths`). Each joint lies behind the surface
-//! the sensor sees by a share of the height (`TORSO_BEHIND` and the rest), as the body's
-//! thickness hides it. What is not found stands where ordinary proportions put it, at half
-//! confidence: an outline hidden by the arms in proportion to the height, a limb that is no
-//! extremity (a hand against the thigh or in front of the body) hanging below its shoulder or
-//! hip. A joint found and then only guessed is held where it was, carried by the torso, for
-//! `HOLD_S`.
+//! middle of its leg. The hand (NiTE's is the wrist) is a share of the height in from the
+//! fingertips (a straight distance, which noise does not lengthen); the foot (the ankle) lies
+//! behind the middle of the foot's pixels near the toes, not behind the toes' tip alone (the
+//! outer edge of a foot turned out); an elbow is a share of the way along the surface from the
+//! fingertips to where that path passes the shoulder, a knee from the ankle to the hip
+//! (`Paths`). Each joint lies behind the surface the sensor sees by a share of the height
+//! (`TORSO_BEHIND` and the rest), as the body's thickness hides it. What is not found stands
+//! where ordinary proportions put it, at half confidence: an outline hidden by the arms in
+//! proportion to the height, a limb that is no extremity (a hand against the thigh or in front
+//! of the body) hanging below its shoulder or hip. A joint found and then only guessed is held
+//! where it was, carried by the torso, for `HOLD_S`.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -495,10 +496,22 @@ impl Extrema {
         ] {
             match k {
                 Some(i) => {
-                    // Behind the toes, towards the body's back.
-                    let toes = inward(i, FOOT_IN * height, 0.0);
-                    let mut p = toes + back * (FOOT_BEHIND * height);
-                    p.y = (bottom.y + FOOT_UP * height).min(p.y);
+                    let other = [left_foot, right_foot]
+                        .into_iter()
+                        .flatten()
+                        .map(|k| points[k].0)
+                        .find(|&k| k != i);
+                    let reach = FOOT_REACH * height;
+                    let top = bottom.y + FOOT_TOP * height;
+                    let p = foot_seen(figure, self.segmenter.points(), (i, other), reach, top)
+                        .map(|seen| seen + back * (FOOT_DEEP * height))
+                        .unwrap_or_else(|| {
+                            // Behind the toes, towards the body's back.
+                            let toes = inward(i, FOOT_IN * height, 0.0);
+                            let mut p = toes + back * (FOOT_BEHIND * height);
+                            p.y = (bottom.y + FOOT_UP * height).min(p.y);
+                            p
+                        });
                     set(foot, p, 0.8);
                     let ankle_y = bottom.y + ANKLE * height;
                     let behind = LIMB_BEHIND * height;
@@ -624,6 +637,48 @@ impl Paths<'_> {
 const TURN_BAND: (f64, f64) = (0.5, 0.7);
 const TURN_HALF_WIDTH: f64 = 0.13;
 
+/// The middle of what the sensor sees of the foot whose tip is at pixel `tip` (the other
+/// foot's at `other`): the mean of the person's points within `reach` mm of the tip, no higher
+/// than `top` (sensor y), nearer this tip than the other. `None` where fewer than
+/// [`FOOT_PIXELS`] are seen.
+fn foot_seen(
+    figure: Figure<'_>,
+    points: &[Point3<f64>],
+    (tip, other): (usize, Option<usize>),
+    reach: f64,
+    top: f64,
+) -> Option<Point3<f64>> {
+    let Figure {
+        labels,
+        frame,
+        info,
+        person,
+    } = figure;
+    let w = usize::from(frame.width);
+    let (centre, other) = (points[tip], other.map(|k| points[k]));
+    let r = (info.intrinsics.fx * reach / centre.z.max(1.0)).ceil() as usize;
+    let (u, v) = (tip % w, tip / w);
+    let rows = v.saturating_sub(r).max(person.rows.0)..=(v + r).min(person.rows.1);
+    let columns = u.saturating_sub(r).max(person.columns.0)..=(u + r).min(person.columns.1);
+    let (mut sum, mut n) = (Vector3::zeros(), 0usize);
+    for y in rows {
+        for x in columns.clone() {
+            let i = y * w + x;
+            if labels[i] != person.label || frame.depth_mm[i] == 0 {
+                continue;
+            }
+            let p = points[i];
+            let d = (p - centre).norm();
+            if p.y > top || d > reach || other.is_some_and(|o| (p - o).norm() < d) {
+                continue;
+            }
+            sum += p.coords;
+            n += 1;
+        }
+    }
+    (n >= FOOT_PIXELS).then(|| Point3::from(sum / n as f64))
+}
+
 /// The direction, across the floor, from the front of the body to its back (sensor space,
 /// unit): the normal of the line the torso's visible surface makes seen from above, fitted to
 /// its points between [`TURN_BAND`]'s heights, the one of the two that points away from the
@@ -706,6 +761,15 @@ const HAND_BEHIND: f64 = 0.02;
 /// point the way the body faces), and no higher than `FOOT_UP` above the soles.
 const FOOT_BEHIND: f64 = 0.1;
 const FOOT_UP: f64 = 0.07;
+/// The foot's pixels are those within `FOOT_REACH` of its tip and no higher than `FOOT_TOP`
+/// above the soles (nearer its own tip than the other foot's). The foot joint (NiTE's is the
+/// ankle) lies `FOOT_DEEP` behind the middle of what the sensor sees of them, towards the
+/// body's back: the heel is hidden behind the toes and the instep. Where fewer than
+/// `FOOT_PIXELS` are seen, the joint is placed from the toes alone (`FOOT_BEHIND`, `FOOT_UP`).
+const FOOT_REACH: f64 = 0.15;
+const FOOT_TOP: f64 = 0.07;
+const FOOT_DEEP: f64 = 0.04;
+const FOOT_PIXELS: usize = 6;
 /// Where the legs do not part in view, the hips stand this share of the height either side of
 /// the middle, across the body as it is turned, and `HIP_UP` above the soles; where they part,
 /// `ABOVE_CROTCH` above the crotch. The bodies rigmap is scored on put the hip joints between
