@@ -25,10 +25,11 @@
 //! middle of its leg. The hand (NiTE's is the wrist) is a share of the height in from the
 //! fingertips (a straight distance, which noise does not lengthen); the foot (the ankle) lies
 //! behind the middle of the foot's pixels near the toes, not behind the toes' tip alone (the
-//! outer edge of a foot turned out); an elbow is a share of the way along the surface from the
-//! fingertips to where that path passes the shoulder, a knee from the ankle to the hip
-//! (`Paths`). Each joint lies behind the surface the sensor sees by a share of the height
-//! (`TORSO_BEHIND` and the rest), as the body's thickness hides it. What is not found stands
+//! outer edge of a foot turned out); an elbow or a knee is the point of the limb's path where
+//! it stands a forearm's length (a shank's) from the wrist (the ankle) and an upper arm's (a
+//! thigh's) from the shoulder (the hip), in ordinary proportions (`Paths`). Each joint lies
+//! behind the surface the sensor sees by a share of the height (`TORSO_BEHIND` and the rest),
+//! as the body's thickness hides it. What is not found stands
 //! where ordinary proportions put it, at half confidence: an outline hidden by the arms in
 //! proportion to the height, a limb that is no extremity (a hand against the thigh or in front
 //! of the body) hanging below its shoulder or hip. A joint found and then only guessed is held
@@ -468,17 +469,17 @@ impl Extrema {
         };
         set("left_hip", hips[0], lower);
         set("right_hip", hips[1], lower);
-        let between = |i: usize, joint: &Point3<f64>, share: f64| {
-            paths.between(i, joint, share, LIMB_BEHIND * height)
-        };
         for (hand, elbow, k, shoulder) in [
             ("left_hand", "left_elbow", found(left_hand), shoulders[0]),
             ("right_hand", "right_elbow", found(right_hand), shoulders[1]),
         ] {
             match k {
                 Some(i) => {
-                    set(hand, inward(i, HAND_IN * height, HAND_BEHIND * height), 0.8);
-                    set(elbow, between(i, &shoulder, ELBOW_SHARE), 0.6);
+                    let wrist = inward(i, HAND_IN * height, HAND_BEHIND * height);
+                    set(hand, wrist, 0.8);
+                    let arm = (FOREARM * height, UPPER_ARM * height);
+                    let behind = LIMB_BEHIND * height;
+                    set(elbow, paths.bend(i, (&wrist, &shoulder), arm, behind), 0.6);
                 }
                 // Not an extremity: most often the arm hangs by the body, the hand in front
                 // of the thigh.
@@ -513,9 +514,9 @@ impl Extrema {
                             p
                         });
                     set(foot, p, 0.8);
-                    let ankle_y = bottom.y + ANKLE * height;
                     let behind = LIMB_BEHIND * height;
-                    set(knee, paths.knee(i, &hip, ankle_y, behind), 0.6);
+                    let leg = (SHANK * height, THIGH * height);
+                    set(knee, paths.bend(i, (&p, &hip), leg, behind), 0.6);
                 }
                 None => {
                     let down = |share: f64| hip - nalgebra::Vector3::new(0.0, share * height, 0.0);
@@ -571,19 +572,6 @@ impl Paths<'_> {
         })
     }
 
-    /// The first pixel of the path from `i` at least `length` mm along it (the last, short of
-    /// that).
-    fn along(&self, i: usize, length: f64) -> usize {
-        let mut found = i;
-        for (k, _, walked) in self.walk(i) {
-            found = k;
-            if walked >= length {
-                break;
-            }
-        }
-        found
-    }
-
     /// How far along the path from `i` it passes nearest `joint` (which lies `behind` mm behind
     /// the surface, as the path's points are taken), mm.
     fn nearest(&self, i: usize, joint: &Point3<f64>, behind: f64) -> f64 {
@@ -593,26 +581,30 @@ impl Paths<'_> {
             .map_or(0.0, |(_, walked)| walked)
     }
 
-    /// The point `share` of the way along the path from `i` to where it passes nearest `joint`
-    /// (an elbow between the fingertips and the shoulder), `behind` mm behind the surface.
-    fn between(&self, i: usize, joint: &Point3<f64>, share: f64, behind: f64) -> Point3<f64> {
-        self.at(
-            self.along(i, share * self.nearest(i, joint, behind)),
-            behind,
-        )
-    }
-
-    /// The knee: [`KNEE_SHARE`] of the way along the path from a foot's tip `i`, counted from
-    /// where it rises above the ankle's height `ankle_y` (past the foot, which may point at the
-    /// sensor), to where it passes nearest the hip; `behind` mm behind the surface.
-    fn knee(&self, i: usize, hip: &Point3<f64>, ankle_y: f64, behind: f64) -> Point3<f64> {
-        let to_hip = self.nearest(i, hip, behind);
-        let ankle = self
-            .walk(i)
-            .find(|(_, p, _)| p.y >= ankle_y)
-            .map_or(0.0, |(_, _, walked)| walked)
-            .min(to_hip);
-        self.at(self.along(i, ankle + KNEE_SHARE * (to_hip - ankle)), behind)
+    /// The joint midway down a limb (an elbow, a knee): of the path from the limb's tip `i` to
+    /// where it passes nearest the limb's root (the shoulder, the hip), the point whose distances
+    /// from the limb's `end` (the wrist, the ankle) and `root` are nearest the lengths `(lower,
+    /// upper)` of the limb's two segments; `behind` mm behind the surface.
+    fn bend(
+        &self,
+        i: usize,
+        (end, root): (&Point3<f64>, &Point3<f64>),
+        (lower, upper): (f64, f64),
+        behind: f64,
+    ) -> Point3<f64> {
+        let to_root = self.nearest(i, root, behind);
+        let mut best = (f64::INFINITY, self.at(i, behind));
+        for (k, _, walked) in self.walk(i) {
+            if walked > to_root {
+                break;
+            }
+            let p = self.at(k, behind);
+            let cost = ((p - end).norm() - lower).powi(2) + ((p - root).norm() - upper).powi(2);
+            if cost < best.0 {
+                best = (cost, p);
+            }
+        }
+        best.1
     }
 
     /// The first point of the path from `i` at least `mm` from the surface point at `i` (a
@@ -735,11 +727,19 @@ fn backwards(
 /// the sensor sees lie the torso's joints (neck, torso), the hips (deep in the pelvis), the
 /// limbs' (shoulders, elbows, knees), the hand's and the foot's.
 const HEAD_RADIUS: f64 = 0.06;
-/// The elbow's share of the way from the fingertips to the shoulder, and the knee's from the
-/// ankle to the hip, along the surface; the ankle's height above the soles.
-const ELBOW_SHARE: f64 = 0.58;
-const KNEE_SHARE: f64 = 0.58;
-const ANKLE: f64 = 0.05;
+/// The forearm's and the upper arm's lengths (wrist to elbow, elbow to shoulder), as
+/// anthropometry gives them (Drillis and Contini's segment lengths, 1966: 0.146 and 0.186 of
+/// the height). The elbow is where the arm's surface stands these from the wrist and the
+/// shoulder, the knee likewise: a bent limb's shortest path cuts the inside of the bend, so a
+/// share of the path's length falls short of the joint.
+const FOREARM: f64 = 0.146;
+const UPPER_ARM: f64 = 0.186;
+/// The shank's and the thigh's (ankle to knee, knee to hip): 0.246 and 0.245 in the same table.
+/// The shank is taken a little longer, as the foot joint rigmap places lies lower than most rigs'
+/// ankles (chosen on the tuned and the development takes: knees within 10 cm 76% and 49% at
+/// 0.246, 74% and 52% at 0.26).
+const SHANK: f64 = 0.26;
+const THIGH: f64 = 0.245;
 /// A person of more pixels than this (one standing 2.5 m from a sensor at 320×240 fills about
 /// 4700) has their surface walked on every other pixel of every other row.
 const LATTICE_PIXELS: usize = 8000;
@@ -984,5 +984,76 @@ impl Silhouette {
                 ))
             });
         Some(Silhouette { head, upper, hips })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::depth::Intrinsics;
+
+    fn info() -> DepthInfo {
+        DepthInfo {
+            sensor: "test".into(),
+            width: 320,
+            height: 240,
+            intrinsics: Intrinsics::kinect_v1(320, 240),
+            mirrored: false,
+            rate_hz: 30.0,
+        }
+    }
+
+    #[test]
+    fn a_bent_arms_elbow_is_the_point_of_its_path_its_lengths_put_nearest() {
+        // An arm bent at a right angle, 2 m away, as the shortest path over its surface runs:
+        // from the fingertips along the forearm, across the inside of the bend (a diagonal
+        // cutting the corner by 8 pixels each way), up the upper arm to the shoulder.
+        let info = info();
+        let mut frame = DepthFrame::new(320, 240);
+        let w = 320;
+        let mut path = Vec::new();
+        for u in (100..=140).rev() {
+            path.push(150 * w + u); // the fingertips at u = 140, the forearm leftwards
+        }
+        let corner_cut = 8;
+        path.truncate(path.len() - corner_cut);
+        for k in 1..=corner_cut {
+            path.push((150 - k) * w + 100 + corner_cut - k);
+        }
+        for v in (110..150 - corner_cut).rev() {
+            path.push(v * w + 100); // the upper arm, up to the shoulder at v = 110
+        }
+        for &i in &path {
+            frame.depth_mm[i] = 2000;
+        }
+        let mut previous = vec![0u32; w * 240];
+        for pair in path.windows(2) {
+            previous[pair[0]] = pair[1] as u32;
+        }
+        let start = *path.last().unwrap();
+        previous[start] = start as u32;
+        let paths = Paths {
+            previous: &previous,
+            info: &info,
+            frame: &frame,
+            start,
+        };
+        let at = |u: usize, v: usize| info.point(u as f64, v as f64, 2000.0);
+        let (wrist, shoulder, elbow) = (at(130, 150), at(100, 110), at(100, 150));
+        let lengths = ((elbow - wrist).norm(), (elbow - shoulder).norm());
+        let found = paths.bend(path[0], (&wrist, &shoulder), lengths, 0.0);
+        // No point of the path is nearer the elbow than the middle of the cut, 4 pixels in
+        // from the corner each way; the bend is there, within a pixel (7 mm at 2 m).
+        let nearest = (at(104, 146) - elbow).norm();
+        assert!(
+            (found - elbow).norm() < nearest + 8.0,
+            "{found} for {elbow}"
+        );
+        // A longer forearm and a shorter upper arm put it up the upper arm.
+        let px = elbow.z / info.intrinsics.fx;
+        let longer = (lengths.0 + 10.0 * px, lengths.1 - 10.0 * px);
+        let up = paths.bend(path[0], (&wrist, &shoulder), longer, 0.0);
+        let (u, v) = info.pixel(&up).unwrap();
+        assert!(u.round() == 100.0 && (130.0..142.0).contains(&v), "{u} {v}");
     }
 }
