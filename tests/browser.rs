@@ -211,4 +211,6 @@ fn chromium_shows_the_show_and_its_estop_stops_the_servos() {
     let _ = browser.wait();
     r.signal("TERM");
     r.wait_exit(Duration::from_secs(10));
+    // Chromium's profile is a few megabytes; the screenshot stays for whoever looks.
+    let _ = std::fs::remove_dir_all(&profile);
 }
