@@ -152,16 +152,17 @@ fn the_tracker_keeps_a_waving_performer_and_their_bones_steady() {
     assert_eq!(s.ids, 1, "{s:?}");
     assert_eq!((s.followed_frames, s.longest_run), (45, 45), "{s:?}");
     let bone = |name: &str| s.bones.iter().find(|b| b.0 == name).unwrap().clone();
-    // The forearms are the least steady: the elbow is read along a path over noisy depth.
+    // The elbows and knees stand where the limbs' lengths put them along the surface (the
+    // forearms were steady in 70–80% of the frames when the elbow was a share of the path).
     for (name, least) in [
         ("upper_arm.L", 0.9),
         ("upper_arm.R", 0.9),
         ("thigh.L", 0.9),
         ("thigh.R", 0.9),
-        ("shin.L", 0.85),
-        ("shin.R", 0.85),
-        ("forearm.L", 0.65),
-        ("forearm.R", 0.65),
+        ("shin.L", 0.9),
+        ("shin.R", 0.9),
+        ("forearm.L", 0.9),
+        ("forearm.R", 0.9),
     ] {
         let (_, median, steady) = bone(name);
         assert!((100.0..600.0).contains(&median), "{name}: {median} mm");
