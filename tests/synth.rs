@@ -115,6 +115,47 @@ fn the_truth_lies_inside_the_people_the_sensor_sees() {
 }
 
 #[test]
+fn a_take_cut_short_is_centred_on_its_distance() {
+    // CMU's hop starts far back: centred over the whole clip, its first 60 frames stood the
+    // performer 5.2 m away, beyond the sensor's range.
+    let dir = scratch("short");
+    let take = dir.join("hop.rdepth");
+    let args = [
+        "--frames",
+        "60",
+        "--resolution",
+        "320x240",
+        "--distance",
+        "3.5",
+    ];
+    synth_with("bvh/cmu_131_03_start_hop_stop.bvh", &take, &args);
+    let mut r = Reader::open(&take).unwrap();
+    let mut f = DepthFrame::new(1, 1);
+    let (mut frames, mut z_sum) = (0, 0.0);
+    while r.next_frame(&mut f).unwrap() {
+        frames += 1;
+        let seen = f
+            .depth_mm
+            .iter()
+            .zip(r.labels())
+            .filter(|&(&d, &l)| l == 1 && d > 0)
+            .count();
+        assert!(
+            seen > 300,
+            "frame {frames}: {seen} pixels of the performer seen"
+        );
+        z_sum += r.truth().unwrap().users[0].joints["nite"]["torso"][2];
+    }
+    assert_eq!(frames, 60);
+    let z = z_sum / f64::from(frames);
+    assert!(
+        (z - 3500.0).abs() < 500.0,
+        "the torso {z:.0} mm away on average"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn a_seed_makes_the_same_take_and_two_people_are_told_apart() {
     let dir = scratch("seed");
     let (a, b, c) = (

@@ -17,14 +17,14 @@
 //!
 //! The sensor stands `sensor_height_m` (0.9 m) above the floor, level. The body faces it,
 //! turned by `yaw_deg` (positive: turned to its left), its rest-pose middle `distance_m` away;
-//! the clip's travel is centred there (a walk passes through that distance), and the hips'
-//! rise and fall is kept. A back wall 1.5 m behind the body, side walls 2.5 m either side, and
-//! a table beside the body. A second person stands 0.9 m to the first one's right and 0.6 m
-//! farther away; or, with [`SynthSettings::second_crosses`], walks across the room 0.8 m
-//! behind the farthest the first one's clip takes them, from the sensor's left to its right,
-//! turned the way they walk (the clip's own travel dropped, its rise and fall kept), passing
-//! behind the first person halfway through the take; the table is left out then, so nothing
-//! but the first person hides them.
+//! the clip's travel over the take is centred there (a walk passes through that distance, in a
+//! take cut short too), and the hips' rise and fall is kept. A back wall 1.5 m behind the farthest the clip takes the body (or the
+//! second person), side walls 2.5 m either side, and a table beside the body. A second person
+//! stands 0.9 m to the first one's right and 0.6 m farther away; or, with
+//! [`SynthSettings::second_crosses`], walks across the room 0.8 m behind the farthest the first
+//! one's clip takes them, from the sensor's left to its right, turned the way they walk (the
+//! clip's own travel dropped, its rise and fall kept), passing behind the first person halfway
+//! through the take; the table is left out then, so nothing but the first person hides them.
 
 pub mod body;
 pub mod render;
@@ -114,6 +114,8 @@ struct Actor {
     place: Isometry3<f64>,
     /// The clip's root travel, metres in performer space, per take frame, scaled to the body.
     travel: Vec<Vector3<f64>>,
+    /// How many of the clip's frames the take shows.
+    shown: usize,
     user: u8,
     vertices: Vec<Point3<f64>>,
     frames: Vec<Isometry3<f64>>,
@@ -144,7 +146,15 @@ fn root_joint(take: &Take) -> usize {
 }
 
 impl Actor {
-    fn new(person: &Person, user: u8, at: Vector3<f64>, yaw_deg: f64) -> Result<Actor, SynthError> {
+    /// `shown_s`: how much of the clip the take shows (all of it, `None`), over which its travel
+    /// is centred on `at`.
+    fn new(
+        person: &Person,
+        user: u8,
+        at: Vector3<f64>,
+        yaw_deg: f64,
+        shown_s: Option<f64>,
+    ) -> Result<Actor, SynthError> {
         let body = Body::load(&person.body)?;
         let mut take = read_take(&person.motion)?;
         if take.profile != Profile::KinectV1 {
@@ -267,7 +277,12 @@ impl Actor {
             Vector3::repeat(f64::INFINITY),
             Vector3::repeat(f64::NEG_INFINITY),
         );
-        for t in &travel {
+        let t0 = take.frames[0].time_s;
+        let shown = take
+            .frames
+            .partition_point(|f| shown_s.is_none_or(|s| f.time_s - t0 <= s))
+            .max(1);
+        for t in &travel[..shown] {
             tlo = tlo.inf(t);
             thi = thi.sup(t);
         }
@@ -283,6 +298,7 @@ impl Actor {
             truth_of,
             place,
             travel,
+            shown,
             user,
             vertices: Vec::new(),
             frames: Vec::new(),
@@ -296,7 +312,7 @@ impl Actor {
     /// How much farther from the sensor than where it stands the clip's travel takes the body,
     /// at most, metres.
     fn farthest_m(&self) -> f64 {
-        self.travel
+        self.travel[..self.shown]
             .iter()
             .map(|t| (self.place.rotation * t).z)
             .fold(0.0, f64::max)
@@ -413,11 +429,16 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
     let d = settings.distance_m;
     let floor = -settings.sensor_height_m;
     // Sensor space (metres, before the ×1000): the body faces the sensor along its +Z.
+    // The clip time the take ends at, where it is cut short.
+    let shown_s = settings
+        .max_frames
+        .map(|m| m.saturating_sub(1) as f64 / settings.rate_hz);
     let mut actors = vec![Actor::new(
         &settings.person,
         1,
         Vector3::new(0.0, floor, d),
         settings.yaw_deg,
+        shown_s,
     )?];
     let crossing = settings.second.is_some() && settings.second_crosses;
     // How far the first person's clip takes them back from their place.
@@ -427,7 +448,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
             // Turned a quarter to its left (towards the sensor's right), walking that way from
             // the sensor's left to its right over the take.
             let behind = Vector3::new(0.0, floor, d + farthest + CROSS_BEHIND_M);
-            let mut a = Actor::new(second, 2, behind, settings.yaw_deg + 90.0)?;
+            let mut a = Actor::new(second, 2, behind, settings.yaw_deg + 90.0, shown_s)?;
             let take_s = take_frames(settings, actors[0].duration_s()) as f64 / settings.rate_hz;
             let half = CROSS_HALF_WIDTH_M;
             a.walk = Some((
@@ -441,12 +462,16 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
                 2,
                 Vector3::new(-0.9, floor, d + 0.6),
                 settings.yaw_deg,
+                shown_s,
             )?);
         }
     }
+    // The back wall stands 1.5 m behind whoever stands farthest: the first person where their
+    // clip takes them farthest (a walk or a hop that starts far back, which a short take
+    // never leaves), the second where they stand or cross.
     let behind = match (&settings.second, crossing) {
-        (None, _) => 0.0,
-        (Some(_), false) => 0.6,
+        (None, _) => farthest,
+        (Some(_), false) => farthest.max(0.6),
         (Some(_), true) => farthest + CROSS_BEHIND_M,
     };
     let room = Room {
