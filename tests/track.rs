@@ -319,53 +319,56 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
     std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 
+/// A synthetic take of `body` doing `clip` (in `tests/data`) at 320×240, turned `yaw_deg`,
+/// `frames` long (the whole clip with `None`), in a scratch folder named `name`.
+fn rendered(
+    name: &str,
+    (body, clip): (&str, &str),
+    yaw_deg: f64,
+    frames: Option<usize>,
+) -> std::path::PathBuf {
+    use rigmap::synth::{Person, SynthSettings, synth};
+    let path = common::scratch("track", name).join("take.rdepth");
+    let settings = SynthSettings {
+        person: Person {
+            body: common::third_party(body),
+            motion: common::third_party(clip),
+        },
+        yaw_deg,
+        width: 320,
+        height: 240,
+        max_frames: frames,
+        ..SynthSettings::default()
+    };
+    synth(&settings, &path).unwrap();
+    path
+}
+
 #[test]
 fn someone_hopping_beside_the_table_is_found_apart_from_it() {
     // Turned 45° towards the table, the whole hop (276 frames) takes CesiumMan against it: the
     // table and they were one region, found in 81% of the frames and a phantom in 19%.
-    use rigmap::synth::{Person, SynthSettings, synth};
-    let dir = common::scratch("track", "table");
-    let path = dir.join("take.rdepth");
-    let settings = SynthSettings {
-        person: Person {
-            body: common::third_party("gltf/CesiumMan.glb"),
-            motion: common::third_party("bvh/cmu_131_03_start_hop_stop.bvh"),
-        },
-        yaw_deg: 45.0,
-        width: 320,
-        height: 240,
-        max_frames: None,
-        ..SynthSettings::default()
-    };
-    synth(&settings, &path).unwrap();
+    let hop = ("gltf/CesiumMan.glb", "bvh/cmu_131_03_start_hop_stop.bvh");
+    let path = rendered("table", hop, 45.0, None);
     let report = score(&path);
     assert!(report.found_fraction >= 0.9, "{report:?}");
     assert!(report.phantom_fraction <= 0.1, "{report:?}");
-    std::fs::remove_dir_all(dir).unwrap();
+    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 
 #[test]
 fn a_walkers_feet_are_read_at_their_ankles_from_the_whole_foot_not_its_tip() {
     // RiggedFigure walking towards the sensor: placed from the toes' tip alone, the feet were
     // within 10 cm in 75% (left) and 48% (right) of the frames; now 87% and 62%.
-    use rigmap::synth::{Person, SynthSettings, synth};
-    let dir = common::scratch("track", "feet");
-    let path = dir.join("take.rdepth");
-    let settings = SynthSettings {
-        person: Person {
-            body: common::third_party("gltf/RiggedFigure.glb"),
-            motion: common::third_party("bvh/cmu_131_01_start_walk_stop.bvh"),
-        },
-        width: 320,
-        height: 240,
-        max_frames: Some(60),
-        ..SynthSettings::default()
-    };
-    synth(&settings, &path).unwrap();
+    let walk = (
+        "gltf/RiggedFigure.glb",
+        "bvh/cmu_131_01_start_walk_stop.bvh",
+    );
+    let path = rendered("feet", walk, 0.0, Some(60));
     let report = score(&path);
     let within = |joint: &str| report.joints[joint].within_10cm;
     let (left, right) = (within("left_foot"), within("right_foot"));
     assert!(left >= 0.55 && right >= 0.55, "{left} {right}");
     assert!(left + right >= 1.4, "{left} {right}");
-    std::fs::remove_dir_all(dir).unwrap();
+    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }

@@ -990,18 +990,8 @@ impl Silhouette {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::depth::Intrinsics;
 
-    fn info() -> DepthInfo {
-        DepthInfo {
-            sensor: "test".into(),
-            width: 320,
-            height: 240,
-            intrinsics: Intrinsics::kinect_v1(320, 240),
-            mirrored: false,
-            rate_hz: 30.0,
-        }
-    }
+    use crate::track::test_info as info;
 
     #[test]
     fn a_bent_arms_elbow_is_the_point_of_its_path_its_lengths_put_nearest() {

@@ -81,3 +81,16 @@ pub fn by_name(name: &str) -> Option<Box<dyn Tracker>> {
 
 /// The names [`by_name`] knows.
 pub const NAMES: &[&str] = &["rigmap", "extrema", "baseline"];
+
+/// A Kinect v1's depth camera at 320×240, for the stages' tests.
+#[cfg(test)]
+pub(crate) fn test_info() -> crate::depth::DepthInfo {
+    crate::depth::DepthInfo {
+        sensor: "test".into(),
+        width: 320,
+        height: 240,
+        intrinsics: crate::depth::Intrinsics::kinect_v1(320, 240),
+        mirrored: false,
+        rate_hz: 30.0,
+    }
+}

@@ -939,18 +939,8 @@ impl Track {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::depth::Intrinsics;
 
-    fn info() -> DepthInfo {
-        DepthInfo {
-            sensor: "test".into(),
-            width: 320,
-            height: 240,
-            intrinsics: Intrinsics::kinect_v1(320, 240),
-            mirrored: false,
-            rate_hz: 30.0,
-        }
-    }
+    use crate::track::test_info as info;
 
     /// Someone (rounded: 20 cm deeper at their sides than in their middle) or a flat board,
     /// `depth` mm away, 40 by 200 pixels, from column `left`.
