@@ -18,9 +18,10 @@
 //! The sensor stands `sensor_height_m` (0.9 m) above the floor, level. The body faces it,
 //! turned by `yaw_deg` (positive: turned to its left), its rest-pose middle `distance_m` away;
 //! the clip's travel over the take is centred there (a walk passes through that distance, in a
-//! take cut short too), and the hips' rise and fall is kept. A back wall 1.5 m behind the farthest the clip takes the body (or the
-//! second person), side walls 2.5 m either side, and a table beside the body. A second person
-//! stands 0.9 m to the first one's right and 0.6 m farther away; or, with
+//! take cut short too), and the hips' rise and fall is kept. A back wall 1.5 m behind the
+//! farthest the clip takes the body (or the second person), side walls 2.5 m either side, and a
+//! table beside the body. A second person stands 0.9 m to the first one's right and 0.6 m
+//! farther away; or, with
 //! [`SynthSettings::second_crosses`], walks across the room 0.8 m behind the farthest the first
 //! one's clip takes them, from the sensor's left to its right, turned the way they walk (the
 //! clip's own travel dropped, its rise and fall kept), passing behind the first person halfway

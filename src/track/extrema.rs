@@ -29,11 +29,11 @@
 //! it stands a forearm's length (a shank's) from the wrist (the ankle) and an upper arm's (a
 //! thigh's) from the shoulder (the hip), in ordinary proportions (`Paths`). Each joint lies
 //! behind the surface the sensor sees by a share of the height (`TORSO_BEHIND` and the rest),
-//! as the body's thickness hides it. What is not found stands
-//! where ordinary proportions put it, at half confidence: an outline hidden by the arms in
-//! proportion to the height, a limb that is no extremity (a hand against the thigh or in front
-//! of the body) hanging below its shoulder or hip. A joint found and then only guessed is held
-//! where it was, carried by the torso, for `HOLD_S`.
+//! as the body's thickness hides it. What is not found stands where ordinary proportions put
+//! it, at half confidence: an outline hidden by the arms in proportion to the height, a limb
+//! that is no extremity (a hand against the thigh or in front of the body) hanging below its
+//! shoulder or hip. A joint found and then only guessed is held where it was, carried by the
+//! torso, for `HOLD_S`.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
