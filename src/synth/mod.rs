@@ -21,11 +21,11 @@
 //! take cut short too), and the hips' rise and fall is kept. A back wall 1.5 m behind the
 //! farthest the clip takes the body (or the second person), side walls 2.5 m either side, and a
 //! table beside the body. A second person stands 0.9 m to the first one's right and 0.6 m
-//! farther away; or, with
-//! [`SynthSettings::second_crosses`], walks across the room 0.8 m behind the farthest the first
-//! one's clip takes them, from the sensor's left to its right, turned the way they walk (the
-//! clip's own travel dropped, its rise and fall kept), passing behind the first person halfway
-//! through the take; the table is left out then, so nothing but the first person hides them.
+//! farther away; or, with [`SynthSettings::second_crosses`], walks across the room 0.8 m behind
+//! the farthest the first one's clip takes them, from the sensor's left to its right, turned
+//! the way they walk (the clip's own travel dropped, its rise and fall kept), passing behind the
+//! first person halfway through the take; the table is left out then, so nothing but the first
+//! person hides them.
 
 pub mod body;
 pub mod render;
