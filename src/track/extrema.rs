@@ -177,8 +177,8 @@ impl Tracker for Extrema {
         self.segmenter
             .segment(info, frame, plane, frame.time_s, &mut people);
         let w = usize::from(frame.width);
-        // Each user's turn this frame, for the next.
-        let mut backs: heapless::Vec<(u32, Vector3<f64>), 16> = heapless::Vec::new();
+        // Each user's turn this frame, and their height where seen whole, for the next.
+        let mut seen: heapless::Vec<(u32, Vector3<f64>, Option<f64>), 16> = heapless::Vec::new();
         for person in &people {
             let label = person.label;
             // Reset this person's pixels only.
@@ -233,9 +233,9 @@ impl Tracker for Extrema {
                 let _ = extrema.push(far);
                 self.spread(frame, label, &[far], false, step);
             }
-            let (mut user, back) = self.pose(info, frame, plane, person, start, &extrema);
+            let (mut user, back, height) = self.pose(info, frame, plane, person, start, &extrema);
             self.hold(&mut user);
-            let _ = backs.push((user.id, back));
+            let _ = seen.push((user.id, back, height));
             users.push(user);
         }
         self.people = people;
@@ -252,14 +252,18 @@ impl Tracker for Extrema {
                         user: u.clone(),
                         found_s: [f64::NEG_INFINITY; MAX_JOINTS],
                         back: Vector3::z(),
+                        height_mm: None,
                     });
                     self.last.len() - 1
                 }
             };
             let m = &mut self.last[k];
             m.user.clone_from(u);
-            if let Some((_, back)) = backs.iter().find(|(id, _)| *id == u.id) {
+            if let Some((_, back, height)) = seen.iter().find(|(id, ..)| *id == u.id) {
                 m.back = *back;
+                if let Some(h) = *height {
+                    m.height_mm = Some(m.height_mm.map_or(h, |k| k + HEIGHT_GAIN * (h - k)));
+                }
             }
             for (found_s, j) in m.found_s.iter_mut().zip(&u.skeleton.joints) {
                 if j.confidence > HELD {
@@ -270,13 +274,22 @@ impl Tracker for Extrema {
     }
 }
 
-/// A user's last skeleton (with what was held), when each joint was last found, and which
-/// way their back was turned.
+/// A user's last skeleton (with what was held), when each joint was last found, which way
+/// their back was turned, and how tall they stood in the frames that showed them whole.
 struct Memory {
     user: TrackedUser,
     found_s: [f64; MAX_JOINTS],
     back: Vector3<f64>,
+    height_mm: Option<f64>,
 }
+
+/// The share of a frame's height, seen whole, that goes into the height kept.
+const HEIGHT_GAIN: f64 = 0.1;
+
+/// The height taken for someone the top of the view cuts off who has not been seen whole: an
+/// adult's (the mean of men's and women's, about 1.75 m and 1.62 m), mm. What is seen of them
+/// is the least it can be.
+const ADULT_MM: f64 = 1700.0;
 
 /// The share of a frame's own reading of the turn that goes into the turn kept (the rest is
 /// the last frame's): the reading wavers with the arms crossing the torso's band.
@@ -309,8 +322,8 @@ impl Extrema {
 }
 
 impl Extrema {
-    /// The skeleton of one person from their extremities and their silhouette, and the way
-    /// their back is turned.
+    /// The skeleton of one person from their extremities and their silhouette, the way their
+    /// back is turned, and their height where the view shows them whole (mm).
     fn pose(
         &self,
         info: &DepthInfo,
@@ -319,7 +332,7 @@ impl Extrema {
         person: &Person,
         start: usize,
         extrema: &[usize],
-    ) -> (TrackedUser, Vector3<f64>) {
+    ) -> (TrackedUser, Vector3<f64>, Option<f64>) {
         let w = usize::from(frame.width);
         let labels = self.segmenter.labels();
         let paths = Paths {
@@ -372,7 +385,21 @@ impl Extrema {
         }
         // The top of the head, not of a hand raised above it.
         let top_y = head.map_or(top_y, |k| points[k].1.y);
-        let height = (top_y - bottom.y).max(500.0);
+        let seen_height = (top_y - bottom.y).max(500.0);
+        // Near the sensor the view cuts off the head: the height is what the person stood when
+        // seen whole, or an adult's, and no less than what is seen.
+        let top_cut = person.rows.0 < EDGE_ROWS;
+        let kept = self
+            .last
+            .iter()
+            .find(|m| m.user.id == person.id)
+            .and_then(|m| m.height_mm);
+        let height = if top_cut {
+            seen_height.max(kept.unwrap_or(ADULT_MM))
+        } else {
+            seen_height
+        };
+        let top_y = if top_cut { bottom.y + height } else { top_y };
         let low = bottom.y + height / 3.0;
         let mut feet: heapless::Vec<usize, EXTREMA> = heapless::Vec::new();
         for k in 0..points.len() {
@@ -529,7 +556,11 @@ impl Extrema {
             id: person.id,
             skeleton: s,
         };
-        (user, back)
+        // Seen whole: nothing of them at the top of the view, their soles on the floor or in
+        // view.
+        let h = usize::from(frame.height);
+        let whole = !top_cut && (floor.is_some() || person.rows.1 + EDGE_ROWS < h);
+        (user, back, whole.then_some(seen_height))
     }
 }
 
@@ -743,7 +774,8 @@ const THIGH: f64 = 0.245;
 /// A person of more pixels than this (one standing 2.5 m from a sensor at 320×240 fills about
 /// 4700) has their surface walked on every other pixel of every other row.
 const LATTICE_PIXELS: usize = 8000;
-/// An extremity within this many rows of the bottom of the view is where a leg leaves it.
+/// An extremity within this many rows of the bottom of the view is where a leg leaves it; a
+/// person within this many of its top has their head cut off.
 const EDGE_ROWS: usize = 2;
 /// Where a limb that is no extremity hangs below its shoulder or hip, in shares of the height:
 /// the elbow and the hand of an arm by the body, the knee and the foot of a leg.
