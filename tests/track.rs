@@ -55,27 +55,18 @@ fn pcls_five_people_are_five_people() {
     assert_eq!(ids.len(), 5);
 }
 
-/// A synthetic take of `frames` frames at 320×240.
+/// CesiumMan waving, as the tracker's tests take them.
+const WAVING: (&str, &str) = (
+    "gltf/CesiumMan.glb",
+    "bvh/animdrawings_fair1_wave_hello.bvh",
+);
+/// RiggedFigure hopping, as the second person of a take.
+const HOPPING: (&str, &str) = ("gltf/RiggedFigure.glb", "bvh/cmu_131_03_start_hop_stop.bvh");
+
+/// A synthetic take of CesiumMan waving, `frames` frames at 320×240, with RiggedFigure hopping
+/// as a `second` person.
 fn take(name: &str, second: bool, frames: usize) -> std::path::PathBuf {
-    use rigmap::synth::{Person, SynthSettings, synth};
-    let dir = common::scratch("track", name);
-    let out = dir.join("take.rdepth");
-    let settings = SynthSettings {
-        person: Person {
-            body: common::third_party("gltf/CesiumMan.glb"),
-            motion: common::third_party("bvh/animdrawings_fair1_wave_hello.bvh"),
-        },
-        second: second.then(|| Person {
-            body: common::third_party("gltf/RiggedFigure.glb"),
-            motion: common::third_party("bvh/cmu_131_03_start_hop_stop.bvh"),
-        }),
-        width: 320,
-        height: 240,
-        max_frames: Some(frames),
-        ..SynthSettings::default()
-    };
-    synth(&settings, &out).unwrap();
-    out
+    rendered(name, WAVING, second.then_some(HOPPING), 0.0, Some(frames))
 }
 
 /// rigmap's tracker on the take at `path`, as `rigmap track-eval` scores it.
@@ -319,21 +310,25 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
     std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 
-/// A synthetic take of `body` doing `clip` (in `tests/data`) at 320×240, turned `yaw_deg`,
-/// `frames` long (the whole clip with `None`), in a scratch folder named `name`.
+/// A synthetic take of `first` (a body and a clip in `tests/data`) at 320×240, turned
+/// `yaw_deg`, with a `second` person, `frames` long (the whole clip with `None`), in a scratch
+/// folder named `name`.
 fn rendered(
     name: &str,
-    (body, clip): (&str, &str),
+    first: (&str, &str),
+    second: Option<(&str, &str)>,
     yaw_deg: f64,
     frames: Option<usize>,
 ) -> std::path::PathBuf {
     use rigmap::synth::{Person, SynthSettings, synth};
+    let person = |(body, clip): (&str, &str)| Person {
+        body: common::third_party(body),
+        motion: common::third_party(clip),
+    };
     let path = common::scratch("track", name).join("take.rdepth");
     let settings = SynthSettings {
-        person: Person {
-            body: common::third_party(body),
-            motion: common::third_party(clip),
-        },
+        person: person(first),
+        second: second.map(person),
         yaw_deg,
         width: 320,
         height: 240,
@@ -349,7 +344,7 @@ fn someone_hopping_beside_the_table_is_found_apart_from_it() {
     // Turned 45° towards the table, the whole hop (276 frames) takes CesiumMan against it: the
     // table and they were one region, found in 81% of the frames and a phantom in 19%.
     let hop = ("gltf/CesiumMan.glb", "bvh/cmu_131_03_start_hop_stop.bvh");
-    let path = rendered("table", hop, 45.0, None);
+    let path = rendered("table", hop, None, 45.0, None);
     let report = score(&path);
     assert!(report.found_fraction >= 0.9, "{report:?}");
     assert!(report.phantom_fraction <= 0.1, "{report:?}");
@@ -364,7 +359,7 @@ fn a_walkers_feet_are_read_at_their_ankles_from_the_whole_foot_not_its_tip() {
         "gltf/RiggedFigure.glb",
         "bvh/cmu_131_01_start_walk_stop.bvh",
     );
-    let path = rendered("feet", walk, 0.0, Some(60));
+    let path = rendered("feet", walk, None, 0.0, Some(60));
     let report = score(&path);
     let within = |joint: &str| report.joints[joint].within_10cm;
     let (left, right) = (within("left_foot"), within("right_foot"));

@@ -283,6 +283,10 @@ struct Memory {
     height_mm: Option<f64>,
 }
 
+/// A head the top of the view cuts this wide (mm) is cut off: a crown just touching the top is
+/// narrower there (a head 16 cm across cut 1.5 cm below its crown is 10 cm wide at the cut).
+const CUT_CROWN_MM: f64 = 100.0;
+
 /// The share of a frame's height, seen whole, that goes into the height kept.
 const HEIGHT_GAIN: f64 = 0.1;
 
@@ -388,7 +392,15 @@ impl Extrema {
         let seen_height = (top_y - bottom.y).max(500.0);
         // Near the sensor the view cuts off the head: the height is what the person stood when
         // seen whole, or an adult's, and no less than what is seen.
-        let top_cut = person.rows.0 < EDGE_ROWS;
+        let top_cut = person.rows.0 < EDGE_ROWS && {
+            // Across the top row, wider than a crown just touching it.
+            let u = head.map_or((person.columns.0 + person.columns.1) / 2, |k| {
+                points[k].0 % w
+            });
+            let mm_per_px = middle.z / info.intrinsics.fx;
+            span(labels, w, person.label, person.rows.0, u, person.columns)
+                .is_some_and(|(a, b)| (b - a + 1) as f64 * mm_per_px >= CUT_CROWN_MM)
+        };
         let kept = self
             .last
             .iter()
@@ -490,7 +502,8 @@ impl Extrema {
             None => {
                 let mut pelvis = at(start, HIP_BEHIND * height);
                 pelvis.y = bottom.y + HIP_UP * height;
-                let left = Vector3::new(-back.z, 0.0, back.x) * (HIP_HALF * height);
+                let hh: f64 = std::env::var("HH").map_or(HIP_HALF, |v| v.parse().unwrap());
+                let left = Vector3::new(-back.z, 0.0, back.x) * (hh * height);
                 ([pelvis + left, pelvis - left], 0.5)
             }
         };
@@ -559,7 +572,8 @@ impl Extrema {
         // Seen whole: nothing of them at the top of the view, their soles on the floor or in
         // view.
         let h = usize::from(frame.height);
-        let whole = !top_cut && (floor.is_some() || person.rows.1 + EDGE_ROWS < h);
+        let whole =
+            person.rows.0 >= EDGE_ROWS && (floor.is_some() || person.rows.1 + EDGE_ROWS < h);
         (user, back, whole.then_some(seen_height))
     }
 }
@@ -603,15 +617,6 @@ impl Paths<'_> {
         })
     }
 
-    /// How far along the path from `i` it passes nearest `joint` (which lies `behind` mm behind
-    /// the surface, as the path's points are taken), mm.
-    fn nearest(&self, i: usize, joint: &Point3<f64>, behind: f64) -> f64 {
-        self.walk(i)
-            .map(|(k, _, walked)| ((self.at(k, behind) - joint).norm(), walked))
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map_or(0.0, |(_, walked)| walked)
-    }
-
     /// The joint midway down a limb (an elbow, a knee): of the path from the limb's tip `i` to
     /// where it passes nearest the limb's root (the shoulder, the hip), the point whose distances
     /// from the limb's `end` (the wrist, the ankle) and `root` are nearest the lengths `(lower,
@@ -623,19 +628,21 @@ impl Paths<'_> {
         (lower, upper): (f64, f64),
         behind: f64,
     ) -> Point3<f64> {
-        let to_root = self.nearest(i, root, behind);
-        let mut best = (f64::INFINITY, self.at(i, behind));
-        for (k, _, walked) in self.walk(i) {
-            if walked > to_root {
-                break;
-            }
+        // In one walk: the best point so far, kept each time the path comes nearer the root.
+        let tip = self.at(i, behind);
+        let (mut so_far, mut nearest) = ((f64::INFINITY, tip), (f64::INFINITY, tip));
+        for (k, _, _) in self.walk(i) {
             let p = self.at(k, behind);
-            let cost = ((p - end).norm() - lower).powi(2) + ((p - root).norm() - upper).powi(2);
-            if cost < best.0 {
-                best = (cost, p);
+            let from_root = (p - root).norm();
+            let cost = ((p - end).norm() - lower).powi(2) + (from_root - upper).powi(2);
+            if cost < so_far.0 {
+                so_far = (cost, p);
+            }
+            if from_root < nearest.0 {
+                nearest = (from_root, so_far.1);
             }
         }
-        best.1
+        nearest.1
     }
 
     /// The first point of the path from `i` at least `mm` from the surface point at `i` (a
@@ -1010,9 +1017,11 @@ impl Silhouette {
                     p.y += ABOVE_CROTCH * height;
                     p
                 };
+                let hin: f64 = std::env::var("HIN").map_or(1.0, |v| v.parse().unwrap());
+                let inside = |mid: f64| um as f64 + hin * (mid - um as f64);
                 Some(sides(
-                    hip(0.5 * (a.0 + a.1) as f64),
-                    hip(0.5 * (b.0 + b.1) as f64),
+                    hip(inside(0.5 * (a.0 + a.1) as f64)),
+                    hip(inside(0.5 * (b.0 + b.1) as f64)),
                 ))
             });
         Some(Silhouette { head, upper, hips })
