@@ -66,7 +66,13 @@ const HOPPING: (&str, &str) = ("gltf/RiggedFigure.glb", "bvh/cmu_131_03_start_ho
 /// A synthetic take of CesiumMan waving, `frames` frames at 320×240, with RiggedFigure hopping
 /// as a `second` person.
 fn take(name: &str, second: bool, frames: usize) -> std::path::PathBuf {
-    rendered(name, WAVING, second.then_some(HOPPING), 0.0, Some(frames))
+    rendered(
+        name,
+        WAVING,
+        second.then_some(HOPPING),
+        (2.5, 0.0),
+        Some(frames),
+    )
 }
 
 /// rigmap's tracker on the take at `path`, as `rigmap track-eval` scores it.
@@ -310,14 +316,14 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
     std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 
-/// A synthetic take of `first` (a body and a clip in `tests/data`) at 320×240, turned
-/// `yaw_deg`, with a `second` person, `frames` long (the whole clip with `None`), in a scratch
-/// folder named `name`.
+/// A synthetic take of `first` (a body and a clip in `tests/data`) at 320×240, `distance_m`
+/// from the sensor and turned `yaw_deg`, with a `second` person, `frames` long (the whole clip
+/// with `None`), in a scratch folder named `name`.
 fn rendered(
     name: &str,
     first: (&str, &str),
     second: Option<(&str, &str)>,
-    yaw_deg: f64,
+    (distance_m, yaw_deg): (f64, f64),
     frames: Option<usize>,
 ) -> std::path::PathBuf {
     use rigmap::synth::{Person, SynthSettings, synth};
@@ -329,6 +335,7 @@ fn rendered(
     let settings = SynthSettings {
         person: person(first),
         second: second.map(person),
+        distance_m,
         yaw_deg,
         width: 320,
         height: 240,
@@ -344,7 +351,7 @@ fn someone_hopping_beside_the_table_is_found_apart_from_it() {
     // Turned 45° towards the table, the whole hop (276 frames) takes CesiumMan against it: the
     // table and they were one region, found in 81% of the frames and a phantom in 19%.
     let hop = ("gltf/CesiumMan.glb", "bvh/cmu_131_03_start_hop_stop.bvh");
-    let path = rendered("table", hop, None, 45.0, None);
+    let path = rendered("table", hop, None, (2.5, 45.0), None);
     let report = score(&path);
     assert!(report.found_fraction >= 0.9, "{report:?}");
     assert!(report.phantom_fraction <= 0.1, "{report:?}");
@@ -359,11 +366,24 @@ fn a_walkers_feet_are_read_at_their_ankles_from_the_whole_foot_not_its_tip() {
         "gltf/RiggedFigure.glb",
         "bvh/cmu_131_01_start_walk_stop.bvh",
     );
-    let path = rendered("feet", walk, None, 0.0, Some(60));
+    let path = rendered("feet", walk, None, (2.5, 0.0), Some(60));
     let report = score(&path);
     let within = |joint: &str| report.joints[joint].within_10cm;
     let (left, right) = (within("left_foot"), within("right_foot"));
     assert!(left >= 0.55 && right >= 0.55, "{left} {right}");
     assert!(left + right >= 1.4, "{left} {right}");
+    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+}
+
+#[test]
+fn someone_whose_head_the_view_cuts_off_is_sized_as_an_adult() {
+    // The mannequin (1.8 m) waving 1.5 m from the sensor, which sees up to 1.49 m above the
+    // floor there: the top of the view cuts through their head. Sized by what the view shows
+    // of them, 60% of their joints were within 10 cm; sized as an adult, 68%.
+    let near = ("gltf/godot_mannequiny.glb", WAVING.1);
+    let path = rendered("near", near, None, (1.5, 0.0), Some(60));
+    let report = score(&path);
+    let within = report.overall.within_10cm;
+    assert!(within >= 0.64, "{within}");
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
