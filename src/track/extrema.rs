@@ -502,8 +502,7 @@ impl Extrema {
             None => {
                 let mut pelvis = at(start, HIP_BEHIND * height);
                 pelvis.y = bottom.y + HIP_UP * height;
-                let hh: f64 = std::env::var("HH").map_or(HIP_HALF, |v| v.parse().unwrap());
-                let left = Vector3::new(-back.z, 0.0, back.x) * (hh * height);
+                let left = Vector3::new(-back.z, 0.0, back.x) * (HIP_HALF * height);
                 ([pelvis + left, pelvis - left], 0.5)
             }
         };
@@ -1017,11 +1016,9 @@ impl Silhouette {
                     p.y += ABOVE_CROTCH * height;
                     p
                 };
-                let hin: f64 = std::env::var("HIN").map_or(1.0, |v| v.parse().unwrap());
-                let inside = |mid: f64| um as f64 + hin * (mid - um as f64);
                 Some(sides(
-                    hip(inside(0.5 * (a.0 + a.1) as f64)),
-                    hip(inside(0.5 * (b.0 + b.1) as f64)),
+                    hip(0.5 * (a.0 + a.1) as f64),
+                    hip(0.5 * (b.0 + b.1) as f64),
                 ))
             });
         Some(Silhouette { head, upper, hips })
