@@ -401,11 +401,9 @@ impl Extrema {
             span(labels, w, person.label, person.rows.0, u, person.columns)
                 .is_some_and(|(a, b)| (b - a + 1) as f64 * mm_per_px >= CUT_CROWN_MM)
         };
-        let kept = self
-            .last
-            .iter()
-            .find(|m| m.user.id == person.id)
-            .and_then(|m| m.height_mm);
+        // What the frames before kept of this user: their height, their turn.
+        let memory = self.last.iter().find(|m| m.user.id == person.id);
+        let kept = memory.and_then(|m| m.height_mm);
         let height = if top_cut {
             seen_height.max(kept.unwrap_or(ADULT_MM))
         } else {
@@ -462,8 +460,7 @@ impl Extrema {
         let inward = |i: usize, mm: f64, behind: f64| paths.inward(i, mm, behind);
         let back = backwards(figure, self.segmenter.points(), &middle, bottom.y, height);
         // Steadied by the turn of the frames before.
-        let turned = self.last.iter().find(|m| m.user.id == person.id);
-        let back = turned.map_or(back, |m| {
+        let back = memory.map_or(back, |m| {
             (m.back * (1.0 - TURN_GAIN) + back * TURN_GAIN).normalize()
         });
         let head_radius = HEAD_RADIUS * height;
@@ -570,7 +567,6 @@ impl Extrema {
         };
         // Seen whole: nothing of them at the top of the view, their soles on the floor or in
         // view.
-        let h = usize::from(frame.height);
         let whole =
             person.rows.0 >= EDGE_ROWS && (floor.is_some() || person.rows.1 + EDGE_ROWS < h);
         (user, back, whole.then_some(seen_height))
