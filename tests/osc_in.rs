@@ -207,6 +207,17 @@ fn rss_kib() -> u64 {
         .unwrap_or(0)
 }
 
+/// The packets the kernel dropped at the IPv4 UDP socket bound to `port` (its receive buffer
+/// full): the last column of `/proc/net/udp`.
+fn udp_drops(port: u16) -> Option<u64> {
+    let table = std::fs::read_to_string("/proc/net/udp").ok()?;
+    let local = format!(":{port:04X}");
+    table.lines().skip(1).find_map(|l| {
+        let fields: Vec<&str> = l.split_whitespace().collect();
+        (fields.get(1)?.ends_with(&local)).then(|| fields.last()?.parse().ok())?
+    })
+}
+
 #[test]
 fn a_flood_of_ten_thousand_packets_a_second_neither_grows_nor_lags() {
     let Some(python) = python_with("pythonosc", "pip install python-osc") else {
@@ -266,7 +277,17 @@ fn a_flood_of_ten_thousand_packets_a_second_neither_grows_nor_lags() {
         "{report}; received {received} packets, read {frames} frames; RSS {:?} KiB",
         (rss.first(), rss.last())
     );
-    assert!(received > 20_000, "{received} packets received of 30 000");
+    // What the reader did not take, the kernel dropped at the socket for want of room: nothing
+    // sent went missing inside rigmap. How much it takes depends on how loaded the machine is
+    // (a third with four busy loops on two cores, two thirds in CI); its speed is measured by
+    // `cargo bench --bench osc_in`. Here it only has to keep a sixth, to show it is not wedged.
+    let dropped = udp_drops(s.local_addr().port()).expect("the socket in /proc/net/udp");
+    eprintln!("the kernel dropped {dropped} at the socket");
+    assert!(
+        received + dropped >= 29_700,
+        "{received} received and {dropped} dropped of 30 000 sent"
+    );
+    assert!(received > 5_000, "{received} packets received of 30 000");
     // Memory: no growth beyond noise over the flood.
     let (lo, hi) = (*rss.iter().min().unwrap(), *rss.iter().max().unwrap());
     assert!(
