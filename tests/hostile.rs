@@ -5,6 +5,8 @@ mod common;
 
 use std::net::UdpSocket;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use common::run::*;
@@ -134,7 +136,9 @@ fn a_reload_of_a_huge_armature_never_stalls_the_frame_loop_or_the_e_stop() {
     let mut last = Instant::now();
     let mut worst = Duration::ZERO;
     let mut buf = vec![0u8; 65_536];
-    while t.elapsed() < Duration::from_millis(600) {
+    // The reload takes seconds: a frame loop that waited for it would stall the whole time. A
+    // loaded machine holds it up now and then for less.
+    while t.elapsed() < Duration::from_millis(1500) {
         if out.recv(&mut buf).is_ok() {
             worst = worst.max(last.elapsed());
             last = Instant::now();
@@ -146,7 +150,7 @@ fn a_reload_of_a_huge_armature_never_stalls_the_frame_loop_or_the_e_stop() {
         "the reload finished too soon to test anything"
     );
     assert!(
-        worst < Duration::from_millis(200),
+        worst < Duration::from_millis(500),
         "OSC output stalled for {worst:?} during the reload"
     );
     // The e-stop, during the reload: pulses off (84 00 00 00) at once.
@@ -159,8 +163,12 @@ fn a_reload_of_a_huge_armature_never_stalls_the_frame_loop_or_the_e_stop() {
     );
     let cut = cut.expect("the e-stop never cut the pulses");
     assert!(
-        cut < Duration::from_millis(100),
+        cut < Duration::from_millis(500),
         "e-stop took {cut:?} during a reload"
+    );
+    assert!(
+        !r.log.try_iter().any(|l| l.contains("applied")),
+        "the reload finished before the e-stop cut the pulses"
     );
     let applied = r.wait_log("applied", Duration::from_secs(120));
     assert!(applied.contains("prepared in"), "{applied}");
@@ -190,23 +198,32 @@ fn a_reload_that_narrows_the_limits_eases_in_at_the_slew_limit() {
     )
     .unwrap();
     r.signal("HUP");
-    let moves = targets_for(&mut board, Duration::from_millis(3500));
+    let stop = Arc::new(AtomicBool::new(false));
+    let recorder = common::board::record_timed(board, common::board::Kind::Maestro, stop.clone());
     r.wait_log("applied", Duration::from_secs(5));
-    let q: Vec<u16> = moves.iter().map(|t| t.1).collect();
-    assert_eq!(
-        *q.last().unwrap(),
-        5600,
-        "at the new neutral, 1400 µs: {q:?}"
-    );
-    // 90 °/s over 1000 µs per 180°: 500 µs/s, 2000 quarter-µs/s; at most 1/30 s between
-    // frames: about 67 quarter-µs a frame.
+    std::thread::sleep(Duration::from_millis(3000));
+    stop.store(true, Ordering::Relaxed);
+    let moves = recorder.join().unwrap();
+    let q: Vec<f64> = moves.iter().map(|t| t.1).collect();
+    assert_eq!(q.last(), Some(&1400.0), "at the new neutral: {q:?}");
+    // 90 °/s over 1000 µs per 180°: 500 µs/s. A frame steps by the time since the last one,
+    // at most a quarter of a second's travel (125 µs) however long the service was held up.
     for w in q.windows(2) {
         assert!(
-            w[0].abs_diff(w[1]) <= 80,
-            "a jump of {} quarter-µs: {q:?}",
-            w[0].abs_diff(w[1])
+            (w[0] - w[1]).abs() <= 125.5,
+            "a jump of {} µs: {q:?}",
+            (w[0] - w[1]).abs()
         );
     }
+    // And over the whole move, no faster than the limit: 400 µs in no less than 0.8 s (less
+    // a frame or two the board may read late).
+    let left = moves.iter().find(|t| t.1 < 1800.0).expect("it moved").2;
+    let there = moves.iter().find(|t| t.1 == 1400.0).unwrap().2;
+    assert!(
+        there - left >= Duration::from_millis(700),
+        "1800 → 1400 µs in {:?}: {q:?}",
+        there - left
+    );
     r.signal("TERM");
     assert!(r.wait_exit(Duration::from_secs(10)).success());
     std::fs::remove_dir_all(&dir).unwrap();

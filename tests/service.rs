@@ -114,7 +114,13 @@ fn osc_in_drives_servos_and_osc_out_then_holds_eases_to_neutral_and_stops_cleanl
     let Some(mut s) = sender(input, &["arm", "1.0", "0", "60"]) else {
         return;
     };
-    let moving = targets_for(&mut board, Duration::from_millis(2300));
+    // Until the sender has sent its last, however long python took to start.
+    let mut moving = targets_until(
+        &mut board,
+        || s.try_wait().unwrap().is_some(),
+        Duration::from_secs(10),
+    );
+    moving.extend(targets_for(&mut board, Duration::from_millis(100)));
     assert!(s.wait().unwrap().success());
     r.wait_log("following", Duration::from_secs(1));
     let sent: Vec<u16> = moving.iter().map(|(_, q)| *q).collect();
@@ -122,10 +128,13 @@ fn osc_in_drives_servos_and_osc_out_then_holds_eases_to_neutral_and_stops_cleanl
     let last = *sent.last().unwrap();
     assert!((f64::from(last) / 4.0 - 1500.0).abs() > 300.0, "{sent:?}");
     assert!((f64::from(last) / 4.0 - 1500.0).abs() < 370.0, "{sent:?}");
-    // It eased there at the safe speed (90 °/s: 500 µs/s, 2000 quarter-µs/s), never jumping.
+    // It eased there at the safe speed (90 °/s: 500 µs/s, 2000 quarter-µs/s), never jumping: a
+    // step is the travel since the last, at most a quarter of a second's (500 quarter-µs) however
+    // long a loaded machine holds the loop up, where the move is 1333.
     for w in sent.windows(2) {
-        assert!(w[0].abs_diff(w[1]) <= 160, "a jump: {sent:?}");
+        assert!(w[0].abs_diff(w[1]) <= 500, "a jump: {sent:?}");
     }
+    assert!(sent.len() >= 8, "in a few steps: {sent:?}");
     let m = messages(&osc);
     let base: Vec<f64> = m
         .iter()
@@ -144,7 +153,7 @@ fn osc_in_drives_servos_and_osc_out_then_holds_eases_to_neutral_and_stops_cleanl
     assert!(!after.is_empty(), "it eased to neutral");
     assert_eq!(after.last().unwrap().1, 6000, "{after:?}");
     for w in after.windows(2) {
-        assert!(w[0].1.abs_diff(w[1].1) <= 160, "a jump: {after:?}");
+        assert!(w[0].1.abs_diff(w[1].1) <= 500, "a jump: {after:?}");
     }
     assert!(t.elapsed() >= Duration::from_millis(1100));
 

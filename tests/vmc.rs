@@ -38,7 +38,8 @@ fn a_marionette_shows_the_performers_pose_within_a_degree() {
     );
     let mut marionette = Command::new(&python)
         .arg(root().join("tests/peers/vmc_marionette.py"))
-        .args([&vmc_port.to_string(), "4"])
+        .args([&vmc_port.to_string(), "30", "--until-stdin-closes"])
+        .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
         .unwrap();
@@ -62,6 +63,10 @@ fn a_marionette_shows_the_performers_pose_within_a_degree() {
         sender.send_to(&bundle, ("127.0.0.1", osc_port)).unwrap();
         std::thread::sleep(Duration::from_millis(33));
     }
+    // The performer lost, then a little more of the frames that say so.
+    rigmap.wait_log("holding", Duration::from_secs(10));
+    std::thread::sleep(Duration::from_millis(300));
+    drop(marionette.stdin.take());
     let report = out.recv_timeout(Duration::from_secs(10)).unwrap();
     let _ = marionette.wait();
     rigmap.signal("TERM");

@@ -19,6 +19,15 @@ struct State {
     failed: Option<String>,
 }
 
+impl State {
+    fn queue(&mut self, e: Event) {
+        if self.events.len() >= EVENT_QUEUE {
+            self.events.pop_front();
+        }
+        self.events.push_back(e);
+    }
+}
+
 pub struct Mailbox {
     state: Mutex<State>,
     cond: Condvar,
@@ -46,16 +55,17 @@ impl Mailbox {
         self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// From the receiving thread: a frame replaces the one not yet read; other events queue.
+    /// From the receiving thread: a frame replaces the one not yet read; other events queue,
+    /// behind the frame not yet read (a user's last frame is read before they are lost).
     pub fn deliver(&self, e: Event) {
         let mut s = self.lock();
         match e {
             Event::Frame(f) => s.latest = Some(f),
             other => {
-                if s.events.len() >= EVENT_QUEUE {
-                    s.events.pop_front();
+                if let Some(f) = s.latest.take() {
+                    s.queue(Event::Frame(f));
                 }
-                s.events.push_back(other);
+                s.queue(other);
             }
         }
         self.cond.notify_one();
@@ -75,7 +85,8 @@ impl Mailbox {
         self.cond.notify_one();
     }
 
-    /// Events first, then the newest frame, then the failure; `Ok(None)` after `timeout`.
+    /// Events in the order delivered, then the newest frame, then the failure; `Ok(None)`
+    /// after `timeout`.
     pub fn next(&self, timeout: Duration) -> Result<Option<Event>, Stopped> {
         let deadline = Instant::now() + timeout;
         let mut s = self.lock();
@@ -137,6 +148,31 @@ mod tests {
     }
 
     #[test]
+    fn a_frame_not_yet_read_is_read_before_the_event_that_follows_it() {
+        let m = Mailbox::new();
+        m.deliver(Event::Frame(SkeletonFrame::empty(Profile::Nite, 1.0, 1)));
+        m.deliver(Event::Frame(SkeletonFrame::empty(Profile::Nite, 2.0, 1)));
+        m.deliver(Event::UserLost(1));
+        m.deliver(Event::UserFound(2));
+        m.deliver(Event::Frame(SkeletonFrame::empty(Profile::Nite, 3.0, 2)));
+        let read: Vec<String> = std::iter::from_fn(|| m.next(Duration::ZERO).unwrap())
+            .map(|e| match e {
+                Event::Frame(f) => format!("frame {} of {}", f.time_s, f.user),
+                other => format!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(
+            read,
+            [
+                "frame 2 of 1",
+                "UserLost(1)",
+                "UserFound(2)",
+                "frame 3 of 2"
+            ]
+        );
+    }
+
+    #[test]
     fn events_in_order_then_the_newest_frame_then_the_failure() {
         let m = Mailbox::new();
         m.deliver(Event::Frame(SkeletonFrame::empty(Profile::Nite, 1.0, 1)));
@@ -145,8 +181,11 @@ mod tests {
         for k in 0..100 {
             m.deliver(Event::UserLost(k));
         }
+        m.deliver(Event::Frame(SkeletonFrame::empty(Profile::Nite, 3.0, 1)));
+        m.deliver(Event::Frame(SkeletonFrame::empty(Profile::Nite, 4.0, 1)));
         m.fail("gone".into());
-        // The oldest events beyond the queue's length are gone: UserFound and UserLost 0..36.
+        // The oldest events beyond the queue's length are gone: the frames read before them,
+        // UserFound and UserLost 0..36.
         assert!(matches!(
             m.next(Duration::ZERO),
             Ok(Some(Event::UserLost(36)))
@@ -154,8 +193,9 @@ mod tests {
         for _ in 37..100 {
             m.next(Duration::ZERO).unwrap();
         }
+        // Of the frames after the events, the newest.
         match m.next(Duration::ZERO) {
-            Ok(Some(Event::Frame(f))) => assert_eq!(f.time_s, 2.0),
+            Ok(Some(Event::Frame(f))) => assert_eq!(f.time_s, 4.0),
             other => panic!("{other:?}"),
         }
         assert_eq!(m.next(Duration::ZERO).unwrap_err(), Stopped("gone".into()));

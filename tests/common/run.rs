@@ -136,10 +136,19 @@ pub fn pty() -> (TTYPort, TTYPort, String) {
 /// Reads the controller's side for `d`; decodes Maestro compact Set Targets (84 ch lo hi),
 /// skipping Set Speed (87 ch lo hi) and Set Acceleration (89 ch lo hi).
 pub fn targets_for(board: &mut TTYPort, d: Duration) -> Vec<(u8, u16)> {
-    let deadline = Instant::now() + d;
+    targets_until(board, || false, d)
+}
+
+/// As [`targets_for`], ending early once `done` says so (between two whole commands).
+pub fn targets_until(
+    board: &mut TTYPort,
+    mut done: impl FnMut() -> bool,
+    timeout: Duration,
+) -> Vec<(u8, u16)> {
+    let deadline = Instant::now() + timeout;
     let mut bytes = Vec::new();
     let mut buf = [0u8; 512];
-    while Instant::now() < deadline {
+    while Instant::now() < deadline && !(bytes.len() % 4 == 0 && done()) {
         if let Ok(n) = board.read(&mut buf) {
             bytes.extend_from_slice(&buf[..n]);
         }

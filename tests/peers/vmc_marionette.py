@@ -1,9 +1,10 @@
 """A VMC marionette written from the protocol's specification (https://protocol.vmc.info,
 Performer → Marionette), decoding with python-osc, for rigmap's VMC output tests.
 
-    python3 vmc_marionette.py PORT SECONDS
+    python3 vmc_marionette.py PORT SECONDS [--until-stdin-closes]
 
-Binds 127.0.0.1:PORT, prints "ready", listens for SECONDS, then prints one JSON object:
+Binds 127.0.0.1:PORT, prints "ready", listens for SECONDS (or, with --until-stdin-closes, until
+its standard input closes, for at most SECONDS), then prints one JSON object:
 {"datagrams": n, "max_bytes": b, "errors": [...], "bones": {name: [px, py, pz, qx, qy, qz, qw]},
  "root": [...], "ok": [args], "ok_seen": [[args], ...], "times": [t, ...], "frames": n,
  "world": {name: [x, y, z]}}: the last of each, and every distinct OK.
@@ -17,6 +18,7 @@ down the humanoid hierarchy from the root), as a marionette would pose its avata
 
 import json
 import math
+import select
 import socket
 import sys
 import time
@@ -85,16 +87,21 @@ def main():
     port, seconds = int(sys.argv[1]), float(sys.argv[2])
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.bind(("127.0.0.1", port))
-    s.settimeout(0.1)
     print("ready", flush=True)
     out = {"datagrams": 0, "max_bytes": 0, "errors": [], "bones": {}, "root": None, "ok": None, "ok_seen": [],
            "times": [], "frames": 0}
+    until_closed = "--until-stdin-closes" in sys.argv[3:]
     end = time.time() + seconds
     while time.time() < end:
-        try:
-            data = s.recv(65536)
-        except socket.timeout:
+        watched = [s, sys.stdin] if until_closed else [s]
+        ready, _, _ = select.select(watched, [], [], 0.1)
+        if sys.stdin in ready:
+            if not sys.stdin.readline():
+                break
             continue
+        if s not in ready:
+            continue
+        data = s.recv(65536)
         out["datagrams"] += 1
         out["max_bytes"] = max(out["max_bytes"], len(data))
         if len(data) > 1500:
