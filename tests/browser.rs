@@ -60,6 +60,18 @@ const READ: &str = r##"JSON.stringify({
   mapping: document.getElementById("mapping").naturalWidth,
 })"##;
 
+/// What the page shows, read until `done` says so (or 20 s have passed).
+fn read_until(dt: &mut DevTools, done: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let seen: Value = serde_json::from_str(dt.eval(READ).as_str().unwrap()).unwrap();
+        if done(&seen) || Instant::now() > deadline {
+            return seen;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
 #[test]
 fn chromium_shows_the_show_and_its_estop_stops_the_servos() {
     let Some(chromium) = peer("chromium", "apt-get install chromium") else {
@@ -122,8 +134,14 @@ fn chromium_shows_the_show_and_its_estop_stops_the_servos() {
         "Page.navigate",
         json!({"url": format!("http://127.0.0.1:{port}/")}),
     );
-    std::thread::sleep(Duration::from_millis(2500));
-    let a: Value = serde_json::from_str(dt.eval(READ).as_str().unwrap()).unwrap();
+    // Until the page has loaded, drawn and gone live, however slowly.
+    let a = read_until(&mut dt, |a| {
+        a["link"] == "live"
+            && a["bones"] != json!([])
+            && a["human"].as_u64() >= Some(10)
+            && a["armature_lines"].as_u64() >= Some(4)
+            && a["mapping"].as_u64() > Some(100)
+    });
     assert_eq!(a["source"], "demo", "{a}");
     assert_eq!(a["link"], "live", "{a}");
     assert_eq!(a["armature"], "lamp", "{a}");
@@ -203,8 +221,7 @@ fn chromium_shows_the_show_and_its_estop_stops_the_servos() {
     );
     assert!(stopped.is_some(), "the servo bytes did not stop");
     assert!(t.elapsed() < Duration::from_secs(1), "{:?}", t.elapsed());
-    std::thread::sleep(Duration::from_millis(500));
-    let c: Value = serde_json::from_str(dt.eval(READ).as_str().unwrap()).unwrap();
+    let c = read_until(&mut dt, |c| c["estop"] == "E-STOP engaged");
     assert_eq!(c["estop"], "E-STOP engaged", "{c}");
     assert_eq!(state(port)["estop"], true);
     let _ = browser.kill();

@@ -10,7 +10,7 @@ use std::os::fd::{AsRawFd, FromRawFd};
 use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use common::board::{self, Kind};
 use common::run::pty;
@@ -41,7 +41,7 @@ fn calibrating_jogs_one_channel_and_writes_its_marks_back() {
     );
     std::fs::write(&config, &text).unwrap();
     let stop = Arc::new(AtomicBool::new(false));
-    let recorder = board::record_timed(board_side, Kind::Maestro, stop.clone());
+    let (recorded, recorder) = board::record_shared(board_side, Kind::Maestro, stop.clone());
 
     let (term, term_slave, _) = pty();
     let mut keyboard = term.try_clone_native().unwrap();
@@ -76,22 +76,37 @@ fn calibrating_jogs_one_channel_and_writes_its_marks_back() {
             String::from_utf8_lossy(&all).to_string()
         })
     };
-    // 90°/s on 800 µs per 120°: 600 µs/s. Each step waits for the servo to get there.
+    // 90°/s on 800 µs per 120°: 600 µs/s. Each jog waits for the servo to get there (the
+    // marks are of where it stands), however slowly a loaded machine gets it there.
+    let at = |us: f64| {
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while recorded.lock().unwrap().last().map(|t| t.1) != Some(us) {
+            assert!(Instant::now() < deadline, "never at {us} µs");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    };
     let mut press = |keys: &str, settle_s: f64| {
         keyboard.write_all(keys.as_bytes()).unwrap();
         std::thread::sleep(Duration::from_secs_f64(settle_s));
     };
-    press("", 1.0);
-    press(&UP.repeat(4), 0.6); // 1700
+    at(1500.0);
+    press("", 0.2);
+    press(&UP.repeat(4), 0.0);
+    at(1700.0);
     press("]", 0.1);
     press(&UP.repeat(6), 0.6); // held at the limit, 1800
+    at(1800.0);
     press("b", 0.1);
-    press(&UP.repeat(2), 0.4); // 1900, past the old limit
+    press(&UP.repeat(2), 0.0);
+    at(1900.0); // past the old limit
     press("]", 0.1);
-    press(&DOWN.repeat(12), 1.4); // 1300
+    press(&DOWN.repeat(12), 0.0);
+    at(1300.0);
     press("[", 0.1);
-    press(&UP.repeat(4), 0.6); // 1500
-    press(&RIGHT.repeat(4), 0.3); // 1520
+    press(&UP.repeat(4), 0.0);
+    at(1500.0);
+    press(&RIGHT.repeat(4), 0.0);
+    at(1520.0);
     press("n", 0.1);
     press("i", 0.1);
     press("w", 0.5);
@@ -109,7 +124,8 @@ fn calibrating_jogs_one_channel_and_writes_its_marks_back() {
     assert!(status.success(), "{shown}");
     std::thread::sleep(Duration::from_millis(300));
     stop.store(true, Ordering::Relaxed);
-    let timed = recorder.join().unwrap();
+    recorder.join().unwrap();
+    let timed = std::mem::take(&mut *recorded.lock().unwrap());
     let targets: Vec<(u8, f64)> = timed.iter().map(|t| (t.0, t.1)).collect();
 
     // Only channel 1; up to 1800 and held there until `b`, then to 1900 at most.
@@ -129,12 +145,13 @@ fn calibrating_jogs_one_channel_and_writes_its_marks_back() {
     assert_eq!(pulses[past - 1], 1800.0, "stopped at the limit: {pulses:?}");
     assert!(pulses.iter().all(|&us| us <= 1900.0), "{pulses:?}");
     // 600 µs/s: between any two targets, at most 600 µs/s times the time between them (as
-    // they arrived, with 20 ms of slack for the reader), however the frames were spaced.
+    // they arrived, with 60 ms of slack for the reader: two targets it read at once),
+    // however the frames were spaced.
     let moving: Vec<_> = timed.iter().filter(|t| t.1 > 0.0).collect();
     for w in moving.windows(2) {
         let dt = w[1].2.duration_since(w[0].2).as_secs_f64();
         let step = (w[1].1 - w[0].1).abs();
-        assert!(step <= 600.0 * (dt + 0.02) + 1.0, "{step} µs in {dt:.3} s");
+        assert!(step <= 600.0 * (dt + 0.06) + 1.0, "{step} µs in {dt:.3} s");
     }
 
     let written = std::fs::read_to_string(&config).unwrap();

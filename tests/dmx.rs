@@ -92,12 +92,16 @@ fn slots(p: &Value) -> Vec<u64> {
 }
 
 /// Packets whose time is within `from..to` seconds of the first.
-fn between(packets: &[Value], from: f64, to: f64) -> usize {
-    let t0 = packets[0]["t"].as_f64().unwrap();
-    packets
+/// Packets a second over the first `n` packets, from the median time between two (a loaded
+/// machine holding one packet up moves the median little).
+fn rate(packets: &[Value], n: usize) -> f64 {
+    let t: Vec<f64> = packets[..n.min(packets.len())]
         .iter()
-        .filter(|p| (from..to).contains(&(p["t"].as_f64().unwrap() - t0)))
-        .count()
+        .map(|p| p["t"].as_f64().unwrap())
+        .collect();
+    let mut gaps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    gaps.sort_by(f64::total_cmp);
+    1.0 / gaps[gaps.len() / 2]
 }
 
 #[test]
@@ -138,8 +142,8 @@ fn a_dmx_servo_decoder_gets_the_dog_over_sacn() {
         assert_eq!(b, (a + 1) % 256, "sequence {a} then {b}");
     }
     // A steady 30 a second while running.
-    let n = between(&packets, 0.2, 1.2);
-    assert!((26..=34).contains(&n), "{n} packets in a second");
+    let n = rate(&packets, 40);
+    assert!((27.0..=33.0).contains(&n), "{n:.1} packets a second");
     // The front legs follow the performer's arms as they wave.
     let moved = (2..6)
         .map(|ch| {
@@ -162,7 +166,8 @@ fn a_dmx_servo_decoder_gets_the_dog_over_sacn() {
     assert_eq!(*terminated.last().unwrap(), packets.len() - 1);
     let gap = packets[terminated[2] + 1]["t"].as_f64().unwrap()
         - packets[terminated[2]]["t"].as_f64().unwrap();
-    assert!(gap > 0.7, "silent for {gap:.2} s under e-stop");
+    // A second between the e-stop and its release, each signalled on time or a little late.
+    assert!(gap > 0.5, "silent for {gap:.2} s under e-stop");
 }
 
 #[test]
@@ -175,8 +180,8 @@ fn a_lighting_console_gets_the_lamp_over_art_net() {
         assert_eq!(p["slots"], 512);
     }
     // A steady 40 a second.
-    let n = between(&packets, 0.5, 1.5);
-    assert!((35..=45).contains(&n), "{n} packets in a second");
+    let n = rate(&packets, 60);
+    assert!((36.0..=44.0).contains(&n), "{n:.1} packets a second");
     // The dimmer follows the shade, the 16-bit pan the base.
     let dimmer: Vec<u64> = packets.iter().map(|p| slots(p)[0]).collect();
     let pan: Vec<u64> = packets

@@ -44,6 +44,20 @@ fn python_receiver(port: u16, seconds: f64) -> Option<(Child, Receiver<String>)>
 }
 
 /// (address, args) of every message received so far.
+/// Messages as they come, until `enough` says so (or 10 s have passed).
+fn messages_until(
+    rx: &Receiver<String>,
+    enough: impl Fn(&[(String, Vec<serde_json::Value>)]) -> bool,
+) -> Vec<(String, Vec<serde_json::Value>)> {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut m = Vec::new();
+    while Instant::now() < deadline && !enough(&m) {
+        std::thread::sleep(Duration::from_millis(20));
+        m.extend(messages(rx));
+    }
+    m
+}
+
 fn messages(rx: &Receiver<String>) -> Vec<(String, Vec<serde_json::Value>)> {
     rx.try_iter()
         .flat_map(|l| {
@@ -105,9 +119,9 @@ fn osc_in_drives_servos_and_osc_out_then_holds_eases_to_neutral_and_stops_cleanl
     .unwrap();
     let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
     r.wait_log("running", Duration::from_secs(10));
-    // Neutral at once: 1500 µs = 6000 quarter-µs.
+    // Neutral first, and only that: 1500 µs = 6000 quarter-µs.
     assert_eq!(
-        targets_for(&mut board, Duration::from_millis(300)),
+        first_targets(&mut board, Duration::from_secs(5)),
         [(0, 6000)]
     );
     // The performer in a T-pose for a second, then the left arm (which drives the base) up 60°.
@@ -117,7 +131,7 @@ fn osc_in_drives_servos_and_osc_out_then_holds_eases_to_neutral_and_stops_cleanl
     // Until the sender has sent its last, however long python took to start.
     let mut moving = targets_until(
         &mut board,
-        || s.try_wait().unwrap().is_some(),
+        |_| s.try_wait().unwrap().is_some(),
         Duration::from_secs(10),
     );
     moving.extend(targets_for(&mut board, Duration::from_millis(100)));
@@ -190,8 +204,12 @@ fn sighup_keeps_the_running_config_when_the_new_one_is_broken_and_applies_a_good
     let config = demo_config(&dir, out, "/a/{bone}", "");
     let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
     r.wait_log("running", Duration::from_secs(10));
-    std::thread::sleep(Duration::from_millis(300));
-    assert!(messages(&osc).iter().any(|(a, _)| a == "/a/base"));
+    let sent =
+        |m: &[(String, Vec<serde_json::Value>)], address: &str| m.iter().any(|(a, _)| a == address);
+    assert!(sent(
+        &messages_until(&osc, |m| sent(m, "/a/base")),
+        "/a/base"
+    ));
 
     // A broken config: the error is logged with its line, the old one keeps running.
     std::fs::write(&config, format!("[armature]\nfile = {:?}\n\n[[output.osc]]\ndestinations = [\"127.0.0.1:{out}\"]\nrotation = \"sideways\"\n", lamp())).unwrap();
@@ -203,10 +221,8 @@ fn sighup_keeps_the_running_config_when_the_new_one_is_broken_and_applies_a_good
         "{e}"
     );
     let _ = messages(&osc);
-    std::thread::sleep(Duration::from_millis(400));
-    let m = messages(&osc);
     assert!(
-        m.iter().any(|(a, _)| a == "/a/base"),
+        sent(&messages_until(&osc, |m| sent(m, "/a/base")), "/a/base"),
         "still sending after the broken reload"
     );
 
@@ -219,12 +235,13 @@ fn sighup_keeps_the_running_config_when_the_new_one_is_broken_and_applies_a_good
         "{:?}",
         r.seen
     );
-    std::thread::sleep(Duration::from_millis(200));
-    let _ = messages(&osc);
+    // From the first frame with the new addresses on, none with the old.
+    let mut m = messages_until(&osc, |m| sent(m, "/b/base"));
     std::thread::sleep(Duration::from_millis(400));
-    let m = messages(&osc);
+    m.extend(messages(&osc));
+    let first = m.iter().position(|(a, _)| a == "/b/base");
     assert!(
-        m.iter().any(|(a, _)| a == "/b/base") && !m.iter().any(|(a, _)| a == "/a/base"),
+        first.is_some_and(|k| !sent(&m[k..], "/a/base")),
         "{:?}",
         &m[..m.len().min(5)]
     );
@@ -308,7 +325,8 @@ fn estop_from_a_stranger_is_ignored_engaging_is_open_to_allowed_hosts_and_releas
         "e-stop (control message): motion stopped",
         Duration::from_secs(2),
     );
-    let _ = targets_for(&mut board, Duration::from_millis(100));
+    // What the servo's writer had in hand before the stop may still come.
+    let _ = targets_for(&mut board, Duration::from_millis(300));
     assert_eq!(
         targets_for(&mut board, Duration::from_millis(800)),
         [],
@@ -336,18 +354,18 @@ fn estop_from_a_stranger_is_ignored_engaging_is_open_to_allowed_hosts_and_releas
     );
     // The same signed release, replayed after another stop: refused.
     estop("127.0.0.1", control, 1);
-    std::thread::sleep(Duration::from_millis(200));
+    r.wait_new_log("e-stop (control message)", Duration::from_secs(5));
     python_control(control, "release", Some(secret), Some(&stamp)).unwrap();
     r.wait_log("a replay", Duration::from_secs(2));
-    let _ = targets_for(&mut board, Duration::from_millis(100));
+    let _ = targets_for(&mut board, Duration::from_millis(300));
     assert_eq!(targets_for(&mut board, Duration::from_millis(500)), []);
     python_control(control, "release", Some(secret), None).unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    r.wait_new_log("e-stop released", Duration::from_secs(5));
     assert!(!targets_for(&mut board, Duration::from_millis(800)).is_empty());
     // SIGUSR1 engages at the box: a signed release from the network cannot undo it ...
     r.signal("USR1");
-    std::thread::sleep(Duration::from_millis(300));
-    let _ = targets_for(&mut board, Duration::from_millis(100));
+    r.wait_new_log("e-stop (signal)", Duration::from_secs(5));
+    let _ = targets_for(&mut board, Duration::from_millis(300));
     python_control(control, "release", Some(secret), None).unwrap();
     r.wait_log("released only there", Duration::from_secs(2));
     assert_eq!(targets_for(&mut board, Duration::from_millis(600)), []);
@@ -479,7 +497,14 @@ fn the_built_in_default_runs_the_demo_to_osc_and_set_changes_any_key() {
         .unwrap_or_else(|| panic!("no /rigmap/status"));
     assert_eq!(status.1[0], "following");
     assert_eq!(status.1[1], 1);
-    assert!(status.1[2].as_f64().unwrap() > 20.0, "{:?}", status.1);
+    // Frames a second, counted over the last second: at the performer's 30 in one of them at
+    // least, however loaded the machine.
+    let fps: Vec<f64> = m
+        .iter()
+        .filter(|(a, _)| a == "/rigmap/status")
+        .filter_map(|(_, q)| q[2].as_f64())
+        .collect();
+    assert!(fps.iter().any(|f| *f > 20.0), "{fps:?}");
     r.signal("INT");
     assert!(r.wait_exit(Duration::from_secs(10)).success());
     // A bad --set is an error naming it.

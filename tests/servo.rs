@@ -250,12 +250,14 @@ fn maestro_pololu_protocol_errors_and_go_home() {
         read_n(&mut board, start.len(), Duration::from_secs(5)),
         start
     );
-    // Get Errors (0xA1 → 0x21); answer "serial signal error" (bit 0), low byte first.
+    // Get Errors (0xA1 → 0x21); answer "serial signal error" (bit 0), low byte first. The
+    // answer is written before the question is read: it waits in the port's input, as the
+    // board's would, however late this thread comes to read.
+    board.write_all(&[0x01, 0x00]).unwrap();
     assert_eq!(
         read_n(&mut board, 3, Duration::from_secs(2)),
         [0xAA, 0x0C, 0x21]
     );
-    board.write_all(&[0x01, 0x00]).unwrap();
     wait_for("the error to be counted", Duration::from_secs(2), || {
         out.writer()
             .status()

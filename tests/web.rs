@@ -9,7 +9,7 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use common::web::{http, start, state};
+use common::web::{http, start, state, state_becomes};
 use serde_json::Value;
 
 #[test]
@@ -72,9 +72,14 @@ fn the_page_its_state_and_its_events() {
     s.set_read_timeout(Some(Duration::from_millis(100)))
         .unwrap();
     let mut got = Vec::new();
-    let until = Instant::now() + Duration::from_millis(1200);
+    let start = Instant::now();
     let mut buf = [0u8; 65536];
-    while Instant::now() < until {
+    let count = |got: &[u8]| {
+        let text = String::from_utf8_lossy(got);
+        text.matches("\ndata: {").count() + usize::from(text.contains("\r\n\r\ndata: {"))
+    };
+    // Ten a second: six in 0.6 s, well within three seconds however loaded the machine.
+    while start.elapsed() < Duration::from_secs(3) && count(&got) < 6 {
         if let Ok(n) = s.read(&mut buf) {
             got.extend_from_slice(&buf[..n]);
         }
@@ -82,8 +87,12 @@ fn the_page_its_state_and_its_events() {
     let text = String::from_utf8_lossy(&got);
     assert!(text.starts_with("HTTP/1.1 200"), "{text}");
     assert!(text.contains("text/event-stream"));
-    let events = text.matches("\ndata: {").count() + usize::from(text.contains("\r\n\r\ndata: {"));
-    assert!(events >= 6, "{events} events in 1.2 s");
+    let events = count(&got);
+    assert!(
+        events >= 6,
+        "{events} events in {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
     r.signal("TERM");
     r.wait_exit(Duration::from_secs(10));
 }
@@ -94,8 +103,7 @@ fn releasing_needs_the_secret_signed_or_typed_and_a_signature_is_taken_once() {
     let (mut r, port, _board, _slave) = start(&format!("secret = {secret:?}"));
     let (status, _) = http(port, "POST", "/estop", "");
     assert_eq!(status, 200);
-    std::thread::sleep(Duration::from_millis(300));
-    assert_eq!(state(port)["estop"], true);
+    state_becomes(port, "estop", true.into());
     let (status, why) = http(port, "POST", "/release", "secret=not+it+at+all+really");
     assert_eq!(status, 403, "{why}");
     std::thread::sleep(Duration::from_millis(300));
@@ -115,8 +123,7 @@ fn releasing_needs_the_secret_signed_or_typed_and_a_signature_is_taken_once() {
     let signed = format!("stamp={stamp}&mac={mac}");
     let (status, why) = http(port, "POST", "/release", &signed);
     assert_eq!(status, 200, "{why}");
-    std::thread::sleep(Duration::from_millis(300));
-    assert_eq!(state(port)["estop"], false);
+    state_becomes(port, "estop", false.into());
     // The same signature again is a replay.
     http(port, "POST", "/estop", "");
     let (status, why) = http(port, "POST", "/release", &signed);
@@ -130,8 +137,7 @@ fn releasing_needs_the_secret_signed_or_typed_and_a_signature_is_taken_once() {
         &format!("secret={}", secret.replace(' ', "+")),
     );
     assert_eq!(status, 200, "{why}");
-    std::thread::sleep(Duration::from_millis(300));
-    assert_eq!(state(port)["estop"], false);
+    state_becomes(port, "estop", false.into());
     r.signal("TERM");
     r.wait_exit(Duration::from_secs(10));
 }

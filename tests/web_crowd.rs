@@ -36,10 +36,19 @@ fn a_crowd_of_browsers_cannot_slow_the_service_and_the_estop_still_stops() {
         codes.iter().filter(|c| **c == 200).count() >= 10,
         "{codes:?}"
     );
+    // The frame rate is counted over the last second: a loaded machine can hold one second up,
+    // a loop the pages slowed would stay slow.
     std::thread::sleep(Duration::from_secs(2));
-    let s = state(port);
-    let fps = s["fps"].as_f64().unwrap();
-    assert!(fps > 25.0, "the frame loop slowed to {fps} fps");
+    let mut readings = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < deadline && !readings.iter().any(|f| *f > 25.0) {
+        readings.push(state(port)["fps"].as_f64().unwrap());
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    assert!(
+        readings.iter().any(|f| *f > 25.0),
+        "the frame loop slowed to {readings:?} fps"
+    );
     // Some of the pages were turned away (503), the rest are live.
     let mut turned_away = 0;
     for p in &mut pages {

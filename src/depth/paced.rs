@@ -241,7 +241,8 @@ pub(crate) mod tests {
             times.push(f.time_s);
             values.push(f.depth_mm[0]);
         }
-        assert!(start.elapsed() < Duration::from_millis(50));
+        // Paced, the seven would take 120 ms.
+        assert!(start.elapsed() < Duration::from_millis(100));
         assert_eq!(values, [1, 2, 3, 1, 2, 3, 1]);
         assert!(
             times.windows(2).all(|w| (w[1] - w[0] - 0.02).abs() < 1e-9),

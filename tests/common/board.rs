@@ -3,8 +3,8 @@
 //! decodes the targets, in order, as (channel, µs); 0 µs is pulses off.
 
 use std::io::{Read, Write};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
@@ -38,14 +38,28 @@ pub fn record(board: TTYPort, kind: Kind, stop: Arc<AtomicBool>) -> JoinHandle<V
 
 /// As [`record`], with the time each target arrived.
 pub fn record_timed(
-    mut board: TTYPort,
+    board: TTYPort,
     kind: Kind,
     stop: Arc<AtomicBool>,
 ) -> JoinHandle<Vec<(u8, f64, Instant)>> {
+    let (shared, recorder) = record_shared(board, kind, stop);
     std::thread::spawn(move || {
+        recorder.join().unwrap();
+        std::mem::take(&mut *shared.lock().unwrap())
+    })
+}
+
+/// As [`record_timed`], the targets readable while it records.
+pub fn record_shared(
+    mut board: TTYPort,
+    kind: Kind,
+    stop: Arc<AtomicBool>,
+) -> (Arc<Mutex<Vec<(u8, f64, Instant)>>>, JoinHandle<()>) {
+    let timed = Arc::new(Mutex::new(Vec::new()));
+    let shared = timed.clone();
+    let recorder = std::thread::spawn(move || {
         let mut bytes = Vec::new();
         let mut targets = Vec::new();
-        let mut timed = Vec::new();
         let mut buf = [0u8; 4096];
         let mut at = 0;
         while !stop.load(Ordering::Relaxed) {
@@ -55,13 +69,16 @@ pub fn record_timed(
             let now = Instant::now();
             let (used, answer) = decode(kind, &bytes[at..], &mut targets);
             at += used;
-            timed.extend(targets.drain(..).map(|(ch, us)| (ch, us, now)));
+            timed
+                .lock()
+                .unwrap()
+                .extend(targets.drain(..).map(|(ch, us)| (ch, us, now)));
             if !answer.is_empty() {
                 let _ = board.write_all(&answer);
             }
         }
-        timed
-    })
+    });
+    (shared, recorder)
 }
 
 /// Decodes whole commands from `b`; returns the bytes used and what the board answers.

@@ -48,10 +48,16 @@ impl Rigmap {
 
     /// Waits for a log line containing `text`.
     pub fn wait_log(&mut self, text: &str, timeout: Duration) -> String {
-        let deadline = Instant::now() + timeout;
         if let Some(l) = self.seen.iter().find(|l| l.contains(text)) {
             return l.clone();
         }
+        self.wait_new_log(text, timeout)
+    }
+
+    /// Waits for a log line containing `text` among those not read yet (the next time it
+    /// logs a line it logged before).
+    pub fn wait_new_log(&mut self, text: &str, timeout: Duration) -> String {
+        let deadline = Instant::now() + timeout;
         while Instant::now() < deadline {
             if let Ok(l) = self.log.recv_timeout(Duration::from_millis(50)) {
                 self.seen.push(l.clone());
@@ -60,8 +66,11 @@ impl Rigmap {
                 }
             }
             if let Ok(Some(status)) = self.child.try_wait() {
-                while let Ok(l) = self.log.try_recv() {
-                    self.seen.push(l);
+                // What it logged before it exited may still be in the pipe.
+                let read = self.seen.len();
+                self.drain();
+                if let Some(l) = self.seen[read..].iter().find(|l| l.contains(text)) {
+                    return l.clone();
                 }
                 panic!(
                     "rigmap exited ({status}) before logging {text:?}:\n{}",
@@ -70,6 +79,13 @@ impl Rigmap {
             }
         }
         panic!("no {text:?} in rigmap's log:\n{}", self.seen.join("\n"));
+    }
+
+    /// After it exited: every line left in the pipe, to its end.
+    fn drain(&mut self) {
+        while let Ok(l) = self.log.recv_timeout(Duration::from_secs(2)) {
+            self.seen.push(l);
+        }
     }
 
     /// Everything it has logged so far.
@@ -93,9 +109,7 @@ impl Rigmap {
         let deadline = Instant::now() + timeout;
         loop {
             if let Some(s) = self.child.try_wait().unwrap() {
-                while let Ok(l) = self.log.recv_timeout(Duration::from_millis(50)) {
-                    self.seen.push(l);
-                }
+                self.drain();
                 return s;
             }
             assert!(
@@ -136,19 +150,20 @@ pub fn pty() -> (TTYPort, TTYPort, String) {
 /// Reads the controller's side for `d`; decodes Maestro compact Set Targets (84 ch lo hi),
 /// skipping Set Speed (87 ch lo hi) and Set Acceleration (89 ch lo hi).
 pub fn targets_for(board: &mut TTYPort, d: Duration) -> Vec<(u8, u16)> {
-    targets_until(board, || false, d)
+    targets_until(board, |_| false, d)
 }
 
-/// As [`targets_for`], ending early once `done` says so (between two whole commands).
+/// As [`targets_for`], ending early once `done`, given the bytes so far, says so (between two
+/// whole commands).
 pub fn targets_until(
     board: &mut TTYPort,
-    mut done: impl FnMut() -> bool,
+    mut done: impl FnMut(&[u8]) -> bool,
     timeout: Duration,
 ) -> Vec<(u8, u16)> {
     let deadline = Instant::now() + timeout;
     let mut bytes = Vec::new();
     let mut buf = [0u8; 512];
-    while Instant::now() < deadline && !(bytes.len() % 4 == 0 && done()) {
+    while Instant::now() < deadline && !(bytes.len() % 4 == 0 && done(&bytes)) {
         if let Ok(n) = board.read(&mut buf) {
             bytes.extend_from_slice(&buf[..n]);
         }
@@ -162,6 +177,14 @@ pub fn targets_until(
             (c[1], u16::from(c[2]) | u16::from(c[3]) << 7)
         })
         .collect()
+}
+
+/// The first targets, however late they come (within `timeout`), and those of the next
+/// 200 ms.
+pub fn first_targets(board: &mut TTYPort, timeout: Duration) -> Vec<(u8, u16)> {
+    let mut t = targets_until(board, |b| !b.is_empty(), timeout);
+    t.extend(targets_for(board, Duration::from_millis(200)));
+    t
 }
 
 /// NiTE's T-pose in performer space (metres: +x the performer's left, +y up, +z facing).

@@ -71,6 +71,23 @@ pub fn state(port: u16) -> Value {
     serde_json::from_str(&body).unwrap_or_else(|e| panic!("{e}: {body}"))
 }
 
+/// Waits (up to 5 s) until the state's `key` is `want`: it is published ten times a second.
+pub fn state_becomes(port: u16, key: &str, want: Value) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    loop {
+        let now = state(port);
+        if now[key] == want {
+            return;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "{key} is {} not {want}",
+            now[key]
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
 pub fn start(extra: &str) -> (Rigmap, u16, serialport::TTYPort, serialport::TTYPort) {
     let (board, slave, name) = pty();
     let http = free_port();
