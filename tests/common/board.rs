@@ -49,12 +49,15 @@ pub fn record_timed(
     })
 }
 
+/// Targets as they arrive: (channel, µs, when).
+pub type Shared = Arc<Mutex<Vec<(u8, f64, Instant)>>>;
+
 /// As [`record_timed`], the targets readable while it records.
 pub fn record_shared(
     mut board: TTYPort,
     kind: Kind,
     stop: Arc<AtomicBool>,
-) -> (Arc<Mutex<Vec<(u8, f64, Instant)>>>, JoinHandle<()>) {
+) -> (Shared, JoinHandle<()>) {
     let timed = Arc::new(Mutex::new(Vec::new()));
     let shared = timed.clone();
     let recorder = std::thread::spawn(move || {
