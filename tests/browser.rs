@@ -60,15 +60,18 @@ const READ: &str = r##"JSON.stringify({
   mapping: document.getElementById("mapping").naturalWidth,
 })"##;
 
-/// What the page shows, read until `done` says so (or 20 s have passed).
+/// What the page shows, read until `done` says so (or 20 s have passed). Until the page has
+/// loaded there is nothing to read (the script throws).
 fn read_until(dt: &mut DevTools, done: impl Fn(&Value) -> bool) -> Value {
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
-        let seen: Value = serde_json::from_str(dt.eval(READ).as_str().unwrap()).unwrap();
-        if done(&seen) || Instant::now() > deadline {
-            return seen;
+        let shown = dt.eval(READ);
+        let seen = shown.as_str().map(|s| serde_json::from_str(s).unwrap());
+        match seen {
+            Some(seen) if done(&seen) || Instant::now() > deadline => return seen,
+            None if Instant::now() > deadline => panic!("the page shows nothing: {shown}"),
+            _ => std::thread::sleep(Duration::from_millis(100)),
         }
-        std::thread::sleep(Duration::from_millis(100));
     }
 }
 
