@@ -189,7 +189,7 @@ fn a_reload_that_narrows_the_limits_eases_in_at_the_slew_limit() {
     std::fs::write(&config, &wide).unwrap();
     let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
     r.wait_log("running", Duration::from_secs(20));
-    let before = targets_for(&mut board, Duration::from_millis(300));
+    let before = first_targets(&mut board, Duration::from_secs(5));
     assert_eq!(before.last().map(|t| t.1), Some(7200), "{before:?}");
     // ... then limits of 1300..1500 µs: the servo stands 300 µs outside them.
     std::fs::write(

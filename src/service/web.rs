@@ -413,7 +413,12 @@ fn answer(mut request: tiny_http::Request, shared: &Shared) {
         (Get, "/style.css") => reply(200, "text/css; charset=utf-8", STYLE.as_bytes().to_vec()),
         (Get, "/state") => {
             let s = shared.state.lock().map(|s| s.clone()).unwrap_or_default();
-            reply(200, "application/json", s.into_bytes())
+            if s.is_empty() {
+                // The frame loop has not published its first state yet (just started).
+                text(503, "starting: no state yet").with_header(self::header("Retry-After", "1"))
+            } else {
+                reply(200, "application/json", s.into_bytes())
+            }
         }
         (Get, "/static") => {
             let s = shared.statics.lock().map(|s| s.clone()).unwrap_or_default();
@@ -630,6 +635,36 @@ pub fn statics(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn get(addr: SocketAddr, path: &str) -> String {
+        use std::io::{Read, Write};
+        let mut s = std::net::TcpStream::connect(addr).unwrap();
+        write!(s, "GET {path} HTTP/1.0\r\nHost: {addr}\r\n\r\n").unwrap();
+        let mut out = String::new();
+        s.read_to_string(&mut out).unwrap();
+        out
+    }
+
+    #[test]
+    fn the_state_is_starting_until_the_loop_publishes_one() {
+        let mut w = Web::start(
+            "127.0.0.1:0".parse().unwrap(),
+            None,
+            None,
+            Duration::from_secs(30),
+        )
+        .unwrap();
+        let before = get(w.local_addr(), "/state");
+        assert!(before.starts_with("HTTP/1.0 503"), "{before}");
+        assert!(before.contains("Retry-After: 1"), "{before}");
+        assert!(before.ends_with("starting: no state yet"), "{before}");
+        assert!(w.due(Instant::now()));
+        w.buf.push_str("{\"phase\":\"following\"}");
+        w.publish();
+        let after = get(w.local_addr(), "/state");
+        assert!(after.starts_with("HTTP/1.0 200"), "{after}");
+        assert!(after.ends_with("{\"phase\":\"following\"}"), "{after}");
+    }
 
     #[test]
     fn forms_decode() {

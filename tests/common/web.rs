@@ -65,10 +65,19 @@ fn exchange(addr: &str, request: &str) -> (u16, String) {
     )
 }
 
+/// The service's state, once it has one (503 "starting" until the frame loop publishes its
+/// first).
 pub fn state(port: u16) -> Value {
-    let (status, body) = http(port, "GET", "/state", "");
-    assert_eq!(status, 200, "{body}");
-    serde_json::from_str(&body).unwrap_or_else(|e| panic!("{e}: {body}"))
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    loop {
+        let (status, body) = http(port, "GET", "/state", "");
+        if status == 503 && body.starts_with("starting") && std::time::Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(50));
+            continue;
+        }
+        assert_eq!(status, 200, "{body}");
+        return serde_json::from_str(&body).unwrap_or_else(|e| panic!("{e}: {body}"));
+    }
 }
 
 /// Waits (up to 5 s) until the state's `key` is `want`: it is published ten times a second.

@@ -6,8 +6,8 @@ receiving server.
 
 Binds 127.0.0.1:PORT (artnet: every address, as stupidArtnet does), prints "ready", listens for
 SECONDS from the first packet (so a sender slow to start on a loaded machine still fills the
-window; at most FIRST_WAIT seconds are waited for that first packet), then prints one JSON object: {"packets": [{"t": seconds, "universe": u, "data": [the
-first 32 slots], ...}]}, with, for sACN, each packet's "sequence", "priority", "source",
+window; at most FIRST_WAIT seconds are waited for that first packet), then prints one JSON
+object: {"packets": [{"t": seconds, "universe": u, "data": [the first 32 slots], ...}]}, with, for sACN, each packet's "sequence", "priority", "source",
 "terminated", "start_code" and "cid"; for Art-Net, what stupidArtnet passes its listener for
 UNIVERSE (a Port-Address), in order (it drops out-of-sequence packets itself).
 """
@@ -70,7 +70,8 @@ def artnet_packets(port, seconds, universe):
 
 
 def main():
-    proto, port, seconds, universe = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
+    proto, port = sys.argv[1], int(sys.argv[2])
+    seconds, universe = float(sys.argv[3]), int(sys.argv[4])
     if proto == "sacn":
         packets = sacn_packets(port, seconds)
     else:
