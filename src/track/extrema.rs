@@ -489,9 +489,6 @@ impl Extrema {
                 0.5,
             ),
         };
-        // Either side of the neck, across the body as it is turned: the shoulder the sensor
-        // sees beyond the chest is hidden behind it, its surface nearer than its joint.
-        let shoulders = square(shoulders, &back);
         set("neck", neck, upper);
         set("left_shoulder", shoulders[0], upper);
         set("right_shoulder", shoulders[1], upper);
@@ -755,19 +752,6 @@ fn backwards(
     let across = Vector3::new(angle.cos(), 0.0, angle.sin());
     let back = Vector3::new(-across.z, 0.0, across.x);
     if back.z < 0.0 { -back } else { back }
-}
-
-/// A pair of joints either side of the body (the shoulders) set square to its turn:
-/// about their middle, on the line across the body that `back` is square to, each where the
-/// sensor sees it across. Side on (turned more than 60°) they are left as seen.
-fn square(pair: [Point3<f64>; 2], back: &Vector3<f64>) -> [Point3<f64>; 2] {
-    let across = Vector3::new(back.z, 0.0, -back.x);
-    if across.x.abs() < 0.5 {
-        return pair;
-    }
-    let slope = across.z / across.x;
-    let mid = (pair[0].coords + pair[1].coords) / 2.0;
-    pair.map(|p| Point3::new(p.x, p.y, mid.z + (p.x - mid.x) * slope))
 }
 
 /// Sizes of the body as shares of its height (crown to soles), for a body of ordinary
@@ -1040,28 +1024,6 @@ impl Silhouette {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn shoulders_are_set_square_to_the_turn_of_the_body() {
-        // Turned 30° (its back pointing away and to +X, its chest to −X): the shoulder at +X
-        // comes nearer the sensor.
-        let t = 30f64.to_radians();
-        let back = Vector3::new(t.sin(), 0.0, t.cos());
-        let seen = [
-            Point3::new(-150.0, 0.0, 2000.0),
-            Point3::new(150.0, 0.0, 2040.0),
-        ];
-        let [a, b] = square(seen, &back);
-        assert_eq!((a.x, b.x), (-150.0, 150.0), "across as seen");
-        assert!(
-            (0.5 * (a.z + b.z) - 2020.0).abs() < 1e-9,
-            "about their middle"
-        );
-        assert!(((a.z - b.z) - 300.0 * t.tan()).abs() < 1e-9, "{a} {b}");
-        // Side on, the line across runs into the view: left as seen.
-        let side = Vector3::new(1.0, 0.0, 0.2).normalize();
-        assert_eq!(square(seen, &side), seen);
-    }
 
     use crate::track::test_info as info;
 
