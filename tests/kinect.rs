@@ -8,6 +8,11 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::sync::Mutex;
+
+/// The tests that load OpenNI2 into this process take turns: the library is one per process,
+/// and one test's shutdown must not meet another's device or the Dummy's frame thread.
+static IN_PROCESS: Mutex<()> = Mutex::new(());
 
 /// Debian's OpenNI2 redistributable directory (`OPENNI2_REDIST`, as for the build).
 fn redist() -> PathBuf {
@@ -144,7 +149,8 @@ fn no_driver_means_no_device_and_says_what_to_install() {
 fn the_device_object_nite_receives_holds_the_open_device() {
     use rigmap::source::kinect::device::Device;
     // In this process: the system's libOpenNI2 and its drivers folder, which has the Dummy driver.
-    openni2::init().unwrap();
+    let _turn = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
+    rigmap::depth::openni::init().unwrap();
     let dev = Device::open(Some("Dummy")).unwrap();
     let bytes = dev.cpp_bytes();
     assert_eq!(bytes.len(), 1040);
@@ -215,9 +221,59 @@ fn a_kinect_config_without_nite_fails_at_start_saying_what_is_missing() {
 }
 
 #[test]
+fn a_depth_sensor_opened_again_in_the_same_process_delivers_again() {
+    use rigmap::depth::openni::OpenNiDepth;
+    use rigmap::depth::{DepthFrame, DepthSource, Read};
+    // In this process: what the service does when it reopens a source (a sensor unplugged and
+    // plugged in again, a reload): the first opening is closed, OpenNI2's last user gone, and
+    // the device opened again. Debian's libOpenNI2 crashed starting again after that.
+    let _turn = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = std::env::temp_dir().join(format!("rigmap-reopen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let oni = dir.join("dummy.oni");
+    rigmap::depth::openni::record_oni("Dummy", &oni, 5).unwrap();
+    let recorded = std::fs::read(&oni).unwrap();
+    std::fs::write(&oni, with_cropping(&recorded, 320, 240)).unwrap();
+    for opening in 1..=4 {
+        let mut depth = if opening % 2 == 0 {
+            OpenNiDepth::open_file(
+                &oni,
+                rigmap::depth::Playback {
+                    speed: 0.0,
+                    looping: false,
+                },
+            )
+        } else {
+            OpenNiDepth::open(Some("Dummy"))
+        }
+        .unwrap_or_else(|e| panic!("opening {opening}: {e}"));
+        let mut f = DepthFrame::new(1, 1);
+        let mut frames = 0;
+        // The sensor's first frames; the recording played to its end.
+        loop {
+            match depth
+                .read(&mut f, std::time::Duration::from_secs(2))
+                .unwrap()
+            {
+                Read::Frame => frames += 1,
+                Read::Ended if opening % 2 == 0 => break,
+                other => panic!("opening {opening}: {other:?} after {frames} frames"),
+            }
+            if opening % 2 == 1 && frames == 3 {
+                break;
+            }
+        }
+        assert!(frames >= 3, "opening {opening}: {frames} frames");
+        assert!(f.depth_mm.iter().any(|&d| d > 0), "opening {opening}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn an_oni_recording_from_openni2s_own_recorder_plays_through_its_file_driver() {
     use rigmap::depth::openni::{OpenNiDepth, record_oni};
     use rigmap::depth::{DepthFrame, DepthSource, Playback, Read};
+    let _turn = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
     // In this process: the system's libOpenNI2, whose drivers folder has the Dummy device and
     // the file driver (libOniFile.so).
     let dir = std::env::temp_dir().join(format!("rigmap-oni-{}", std::process::id()));
@@ -258,8 +314,9 @@ fn an_oni_recording_from_openni2s_own_recorder_plays_through_its_file_driver() {
     }
     drop(played);
     // The Recorder writes every frame the stream made while it ran: the ones read, give or
-    // take one at either end.
-    assert!((19..=22).contains(&frames.len()), "{} frames", frames.len());
+    // take one at either end, and more where the reader was kept waiting (a loaded machine),
+    // as the stream runs on at 30 a second meanwhile.
+    assert!(frames.len() >= 19, "{} frames", frames.len());
     let found = live
         .iter()
         .filter(|l| frames.iter().any(|p| p.depth_mm == l.depth_mm))

@@ -23,12 +23,28 @@ fn driver_error(why: impl Into<String>) -> DepthError {
     }
 }
 
+/// Starts OpenNI2 for a caller, who shuts it down again when done (OpenNI2 counts
+/// initialisations). The first start in a process takes one more, never given back, so OpenNI2
+/// never comes to its last shutdown: Debian's libOpenNI2 (2.2) crashes in `oniInitialize` when
+/// started again after that (it checks a thread of the run before that is gone), and a
+/// service reopens its source after an unplugged sensor or a reload.
+pub fn init() -> Result<(), openni2::Status> {
+    static KEPT: std::sync::Mutex<bool> = std::sync::Mutex::new(false);
+    let mut kept = KEPT.lock().unwrap_or_else(|e| e.into_inner());
+    openni2::init()?;
+    if !*kept {
+        openni2::init()?;
+        *kept = true;
+    }
+    Ok(())
+}
+
 /// OpenNI2, initialised for as long as this lives (OpenNI2 counts initialisations).
 struct Library;
 
 impl Library {
     fn start() -> Result<Library, DepthError> {
-        openni2::init().map_err(|e| {
+        init().map_err(|e| {
             driver_error(format!(
                 "OpenNI2 could not start: {}; {}",
                 match e {

@@ -113,7 +113,7 @@ impl KinectSource {
                  there (under systemd, into the unit's WorkingDirectory)"
             )));
         }
-        openni2::init().map_err(|e| {
+        crate::depth::openni::init().map_err(|e| {
             open_error(format!(
                 "OpenNI2 could not start ({e:?}): install libopenni2-0"
             ))

@@ -13,7 +13,7 @@ fn status(what: &str, s: openni2::Status) -> String {
 }
 
 fn start() -> Result<(), DepthError> {
-    openni2::init().map_err(|e| DepthError::Driver {
+    crate::depth::openni::init().map_err(|e| DepthError::Driver {
         driver: "openni2",
         why: format!(
             "{}; {}",
