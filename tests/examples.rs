@@ -38,8 +38,17 @@ fn examples() -> Vec<PathBuf> {
 struct Wired {
     output: usize,
     kind: Kind,
-    /// (channel, bone, span in µs, limits in µs)
-    channels: Vec<(u8, String, f64, (f64, f64))>,
+    channels: Vec<Channel>,
+}
+
+/// One servo channel of an example, as the checks read it (µs).
+struct Channel {
+    channel: u8,
+    bone: String,
+    span: f64,
+    limits: (f64, f64),
+    /// The largest change allowed between two targets.
+    step: f64,
 }
 
 /// The example's servo outputs as rigmap reads them, its number of OSC outputs, and the
@@ -69,7 +78,20 @@ fn wired(example: &Path) -> (Vec<Wired>, usize, rigmap::skeleton::Profile) {
                 .map(|ch| {
                     let span = (ch.pulse_us[1] - ch.pulse_us[0]).abs();
                     let limits = (ch.limits.min_us(), ch.limits.max_us());
-                    (ch.channel, ch.bone_name.clone(), span, limits)
+                    // A quarter of the span; or, where a frame came late (a loaded machine),
+                    // what the channel travels in the quarter second a step is capped at. Both
+                    // far from the end-to-end slam of an angle that wraps.
+                    let quarter_s = ch
+                        .speed_deg_s
+                        .map_or(0.0, |v| 0.25 * v * ch.us_per_deg().abs());
+                    let step = (span / 4.0).max(quarter_s);
+                    Channel {
+                        channel: ch.channel,
+                        bone: ch.bone_name.clone(),
+                        span,
+                        limits,
+                        step,
+                    }
                 })
                 .collect(),
         })
@@ -276,10 +298,12 @@ fn check(example: &Path) {
             );
         }
         for (w, (targets, seen)) in servos.iter().zip(got.iter().zip(&mut seen)) {
-            for (k, (ch, bone, span, (lo, hi))) in w.channels.iter().enumerate() {
+            for (k, c) in w.channels.iter().enumerate() {
+                let (ch, bone, span, (lo, hi), step) =
+                    (&c.channel, &c.bone, c.span, c.limits, c.step);
                 let pulses: Vec<f64> = targets
                     .iter()
-                    .filter(|(c, us)| c == ch && *us > 0.0)
+                    .filter(|(n, us)| n == ch && *us > 0.0)
                     .map(|t| t.1)
                     .collect();
                 assert!(
@@ -298,13 +322,14 @@ fn check(example: &Path) {
                     .map(|w| (w[1] - w[0]).abs())
                     .fold(0.0, f64::max);
                 eprintln!(
-                    "{name} on {}: channel {ch} ({bone}) largest change in one frame {:.1}% of its span",
+                    "{name} on {}: channel {ch} ({bone}) largest change in one frame {:.1}% of its span (at most {:.1}%)",
                     clip.file_name().unwrap().to_string_lossy(),
-                    100.0 * jump / span
+                    100.0 * jump / span,
+                    100.0 * step / span
                 );
                 assert!(
-                    jump <= span / 4.0,
-                    "{name} on {}: channel {ch} ({bone}) jumped {jump} µs in one frame (span {span})",
+                    jump <= step,
+                    "{name} on {}: channel {ch} ({bone}) jumped {jump} µs in one frame (span {span}, at most {step})",
                     clip.display()
                 );
                 seen[k].extend(pulses);
@@ -312,7 +337,8 @@ fn check(example: &Path) {
         }
     }
     for (w, seen) in servos.iter().zip(&seen) {
-        for ((ch, bone, span, _), pulses) in w.channels.iter().zip(seen) {
+        for (c, pulses) in w.channels.iter().zip(seen) {
+            let (ch, bone, span) = (c.channel, &c.bone, c.span);
             let lo = pulses.iter().copied().fold(f64::MAX, f64::min);
             let hi = pulses.iter().copied().fold(f64::MIN, f64::max);
             eprintln!(

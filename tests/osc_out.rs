@@ -64,6 +64,15 @@ struct Receiver {
     port: u16,
 }
 
+/// An OSC message with no arguments, encoded.
+fn lone_message(addr: &str) -> Vec<u8> {
+    rosc::encoder::encode(&rosc::OscPacket::Message(rosc::OscMessage {
+        addr: addr.into(),
+        args: vec![],
+    }))
+    .unwrap()
+}
+
 impl Receiver {
     fn spawn(mut cmd: Command, ready: &str, port: u16) -> Receiver {
         let mut child = cmd
@@ -84,11 +93,7 @@ impl Receiver {
         let mut r = Receiver { child, lines, port };
         // Probe until the receiver shows it is listening.
         let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
-        let msg = rosc::encoder::encode(&rosc::OscPacket::Message(rosc::OscMessage {
-            addr: "/probe".into(),
-            args: vec![],
-        }))
-        .unwrap();
+        let msg = lone_message("/probe");
         let deadline = Instant::now() + Duration::from_secs(10);
         loop {
             let exited = r.child.try_wait().unwrap();
@@ -116,11 +121,7 @@ impl Receiver {
     fn collect(mut self, settle: Duration) -> Vec<String> {
         std::thread::sleep(settle);
         let end = UdpSocket::bind("127.0.0.1:0").unwrap();
-        let msg = rosc::encoder::encode(&rosc::OscPacket::Message(rosc::OscMessage {
-            addr: "/end-of-test".into(),
-            args: vec![],
-        }))
-        .unwrap();
+        let msg = lone_message("/end-of-test");
         let deadline = Instant::now() + Duration::from_secs(10);
         let mut lines = Vec::new();
         'read: while Instant::now() < deadline {

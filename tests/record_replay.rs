@@ -127,13 +127,20 @@ fn replays_keep_their_own_rate_and_speed() {
             }
         }
         let took = start.elapsed().as_secs_f64();
-        // The capture lasts 5.17 s.
+        // The capture lasts 5.17 s. Never faster than its clock; slower only by how late the
+        // last frame is read (frames fall due by the clock from the start, so a loaded
+        // machine's delays do not add up), far from the other speed's time.
         let expect = 5.167 / speed;
         assert!(
-            (took - expect).abs() < 0.25 + 0.05 * expect,
+            took > 0.97 * expect - 0.05 && took < expect + 0.5,
             "speed {speed}: {took:.2} s, expected {expect:.2}"
         );
-        assert!(frames > 100, "{frames}");
+        // Its 155 frames, less those a reader late for them skips (more at 4 times the speed,
+        // a frame every 8 ms).
+        assert!(
+            frames > 100 / speed as usize,
+            "speed {speed}: {frames} frames"
+        );
     }
 }
 

@@ -2,7 +2,7 @@
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
@@ -68,10 +68,10 @@ fn exchange(addr: &str, request: &str) -> (u16, String) {
 /// The service's state, once it has one (503 "starting" until the frame loop publishes its
 /// first).
 pub fn state(port: u16) -> Value {
-    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    let deadline = Instant::now() + Duration::from_secs(10);
     loop {
         let (status, body) = http(port, "GET", "/state", "");
-        if status == 503 && body.starts_with("starting") && std::time::Instant::now() < deadline {
+        if status == 503 && body.starts_with("starting") && Instant::now() < deadline {
             std::thread::sleep(Duration::from_millis(50));
             continue;
         }
@@ -82,18 +82,18 @@ pub fn state(port: u16) -> Value {
 
 /// Waits (up to 5 s) until the state's `key` is `want`: it is published ten times a second.
 pub fn state_becomes(port: u16, key: &str, want: Value) {
-    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    let deadline = Instant::now() + Duration::from_secs(5);
     loop {
         let now = state(port);
         if now[key] == want {
             return;
         }
         assert!(
-            std::time::Instant::now() < deadline,
+            Instant::now() < deadline,
             "{key} is {} not {want}",
             now[key]
         );
-        std::thread::sleep(std::time::Duration::from_millis(50));
+        std::thread::sleep(Duration::from_millis(50));
     }
 }
 
