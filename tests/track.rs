@@ -376,6 +376,27 @@ fn a_walkers_feet_are_read_at_their_ankles_from_the_whole_foot_not_its_tip() {
 }
 
 #[test]
+fn a_walker_turned_away_has_each_foot_on_its_own_side() {
+    // The mannequin walking 2.5 m from the sensor, turned 45° to its right: a foot put forward
+    // is on the other side of the other in X, so sides read along X alone crossed the legs
+    // (left foot within 10 cm in 60% of the frames, left knee 57%); read across the body as its
+    // turn has it, 77% and 77%.
+    let walk = (
+        "gltf/godot_mannequiny.glb",
+        "bvh/cmu_131_01_start_walk_stop.bvh",
+    );
+    let path = rendered("turned-walk", walk, None, (2.5, -45.0), Some(60));
+    let report = score(&path);
+    let within = |joint: &str| report.joints[joint].within_10cm;
+    let (foot, knee) = (within("left_foot"), within("left_knee"));
+    assert!(
+        foot >= 0.7 && knee >= 0.7,
+        "left foot {foot}, left knee {knee}"
+    );
+    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+}
+
+#[test]
 fn someone_whose_head_the_view_cuts_off_is_sized_as_an_adult() {
     // The mannequin (1.8 m) waving 1.5 m from the sensor, which sees up to 1.49 m above the
     // floor there: the top of the view cuts through their head. Sized by what the view shows

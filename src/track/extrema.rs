@@ -10,7 +10,8 @@
 //! away. Heights run from the floor under the person, where it is known. Of the extremities a
 //! third of the height above the middle, the one nearest the body's axis is the head; those in
 //! the lowest third are the feet (but for one at the bottom of the view, where a leg leaves
-//! it); the rest are the hands, left and right by side (the performer faces the sensor).
+//! it); the rest are the hands. Left and right are told by side (the performer faces the
+//! sensor), across the body as its turn has it.
 //!
 //! The body's turn is read from its torso seen from above: the line its visible surface makes
 //! between the belly and the chest (a least-squares fit of the points there), steadied over
@@ -431,13 +432,29 @@ impl Extrema {
                 let _ = hands.push(k);
             }
         }
-        // The performer faces the sensor: their left is the sensor's right, −X.
+        let figure = Figure {
+            labels,
+            frame,
+            info,
+            person,
+        };
+        let back = backwards(figure, self.segmenter.points(), &middle, bottom.y, height);
+        // Steadied by the turn of the frames before.
+        let back = memory.map_or(back, |m| {
+            (m.back * (1.0 - TURN_GAIN) + back * TURN_GAIN).normalize()
+        });
+        // The performer faces the sensor, turned as their torso shows: their left is the
+        // sensor's right (−X) turned with them. Of two hands or feet, the left is the one
+        // farther that way from the middle: a foot put forward in a stance turned 45° can be
+        // on the other side of the other in X alone.
+        let left_dir = Vector3::new(-back.z, 0.0, back.x);
+        let leftness = |k: usize| (points[k].1 - middle).dot(&left_dir);
         let by_side = |ks: &[usize]| -> (Option<usize>, Option<usize>) {
             match ks {
                 [] => (None, None),
-                [k] if points[*k].1.x < middle.x => (Some(*k), None),
+                [k] if leftness(*k) > 0.0 => (Some(*k), None),
                 [k] => (None, Some(*k)),
-                [a, b, ..] if points[*a].1.x <= points[*b].1.x => (Some(*a), Some(*b)),
+                [a, b, ..] if leftness(*a) >= leftness(*b) => (Some(*a), Some(*b)),
                 [a, b, ..] => (Some(*b), Some(*a)),
             }
         };
@@ -449,20 +466,9 @@ impl Extrema {
             Point3::new(top.x - across * height, top.y - down * height, middle.z)
         };
         let found = |k: Option<usize>| k.map(|k| points[k].0);
-        let figure = Figure {
-            labels,
-            frame,
-            info,
-            person,
-        };
         let body = found(head)
             .and_then(|crown| Silhouette::measure(figure, crown, start, height, bottom.y));
         let inward = |i: usize, mm: f64, behind: f64| paths.inward(i, mm, behind);
-        let back = backwards(figure, self.segmenter.points(), &middle, bottom.y, height);
-        // Steadied by the turn of the frames before.
-        let back = memory.map_or(back, |m| {
-            (m.back * (1.0 - TURN_GAIN) + back * TURN_GAIN).normalize()
-        });
         let head_radius = HEAD_RADIUS * height;
         let mut s = SkeletonFrame::empty(Profile::Nite, frame.time_s, person.id);
         let mut set = |name: &str, p: Point3<f64>, confidence: f32| {
@@ -499,7 +505,7 @@ impl Extrema {
             None => {
                 let mut pelvis = at(start, HIP_BEHIND * height);
                 pelvis.y = bottom.y + HIP_UP * height;
-                let left = Vector3::new(-back.z, 0.0, back.x) * (HIP_HALF * height);
+                let left = left_dir * (HIP_HALF * height);
                 ([pelvis + left, pelvis - left], 0.5)
             }
         };
