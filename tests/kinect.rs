@@ -11,7 +11,10 @@ use std::process::{Command, Output};
 use std::sync::Mutex;
 
 /// The tests that load OpenNI2 into this process take turns: the library is one per process,
-/// and one test's shutdown must not meet another's device or the Dummy's frame thread.
+/// and one test's shutdown must not meet another's device or the Dummy's frame thread. Taking
+/// turns, each starts OpenNI2 after another has shut it: before `rigmap::depth::openni::init`
+/// kept it started, this binary died of a SIGSEGV in `oniInitialize` on every run (the device
+/// test starting it after the recording test), and now and then when they overlapped.
 static IN_PROCESS: Mutex<()> = Mutex::new(());
 
 /// Debian's OpenNI2 redistributable directory (`OPENNI2_REDIST`, as for the build).
@@ -225,8 +228,8 @@ fn a_depth_sensor_opened_again_in_the_same_process_delivers_again() {
     use rigmap::depth::openni::OpenNiDepth;
     use rigmap::depth::{DepthFrame, DepthSource, Read};
     // In this process: what the service does when it reopens a source (a sensor unplugged and
-    // plugged in again, a reload): the first opening is closed, OpenNI2's last user gone, and
-    // the device opened again. Debian's libOpenNI2 crashed starting again after that.
+    // plugged in again, a reload): each opening closed before the next, a sensor and a
+    // recording in turn, and each delivers.
     let _turn = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
     let dir = std::env::temp_dir().join(format!("rigmap-reopen-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
