@@ -79,8 +79,9 @@ fn wired(example: &Path) -> (Vec<Wired>, usize, rigmap::skeleton::Profile) {
                     let span = (ch.pulse_us[1] - ch.pulse_us[0]).abs();
                     let limits = (ch.limits.min_us(), ch.limits.max_us());
                     // A quarter of the span; or, where a frame came late (a loaded machine),
-                    // what the channel travels in the quarter second a step is capped at. Both
-                    // far from the end-to-end slam of an angle that wraps.
+                    // what the channel travels in the quarter second a step is capped at (half
+                    // the span at most, on the examples' fastest channel). Both short of the
+                    // end-to-end slam of an angle that wraps.
                     let quarter_s = ch
                         .speed_deg_s
                         .map_or(0.0, |v| 0.25 * v * ch.us_per_deg().abs());
