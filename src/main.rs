@@ -34,6 +34,8 @@ enum Command {
     Synth(rigmap::cmd::synth::Args),
     /// Score a tracker on a synthetic take: joints within 10 cm, errors, users found, id swaps.
     TrackEval(rigmap::cmd::track_eval::Args),
+    /// Grow the tracker's body-part forest from synthetic takes.
+    TrackTrain(rigmap::cmd::track_train::Args),
     /// Move one servo channel slowly, inside its limits, to calibrate a puppet.
     Servo(rigmap::cmd::servo::Args),
     /// Learn the performer's range of motion per servo channel from a recording (range = "kinetic").
@@ -79,6 +81,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Servo(args)) => rigmap::cmd::servo::run(args),
         Some(Command::Synth(args)) => rigmap::cmd::synth::run(args),
         Some(Command::TrackEval(args)) => rigmap::cmd::track_eval::run(args),
+        Some(Command::TrackTrain(args)) => rigmap::cmd::track_train::run(args),
         Some(Command::Range(args)) => rigmap::cmd::range::run(args),
         Some(Command::Ports(args)) => rigmap::cmd::ports::run(args),
         Some(Command::Completions { shell }) => {

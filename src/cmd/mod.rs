@@ -14,3 +14,4 @@ pub mod sensor;
 pub mod servo;
 pub mod synth;
 pub mod track_eval;
+pub mod track_train;

@@ -144,7 +144,7 @@ fn write_snapshot(
 ) -> Result<()> {
     use crate::skeleton::Profile;
     use crate::track::Tracker;
-    let mut tracker = crate::track::extrema::Extrema::default();
+    let mut tracker = crate::track::learned::Learned::default();
     let mut users = Vec::new();
     tracker.track(info, frame, &mut users);
     let (people, labels) = tracker.people();

@@ -10,6 +10,8 @@ pub mod baseline;
 pub mod eval;
 pub mod extrema;
 pub mod floor;
+pub mod forest;
+pub mod learned;
 pub mod segment;
 
 use nalgebra::Point3;
@@ -73,8 +75,10 @@ impl TrackedUser {
 pub fn by_name(name: &str) -> Option<Box<dyn Tracker>> {
     match name {
         "baseline" => Some(Box::new(baseline::Baseline::default())),
-        // rigmap's own, the default: today the extrema tracker.
-        "rigmap" | "extrema" => Some(Box::new(extrema::Extrema::default())),
+        // rigmap's own, the default: the extrema tracker's people, their joints placed by the
+        // body-part forest.
+        "rigmap" => Some(Box::new(learned::Learned::default())),
+        "extrema" => Some(Box::new(extrema::Extrema::default())),
         _ => None,
     }
 }

@@ -1,0 +1,289 @@
+//! `rigmap track-train`: grows the body-part forest of rigmap's tracker
+//! ([`crate::track::forest`]) from synthetic takes.
+//!
+//! # Format
+//!
+//! `rigmap track-train TAKE.rdepth|DIR ... --out MODEL.rmf [--trees N] [--depth N]
+//! [--every N] [--pixels N] [--features N] [--thresholds N] [--min-samples N] [--seed N]
+//! [--threads N]`
+//!
+//! Every `--every`th frame of each take `rigmap synth` made (with its truth and labels) is one
+//! image per person in it: their depth alone, as rigmap's segmentation gives it (the person it
+//! finds who holds most of their true pixels: the forest learns from what it will be given),
+//! each pixel the part of the nite joint nearest it. Each tree is grown on `--pixels` pixels drawn from every image; then how far each
+//! part's joint lies behind its mode is measured on the images (the median over them). The model
+//! is written to `--out`, and its SHA-256 printed. The same takes and options give the same
+//! bytes.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use nalgebra::Point3;
+use sha2::Digest;
+
+use crate::depth::DepthFrame;
+use crate::depth::paced::Frames;
+use crate::depth::rdepth::Reader;
+use crate::skeleton::Profile;
+use crate::track::Tracker as _;
+use crate::track::extrema::Extrema;
+use crate::track::forest::{self, Body, Forest, Growth, Image, PARTS};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Synthetic takes (`rigmap synth`), or folders of them (their `.rdepth` files).
+    #[arg(required = true)]
+    pub takes: Vec<PathBuf>,
+    /// The model file to write.
+    #[arg(long, value_name = "MODEL.rmf")]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub trees: usize,
+    /// The trees' greatest depth.
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    pub depth: usize,
+    /// Take every Nth frame of each take.
+    #[arg(long, default_value_t = 4, value_name = "N")]
+    pub every: usize,
+    /// Pixels drawn per image for each tree.
+    #[arg(long, default_value_t = 300, value_name = "N")]
+    pub pixels: usize,
+    /// Random features tried per node.
+    #[arg(long, default_value_t = 200, value_name = "N")]
+    pub features: usize,
+    /// Thresholds tried per feature.
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    pub thresholds: usize,
+    /// A node with fewer training pixels than this is a leaf.
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    pub min_samples: usize,
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub seed: u64,
+    /// Threads that try a node's features.
+    #[arg(long, default_value_t = 2, value_name = "N")]
+    pub threads: usize,
+}
+
+/// The takes named: files as they are, folders' `.rdepth` files in name order.
+fn takes(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut inside: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|e| e == "rdepth"))
+                .collect();
+            inside.sort();
+            out.extend(inside);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// One image to train on, its true joints (sensor mm), and how its pixels unproject.
+struct Example {
+    image: Image,
+    joints: [Point3<f64>; PARTS],
+    take: usize,
+}
+
+/// Each person of every `every`th frame of `path` with truth.
+fn read(
+    path: &Path,
+    every: usize,
+    take: usize,
+    out: &mut Vec<Example>,
+) -> Result<crate::depth::DepthInfo> {
+    let mut reader = Reader::open(path)?;
+    if !reader.has_truth() {
+        bail!(
+            "{}: no truth in it (train on takes `rigmap synth` made)",
+            path.display()
+        );
+    }
+    let info = reader.info().clone();
+    let names: Vec<&str> = Profile::Nite
+        .skeleton()
+        .joints
+        .iter()
+        .map(|j| j.name)
+        .collect();
+    let (w, h) = (usize::from(info.width), usize::from(info.height));
+    let mut frame = DepthFrame::new(info.width, info.height);
+    // The tracker's own segmentation over every frame (its floor and background learn from
+    // them all): the forest learns from the pixels it will be given.
+    let mut tracker = Extrema::default();
+    let mut users = Vec::new();
+    let mut k = 0usize;
+    while reader.next_frame(&mut frame)? {
+        k += 1;
+        tracker.track(&info, &frame, &mut users);
+        if (k - 1) % every.max(1) != 0 {
+            continue;
+        }
+        let (people, segmented) = tracker.people();
+        let Some(truth) = reader.truth() else {
+            continue;
+        };
+        for user in &truth.users {
+            let Some(nite) = user.joints.get("nite") else {
+                continue;
+            };
+            let mut joints = [Point3::origin(); PARTS];
+            if names.len() != PARTS
+                || !names.iter().zip(&mut joints).all(|(n, j)| {
+                    nite.get(*n)
+                        .map(|p| *j = Point3::new(p[0], p[1], p[2]))
+                        .is_some()
+                })
+            {
+                continue;
+            }
+            // The person segmented who holds most of this user's pixels.
+            let truth_labels = reader.labels();
+            let Some(label) = people
+                .iter()
+                .map(|p| {
+                    let shared = segmented
+                        .iter()
+                        .zip(truth_labels)
+                        .filter(|&(&s, &t)| s == p.label && t == user.id)
+                        .count();
+                    (shared, p.label)
+                })
+                .filter(|&(shared, _)| shared > 0)
+                .max()
+                .map(|(_, label)| label)
+            else {
+                continue;
+            };
+            let mut depth = vec![0u16; w * h];
+            let mut pixels = Vec::new();
+            for (i, (&l, &d)) in segmented.iter().zip(&frame.depth_mm).enumerate() {
+                if l != label || d == 0 {
+                    continue;
+                }
+                depth[i] = d;
+                let p = info.point((i % w) as f64, (i / w) as f64, f64::from(d));
+                let part = joints
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| (a.1 - p).norm().total_cmp(&(b.1 - p).norm()))
+                    .map_or(0, |(k, _)| k);
+                pixels.push(((i % w) as u16, (i / w) as u16, part as u8));
+            }
+            if pixels.len() < 50 {
+                continue;
+            }
+            out.push(Example {
+                image: Image {
+                    depth,
+                    width: w,
+                    height: h,
+                    fx: info.intrinsics.fx as f32,
+                    pixels,
+                },
+                joints,
+                take,
+            });
+        }
+    }
+    Ok(info)
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let files = takes(&args.takes)?;
+    if files.is_empty() {
+        bail!("no takes to train on in {:?}", args.takes);
+    }
+    let start = Instant::now();
+    let mut examples = Vec::new();
+    let mut infos = Vec::new();
+    for (k, f) in files.iter().enumerate() {
+        infos.push(read(f, args.every, k, &mut examples)?);
+    }
+    let pixels: usize = examples.iter().map(|e| e.image.pixels.len()).sum();
+    eprintln!(
+        "track-train: {} images of {} takes, {pixels} pixels, read in {:.0} s",
+        examples.len(),
+        files.len(),
+        start.elapsed().as_secs_f64()
+    );
+    let growth = Growth {
+        trees: args.trees,
+        depth: args.depth,
+        min_samples: args.min_samples,
+        features: args.features,
+        thresholds: args.thresholds,
+        pixels_per_image: args.pixels,
+        seed: args.seed,
+        threads: args.threads,
+    };
+    let (examples, images): (Vec<_>, Vec<_>) = examples
+        .into_iter()
+        .map(|e| ((e.joints, e.take), e.image))
+        .unzip();
+    let grown = Instant::now();
+    let mut forest = forest::grow(&images, &growth, |t| {
+        eprintln!(
+            "track-train: tree {} grown, {:.0} s",
+            t + 1,
+            grown.elapsed().as_secs_f64()
+        );
+    });
+    learn_behind(&mut forest, &images, &examples, &infos);
+    let bytes = forest.to_bytes();
+    std::fs::write(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
+    let digest = hex::encode(sha2::Sha256::digest(&bytes));
+    println!(
+        "track-train: {} ({} trees, {:.1} MB) in {:.0} s, sha256 {digest}",
+        args.out.display(),
+        forest.trees(),
+        bytes.len() as f64 / 1e6,
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// Where each joint lies from its part's mode (mostly behind it): the median over every fourth
+/// image, per axis.
+fn learn_behind(
+    forest: &mut Forest,
+    images: &[Image],
+    examples: &[([Point3<f64>; PARTS], usize)],
+    infos: &[crate::depth::DepthInfo],
+) {
+    let mut behind: Vec<Vec<[f32; 3]>> = vec![Vec::new(); PARTS];
+    let mut scratch = forest::Scratch::default();
+    for (image, (joints, take)) in images.iter().zip(examples).step_by(4) {
+        let info = &infos[*take];
+        let body = Body {
+            depth: &image.depth,
+            width: image.width,
+            height: image.height,
+            fx: image.fx,
+            mirrored: false,
+        };
+        let rows = (0, image.height - 1);
+        let columns = (0, image.width - 1);
+        let point = |u: usize, v: usize, d: f64| info.point(u as f64, v as f64, d);
+        let found = forest.joints(&body, rows, columns, 1, point, &mut scratch);
+        for (k, p) in found.iter().enumerate() {
+            if let Some(p) = p {
+                let t = joints[k].map(|c| c as f32);
+                behind[k].push([t.x - p.p.x, t.y - p.p.y, t.z - p.p.z]);
+            }
+        }
+    }
+    for (b, v) in forest.offset_mm.iter_mut().zip(behind) {
+        for (axis, o) in b.iter_mut().enumerate() {
+            let mut a: Vec<f32> = v.iter().map(|x| x[axis]).collect();
+            a.sort_by(f32::total_cmp);
+            *o = a.get(a.len() / 2).copied().unwrap_or(0.0);
+        }
+    }
+}

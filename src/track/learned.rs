@@ -1,0 +1,174 @@
+//! rigmap's tracker: the extrema tracker's people and skeletons ([`super::extrema`]), each
+//! joint then put where the body-part forest ([`super::forest`]) finds its part, where it finds
+//! it densely enough.
+
+use std::sync::{Arc, OnceLock};
+
+use nalgebra::Point3;
+
+use super::extrema::Extrema;
+use super::forest::{Body, Forest, PARTS, Proposal, Scratch};
+use super::{TrackedUser, Tracker, to_performer};
+use crate::depth::{DepthFrame, DepthInfo};
+use crate::skeleton::Profile;
+use crate::skeleton::frame::JointSample;
+
+/// The model rigmap ships (`models/`), read once.
+static MODEL: &[u8] = include_bytes!("../../models/forest-v1.rmf");
+
+/// The forest rigmap ships.
+pub fn shipped() -> Arc<Forest> {
+    static FOREST: OnceLock<Arc<Forest>> = OnceLock::new();
+    FOREST
+        .get_or_init(|| {
+            // The file is part of the build, and a test reads it: it cannot be broken here.
+            Arc::new(Forest::from_bytes(MODEL).expect("the shipped forest reads"))
+        })
+        .clone()
+}
+
+/// A part's mode at least this dense (its weights: a pixel's share times its depth in metres
+/// squared) places its joint; below it, the extrema tracker's joint stands.
+const DENSE: f32 = 1.0;
+
+/// About this many of a person's pixels are classified: every one of a person as small, every
+/// `stride`th across and down of a larger one.
+const CLASSIFIED: usize = 1000;
+
+pub struct Learned {
+    extrema: Extrema,
+    forest: Arc<Forest>,
+    /// The person being classified's depth alone (0 elsewhere).
+    body: Vec<u16>,
+    scratch: Scratch,
+    /// Per nite joint, whether the forest places it.
+    from_forest: [bool; PARTS],
+}
+
+impl Default for Learned {
+    fn default() -> Learned {
+        Learned::new(shipped())
+    }
+}
+
+impl Learned {
+    pub fn new(forest: Arc<Forest>) -> Learned {
+        let mut from_forest = [true; PARTS];
+        let names = Profile::Nite.skeleton().joints.iter().map(|j| j.name);
+        for (f, name) in from_forest.iter_mut().zip(names) {
+            *f = !EXTREMA_KEEPS.contains(&name);
+        }
+        Learned {
+            from_forest,
+            extrema: Extrema::default(),
+            forest,
+            body: Vec::new(),
+            scratch: Scratch::default(),
+        }
+    }
+}
+
+impl Learned {
+    /// The people of the last frame, and per pixel which (their `label`, 0 for nobody).
+    pub fn people(&self) -> (&[super::segment::Person], &[u32]) {
+        self.extrema.people()
+    }
+}
+
+impl Tracker for Learned {
+    fn name(&self) -> &str {
+        "rigmap"
+    }
+
+    fn labels(&self) -> Option<(&[u32], heapless::Vec<u32, 16>)> {
+        self.extrema.labels()
+    }
+
+    fn track(&mut self, info: &DepthInfo, frame: &DepthFrame, users: &mut Vec<TrackedUser>) {
+        self.extrema.track(info, frame, users);
+        let n = frame.depth_mm.len();
+        if self.body.len() != n {
+            self.body = vec![0; n];
+            self.scratch = Scratch::with_capacity(n);
+        }
+        let (people, labels) = self.extrema.people();
+        let w = usize::from(frame.width);
+        for user in users.iter_mut() {
+            let Some(person) = people.iter().find(|p| p.id == user.id) else {
+                continue;
+            };
+            let (r0, r1) = person.rows;
+            let (c0, c1) = person.columns;
+            for v in r0..=r1 {
+                for u in c0..=c1 {
+                    let i = v * w + u;
+                    self.body[i] = if labels[i] == person.label {
+                        frame.depth_mm[i]
+                    } else {
+                        0
+                    };
+                }
+            }
+            let body = Body {
+                depth: &self.body,
+                width: w,
+                height: usize::from(frame.height),
+                fx: info.intrinsics.fx as f32,
+                mirrored: info.mirrored,
+            };
+            let stride = (person.pixels as f64 / CLASSIFIED as f64).sqrt().ceil() as usize;
+            let point = |u: usize, v: usize, d: f64| info.point(u as f64, v as f64, d);
+            let found = self.forest.joints(
+                &body,
+                person.rows,
+                person.columns,
+                stride,
+                point,
+                &mut self.scratch,
+            );
+            place(user, &found, &self.from_forest);
+            for v in r0..=r1 {
+                self.body[v * w + c0..=v * w + c1].fill(0);
+            }
+        }
+    }
+}
+
+/// The joints the extrema tracker keeps: its crown and toes, walked to over the surface, placed
+/// the head and the feet better on the validation takes (the head 63% within 10 cm to the
+/// forest's 59%, the feet 48% to 46%). The forest places the rest.
+const EXTREMA_KEEPS: [&str; 3] = ["head", "left_foot", "right_foot"];
+
+/// The joints the forest finds densely enough, in place of the extrema tracker's.
+fn place(user: &mut TrackedUser, found: &[Option<Proposal>; PARTS], from: &[bool; PARTS]) {
+    let joints = user.skeleton.joints.iter_mut().zip(found).zip(from);
+    for ((j, f), from) in joints {
+        let Some(f) = f.filter(|f| *from && f.density >= DENSE) else {
+            continue;
+        };
+        let p = Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z));
+        *j = JointSample {
+            confidence: j.confidence.max(0.8),
+            ..JointSample::tracked(to_performer(&p))
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sha2::Digest;
+
+    #[test]
+    fn the_shipped_forest_is_the_one_its_checksum_names_and_reads() {
+        let sum = include_str!("../../models/forest-v1.rmf.sha256");
+        let want = sum.split_whitespace().next().unwrap();
+        assert_eq!(hex::encode(sha2::Sha256::digest(MODEL)), want);
+        let forest = shipped();
+        assert_eq!(forest.trees(), 3);
+        // Every part's offset puts its joint behind the surface, by less than a body's depth.
+        for (k, o) in forest.offset_mm.iter().enumerate() {
+            assert!(o[2] > 0.0 && o[2] < 200.0, "part {k}: {o:?}");
+        }
+    }
+}
