@@ -496,3 +496,62 @@ fn a_depth_recording_replays_as_a_tracked_performer() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn track_train_grows_the_same_model_twice_and_refuses_a_take_without_truth() {
+    let dir = scratch("train");
+    let take = dir.join("walk.rdepth");
+    synth(
+        &take,
+        &["--resolution", "320x240", "--frames", "8", "--seed", "2"],
+    );
+    let grow = |out: &Path| {
+        let o = rigmap(&[
+            "track-train",
+            take.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--trees",
+            "1",
+            "--depth",
+            "6",
+            "--every",
+            "2",
+            "--pixels",
+            "100",
+            "--features",
+            "20",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let (a, b) = (dir.join("a.rmf"), dir.join("b.rmf"));
+    let said = grow(&a);
+    grow(&b);
+    let bytes = std::fs::read(&a).unwrap();
+    assert_eq!(
+        bytes,
+        std::fs::read(&b).unwrap(),
+        "the same seed grows the same"
+    );
+    let forest = rigmap::track::forest::Forest::from_bytes(&bytes).unwrap();
+    assert_eq!(forest.trees(), 1);
+    use sha2::Digest;
+    let digest = hex::encode(sha2::Sha256::digest(&bytes));
+    assert!(said.contains(&digest), "{said}");
+    // A recording without truth: refused, naming it.
+    let plain = dir.join("plain.rdepth");
+    let info = Reader::open(&take).unwrap().info().clone();
+    let w = rigmap::depth::rdepth::Writer::create(&plain, &info, false).unwrap();
+    w.finish().unwrap();
+    let o = rigmap(&[
+        "track-train",
+        plain.to_str().unwrap(),
+        "--out",
+        dir.join("c.rmf").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("plain.rdepth: no truth in it"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -77,7 +77,11 @@ fn take(name: &str, second: bool, frames: usize) -> std::path::PathBuf {
 
 /// rigmap's tracker on the take at `path`, as `rigmap track-eval` scores it.
 fn score(path: &std::path::Path) -> rigmap::track::eval::Report {
-    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+    score_by("rigmap", path)
+}
+
+fn score_by(tracker: &str, path: &std::path::Path) -> rigmap::track::eval::Report {
+    let mut tracker = rigmap::track::by_name(tracker).unwrap();
     let report = rigmap::track::eval::evaluate(
         path,
         tracker.as_mut(),
@@ -380,18 +384,32 @@ fn a_walker_turned_away_has_each_foot_on_its_own_side() {
     // The mannequin walking 2.5 m from the sensor, turned 45° to its right: a foot put forward
     // is on the other side of the other in X, so sides read along X alone crossed the legs
     // (left foot within 10 cm in 60% of the frames, left knee 57%); read across the body as its
-    // turn has it, 77% and 77%.
+    // turn has it, 77% and 77%. The sides are the extrema tracker's rule: it is scored alone.
+    // rigmap's tracker keeps its feet, and places the rest by the forest: 69% of all joints
+    // within 10 cm to its 57%.
     let walk = (
         "gltf/godot_mannequiny.glb",
         "bvh/cmu_131_01_start_walk_stop.bvh",
     );
     let path = rendered("turned-walk", walk, None, (2.5, -45.0), Some(60));
-    let report = score(&path);
+    let report = score_by("extrema", &path);
     let within = |joint: &str| report.joints[joint].within_10cm;
     let (foot, knee) = (within("left_foot"), within("left_knee"));
     assert!(
         foot >= 0.7 && knee >= 0.7,
         "left foot {foot}, left knee {knee}"
+    );
+    let rigmap = score(&path);
+    assert!(
+        rigmap.joints["left_foot"].within_10cm >= 0.7,
+        "{:?}",
+        rigmap.joints["left_foot"]
+    );
+    assert!(
+        rigmap.overall.within_10cm > report.overall.within_10cm,
+        "rigmap {} against extrema {}",
+        rigmap.overall.within_10cm,
+        report.overall.within_10cm
     );
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }

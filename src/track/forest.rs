@@ -473,6 +473,10 @@ fn histogram_sum(bins: &[[u32; PARTS]]) -> [u32; PARTS] {
     h
 }
 
+/// A node still to grow: where it hangs (its parent split and side, or none for the root), its
+/// samples' range, its depth.
+type Pending = (Option<(usize, usize)>, usize, usize, usize);
+
 fn grow_tree(
     images: &[Image],
     samples: &mut [Sample],
@@ -480,9 +484,7 @@ fn grow_tree(
     rng: &mut fastrand::Rng,
 ) -> Tree {
     let mut tree = Tree::default();
-    // (where the node hangs: its parent split and side, or none for the root), range, depth.
-    let mut stack: Vec<(Option<(usize, usize)>, usize, usize, usize)> =
-        vec![(None, 0, samples.len(), 0)];
+    let mut stack: Vec<Pending> = vec![(None, 0, samples.len(), 0)];
     let threads = growth.threads.max(1);
     let mut right: Vec<Sample> = Vec::new();
     // c log2 c for every count a node can hold.

@@ -43,6 +43,7 @@ pub struct Learned {
     scratch: Scratch,
     /// Per nite joint, whether the forest places it.
     from_forest: [bool; PARTS],
+    last: heapless::Vec<Placed, 8>,
 }
 
 impl Default for Learned {
@@ -60,6 +61,7 @@ impl Learned {
         }
         Learned {
             from_forest,
+            last: heapless::Vec::new(),
             extrema: Extrema::default(),
             forest,
             body: Vec::new(),
@@ -126,7 +128,23 @@ impl Tracker for Learned {
                 point,
                 &mut self.scratch,
             );
-            place(user, &found, &self.from_forest);
+            let k = self.last.iter().position(|m| m.id == user.id);
+            let last = k.map(|k| &self.last[k]);
+            let placed = place(user, &found, &self.from_forest, last);
+            let memory = Placed {
+                id: user.id,
+                time_s: user.skeleton.time_s,
+                joints: placed,
+            };
+            match k {
+                Some(k) => self.last[k] = memory,
+                None => {
+                    if self.last.is_full() {
+                        self.last.remove(0);
+                    }
+                    let _ = self.last.push(memory);
+                }
+            }
             for v in r0..=r1 {
                 self.body[v * w + c0..=v * w + c1].fill(0);
             }
@@ -136,22 +154,54 @@ impl Tracker for Learned {
 
 /// The joints the extrema tracker keeps: its crown and toes, walked to over the surface, placed
 /// the head and the feet better on the validation takes (the head 63% within 10 cm to the
-/// forest's 59%, the feet 48% to 46%). The forest places the rest.
-const EXTREMA_KEEPS: [&str; 3] = ["head", "left_foot", "right_foot"];
+/// forest's 59%, the feet 48% to 46%); its hands scored about as the forest's (36% to 38%;
+/// held out 43.5% to 43.6%) and are steadier: the forest's hand of a waving arm wavers, and its
+/// forearm kept its length within 10% in 71% of the frames. The forest places the rest.
+const EXTREMA_KEEPS: [&str; 5] = ["head", "left_hand", "right_hand", "left_foot", "right_foot"];
 
-/// The joints the forest finds densely enough, in place of the extrema tracker's.
-fn place(user: &mut TrackedUser, found: &[Option<Proposal>; PARTS], from: &[bool; PARTS]) {
+/// Where the forest placed a user's joints in the last frame they were seen.
+struct Placed {
+    id: u32,
+    time_s: f64,
+    joints: [Option<Point3<f64>>; PARTS],
+}
+
+/// A joint the forest placed in the last frame too (at most this long before) moves this share
+/// of the way to where it finds it now: each frame's modes waver by a few centimetres (the
+/// pixels that vote change), which shakes the bones between them.
+const STEADY_GAIN: f64 = 0.5;
+const STEADY_S: f64 = 0.1;
+/// A joint found this much farther than the last frame's is taken as found (a limb moved fast).
+const STEADY_JUMP_MM: f64 = 150.0;
+
+/// The joints the forest finds densely enough, in place of the extrema tracker's, steadied by
+/// the last frame's; where each was placed (sensor mm).
+fn place(
+    user: &mut TrackedUser,
+    found: &[Option<Proposal>; PARTS],
+    from: &[bool; PARTS],
+    last: Option<&Placed>,
+) -> [Option<Point3<f64>>; PARTS] {
+    let mut placed = [None; PARTS];
+    let recent = last.filter(|l| user.skeleton.time_s - l.time_s <= STEADY_S);
     let joints = user.skeleton.joints.iter_mut().zip(found).zip(from);
-    for ((j, f), from) in joints {
+    for (k, ((j, f), from)) in joints.enumerate() {
         let Some(f) = f.filter(|f| *from && f.density >= DENSE) else {
             continue;
         };
-        let p = Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z));
+        let mut p = Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z));
+        if let Some(before) = recent.and_then(|l| l.joints[k])
+            && (p - before).norm() < STEADY_JUMP_MM
+        {
+            p = before + (p - before) * STEADY_GAIN;
+        }
+        placed[k] = Some(p);
         *j = JointSample {
             confidence: j.confidence.max(0.8),
             ..JointSample::tracked(to_performer(&p))
         };
     }
+    placed
 }
 
 #[cfg(test)]
