@@ -154,7 +154,7 @@ fn libfreenects_own_replay_gives_the_same_millimetres() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(
-        err.contains("fakenect replay of") && err.contains("tracked by extrema"),
+        err.contains("fakenect replay of") && err.contains("tracked by rigmap"),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -374,7 +374,7 @@ fn track_eval_scores_the_baseline_with_the_keys_scripts_read() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(doc["tracker"], "extrema");
+    assert_eq!(doc["tracker"], "rigmap");
     let mut files: Vec<_> = std::fs::read_dir(&pictures)
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -456,7 +456,7 @@ fn a_depth_recording_replays_as_a_tracked_performer() {
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("tracked by extrema"), "{err}");
+    assert!(err.contains("tracked by rigmap"), "{err}");
     let text = std::fs::read_to_string(&out).unwrap();
     let lines: Vec<serde_json::Value> = text
         .lines()

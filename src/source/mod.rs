@@ -341,7 +341,7 @@ pub fn open(settings: &SourceSettings) -> Result<Box<dyn Source>, SourceError> {
             let Some(t) = tracker.open() else {
                 return Err(SourceError::Open {
                     source_name: "replay".into(),
-                    message: "NiTE2 tracks OpenNI2 devices only: a depth file takes tracker = \"extrema\" or \"baseline\"".into(),
+                    message: "NiTE2 tracks OpenNI2 devices only: a depth file takes tracker = \"rigmap\", \"extrema\" or \"baseline\"".into(),
                 });
             };
             Box::new(tracked::TrackedSource::new(depth, t, Follow::First, false))
