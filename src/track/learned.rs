@@ -1,5 +1,5 @@
-//! rigmap's tracker: the extrema tracker's people and skeletons ([`super::extrema`]), each
-//! joint then put where the body-part forest ([`super::forest`]) finds its part, where it finds
+//! rigmap's tracker: the extrema tracker's people and skeletons ([`super::extrema`]), their
+//! joints then put where the body-part forest ([`super::forest`]) finds its part, where it finds
 //! it densely enough.
 
 use std::sync::{Arc, OnceLock};
@@ -152,12 +152,22 @@ impl Tracker for Learned {
     }
 }
 
-/// The joints the extrema tracker keeps: its crown and toes, walked to over the surface, placed
+/// The joints the extrema tracker keeps. Its crown and toes, walked to over the surface, placed
 /// the head and the feet better on the validation takes (the head 63% within 10 cm to the
-/// forest's 59%, the feet 48% to 46%); its hands scored about as the forest's (36% to 38%;
+/// forest's 59%, the feet 48% to 46%). Its hands scored about as the forest's (36% to 38%;
 /// held out 43.5% to 43.6%) and are steadier: the forest's hand of a waving arm wavers, and its
-/// forearm kept its length within 10% in 71% of the frames. The forest places the rest.
-const EXTREMA_KEEPS: [&str; 5] = ["head", "left_hand", "right_hand", "left_foot", "right_foot"];
+/// forearm kept its length within 10% in 71% of the frames. Its torso, the middle of the
+/// points, holds on a body the forest never saw: grown without the adventurer, the forest put
+/// the adventurer's torso within 10 cm in 8% of the held-out frames, the extrema tracker in 72%
+/// (on the bodies it saw the two are level, 67%). The forest places the rest.
+const EXTREMA_KEEPS: [&str; 6] = [
+    "head",
+    "torso",
+    "left_hand",
+    "right_hand",
+    "left_foot",
+    "right_foot",
+];
 
 /// Where the forest placed a user's joints in the last frame they were seen.
 struct Placed {
