@@ -385,8 +385,8 @@ fn a_walker_turned_away_has_each_foot_on_its_own_side() {
     // is on the other side of the other in X, so sides read along X alone crossed the legs
     // (left foot within 10 cm in 60% of the frames, left knee 57%); read across the body as its
     // turn has it, 77% and 77%. The sides are the extrema tracker's rule: it is scored alone.
-    // rigmap's tracker keeps its feet, and places the rest by the forest: 69% of all joints
-    // within 10 cm to its 57%.
+    // rigmap's tracker keeps its feet, and places the knees, hips and upper body by the forest:
+    // 61% of all joints within 10 cm to its 57%.
     let walk = (
         "gltf/godot_mannequiny.glb",
         "bvh/cmu_131_01_start_walk_stop.bvh",
