@@ -63,6 +63,10 @@ pub struct Args {
     /// Threads that try a node's features.
     #[arg(long, default_value_t = 2, value_name = "N")]
     pub threads: usize,
+    /// Keep this model's trees and measure only the offsets on the takes (the growing options
+    /// are then not used).
+    #[arg(long, value_name = "MODEL.rmf")]
+    pub trees_from: Option<PathBuf>,
 }
 
 /// The takes named: files as they are, folders' `.rdepth` files in name order.
@@ -89,6 +93,8 @@ struct Example {
     image: Image,
     joints: [Point3<f64>; PARTS],
     take: usize,
+    /// How the tracker reads the person's turn (`Extrema::turn_deg`).
+    turn_deg: f32,
 }
 
 /// Each person of every `every`th frame of `path` with truth.
@@ -161,6 +167,11 @@ fn read(
             else {
                 continue;
             };
+            let turn_deg = people
+                .iter()
+                .find(|p| p.label == label)
+                .and_then(|p| tracker.turn_deg(p.id))
+                .unwrap_or(0.0);
             let mut depth = vec![0u16; w * h];
             let mut pixels = Vec::new();
             for (i, (&l, &d)) in segmented.iter().zip(&frame.depth_mm).enumerate() {
@@ -189,6 +200,7 @@ fn read(
                 },
                 joints,
                 take,
+                turn_deg,
             });
         }
     }
@@ -225,16 +237,23 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let (examples, images): (Vec<_>, Vec<_>) = examples
         .into_iter()
-        .map(|e| ((e.joints, e.take), e.image))
+        .map(|e| ((e.joints, e.take, e.turn_deg), e.image))
         .unzip();
     let grown = Instant::now();
-    let mut forest = forest::grow(&images, &growth, |t| {
-        eprintln!(
-            "track-train: tree {} grown, {:.0} s",
-            t + 1,
-            grown.elapsed().as_secs_f64()
-        );
-    });
+    let mut forest = match &args.trees_from {
+        Some(path) => {
+            let bytes =
+                std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+            Forest::from_bytes(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
+        }
+        None => forest::grow(&images, &growth, |t| {
+            eprintln!(
+                "track-train: tree {} grown, {:.0} s",
+                t + 1,
+                grown.elapsed().as_secs_f64()
+            );
+        }),
+    };
     learn_behind(&mut forest, &images, &examples, &infos);
     let bytes = forest.to_bytes();
     std::fs::write(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
@@ -249,17 +268,24 @@ pub fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
-/// Where each joint lies from its part's mode (mostly behind it): the median over every fourth
-/// image, per axis.
+/// The fewest images a turn's offsets are measured on; a turn seen in fewer takes the median
+/// over every turn.
+const TURN_IMAGES: usize = 20;
+
+/// Where each joint lies from its part's mode (mostly behind it), per turn of the body: the
+/// median over every fourth image whose turn is nearest that one, per axis.
 fn learn_behind(
     forest: &mut Forest,
     images: &[Image],
-    examples: &[([Point3<f64>; PARTS], usize)],
+    examples: &[([Point3<f64>; PARTS], usize, f32)],
     infos: &[crate::depth::DepthInfo],
 ) {
-    let mut behind: Vec<Vec<[f32; 3]>> = vec![Vec::new(); PARTS];
+    // Per part, each image's offset and the turn nearest its own.
+    let mut behind: Vec<Vec<([f32; 3], usize)>> = vec![Vec::new(); PARTS];
     let mut scratch = forest::Scratch::default();
-    for (image, (joints, take)) in images.iter().zip(examples).step_by(4) {
+    // The modes alone: the offsets are what is measured here.
+    forest.offset_mm = [[[0.0; 3]; PARTS]; forest::TURNS];
+    for (image, (joints, take, turn)) in images.iter().zip(examples).step_by(4) {
         let info = &infos[*take];
         let body = Body {
             depth: &image.depth,
@@ -271,19 +297,33 @@ fn learn_behind(
         let rows = (0, image.height - 1);
         let columns = (0, image.width - 1);
         let point = |u: usize, v: usize, d: f64| info.point(u as f64, v as f64, d);
-        let found = forest.joints(&body, rows, columns, 1, point, &mut scratch);
+        let found = forest.joints(&body, rows, columns, 1, 0.0, point, &mut scratch);
+        let nearest = (0..forest::TURNS)
+            .min_by(|&a, &b| {
+                let d = |t: usize| (forest::TURNS_DEG[t] - turn).abs();
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap_or(0);
         for (k, p) in found.iter().enumerate() {
             if let Some(p) = p {
                 let t = joints[k].map(|c| c as f32);
-                behind[k].push([t.x - p.p.x, t.y - p.p.y, t.z - p.p.z]);
+                behind[k].push(([t.x - p.p.x, t.y - p.p.y, t.z - p.p.z], nearest));
             }
         }
     }
-    for (b, v) in forest.offset_mm.iter_mut().zip(behind) {
-        for (axis, o) in b.iter_mut().enumerate() {
-            let mut a: Vec<f32> = v.iter().map(|x| x[axis]).collect();
-            a.sort_by(f32::total_cmp);
-            *o = a.get(a.len() / 2).copied().unwrap_or(0.0);
+    let median = |mut a: Vec<f32>| {
+        a.sort_by(f32::total_cmp);
+        a.get(a.len() / 2).copied().unwrap_or(0.0)
+    };
+    for (k, v) in behind.iter().enumerate() {
+        let all: [f32; 3] = [0, 1, 2].map(|axis| median(v.iter().map(|x| x.0[axis]).collect()));
+        for t in 0..forest::TURNS {
+            let seen: Vec<[f32; 3]> = v.iter().filter(|x| x.1 == t).map(|x| x.0).collect();
+            forest.offset_mm[t][k] = if seen.len() < TURN_IMAGES {
+                all
+            } else {
+                [0, 1, 2].map(|axis| median(seen.iter().map(|x| x[axis]).collect()))
+            };
         }
     }
 }

@@ -79,6 +79,14 @@ impl Extrema {
     pub fn people(&self) -> (&[Person], &[u32]) {
         (&self.people, self.segmenter.labels())
     }
+
+    /// How user `id` is turned, as last seen: the angle in degrees, seen from above, from
+    /// straight away from the sensor to the way their back is turned (positive towards the
+    /// sensor's +x; within ±90°).
+    pub fn turn_deg(&self, id: u32) -> Option<f32> {
+        let m = self.last.iter().find(|m| m.user.id == id)?;
+        Some(m.back.x.atan2(m.back.z).to_degrees() as f32)
+    }
 }
 
 /// Fixed-point distances for the heap (micrometres).

@@ -10,16 +10,21 @@
 //!
 //! A joint is the densest mode of its part's pixels (mean shift, after Shotton: weights the
 //! part's probability times the depth squared, the area a pixel covers), pushed behind the
-//! surface (and off its mode) by what training measured for that part.
+//! surface (and off its mode) by what training measured for that part with the body turned as
+//! it is: a shoulder turned away lies deeper behind what the sensor sees of it than one
+//! turned towards it. The offsets are measured at five turns (−45°, −22.5°, 0°, 22.5°, 45°:
+//! the angle, seen from above, from straight away from the sensor to the way the body's back
+//! is turned, positive towards the sensor's +x) and read between them.
 //!
-//! # The model file (version 1)
+//! # The model file (version 2; version 1, which rigmap reads too, held one set of offsets)
 //!
 //! All integers little-endian.
 //!
 //! ```text
 //! "RMFOREST"                      8 bytes
 //! version, parts, trees           u32 each
-//! offsets                         per part: x y z (f32 each), mm from its mode to its joint
+//! offsets                         per turn (−45°, −22.5°, 0°, 22.5°, 45°), per part:
+//!                                 x y z (f32 each), mm from its mode to its joint
 //! per tree:
 //!   splits, leaves                u32 each
 //!   per split: u.x u.y v.x v.y threshold (i16 each), left right (u32 each; LEAF | k: leaf k)
@@ -33,7 +38,10 @@ use nalgebra::Point3;
 /// The parts: the nite joints, in the profile's order.
 pub const PARTS: usize = 15;
 const MAGIC: &[u8; 8] = b"RMFOREST";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
+/// The turns the offsets are measured at, degrees.
+pub const TURNS_DEG: [f32; 5] = [-45.0, -22.5, 0.0, 22.5, 45.0];
+pub const TURNS: usize = TURNS_DEG.len();
 /// A probe off the person reads as this far.
 const BACKGROUND_MM: i32 = 10_000;
 /// A child index with this bit is a leaf's.
@@ -57,12 +65,12 @@ struct Tree {
     leaves: Vec<[u8; PARTS]>,
 }
 
-/// A trained forest: its trees and, per part, where its joint lies from its part's mode on the
-/// surface seen (sensor mm: mostly behind it).
+/// A trained forest: its trees and, per turn of the body ([`TURNS_DEG`]) and per part, where
+/// its joint lies from its part's mode on the surface seen (sensor mm: mostly behind it).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Forest {
     trees: Vec<Tree>,
-    pub offset_mm: [[f32; 3]; PARTS],
+    pub offset_mm: [[[f32; 3]; PARTS]; TURNS],
 }
 
 /// A person's depth, alone: 0 where the pixel is not theirs.
@@ -152,6 +160,17 @@ impl Forest {
         self.trees.len()
     }
 
+    /// Where `part`'s joint lies from its mode with the body turned `turn_deg` (read between
+    /// the two turns measured either side; beyond ±45°, the last one's).
+    pub fn offset(&self, part: usize, turn_deg: f32) -> [f32; 3] {
+        let turn = turn_deg.clamp(TURNS_DEG[0], TURNS_DEG[TURNS - 1]);
+        let hi = TURNS_DEG.iter().position(|&t| t >= turn).unwrap_or(TURNS - 1).max(1);
+        let (t0, t1) = (TURNS_DEG[hi - 1], TURNS_DEG[hi]);
+        let a = ((turn - t0) / (t1 - t0)).clamp(0.0, 1.0);
+        let (o0, o1) = (self.offset_mm[hi - 1][part], self.offset_mm[hi][part]);
+        [0, 1, 2].map(|i| o0[i] + (o1[i] - o0[i]) * a)
+    }
+
     /// The model file's bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut b = Vec::new();
@@ -159,7 +178,7 @@ impl Forest {
         for n in [VERSION, PARTS as u32, self.trees.len() as u32] {
             b.extend_from_slice(&n.to_le_bytes());
         }
-        for x in self.offset_mm.iter().flatten() {
+        for x in self.offset_mm.iter().flatten().flatten() {
             b.extend_from_slice(&x.to_le_bytes());
         }
         for t in &self.trees {
@@ -187,8 +206,8 @@ impl Forest {
             return Err("not a rigmap forest (no RMFOREST at the start)".into());
         }
         let (version, parts, trees) = (r.u32()?, r.u32()?, r.u32()?);
-        if version != VERSION {
-            return Err(format!("version {version}, rigmap reads {VERSION}"));
+        if version != VERSION && version != 1 {
+            return Err(format!("version {version}, rigmap reads 1 and {VERSION}"));
         }
         if parts as usize != PARTS {
             return Err(format!("{parts} parts, rigmap's are {PARTS}"));
@@ -196,12 +215,17 @@ impl Forest {
         if trees == 0 || trees > 64 {
             return Err(format!("{trees} trees (1 to 64)"));
         }
-        let mut offset_mm = [[0f32; 3]; PARTS];
-        for b in offset_mm.iter_mut().flatten() {
+        // Version 1 measured one set of offsets, for every turn.
+        let measured = if version == 1 { 1 } else { TURNS };
+        let mut offset_mm = [[[0f32; 3]; PARTS]; TURNS];
+        for b in offset_mm[..measured].iter_mut().flatten().flatten() {
             *b = f32::from_le_bytes(r.take(4)?.try_into().expect("4 bytes"));
             if !b.is_finite() {
                 return Err("a part's offset is not a number".into());
             }
+        }
+        for t in measured..TURNS {
+            offset_mm[t] = offset_mm[0];
         }
         let mut forest = Forest {
             trees: Vec::new(),
@@ -353,7 +377,7 @@ pub fn grow(images: &[Image], growth: &Growth, mut progress: impl FnMut(usize)) 
     let mut rng = fastrand::Rng::with_seed(growth.seed);
     let mut forest = Forest {
         trees: Vec::new(),
-        offset_mm: [[0.0; 3]; PARTS],
+        offset_mm: [[[0.0; 3]; PARTS]; TURNS],
     };
     for t in 0..growth.trees {
         let mut samples = Vec::new();
@@ -693,6 +717,7 @@ impl Forest {
         rows: (usize, usize),
         columns: (usize, usize),
         stride: usize,
+        turn_deg: f32,
         point: impl Fn(usize, usize, f64) -> Point3<f64>,
         scratch: &mut Scratch,
     ) -> [Option<Proposal>; PARTS] {
@@ -726,7 +751,7 @@ impl Forest {
                 }
             }
             *o = mode(&scratch.votes, 3).map(|(mut p, density)| {
-                let [x, y, z] = self.offset_mm[k];
+                let [x, y, z] = self.offset(k, turn_deg);
                 p += nalgebra::Vector3::new(x, y, z);
                 Proposal { p, density }
             });
@@ -801,7 +826,7 @@ mod tests {
     #[test]
     fn a_model_file_reads_back_as_written_and_a_damaged_one_is_refused_with_what_is_wrong() {
         let mut forest = grow(&[board()], &growth(), |_| {});
-        forest.offset_mm[3] = [1.5, -2.0, 42.5];
+        forest.offset_mm[1][3] = [1.5, -2.0, 42.5];
         let bytes = forest.to_bytes();
         assert_eq!(Forest::from_bytes(&bytes).unwrap(), forest);
         // Cut off anywhere: an error, never a panic.
@@ -820,7 +845,7 @@ mod tests {
         );
         // A split pointing back at itself would walk for ever: refused.
         let mut looped = bytes.clone();
-        let first_child = 8 + 12 + 12 * PARTS + 8 + 10;
+        let first_child = 8 + 12 + 12 * PARTS * TURNS + 8 + 10;
         looped[first_child..first_child + 4].copy_from_slice(&0u32.to_le_bytes());
         assert!(
             Forest::from_bytes(&looped)
@@ -834,6 +859,32 @@ mod tests {
                 .unwrap_err()
                 .contains("version 9")
         );
+    }
+
+    #[test]
+    fn offsets_are_read_between_the_turns_measured_and_a_version_1_file_holds_one_set() {
+        let mut forest = grow(&[board()], &growth(), |_| {});
+        for (t, o) in forest.offset_mm.iter_mut().enumerate() {
+            o[2] = [0.0, 10.0 * t as f32, 40.0 + 10.0 * t as f32];
+        }
+        assert_eq!(forest.offset(2, 0.0), [0.0, 20.0, 60.0]);
+        // Halfway from 0 to 22.5 degrees, halfway between their offsets.
+        assert_eq!(forest.offset(2, 11.25), [0.0, 25.0, 65.0]);
+        assert_eq!(forest.offset(2, -33.75), [0.0, 5.0, 45.0]);
+        // Turned past the last turn measured: its offsets.
+        assert_eq!(forest.offset(2, 80.0), [0.0, 40.0, 80.0]);
+        assert_eq!(forest.offset(2, -80.0), [0.0, 0.0, 40.0]);
+        // Version 1: the same, with the first turn's offsets alone, taken for every turn.
+        let v2 = forest.to_bytes();
+        let set = 12 * PARTS;
+        let mut v1 = v2[..20 + set].to_vec();
+        v1[8..12].copy_from_slice(&1u32.to_le_bytes());
+        v1.extend_from_slice(&v2[20 + set * TURNS..]);
+        let old = Forest::from_bytes(&v1).unwrap();
+        assert_eq!(old.trees, forest.trees);
+        for t in 0..TURNS {
+            assert_eq!(old.offset_mm[t], forest.offset_mm[0], "turn {t}");
+        }
     }
 
     #[test]

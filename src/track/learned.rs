@@ -1,6 +1,8 @@
 //! rigmap's tracker: the extrema tracker's people and skeletons ([`super::extrema`]), their
 //! joints then put where the body-part forest ([`super::forest`]) finds its part, where it finds
-//! it densely enough.
+//! it densely enough (the head and the hands halfway between the two; the torso and the feet
+//! stay the extrema tracker's). The forest reads its offsets for the way the extrema tracker
+//! finds the body turned.
 
 use std::sync::{Arc, OnceLock};
 
@@ -8,13 +10,13 @@ use nalgebra::Point3;
 
 use super::extrema::Extrema;
 use super::forest::{Body, Forest, PARTS, Proposal, Scratch};
-use super::{TrackedUser, Tracker, to_performer};
+use super::{TrackedUser, Tracker, to_performer, to_sensor};
 use crate::depth::{DepthFrame, DepthInfo};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::JointSample;
 
 /// The model rigmap ships (`models/`), read once.
-static MODEL: &[u8] = include_bytes!("../../models/forest-v1.rmf");
+static MODEL: &[u8] = include_bytes!("../../models/forest-v2.rmf");
 
 /// The forest rigmap ships.
 pub fn shipped() -> Arc<Forest> {
@@ -41,8 +43,8 @@ pub struct Learned {
     /// The person being classified's depth alone (0 elsewhere).
     body: Vec<u16>,
     scratch: Scratch,
-    /// Per nite joint, whether the forest places it.
-    from_forest: [bool; PARTS],
+    /// Per nite joint, who places it.
+    placing: [Placing; PARTS],
     last: heapless::Vec<Placed, 8>,
 }
 
@@ -54,13 +56,17 @@ impl Default for Learned {
 
 impl Learned {
     pub fn new(forest: Arc<Forest>) -> Learned {
-        let mut from_forest = [true; PARTS];
+        let mut placing = [Placing::Forest; PARTS];
         let names = Profile::Nite.skeleton().joints.iter().map(|j| j.name);
-        for (f, name) in from_forest.iter_mut().zip(names) {
-            *f = !EXTREMA_KEEPS.contains(&name);
+        for (p, name) in placing.iter_mut().zip(names) {
+            if EXTREMA_KEEPS.contains(&name) {
+                *p = Placing::Extrema;
+            } else if AVERAGED.contains(&name) {
+                *p = Placing::Averaged;
+            }
         }
         Learned {
-            from_forest,
+            placing,
             last: heapless::Vec::new(),
             extrema: Extrema::default(),
             forest,
@@ -120,17 +126,19 @@ impl Tracker for Learned {
             };
             let stride = (person.pixels as f64 / CLASSIFIED as f64).sqrt().ceil() as usize;
             let point = |u: usize, v: usize, d: f64| info.point(u as f64, v as f64, d);
+            let turn = self.extrema.turn_deg(user.id).unwrap_or(0.0);
             let found = self.forest.joints(
                 &body,
                 person.rows,
                 person.columns,
                 stride,
+                turn,
                 point,
                 &mut self.scratch,
             );
             let k = self.last.iter().position(|m| m.id == user.id);
             let last = k.map(|k| &self.last[k]);
-            let placed = place(user, &found, &self.from_forest, last);
+            let placed = place(user, &found, &self.placing, last);
             let memory = Placed {
                 id: user.id,
                 time_s: user.skeleton.time_s,
@@ -152,22 +160,35 @@ impl Tracker for Learned {
     }
 }
 
-/// The joints the extrema tracker keeps. Its crown and toes, walked to over the surface, placed
-/// the head and the feet better on the validation takes (the head 63% within 10 cm to the
-/// forest's 59%, the feet 48% to 46%). Its hands scored about as the forest's (36% to 38%;
-/// held out 43.5% to 43.6%) and are steadier: the forest's hand of a waving arm wavers, and its
-/// forearm kept its length within 10% in 71% of the frames. Its torso, the middle of the
-/// points, holds on a body the forest never saw: grown without the adventurer, the forest put
-/// the adventurer's torso within 10 cm in 8% of the held-out frames, the extrema tracker in 72%
-/// (on the bodies it saw the two are level, 67%). The forest places the rest.
-const EXTREMA_KEEPS: [&str; 6] = [
-    "head",
-    "torso",
-    "left_hand",
-    "right_hand",
-    "left_foot",
-    "right_foot",
-];
+/// Who places a joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Placing {
+    /// The extrema tracker alone.
+    Extrema,
+    /// The forest, where its part is dense enough.
+    Forest,
+    /// Halfway between the two, where the forest's is dense enough and within
+    /// [`AVERAGED_WITHIN_MM`] of the extrema tracker's; the extrema tracker's elsewhere.
+    Averaged,
+}
+
+/// The joints the extrema tracker keeps. Its torso, the middle of the points, holds on a body
+/// the forest never saw: grown without the adventurer, the forest put the adventurer's torso
+/// within 10 cm in 8% of the held-out frames, the extrema tracker in 72%, and even averaged
+/// with it the torso lost (on the adventurer's development clips 89% to 76%). Its feet, read
+/// behind the middle of the foot's pixels near the floor, lost too when averaged on that body
+/// (53% to 46%), though they gained on the validation takes (48% to 52%).
+const EXTREMA_KEEPS: [&str; 3] = ["torso", "left_foot", "right_foot"];
+
+/// The joints the two trackers place halfway between them. Each alone errs its own way (the
+/// crown and the fingertips walked to over the surface, a hand read a share of the height in
+/// from them; the forest's part modes, which waver on a waving arm): on the validation takes
+/// the head went from 63% within 10 cm to 70% and the hands from 36% to 41%, and on the
+/// adventurer with a forest grown without it, the head from 59% to 66% and the hands from 39%
+/// to 43%. Farther apart than [`AVERAGED_WITHIN_MM`], one of them is lost: the extrema
+/// tracker's stands.
+const AVERAGED: [&str; 3] = ["head", "left_hand", "right_hand"];
+const AVERAGED_WITHIN_MM: f64 = 250.0;
 
 /// Where the forest placed a user's joints in the last frame they were seen.
 struct Placed {
@@ -184,22 +205,31 @@ const STEADY_S: f64 = 0.1;
 /// A joint found this much farther than the last frame's is taken as found (a limb moved fast).
 const STEADY_JUMP_MM: f64 = 150.0;
 
-/// The joints the forest finds densely enough, in place of the extrema tracker's, steadied by
-/// the last frame's; where each was placed (sensor mm).
+/// The joints the forest finds densely enough, in place of the extrema tracker's or averaged
+/// with them ([`Placing`]), steadied by the last frame's; where each was placed (sensor mm).
 fn place(
     user: &mut TrackedUser,
     found: &[Option<Proposal>; PARTS],
-    from: &[bool; PARTS],
+    placing: &[Placing; PARTS],
     last: Option<&Placed>,
 ) -> [Option<Point3<f64>>; PARTS] {
     let mut placed = [None; PARTS];
     let recent = last.filter(|l| user.skeleton.time_s - l.time_s <= STEADY_S);
-    let joints = user.skeleton.joints.iter_mut().zip(found).zip(from);
-    for (k, ((j, f), from)) in joints.enumerate() {
-        let Some(f) = f.filter(|f| *from && f.density >= DENSE) else {
+    let joints = user.skeleton.joints.iter_mut().zip(found).zip(placing);
+    for (k, ((j, f), &placing)) in joints.enumerate() {
+        let Some(f) = f.filter(|f| placing != Placing::Extrema && f.density >= DENSE) else {
             continue;
         };
         let mut p = Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z));
+        let mut confidence = j.confidence.max(0.8);
+        if placing == Placing::Averaged {
+            let theirs = to_sensor(&j.position);
+            if j.confidence <= 0.0 || (p - theirs).norm() >= AVERAGED_WITHIN_MM {
+                continue;
+            }
+            p = theirs + (p - theirs) * 0.5;
+            confidence = j.confidence;
+        }
         if let Some(before) = recent.and_then(|l| l.joints[k])
             && (p - before).norm() < STEADY_JUMP_MM
         {
@@ -207,7 +237,7 @@ fn place(
         }
         placed[k] = Some(p);
         *j = JointSample {
-            confidence: j.confidence.max(0.8),
+            confidence,
             ..JointSample::tracked(to_performer(&p))
         };
     }
@@ -221,13 +251,13 @@ mod tests {
 
     #[test]
     fn the_shipped_forest_is_the_one_its_checksum_names_and_reads() {
-        let sum = include_str!("../../models/forest-v1.rmf.sha256");
+        let sum = include_str!("../../models/forest-v2.rmf.sha256");
         let want = sum.split_whitespace().next().unwrap();
         assert_eq!(hex::encode(sha2::Sha256::digest(MODEL)), want);
         let forest = shipped();
         assert_eq!(forest.trees(), 3);
         // Every part's offset puts its joint behind the surface, by less than a body's depth.
-        for (k, o) in forest.offset_mm.iter().enumerate() {
+        for (k, o) in forest.offset_mm.iter().flatten().enumerate() {
             assert!(o[2] > 0.0 && o[2] < 200.0, "part {k}: {o:?}");
         }
     }
