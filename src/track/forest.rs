@@ -164,7 +164,11 @@ impl Forest {
     /// the two turns measured either side; beyond ±45°, the last one's).
     pub fn offset(&self, part: usize, turn_deg: f32) -> [f32; 3] {
         let turn = turn_deg.clamp(TURNS_DEG[0], TURNS_DEG[TURNS - 1]);
-        let hi = TURNS_DEG.iter().position(|&t| t >= turn).unwrap_or(TURNS - 1).max(1);
+        let hi = TURNS_DEG
+            .iter()
+            .position(|&t| t >= turn)
+            .unwrap_or(TURNS - 1)
+            .max(1);
         let (t0, t1) = (TURNS_DEG[hi - 1], TURNS_DEG[hi]);
         let a = ((turn - t0) / (t1 - t0)).clamp(0.0, 1.0);
         let (o0, o1) = (self.offset_mm[hi - 1][part], self.offset_mm[hi][part]);
