@@ -293,11 +293,12 @@ fn learn_behind(
             height: image.height,
             fx: image.fx,
             mirrored: false,
+            turn_deg: 0.0,
         };
         let rows = (0, image.height - 1);
         let columns = (0, image.width - 1);
         let point = |u: usize, v: usize, d: f64| info.point(u as f64, v as f64, d);
-        let found = forest.joints(&body, rows, columns, 1, 0.0, point, &mut scratch);
+        let found = forest.joints(&body, rows, columns, 1, point, &mut scratch);
         let nearest = (0..forest::TURNS)
             .min_by(|&a, &b| {
                 let d = |t: usize| (forest::TURNS_DEG[t] - turn).abs();

@@ -83,6 +83,9 @@ pub struct Body<'a> {
     pub fx: f32,
     /// The image is mirrored (the offsets across are turned round).
     pub mirrored: bool,
+    /// How the person is turned (the offsets to their joints are read for it), degrees:
+    /// [`TURNS_DEG`].
+    pub turn_deg: f32,
 }
 
 impl Body<'_> {
@@ -353,6 +356,7 @@ impl Image {
             height: self.height,
             fx: self.fx,
             mirrored: false,
+            turn_deg: 0.0,
         }
     }
 }
@@ -721,7 +725,6 @@ impl Forest {
         rows: (usize, usize),
         columns: (usize, usize),
         stride: usize,
-        turn_deg: f32,
         point: impl Fn(usize, usize, f64) -> Point3<f64>,
         scratch: &mut Scratch,
     ) -> [Option<Proposal>; PARTS] {
@@ -755,7 +758,7 @@ impl Forest {
                 }
             }
             *o = mode(&scratch.votes, 3).map(|(mut p, density)| {
-                let [x, y, z] = self.offset(k, turn_deg);
+                let [x, y, z] = self.offset(k, body.turn_deg);
                 p += nalgebra::Vector3::new(x, y, z);
                 Proposal { p, density }
             });

@@ -123,16 +123,15 @@ impl Tracker for Learned {
                 height: usize::from(frame.height),
                 fx: info.intrinsics.fx as f32,
                 mirrored: info.mirrored,
+                turn_deg: self.extrema.turn_deg(user.id).unwrap_or(0.0),
             };
             let stride = (person.pixels as f64 / CLASSIFIED as f64).sqrt().ceil() as usize;
             let point = |u: usize, v: usize, d: f64| info.point(u as f64, v as f64, d);
-            let turn = self.extrema.turn_deg(user.id).unwrap_or(0.0);
             let found = self.forest.joints(
                 &body,
                 person.rows,
                 person.columns,
                 stride,
-                turn,
                 point,
                 &mut self.scratch,
             );
