@@ -498,7 +498,7 @@ fn a_depth_recording_replays_as_a_tracked_performer() {
 }
 
 #[test]
-fn track_train_grows_the_same_model_twice_and_refuses_a_take_without_truth() {
+fn track_train_grows_the_same_model_twice_keeps_its_trees_and_refuses_a_take_without_truth() {
     let dir = scratch("train");
     let take = dir.join("walk.rdepth");
     synth(
@@ -536,9 +536,28 @@ fn track_train_grows_the_same_model_twice_and_refuses_a_take_without_truth() {
     );
     let forest = rigmap::track::forest::Forest::from_bytes(&bytes).unwrap();
     assert_eq!(forest.trees(), 1);
+    assert!(forest.votes(), "its leaves vote for joints");
     use sha2::Digest;
     let digest = hex::encode(sha2::Sha256::digest(&bytes));
     assert!(said.contains(&digest), "{said}");
+    // Its trees kept and the rest measured again on the same take: the same model.
+    let again = dir.join("again.rmf");
+    let o = rigmap(&[
+        "track-train",
+        take.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--every",
+        "2",
+        "--trees-from",
+        a.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(&again).unwrap(),
+        bytes,
+        "--trees-from measures the same"
+    );
     // A recording without truth: refused, naming it.
     let plain = dir.join("plain.rdepth");
     let info = Reader::open(&take).unwrap().info().clone();

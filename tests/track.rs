@@ -156,8 +156,8 @@ fn the_tracker_keeps_a_waving_performer_and_their_bones_steady() {
     // The forest's elbows and knees are steadied by the frame before (the extrema tracker's
     // forearms were steady in 70–80% of the frames when its elbow was a share of the path).
     // The waving forearm's hand is halfway between the fingertips' reading and the forest's,
-    // and its elbow the forest's: it kept its length within 10% in 89% of these frames (the
-    // forest's elbow with the fingertips' hand alone, 58%).
+    // and its elbow the forest's votes': it kept its length within 10% in every one of these
+    // frames (with the elbow its part's mode, as the release before had it, 89%).
     for (name, least) in [
         ("upper_arm.L", 0.9),
         ("upper_arm.R", 0.9),
@@ -166,7 +166,7 @@ fn the_tracker_keeps_a_waving_performer_and_their_bones_steady() {
         ("shin.L", 0.9),
         ("shin.R", 0.9),
         ("forearm.L", 0.9),
-        ("forearm.R", 0.85),
+        ("forearm.R", 0.9),
     ] {
         let (_, median, steady) = bone(name);
         assert!((100.0..600.0).contains(&median), "{name}: {median} mm");

@@ -10,10 +10,12 @@
 //! Every `--every`th frame of each take `rigmap synth` made (with its truth and labels) is one
 //! image per person in it: their depth alone, as rigmap's segmentation gives it (the person it
 //! finds who holds most of their true pixels: the forest learns from what it will be given),
-//! each pixel the part of the nite joint nearest it. Each tree is grown on `--pixels` pixels drawn from every image; then how far each
-//! part's joint lies behind its mode is measured on the images (the median over them). The model
-//! is written to `--out`, and its SHA-256 printed. The same takes and options give the same
-//! bytes.
+//! each pixel the part of the nite joint nearest it. Each tree is grown on `--pixels` pixels drawn
+//! from every image; then, on the images, how far each part's joint lies behind its mode (the
+//! median over them, per turn of the body), and each leaf's votes for the joints near its pixels
+//! (see [`crate::track::forest`]). The model is written to `--out`, and its SHA-256 printed. The
+//! same takes and options give the same bytes. `--trees-from MODEL.rmf` keeps that model's trees
+//! and measures the rest again (a few minutes, where growing takes twenty).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -151,7 +153,7 @@ fn read(
             }
             // The person segmented who holds most of this user's pixels.
             let truth_labels = reader.labels();
-            let Some(label) = people
+            let Some((label, id)) = people
                 .iter()
                 .map(|p| {
                     let shared = segmented
@@ -159,19 +161,15 @@ fn read(
                         .zip(truth_labels)
                         .filter(|&(&s, &t)| s == p.label && t == user.id)
                         .count();
-                    (shared, p.label)
+                    (shared, p.label, p.id)
                 })
-                .filter(|&(shared, _)| shared > 0)
+                .filter(|&(shared, _, _)| shared > 0)
                 .max()
-                .map(|(_, label)| label)
+                .map(|(_, label, id)| (label, id))
             else {
                 continue;
             };
-            let turn_deg = people
-                .iter()
-                .find(|p| p.label == label)
-                .and_then(|p| tracker.turn_deg(p.id))
-                .unwrap_or(0.0);
+            let turn_deg = tracker.turn_deg(id).unwrap_or(0.0);
             let mut depth = vec![0u16; w * h];
             let mut pixels = Vec::new();
             for (i, (&l, &d)) in segmented.iter().zip(&frame.depth_mm).enumerate() {
@@ -255,6 +253,12 @@ pub fn run(args: &Args) -> Result<()> {
         }),
     };
     learn_behind(&mut forest, &images, &examples, &infos);
+    let voting = Instant::now();
+    learn_votes(&mut forest, &images, &examples, &infos, args.seed);
+    eprintln!(
+        "track-train: the leaves' votes measured in {:.0} s",
+        voting.elapsed().as_secs_f64()
+    );
     let bytes = forest.to_bytes();
     std::fs::write(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
     let digest = hex::encode(sha2::Sha256::digest(&bytes));
@@ -283,8 +287,10 @@ fn learn_behind(
     // Per part, each image's offset and the turn nearest its own.
     let mut behind: Vec<Vec<([f32; 3], usize)>> = vec![Vec::new(); PARTS];
     let mut scratch = forest::Scratch::default();
-    // The modes alone: the offsets are what is measured here.
+    // The modes alone: the offsets are what is measured here (from the parts' modes, not from
+    // the votes of a model measured before).
     forest.offset_mm = [[[0.0; 3]; PARTS]; forest::TURNS];
+    forest.drop_votes();
     for (image, (joints, take, turn)) in images.iter().zip(examples).step_by(4) {
         let info = &infos[*take];
         let body = Body {
@@ -312,19 +318,122 @@ fn learn_behind(
             }
         }
     }
-    let median = |mut a: Vec<f32>| {
-        a.sort_by(f32::total_cmp);
-        a.get(a.len() / 2).copied().unwrap_or(0.0)
-    };
     for (k, v) in behind.iter().enumerate() {
-        let all: [f32; 3] = [0, 1, 2].map(|axis| median(v.iter().map(|x| x.0[axis]).collect()));
+        let all = median(v.iter().map(|x| x.0));
         for t in 0..forest::TURNS {
-            let seen: Vec<[f32; 3]> = v.iter().filter(|x| x.1 == t).map(|x| x.0).collect();
-            forest.offset_mm[t][k] = if seen.len() < TURN_IMAGES {
+            let seen = v.iter().filter(|x| x.1 == t);
+            forest.offset_mm[t][k] = if seen.clone().count() < TURN_IMAGES {
                 all
             } else {
-                [0, 1, 2].map(|axis| median(seen.iter().map(|x| x[axis]).collect()))
+                median(seen.map(|x| x.0))
             };
         }
+    }
+}
+
+/// The median of `offsets`, per axis (0 where there are none).
+fn median(offsets: impl Iterator<Item = [f32; 3]> + Clone) -> [f32; 3] {
+    [0, 1, 2].map(|axis| {
+        let mut a: Vec<f32> = offsets.clone().map(|o| o[axis]).collect();
+        a.sort_by(f32::total_cmp);
+        a.get(a.len() / 2).copied().unwrap_or(0.0)
+    })
+}
+
+/// A leaf votes for the joints its training pixels lie within this of (Girshick et al.'s λ).
+/// On the validation takes (with the pixels below), 58.9% of the joints within 10 cm; 20 cm for
+/// every joint but the elbows and hands (neck 87% to 94%, hands 43% to 39%) 58.7%. With 400
+/// pixels from every other image: 30 cm 58.3%, 20 cm 58.2%, 50 cm 56.4%.
+const VOTE_REACH_MM: f64 = 300.0;
+/// Pixels drawn from each image the leaves' votes are measured on (400 from every other image:
+/// 58.3% on the validation takes, this: 58.9%).
+const VOTE_PIXELS: usize = 1500;
+/// A leaf votes for a joint at least this many of its pixels lie near.
+const VOTE_FEWEST: usize = 4;
+/// The offsets a leaf's vote is the mode of, at most (evenly drawn from those it has).
+const VOTE_MODE_OF: usize = 256;
+
+/// A training pixel near a joint: its tree, its leaf there, the joint's part, and where the
+/// joint lies from it (mm).
+type Near = (u32, u32, u8, [f32; 3]);
+
+/// Each leaf's votes: for the [`forest::LEAF_VOTES`] joints most of its pixels lie within
+/// [`VOTE_REACH_MM`] of, the mode of where the joint lies from them and the share of the leaf's
+/// pixels that near. Measured on [`VOTE_PIXELS`] drawn from every image.
+fn learn_votes(
+    forest: &mut Forest,
+    images: &[Image],
+    examples: &[([Point3<f64>; PARTS], usize, f32)],
+    infos: &[crate::depth::DepthInfo],
+    seed: u64,
+) {
+    let trees = forest.trees();
+    let mut rng = fastrand::Rng::with_seed(seed);
+    // Per tree and leaf, the pixels that reached it; and every (tree, leaf, part, offset).
+    let mut reached: Vec<Vec<u32>> = (0..trees).map(|t| vec![0; forest.leaves(t)]).collect();
+    let mut near: Vec<Near> = Vec::new();
+    for (image, (joints, take, _)) in images.iter().zip(examples) {
+        let info = &infos[*take];
+        let body = Body {
+            depth: &image.depth,
+            width: image.width,
+            height: image.height,
+            fx: image.fx,
+            mirrored: false,
+            turn_deg: 0.0,
+        };
+        for _ in 0..VOTE_PIXELS.min(image.pixels.len()) {
+            let (x, y, _) = image.pixels[rng.usize(..image.pixels.len())];
+            let (x, y) = (usize::from(x), usize::from(y));
+            let d = f64::from(image.depth[y * image.width + x]);
+            let p = info.point(x as f64, y as f64, d);
+            for (t, reached) in reached.iter_mut().enumerate() {
+                let leaf = forest.leaf_of(t, &body, x, y);
+                reached[leaf] += 1;
+                for (k, j) in joints.iter().enumerate() {
+                    let o = j - p;
+                    if o.norm() < VOTE_REACH_MM {
+                        let o = [o.x as f32, o.y as f32, o.z as f32];
+                        near.push((t as u32, leaf as u32, k as u8, o));
+                    }
+                }
+            }
+        }
+    }
+    near.sort_by_key(|&(t, leaf, k, _)| (t, leaf, k));
+    let mut votes: Vec<Vec<[forest::LeafVote; forest::LEAF_VOTES]>> = (0..trees)
+        .map(|t| vec![Default::default(); forest.leaves(t)])
+        .collect();
+    // Per leaf, its parts' offsets in a run each.
+    for leaf in near.chunk_by(|a, b| (a.0, a.1) == (b.0, b.1)) {
+        let (t, l) = (leaf[0].0 as usize, leaf[0].1 as usize);
+        let mut parts: Vec<&[Near]> = leaf.chunk_by(|a, b| a.2 == b.2).collect();
+        parts.sort_by_key(|p| std::cmp::Reverse(p.len()));
+        for (slot, part) in parts.iter().take(forest::LEAF_VOTES).enumerate() {
+            if part.len() < VOTE_FEWEST {
+                continue;
+            }
+            let step = part.len().div_ceil(VOTE_MODE_OF);
+            let offsets: Vec<forest::Vote> = part
+                .iter()
+                .step_by(step)
+                .map(|&(_, _, _, o)| forest::Vote {
+                    p: Point3::new(o[0], o[1], o[2]),
+                    weight: 1.0,
+                })
+                .collect();
+            let Some((m, _)) = forest::mode(&offsets, 3) else {
+                continue;
+            };
+            let share = part.len() as f64 / f64::from(reached[t][l].max(1));
+            votes[t][l][slot] = forest::LeafVote {
+                part: part[0].2,
+                offset_mm: [m.x, m.y, m.z].map(|c| c.round() as i16),
+                weight: (255.0 * share).round().clamp(1.0, 255.0) as u8,
+            };
+        }
+    }
+    for (t, v) in votes.into_iter().enumerate() {
+        forest.set_votes(t, v);
     }
 }

@@ -8,15 +8,23 @@
 //! reached it per part; the trees' shares are summed. The parts are the 15 nite joints: a
 //! training pixel is the part of the joint nearest it in space.
 //!
-//! A joint is the densest mode of its part's pixels (mean shift, after Shotton: weights the
-//! part's probability times the depth squared, the area a pixel covers), pushed behind the
-//! surface (and off its mode) by what training measured for that part with the body turned as
-//! it is: a shoulder turned away lies deeper behind what the sensor sees of it than one
-//! turned towards it. The offsets are measured at five turns (−45°, −22.5°, 0°, 22.5°, 45°:
-//! the angle, seen from above, from straight away from the sensor to the way the body's back
-//! is turned, positive towards the sensor's +x) and read between them.
+//! A joint is where the leaves its person's pixels reach vote for it (after Girshick et al.,
+//! ICCV 2011): each leaf holds, for the two joints most of its training pixels lay within 30 cm
+//! of, where that joint lay from them (the mode of their offsets, in the sensor's axes: behind
+//! the surface, and across and up or down) and the share of its pixels that near. A pixel casts
+//! each of its leaves' votes, weighted by that share and its depth squared (the area a pixel
+//! covers), and the joint is the densest mode of its votes (mean shift, Shotton's 6.5 cm). A
+//! pixel of the forearm votes for the elbow and the hand, so a joint the sensor does not see
+//! (an elbow behind the body) is still found from the pixels around it.
 //!
-//! # The model file (version 2; version 1, which rigmap reads too, held one set of offsets)
+//! A model without votes (versions 1 and 2) puts a joint at the densest mode of its part's
+//! pixels (weights the part's probability times the depth squared), pushed behind the surface
+//! by what training measured for that part with the body turned as it is. The offsets are
+//! measured at five turns (−45°, −22.5°, 0°, 22.5°, 45°: the angle, seen from above, from
+//! straight away from the sensor to the way the body's back is turned, positive towards the
+//! sensor's +x) and read between them; version 3 keeps them too.
+//!
+//! # The model file (version 3; rigmap reads versions 1 and 2 too)
 //!
 //! All integers little-endian.
 //!
@@ -25,11 +33,16 @@
 //! version, parts, trees           u32 each
 //! offsets                         per turn (−45°, −22.5°, 0°, 22.5°, 45°), per part:
 //!                                 x y z (f32 each), mm from its mode to its joint
+//!                                 (version 1: one turn's, for all of them)
 //! per tree:
 //!   splits, leaves                u32 each
 //!   per split: u.x u.y v.x v.y threshold (i16 each), left right (u32 each; LEAF | k: leaf k)
 //!   per leaf: one byte per part (its share, of 255)
+//!   per leaf (version 3): two votes, each its part (u8), x y z (i16 each, mm from the
+//!                         pixel to its joint), weight (u8, of 255; 0: no vote)
 //! ```
+//!
+//! A version 3 file whose leaves cast no vote at all reads as a model without votes.
 
 use std::path::Path;
 
@@ -38,7 +51,7 @@ use nalgebra::Point3;
 /// The parts: the nite joints, in the profile's order.
 pub const PARTS: usize = 15;
 const MAGIC: &[u8; 8] = b"RMFOREST";
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
 /// The turns the offsets are measured at, degrees.
 pub const TURNS_DEG: [f32; 5] = [-45.0, -22.5, 0.0, 22.5, 45.0];
 pub const TURNS: usize = TURNS_DEG.len();
@@ -63,6 +76,21 @@ struct Tree {
     splits: Vec<Split>,
     children: Vec<[u32; 2]>,
     leaves: Vec<[u8; PARTS]>,
+    /// Per leaf, its votes for joints (none in a model of version 1 or 2).
+    votes: Vec<[LeafVote; LEAF_VOTES]>,
+}
+
+/// The votes a leaf casts, at most.
+pub const LEAF_VOTES: usize = 2;
+
+/// A leaf's vote for a joint (after Girshick et al., ICCV 2011): a pixel reaching the leaf
+/// puts its joint `offset_mm` from itself (sensor axes), with `weight` (of 255: the share of
+/// the leaf's training pixels near that joint). Weight 0: no vote.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LeafVote {
+    pub part: u8,
+    pub offset_mm: [i16; 3],
+    pub weight: u8,
 }
 
 /// A trained forest: its trees and, per turn of the body ([`TURNS_DEG`]) and per part, where
@@ -126,15 +154,19 @@ impl Body<'_> {
 }
 
 impl Tree {
+    /// The leaf pixel (x, y) reaches.
     #[inline]
-    fn leaf(&self, body: &Body<'_>, x: usize, y: usize, scale: f32) -> &[u8; PARTS] {
+    fn leaf(&self, body: &Body<'_>, x: usize, y: usize, scale: f32) -> usize {
+        if self.splits.is_empty() {
+            return 0;
+        }
         let mut node = 0u32;
         loop {
             let s = &self.splits[node as usize];
             let side = usize::from(body.feature(x, y, scale, s) >= i32::from(s.threshold));
             let next = self.children[node as usize][side];
             if next & LEAF != 0 {
-                return &self.leaves[(next & !LEAF) as usize];
+                return (next & !LEAF) as usize;
             }
             node = next;
         }
@@ -148,11 +180,7 @@ impl Forest {
         out.fill(0);
         let scale = body.scale(x, y);
         for t in &self.trees {
-            let leaf = if t.splits.is_empty() {
-                &t.leaves[0]
-            } else {
-                t.leaf(body, x, y, scale)
-            };
+            let leaf = &t.leaves[t.leaf(body, x, y, scale)];
             for (o, &l) in out.iter_mut().zip(leaf) {
                 *o += u16::from(l);
             }
@@ -161,6 +189,34 @@ impl Forest {
 
     pub fn trees(&self) -> usize {
         self.trees.len()
+    }
+
+    /// Tree `tree`'s leaves.
+    pub fn leaves(&self, tree: usize) -> usize {
+        self.trees[tree].leaves.len()
+    }
+
+    /// The leaf of tree `tree` pixel (x, y) reaches, which must be the person's.
+    pub fn leaf_of(&self, tree: usize, body: &Body<'_>, x: usize, y: usize) -> usize {
+        self.trees[tree].leaf(body, x, y, body.scale(x, y))
+    }
+
+    /// Sets tree `tree`'s votes, one set per leaf.
+    pub fn set_votes(&mut self, tree: usize, votes: Vec<[LeafVote; LEAF_VOTES]>) {
+        assert_eq!(votes.len(), self.trees[tree].leaves.len(), "a set per leaf");
+        self.trees[tree].votes = votes;
+    }
+
+    /// Drops every leaf's votes (the joints are then its parts' modes, moved by the offsets).
+    pub fn drop_votes(&mut self) {
+        for t in &mut self.trees {
+            t.votes.clear();
+        }
+    }
+
+    /// The leaves cast votes for joints (a model of version 3 measured them).
+    pub fn votes(&self) -> bool {
+        self.trees.iter().any(|t| !t.votes.is_empty())
     }
 
     /// Where `part`'s joint lies from its mode with the body turned `turn_deg` (read between
@@ -180,12 +236,18 @@ impl Forest {
 
     /// The model file's bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
+        self.written(VERSION)
+    }
+
+    /// The bytes of a model file of `version` (an older one without what it did not hold).
+    fn written(&self, version: u32) -> Vec<u8> {
         let mut b = Vec::new();
         b.extend_from_slice(MAGIC);
-        for n in [VERSION, PARTS as u32, self.trees.len() as u32] {
+        for n in [version, PARTS as u32, self.trees.len() as u32] {
             b.extend_from_slice(&n.to_le_bytes());
         }
-        for x in self.offset_mm.iter().flatten().flatten() {
+        let turns = if version == 1 { 1 } else { TURNS };
+        for x in self.offset_mm[..turns].iter().flatten().flatten() {
             b.extend_from_slice(&x.to_le_bytes());
         }
         for t in &self.trees {
@@ -202,6 +264,16 @@ impl Forest {
             for l in &t.leaves {
                 b.extend_from_slice(l);
             }
+            for k in (0..t.leaves.len()).filter(|_| version >= 3) {
+                let votes = t.votes.get(k).copied().unwrap_or_default();
+                for v in votes {
+                    b.push(v.part);
+                    for x in v.offset_mm {
+                        b.extend_from_slice(&x.to_le_bytes());
+                    }
+                    b.push(v.weight);
+                }
+            }
         }
         b
     }
@@ -213,8 +285,8 @@ impl Forest {
             return Err("not a rigmap forest (no RMFOREST at the start)".into());
         }
         let (version, parts, trees) = (r.u32()?, r.u32()?, r.u32()?);
-        if version != VERSION && version != 1 {
-            return Err(format!("version {version}, rigmap reads 1 and {VERSION}"));
+        if !(1..=VERSION).contains(&version) {
+            return Err(format!("version {version}, rigmap reads 1 to {VERSION}"));
         }
         if parts as usize != PARTS {
             return Err(format!("{parts} parts, rigmap's are {PARTS}"));
@@ -263,6 +335,28 @@ impl Forest {
             for _ in 0..leaves {
                 t.leaves
                     .push(r.take(PARTS)?.try_into().expect("PARTS bytes"));
+            }
+            if version >= 3 {
+                for leaf in 0..leaves {
+                    let mut votes = [LeafVote::default(); LEAF_VOTES];
+                    for v in &mut votes {
+                        let b = r.take(8)?;
+                        let i = |at: usize| i16::from_le_bytes([b[at], b[at + 1]]);
+                        *v = LeafVote {
+                            part: b[0],
+                            offset_mm: [i(1), i(3), i(5)],
+                            weight: b[7],
+                        };
+                        if v.weight > 0 && usize::from(v.part) >= PARTS {
+                            return Err(format!("tree {k}: leaf {leaf} votes for part {}", v.part));
+                        }
+                    }
+                    t.votes.push(votes);
+                }
+                // A tree whose leaves cast no vote has none.
+                if t.votes.iter().flatten().all(|v| v.weight == 0) {
+                    t.votes.clear();
+                }
             }
             // Every child points forward to a split or at a leaf there is: the walk down ends.
             for (i, c) in t.children.iter().enumerate() {
@@ -690,12 +784,18 @@ pub fn mode(votes: &[Vote], seeds: usize) -> Option<(Point3<f32>, f32)> {
 /// A pixel's share of a part below this (of the most the trees can give) casts no vote for it.
 const VOTE_SHARE: f32 = 0.2;
 
+/// The leaves' votes [`Forest::joints`] gathers, at most: the pixels of three trees past this
+/// cast none (rigmap classifies about a thousand of a person's pixels).
+const CAST: usize = 16_384 * 3 * LEAF_VOTES;
+
 /// What [`Forest::joints`] works in, sized once.
 #[derive(Default)]
 pub struct Scratch {
     /// The person's pixels classified: where (sensor mm) and the summed shares.
     classified: Vec<(Point3<f32>, [u16; PARTS])>,
     votes: Vec<Vote>,
+    /// The leaves' votes, with the part each is for.
+    cast: Vec<(u8, Vote)>,
 }
 
 impl Scratch {
@@ -703,7 +803,8 @@ impl Scratch {
     pub fn with_capacity(pixels: usize) -> Scratch {
         Scratch {
             classified: Vec::with_capacity(pixels),
-            votes: Vec::with_capacity(pixels),
+            votes: Vec::with_capacity(pixels.max(CAST)),
+            cast: Vec::with_capacity(CAST),
         }
     }
 }
@@ -728,6 +829,9 @@ impl Forest {
         point: impl Fn(usize, usize, f64) -> Point3<f64>,
         scratch: &mut Scratch,
     ) -> [Option<Proposal>; PARTS] {
+        if self.votes() {
+            return self.voted(body, rows, columns, stride, point, scratch);
+        }
         scratch.classified.clear();
         let mut shares = [0u16; PARTS];
         for v in (rows.0..=rows.1.min(body.height - 1)).step_by(stride.max(1)) {
@@ -762,6 +866,61 @@ impl Forest {
                 p += nalgebra::Vector3::new(x, y, z);
                 Proposal { p, density }
             });
+        }
+        out
+    }
+
+    /// [`Forest::joints`] by the leaves' votes: each pixel's leaves put their joints where
+    /// training found them from pixels like it, and each joint is the densest mode of its
+    /// votes (weighted by the vote's share and the pixel's depth squared).
+    fn voted(
+        &self,
+        body: &Body<'_>,
+        rows: (usize, usize),
+        columns: (usize, usize),
+        stride: usize,
+        point: impl Fn(usize, usize, f64) -> Point3<f64>,
+        scratch: &mut Scratch,
+    ) -> [Option<Proposal>; PARTS] {
+        scratch.cast.clear();
+        let per = 1.0 / (255.0 * self.trees.len() as f32);
+        'pixels: for v in (rows.0..=rows.1.min(body.height - 1)).step_by(stride.max(1)) {
+            for u in (columns.0..=columns.1.min(body.width - 1)).step_by(stride.max(1)) {
+                let d = body.depth[v * body.width + u];
+                if d == 0 {
+                    continue;
+                }
+                if scratch.cast.len() + self.trees.len() * LEAF_VOTES > CAST {
+                    break 'pixels;
+                }
+                let p = point(u, v, f64::from(d));
+                let p = Point3::new(p.x as f32, p.y as f32, p.z as f32);
+                let z = p.z / 1000.0;
+                let scale = body.scale(u, v);
+                for t in self.trees.iter().filter(|t| !t.votes.is_empty()) {
+                    for leaf in &t.votes[t.leaf(body, u, v, scale)] {
+                        if leaf.weight == 0 {
+                            continue;
+                        }
+                        let o = leaf.offset_mm.map(f32::from);
+                        let vote = Vote {
+                            p: p + nalgebra::Vector3::new(o[0], o[1], o[2]),
+                            weight: f32::from(leaf.weight) * per * z * z,
+                        };
+                        scratch.cast.push((leaf.part, vote));
+                    }
+                }
+            }
+        }
+        let mut out = [None; PARTS];
+        for (k, o) in out.iter_mut().enumerate() {
+            scratch.votes.clear();
+            let theirs = scratch
+                .cast
+                .iter()
+                .filter(|(part, _)| usize::from(*part) == k);
+            scratch.votes.extend(theirs.map(|(_, v)| *v));
+            *o = mode(&scratch.votes, 3).map(|(p, density)| Proposal { p, density });
         }
         out
     }
@@ -882,7 +1041,7 @@ mod tests {
         assert_eq!(forest.offset(2, 80.0), [0.0, 40.0, 80.0]);
         assert_eq!(forest.offset(2, -80.0), [0.0, 0.0, 40.0]);
         // Version 1: the same, with the first turn's offsets alone, taken for every turn.
-        let v2 = forest.to_bytes();
+        let v2 = forest.written(2);
         let set = 12 * PARTS;
         let mut v1 = v2[..20 + set].to_vec();
         v1[8..12].copy_from_slice(&1u32.to_le_bytes());
@@ -892,6 +1051,70 @@ mod tests {
         for t in 0..TURNS {
             assert_eq!(old.offset_mm[t], forest.offset_mm[0], "turn {t}");
         }
+        // Version 2: every turn's offsets, and no votes.
+        assert_eq!(Forest::from_bytes(&v2).unwrap(), forest);
+        assert!(!forest.votes());
+    }
+
+    /// The board's forest, each leaf voting for its own part's joint: the top's 100 mm behind
+    /// the pixel, the bottom's 300 mm below it and 50 mm behind.
+    fn voting_board() -> Forest {
+        let mut forest = grow(&[board()], &growth(), |_| {});
+        for t in 0..forest.trees() {
+            let votes = forest.trees[t]
+                .leaves
+                .iter()
+                .map(|shares| {
+                    let top = shares[0] >= shares[1];
+                    let mut v = [LeafVote::default(); LEAF_VOTES];
+                    v[0] = LeafVote {
+                        part: u8::from(!top),
+                        offset_mm: if top { [0, 0, 100] } else { [0, 300, 50] },
+                        weight: 200,
+                    };
+                    v
+                })
+                .collect();
+            forest.set_votes(t, votes);
+        }
+        forest
+    }
+
+    #[test]
+    fn the_leaves_votes_put_each_joint_where_they_point_and_read_back_as_written() {
+        let forest = voting_board();
+        assert!(forest.votes());
+        let image = board();
+        let body = image.body();
+        let point = |u: usize, v: usize, d: f64| {
+            Point3::new(
+                (u as f64 - 32.0) * d / 72.0,
+                (v as f64 - 24.0) * d / 72.0,
+                d,
+            )
+        };
+        let mut scratch = Scratch::with_capacity(64 * 48);
+        let found = forest.joints(&body, (0, 47), (0, 63), 1, point, &mut scratch);
+        let top = found[0].expect("the top's joint");
+        let bottom = found[1].expect("the bottom's joint");
+        // The top's pixels lie 1800 mm away, 16 rows from y = -400 to -25 mm or so: its joint
+        // 100 mm behind them, among them up and down.
+        assert!((top.p.z - 1900.0).abs() < 1.0, "{:?}", top.p);
+        assert!(top.p.y > -420.0 && top.p.y < 0.0, "{:?}", top.p);
+        assert!((bottom.p.z - 2050.0).abs() < 1.0, "{:?}", bottom.p);
+        assert!(bottom.p.y > 300.0, "{:?}", bottom.p);
+        assert!(found[2..].iter().all(Option::is_none), "no votes, no joint");
+        assert_eq!(Forest::from_bytes(&forest.to_bytes()).unwrap(), forest);
+    }
+
+    #[test]
+    fn a_leaf_voting_for_a_part_there_is_not_is_refused() {
+        let mut forest = voting_board();
+        let mut votes = forest.trees[0].votes.clone();
+        votes[0][0].part = 99;
+        forest.set_votes(0, votes);
+        let err = Forest::from_bytes(&forest.to_bytes()).unwrap_err();
+        assert!(err.contains("votes for part 99"), "{err}");
     }
 
     #[test]

@@ -1,8 +1,7 @@
 //! rigmap's tracker: the extrema tracker's people and skeletons ([`super::extrema`]), their
-//! joints then put where the body-part forest ([`super::forest`]) finds its part, where it finds
-//! it densely enough (the head and the hands halfway between the two; the torso and the feet
-//! stay the extrema tracker's). The forest reads its offsets for the way the extrema tracker
-//! finds the body turned.
+//! joints then put where the body-part forest's leaves vote for them ([`super::forest`]), where
+//! the votes are dense enough (the head and the hands halfway between the two; the torso and the
+//! feet stay the extrema tracker's).
 
 use std::sync::{Arc, OnceLock};
 
@@ -16,7 +15,7 @@ use crate::skeleton::Profile;
 use crate::skeleton::frame::JointSample;
 
 /// The model rigmap ships (`models/`), read once.
-static MODEL: &[u8] = include_bytes!("../../models/forest-v2.rmf");
+static MODEL: &[u8] = include_bytes!("../../models/forest-v3.rmf");
 
 /// The forest rigmap ships.
 pub fn shipped() -> Arc<Forest> {
@@ -29,8 +28,9 @@ pub fn shipped() -> Arc<Forest> {
         .clone()
 }
 
-/// A part's mode at least this dense (its weights: a pixel's share times its depth in metres
-/// squared) places its joint; below it, the extrema tracker's joint stands.
+/// A joint's votes at least this dense at their mode (each vote weighs its leaf's share, over
+/// the trees, times its pixel's depth in metres squared) place it; below it, the extrema
+/// tracker's joint stands.
 const DENSE: f32 = 1.0;
 
 /// About this many of a person's pixels are classified: every one of a person as small, every
@@ -172,20 +172,21 @@ enum Placing {
 }
 
 /// The joints the extrema tracker keeps. Its torso, the middle of the points, holds on a body
-/// the forest never saw: grown without the adventurer, the forest put the adventurer's torso
-/// within 10 cm in 8% of the held-out frames, the extrema tracker in 72%, and even averaged
-/// with it the torso lost (on the adventurer's development clips 89% to 76%). Its feet, read
-/// behind the middle of the foot's pixels near the floor, lost too when averaged on that body
-/// (53% to 46%), though they gained on the validation takes (48% to 52%).
+/// the forest never saw: with a forest grown without the adventurer, the forest's votes put the
+/// adventurer's torso within 10 cm in 36% of the frames, the extrema tracker in 76% (on the
+/// validation takes, of bodies the forest saw, it is the other way round: 74% and 43%). Its
+/// feet, read behind the middle of the foot's pixels near the floor: the forest's alone 31% on
+/// that body against 54%, averaged with them 45% (validation: 47%, 48%, 55%).
 const EXTREMA_KEEPS: [&str; 3] = ["torso", "left_foot", "right_foot"];
 
 /// The joints the two trackers place halfway between them. Each alone errs its own way (the
 /// crown and the fingertips walked to over the surface, a hand read a share of the height in
-/// from them; the forest's part modes, which waver on a waving arm): on the validation takes
-/// the head went from 63% within 10 cm to 70% and the hands from 36% to 41%, and on the
-/// adventurer with a forest grown without it, the head from 59% to 66% and the hands from 39%
-/// to 43%. Farther apart than [`AVERAGED_WITHIN_MM`], one of them is lost: the extrema
-/// tracker's stands.
+/// from them; the forest's votes, learned from four bodies' hands). With a forest grown without
+/// the adventurer, on that body the hands went from 46% within 10 cm (the forest's alone) to
+/// 48% averaged, the head from 67% to 64%; on the validation takes the hands from 49% to 42%
+/// and the head from 68% to 71%. A body the forest never saw is what a user brings, so the
+/// hands are averaged; the head, even, too. Farther apart than [`AVERAGED_WITHIN_MM`], one of
+/// them is lost: the extrema tracker's stands.
 const AVERAGED: [&str; 3] = ["head", "left_hand", "right_hand"];
 const AVERAGED_WITHIN_MM: f64 = 250.0;
 
@@ -250,11 +251,12 @@ mod tests {
 
     #[test]
     fn the_shipped_forest_is_the_one_its_checksum_names_and_reads() {
-        let sum = include_str!("../../models/forest-v2.rmf.sha256");
+        let sum = include_str!("../../models/forest-v3.rmf.sha256");
         let want = sum.split_whitespace().next().unwrap();
         assert_eq!(hex::encode(sha2::Sha256::digest(MODEL)), want);
         let forest = shipped();
         assert_eq!(forest.trees(), 3);
+        assert!(forest.votes(), "its leaves vote for joints");
         // Every part's offset puts its joint behind the surface, by less than a body's depth.
         for (k, o) in forest.offset_mm.iter().flatten().enumerate() {
             assert!(o[2] > 0.0 && o[2] < 200.0, "part {k}: {o:?}");
