@@ -15,7 +15,7 @@
 //! median over them, per turn of the body), and each leaf's votes for the joints near its pixels
 //! (see [`crate::track::forest`]). The model is written to `--out`, and its SHA-256 printed. The
 //! same takes and options give the same bytes. `--trees-from MODEL.rmf` keeps that model's trees
-//! and measures the rest again (a few minutes, where growing takes twenty).
+//! and measures the rest again (4 minutes on the shipped model's takes, where growing takes 11).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

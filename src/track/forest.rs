@@ -784,8 +784,8 @@ pub fn mode(votes: &[Vote], seeds: usize) -> Option<(Point3<f32>, f32)> {
 /// A pixel's share of a part below this (of the most the trees can give) casts no vote for it.
 const VOTE_SHARE: f32 = 0.2;
 
-/// The leaves' votes [`Forest::joints`] gathers, at most: the pixels of three trees past this
-/// cast none (rigmap classifies about a thousand of a person's pixels).
+/// The most leaves' votes [`Forest::joints`] gathers: room for 16384 pixels' down three trees;
+/// the pixels past it cast none (rigmap has about a thousand of a person's pixels vote).
 const CAST: usize = 16_384 * 3 * LEAF_VOTES;
 
 /// What [`Forest::joints`] works in, sized once.

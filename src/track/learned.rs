@@ -185,8 +185,8 @@ const EXTREMA_KEEPS: [&str; 3] = ["torso", "left_foot", "right_foot"];
 /// the adventurer, on that body the hands went from 46% within 10 cm (the forest's alone) to
 /// 48% averaged, the head from 67% to 64%; on the validation takes the hands from 49% to 42%
 /// and the head from 68% to 71%. A body the forest never saw is what a user brings, so the
-/// hands are averaged; the head, even, too. Farther apart than [`AVERAGED_WITHIN_MM`], one of
-/// them is lost: the extrema tracker's stands.
+/// hands are averaged, and the head with them (it gained on the validation takes). Farther
+/// apart than [`AVERAGED_WITHIN_MM`], one of them is lost: the extrema tracker's stands.
 const AVERAGED: [&str; 3] = ["head", "left_hand", "right_hand"];
 const AVERAGED_WITHIN_MM: f64 = 250.0;
 
