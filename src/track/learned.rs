@@ -167,7 +167,8 @@ enum Placing {
     /// The forest, where its part is dense enough.
     Forest,
     /// Halfway between the two, where the forest's is dense enough and within
-    /// [`AVERAGED_WITHIN_MM`] of the extrema tracker's; the extrema tracker's elsewhere.
+    /// [`AVERAGED_WITHIN_MM`] of the extrema tracker's; the forest's where it is dense enough
+    /// and farther away; the extrema tracker's elsewhere.
     Averaged,
 }
 
@@ -179,14 +180,14 @@ enum Placing {
 /// that body against 54%, averaged with them 45% (validation: 47%, 48%, 55%).
 const EXTREMA_KEEPS: [&str; 3] = ["torso", "left_foot", "right_foot"];
 
-/// The joints the two trackers place halfway between them. Each alone errs its own way (the
-/// crown and the fingertips walked to over the surface, a hand read a share of the height in
-/// from them; the forest's votes, learned from four bodies' hands). With a forest grown without
-/// the adventurer, on that body the hands went from 46% within 10 cm (the forest's alone) to
-/// 48% averaged, the head from 67% to 64%; on the validation takes the hands from 49% to 42%
-/// and the head from 68% to 71%. A body the forest never saw is what a user brings, so the
-/// hands are averaged, and the head with them (it gained on the validation takes). Farther
-/// apart than [`AVERAGED_WITHIN_MM`], one of them is lost: the extrema tracker's stands.
+/// The joints the two trackers place halfway between them where they are near. Each alone errs
+/// its own way (the crown and the fingertips walked to over the surface, a hand read a share of
+/// the height in from them; the forest's votes, learned from four bodies' hands). With a forest
+/// grown without the adventurer, on that body the hands went from 46% within 10 cm (the
+/// forest's alone) to 51%, the head from 67% to 66%; on the validation takes the hands from 49%
+/// to 55% and the head from 68% to 74%. Farther apart than [`AVERAGED_WITHIN_MM`], one of them
+/// is lost, and the forest's stands: it is the one more often right (the extrema tracker's
+/// there instead: the hands 48% on that body and 42% on the validation takes).
 const AVERAGED: [&str; 3] = ["head", "left_hand", "right_hand"];
 const AVERAGED_WITHIN_MM: f64 = 250.0;
 
@@ -222,11 +223,11 @@ fn place(
         };
         let mut p = Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z));
         let mut confidence = j.confidence.max(0.8);
-        if placing == Placing::Averaged {
-            let theirs = to_sensor(&j.position);
-            if j.confidence <= 0.0 || (p - theirs).norm() >= AVERAGED_WITHIN_MM {
-                continue;
-            }
+        let theirs = to_sensor(&j.position);
+        if placing == Placing::Averaged
+            && j.confidence > 0.0
+            && (p - theirs).norm() < AVERAGED_WITHIN_MM
+        {
             p = theirs + (p - theirs) * 0.5;
             confidence = j.confidence;
         }
