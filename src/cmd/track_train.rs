@@ -30,7 +30,7 @@ use crate::depth::rdepth::Reader;
 use crate::skeleton::Profile;
 use crate::track::Tracker as _;
 use crate::track::extrema::Extrema;
-use crate::track::forest::{self, Body, Forest, Growth, Image, PARTS};
+use crate::track::forest::{self, Forest, Growth, Image, PARTS};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -293,14 +293,7 @@ fn learn_behind(
     forest.drop_votes();
     for (image, (joints, take, turn)) in images.iter().zip(examples).step_by(4) {
         let info = &infos[*take];
-        let body = Body {
-            depth: &image.depth,
-            width: image.width,
-            height: image.height,
-            fx: image.fx,
-            mirrored: false,
-            turn_deg: 0.0,
-        };
+        let body = image.body();
         let rows = (0, image.height - 1);
         let columns = (0, image.width - 1);
         let point = |u: usize, v: usize, d: f64| info.point(u as f64, v as f64, d);
@@ -374,14 +367,7 @@ fn learn_votes(
     let mut near: Vec<Near> = Vec::new();
     for (image, (joints, take, _)) in images.iter().zip(examples) {
         let info = &infos[*take];
-        let body = Body {
-            depth: &image.depth,
-            width: image.width,
-            height: image.height,
-            fx: image.fx,
-            mirrored: false,
-            turn_deg: 0.0,
-        };
+        let body = image.body();
         for _ in 0..VOTE_PIXELS.min(image.pixels.len()) {
             let (x, y, _) = image.pixels[rng.usize(..image.pixels.len())];
             let (x, y) = (usize::from(x), usize::from(y));

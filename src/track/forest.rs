@@ -443,7 +443,8 @@ pub struct Image {
 }
 
 impl Image {
-    fn body(&self) -> Body<'_> {
+    /// The image as the forest reads a person (not mirrored, facing the sensor).
+    pub fn body(&self) -> Body<'_> {
         Body {
             depth: &self.depth,
             width: self.width,
