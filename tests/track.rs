@@ -429,3 +429,17 @@ fn someone_whose_head_the_view_cuts_off_is_sized_as_an_adult() {
     assert!(within >= 0.64, "{within}");
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
+
+#[test]
+fn someone_whose_feet_are_below_the_view_stands_on_the_floor() {
+    // CesiumMan waving 1.5 m from the sensor, which sees down to 0.21 m above the floor there:
+    // the bottom of the view cuts off the shins. Hung below the hips, the feet were within
+    // 10 cm in 20% (left) and 18% (right) of the frames; stood on the floor under where the legs
+    // leave the view, 87% and 77%.
+    let path = rendered("cut-feet", WAVING, None, (1.5, 0.0), Some(60));
+    let report = score(&path);
+    let within = |joint: &str| report.joints[joint].within_10cm;
+    let (left, right) = (within("left_foot"), within("right_foot"));
+    assert!(left >= 0.6 && right >= 0.6, "{left} {right}");
+    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+}

@@ -373,7 +373,7 @@ impl Extrema {
         if let Some(f) = floor {
             bottom.y = (middle - f.normal * f.height_mm(&middle)).y;
         }
-        // A leg that runs out of the bottom of the view ends in no foot.
+        // A leg that runs out of the bottom of the view ends at the view's edge, not in a foot.
         let h = usize::from(frame.height);
         let cut = |i: usize| i / w + EDGE_ROWS >= h;
         let first_height = (top_y - bottom.y).max(500.0);
@@ -424,7 +424,9 @@ impl Extrema {
         for k in 0..points.len() {
             if !used[k] && points[k].1.y < low && feet.len() < 2 {
                 used[k] = true;
-                if !cut(points[k].0) {
+                // Its foot is below the view, on the floor where the floor is known; without
+                // one, the leg is read as hanging.
+                if !cut(points[k].0) || floor.is_some() {
                     let _ = feet.push(k);
                 }
             }
@@ -546,6 +548,15 @@ impl Extrema {
             ("right_foot", "right_knee", found(right_foot), hips[1]),
         ] {
             match k {
+                // Below the view: on the floor, under where the leg leaves it.
+                Some(i) if cut(i) => {
+                    let mut p = at(i, LIMB_BEHIND * height);
+                    p.y = bottom.y + FOOT_CUT_UP * height;
+                    set(foot, p, 0.5);
+                    let behind = LIMB_BEHIND * height;
+                    let leg = (SHANK * height, THIGH * height);
+                    set(knee, paths.bend(i, (&p, &hip), leg, behind), 0.5);
+                }
                 Some(i) => {
                     let other = [left_foot, right_foot]
                         .into_iter()
@@ -818,6 +829,12 @@ const FOOT_REACH: f64 = 0.15;
 const FOOT_TOP: f64 = 0.07;
 const FOOT_DEEP: f64 = 0.04;
 const FOOT_PIXELS: usize = 6;
+/// A foot below the view stands on the floor under the leg's last pixels, its joint this share
+/// of the height above the soles (NiTE's foot is the ankle). Near the sensor (1.5 m) the view
+/// cuts the legs off above the ankles; hung below the hip instead, the feet of CMU's
+/// bend-and-scoop were within 10 cm in 48% of the frames, stood on the floor 54% (3% and 7%
+/// of the height above it: 52%, 55%).
+const FOOT_CUT_UP: f64 = 0.05;
 /// Where the legs do not part in view, the hips stand this share of the height either side of
 /// the middle, across the body as it is turned, and `HIP_UP` above the soles; where they part,
 /// `ABOVE_CROTCH` above the crotch. The bodies rigmap is scored on put the hip joints between

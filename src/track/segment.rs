@@ -173,6 +173,8 @@ pub struct Segmenter {
     background: Vec<u16>,
     /// Per pixel, whether it may belong to a region this frame.
     open: Vec<bool>,
+    /// Whether this frame's heights are above a known floor.
+    floored: bool,
     /// Buffers kept from frame to frame, so steady state allocates nothing.
     scratch: Scratch,
 }
@@ -250,6 +252,8 @@ const MAX_FEET_MM: f64 = 300.0;
 const FLOOR_CONTACT_MM: f64 = 250.0;
 const GAP_ROWS: usize = 2;
 const FURNITURE_TOP_MM: f64 = 900.0;
+/// The top of a person (above a known floor) is at least this high.
+const MIN_TOP_MM: f64 = 900.0;
 const FURNITURE_MM: f64 = 400.0;
 const FLAT_TOP_MM: f64 = 60.0;
 /// A head's column holds the region in this share of the rows from its top down this far (the
@@ -300,6 +304,7 @@ impl Segmenter {
             self.stack = Vec::with_capacity(n);
         }
         self.labels.fill(0);
+        self.floored = floor.is_some();
         for (i, &d) in frame.depth_mm.iter().enumerate() {
             if d == 0 {
                 self.heights[i] = f64::NEG_INFINITY;
@@ -428,7 +433,7 @@ impl Segmenter {
                 continue;
             }
             let tall = match floor {
-                Some(_) => (900.0..=2400.0).contains(&r.hi_h),
+                Some(_) => (MIN_TOP_MM..=2400.0).contains(&r.hi_h),
                 None => r.hi_h - r.lo_h >= 400.0,
             };
             if !tall || r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM {
@@ -580,9 +585,10 @@ impl Segmenter {
     }
 
     /// Joins regions one above the other that are one person cut in two (an arm across them,
-    /// a thin waist seen edge-on): their spans across overlap by half the narrower, their
-    /// depths are within 30 cm, and the gap between them is under 25 cm. The lower joins the
-    /// upper; its pixels are relabelled.
+    /// a thin waist seen edge-on): their spans across overlap by half the narrower (by
+    /// anything, where neither could be a person alone), their depths are within 30 cm, and
+    /// the gap between them is under 25 cm. The lower joins the upper; its pixels are
+    /// relabelled.
     fn join_stacked(&mut self) {
         let n = self.regions.len();
         let mut into = std::mem::take(&mut self.scratch.into);
@@ -607,7 +613,15 @@ impl Segmenter {
                 let overlap = ra.hi_x.min(rb.hi_x) - ra.lo_x.max(rb.lo_x);
                 let narrower = (ra.hi_x - ra.lo_x).min(rb.hi_x - rb.lo_x).max(1.0);
                 let (za, zb) = (ra.sum.z / ra.pixels as f64, rb.sum.z / rb.pixels as f64);
-                if overlap >= 0.5 * narrower && (za - zb).abs() < 300.0 && ra.lo_h - rb.hi_h < 250.0
+                // Neither a person alone: the upper off the floor, the lower shorter than anyone
+                // (someone bent low over their legs, seen turned, cut at the hips).
+                let halves = self.floored
+                    && ra.lo_h > FLOOR_CONTACT_MM
+                    && rb.hi_h < MIN_TOP_MM
+                    && overlap > 0.0;
+                if (overlap >= 0.5 * narrower || halves)
+                    && (za - zb).abs() < 300.0
+                    && ra.lo_h - rb.hi_h < 250.0
                 {
                     into[b] = a as u32;
                 }
@@ -1143,6 +1157,39 @@ mod tests {
                 f.depth_mm[v * 320 + u] = (depth + column(u - u0)) as u16;
             }
         }
+    }
+
+    #[test]
+    fn someone_bent_low_over_their_legs_is_one_person_with_them() {
+        let info = info();
+        let mut people = Vec::new();
+        // Seen turned, crouched: the legs 3 m away up to 0.75 m, the back and head bent out over
+        // them 20 cm farther, from 0.55 m to 1.2 m, overlapping them across by 12 cm (under half
+        // the legs' width). Neither is anyone alone: the upper stands off the floor, the legs
+        // are lower than anyone.
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        block(&mut f, (-100.0, 150.0), (0.0, 750.0), 3000.0, |_| 0.0);
+        block(&mut f, (-450.0, 20.0), (550.0, 1200.0), 3200.0, |_| 0.0);
+        let mut seg = Segmenter::default();
+        seg.segment(&info, &f, Some(floor()), 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        let p = &people[0];
+        // Down to their feet (what stands under 8 cm above the floor is never anyone's).
+        let feet = info
+            .pixel(&Point3::new(0.0, 100.0 - 900.0, 3000.0))
+            .unwrap()
+            .1;
+        assert!(p.rows.1 as f64 >= feet, "{p:?}, the feet at row {feet}");
+        assert!(p.top_mm > 1150.0, "{p:?}");
+        // Side by side on the floor, two people are not joined by it.
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        let body = |k: usize| (k.abs_diff(19) * k.abs_diff(19) / 4) as f64;
+        block(&mut f, (-700.0, -300.0), (0.0, 1750.0), 3000.0, body);
+        block(&mut f, (300.0, 700.0), (0.0, 1700.0), 3000.0, body);
+        Segmenter::default().segment(&info, &f, Some(floor()), 0.0, &mut people);
+        assert_eq!(people.len(), 2, "{people:?}");
     }
 
     #[test]
