@@ -175,6 +175,8 @@ pub struct Segmenter {
     open: Vec<bool>,
     /// Whether this frame's heights are above a known floor.
     floored: bool,
+    /// This frame's width, pixels.
+    width: usize,
     /// Buffers kept from frame to frame, so steady state allocates nothing.
     scratch: Scratch,
 }
@@ -252,6 +254,13 @@ const MAX_FEET_MM: f64 = 300.0;
 const FLOOR_CONTACT_MM: f64 = 250.0;
 const GAP_ROWS: usize = 2;
 const FURNITURE_TOP_MM: f64 = 900.0;
+/// Two pieces cut by the view's edge are one person where their spans across overlap by this
+/// share of the narrower. At 1.5 m, CMU's bend-and-scoop broke into two people for up to a
+/// third of a second, 7 id swaps over the 36 held-out takes of it; joined, 3 (half the
+/// narrower: 6; a fifth: 3).
+const PIECES_OVERLAP: f64 = 1.0 / 3.0;
+/// A region within this many rows of the top or bottom of the view is cut by it.
+const EDGE_ROWS: usize = 3;
 /// The top of a person (above a known floor) is at least this high.
 const MIN_TOP_MM: f64 = 900.0;
 const FURNITURE_MM: f64 = 400.0;
@@ -305,6 +314,7 @@ impl Segmenter {
         }
         self.labels.fill(0);
         self.floored = floor.is_some();
+        self.width = w;
         for (i, &d) in frame.depth_mm.iter().enumerate() {
             if d == 0 {
                 self.heights[i] = f64::NEG_INFINITY;
@@ -588,12 +598,15 @@ impl Segmenter {
     /// a thin waist seen edge-on): their spans across overlap by half the narrower (by
     /// anything, where neither could be a person alone), their depths are within 30 cm, and
     /// the gap between them is under 25 cm. The lower joins the upper; its pixels are
-    /// relabelled.
+    /// relabelled. Pieces of someone who fills the view, each cut by its top or bottom edge,
+    /// are joined side by side: their spans across overlap by [`PIECES_OVERLAP`] of the
+    /// narrower, their depths within 30 cm.
     fn join_stacked(&mut self) {
         let n = self.regions.len();
         let mut into = std::mem::take(&mut self.scratch.into);
         into.clear();
         into.extend(0..n as u32);
+        let rows = self.labels.len() / self.width.max(1);
         // Only regions of some size below the ceiling (most are a few pixels of noise).
         let mut eligible = std::mem::take(&mut self.scratch.eligible);
         eligible.clear();
@@ -606,13 +619,25 @@ impl Segmenter {
                     continue;
                 }
                 let (ra, rb) = (&self.regions[a], &self.regions[b]);
+                let overlap = ra.hi_x.min(rb.hi_x) - ra.lo_x.max(rb.lo_x);
+                let narrower = (ra.hi_x - ra.lo_x).min(rb.hi_x - rb.lo_x).max(1.0);
+                let (za, zb) = (ra.sum.z / ra.pixels as f64, rb.sum.z / rb.pixels as f64);
+                // Near the sensor, someone fills the view and breaks into pieces side by side,
+                // a limb before the body: each cut by the top or the bottom of the view.
+                let cut = |r: &Region| r.rows.0 < EDGE_ROWS || r.rows.1 + EDGE_ROWS >= rows;
+                if a < b
+                    && cut(ra)
+                    && cut(rb)
+                    && overlap >= PIECES_OVERLAP * narrower
+                    && (za - zb).abs() < 300.0
+                {
+                    into[b] = a as u32;
+                    continue;
+                }
                 // `a` above `b` (they may interleave a little where they meet).
                 if ra.hi_h <= rb.hi_h || ra.lo_h <= rb.lo_h {
                     continue;
                 }
-                let overlap = ra.hi_x.min(rb.hi_x) - ra.lo_x.max(rb.lo_x);
-                let narrower = (ra.hi_x - ra.lo_x).min(rb.hi_x - rb.lo_x).max(1.0);
-                let (za, zb) = (ra.sum.z / ra.pixels as f64, rb.sum.z / rb.pixels as f64);
                 // Neither a person alone: the upper off the floor, the lower shorter than anyone
                 // (someone bent low over their legs, seen turned, cut at the hips).
                 let halves = self.floored
@@ -1135,7 +1160,7 @@ mod tests {
     }
 
     /// Fills the pixels showing what stands between `across` (sensor x, mm) and from `up.0` to
-    /// `up.1` above the floor, `depth` mm away, at each column `column(k)` mm deeper, `k`
+    /// `up.1` above the floor, `depth` mm away (what the view shows of it), at each column `column(k)` mm deeper, `k`
     /// counted from its first column.
     fn block(
         f: &mut DepthFrame,
@@ -1148,7 +1173,8 @@ mod tests {
         let corner = |x: f64, h: f64| {
             let p = Point3::new(x, h - 900.0, depth);
             let (u, v) = info.pixel(&p).expect("in front of the sensor");
-            (u.round() as usize, v.round() as usize)
+            // (Clipped to the view.)
+            ((u.round() as usize).min(320), (v.round() as usize).min(240))
         };
         let (a, b) = (corner(across.0, up.1), corner(across.1, up.0));
         let (u0, u1) = (a.0.min(b.0), a.0.max(b.0));
@@ -1188,6 +1214,32 @@ mod tests {
         let body = |k: usize| (k.abs_diff(19) * k.abs_diff(19) / 4) as f64;
         block(&mut f, (-700.0, -300.0), (0.0, 1750.0), 3000.0, body);
         block(&mut f, (300.0, 700.0), (0.0, 1700.0), 3000.0, body);
+        Segmenter::default().segment(&info, &f, Some(floor()), 0.0, &mut people);
+        assert_eq!(people.len(), 2, "{people:?}");
+    }
+
+    #[test]
+    fn someone_filling_the_view_in_pieces_is_one_person_and_two_side_by_side_are_two() {
+        let info = info();
+        let mut people = Vec::new();
+        // 1.25 m from the sensor, the view cuts off the legs and the crown: the body from 0.3
+        // m to 1.5 m above the floor, and an arm held before it, 25 cm nearer, from 1 m down
+        // past the bottom of the view. They overlap across by 17 cm (under half the arm's
+        // 42 cm): two pieces, each a person's size, and two people without the rule.
+        let body = |k: usize| (k.abs_diff(70) * k.abs_diff(70) / 32) as f64;
+        let arm = |k: usize| (k.abs_diff(40) * k.abs_diff(40) / 32) as f64;
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        block(&mut f, (-450.0, 150.0), (0.0, 2000.0), 1250.0, body);
+        block(&mut f, (0.0, 400.0), (0.0, 1000.0), 1000.0, arm);
+        let mut seg = Segmenter::default();
+        seg.segment(&info, &f, Some(floor()), 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        // Two people side by side at 1.25 m, the view cutting them both, do not overlap.
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        block(&mut f, (-600.0, -100.0), (0.0, 2000.0), 1300.0, body);
+        block(&mut f, (100.0, 600.0), (0.0, 2000.0), 1250.0, body);
         Segmenter::default().segment(&info, &f, Some(floor()), 0.0, &mut people);
         assert_eq!(people.len(), 2, "{people:?}");
     }
