@@ -4,14 +4,16 @@
 //!
 //! `rigmap synth --body B.glb --motion M.bvh [--distance 2.5] [--yaw 0]
 //! [--resolution 640x480|320x240] [--seed N] [--second-body B2.glb --second-motion M2.bvh
-//! [--second-crosses]] [--frames N] --out take.rdepth`
+//! [--second-crosses]] [--frames N] [--vary DEG] --out take.rdepth`
 //!
 //! Poses the skinned glTF body by the BVH clip (rigmap's mapping and match-mode retargeting),
 //! places it `--distance` metres before a simulated Kinect v1, turned by `--yaw` degrees, in a
 //! room with a table, and writes what the sensor would see, with its range, shadows, dropouts,
 //! disparity quantisation and noise ([`crate::synth`]), as a depth recording: every frame with
 //! its label plane and the truth, each person's kinect-v1 and nite joints in sensor
-//! millimetres. `--seed` fixes the noise. Prints what it made and how fast.
+//! millimetres. `--seed` fixes the noise (and `--vary`'s swings). `--vary` makes new poses for
+//! training: each limb swings up to that many degrees off the clip's ([`crate::synth::vary`]).
+//! Prints what it made and how fast.
 
 use std::path::PathBuf;
 
@@ -54,6 +56,10 @@ pub struct Args {
     /// right, passing behind them halfway through) instead of standing beside them.
     #[arg(long, requires = "second_body")]
     pub second_crosses: bool,
+    /// New poses, for training: each limb swings up to this many degrees off the clip's pose,
+    /// slowly, about an axis drawn by `--seed` (0: the clip as it is).
+    #[arg(long, default_value_t = 0.0, value_name = "DEG")]
+    pub vary: f64,
     /// At most this many frames (the whole clip by default, at 30 a second).
     #[arg(long, value_name = "N")]
     pub frames: Option<usize>,
@@ -77,6 +83,9 @@ pub fn run(args: &Args) -> Result<()> {
     if !args.yaw.is_finite() {
         bail!("--yaw {}: expected degrees", args.yaw);
     }
+    if !(0.0..=90.0).contains(&args.vary) {
+        bail!("--vary {}: expected 0 to 90 degrees", args.vary);
+    }
     let settings = SynthSettings {
         person: Person {
             body: args.body.clone(),
@@ -94,6 +103,7 @@ pub fn run(args: &Args) -> Result<()> {
         height,
         seed: args.seed,
         max_frames: args.frames,
+        vary_deg: args.vary,
         ..SynthSettings::default()
     };
     let r = synth(&settings, &args.out)?;

@@ -81,6 +81,9 @@ pub struct SynthSettings {
     pub rate_hz: f64,
     /// At most this many frames (the whole clip by default).
     pub max_frames: Option<usize>,
+    /// Each limb of the first person swings up to this many degrees off the clip's pose (see
+    /// [`vary`]), 0 for the clip as it is.
+    pub vary_deg: f64,
 }
 
 impl Default for SynthSettings {
@@ -100,6 +103,7 @@ impl Default for SynthSettings {
             sensor_height_m: 0.9,
             rate_hz: 30.0,
             max_frames: None,
+            vary_deg: 0.0,
         }
     }
 }
@@ -409,6 +413,78 @@ fn face_forward(take: &mut Take) {
     }
 }
 
+/// The kinect-v1 joints [`vary`] turns what hangs from them about, and the share of its
+/// amplitude each swings by: the arms at the shoulder and the elbow in full, the legs at the hip
+/// and the knee less (a leg turned from hanging straight only lifts its foot; turned far, the
+/// body would float off the floor it stands on), and the trunk at the spine a little.
+const VARIED: [(&str, f64); 9] = [
+    ("Spine", 0.25),
+    ("ShoulderLeft", 1.0),
+    ("ElbowLeft", 1.0),
+    ("ShoulderRight", 1.0),
+    ("ElbowRight", 1.0),
+    ("HipLeft", 0.35),
+    ("KneeLeft", 0.35),
+    ("HipRight", 0.35),
+    ("KneeRight", 0.35),
+];
+
+/// New poses from a clip, for training: at each joint of [`VARIED`], everything that hangs from
+/// it turns about it, about an axis drawn at random, by `amplitude_deg` times the joint's share
+/// times a sine of the take's time (a period of 1.7–5 s, its phase drawn at random), parents
+/// first. The bones keep their lengths and the hips their place; `seed` fixes the draws.
+pub fn vary(take: &mut Take, amplitude_deg: f64, seed: u64) {
+    if amplitude_deg == 0.0 || take.profile != Profile::KinectV1 {
+        return;
+    }
+    let joints = &Profile::KinectV1.skeleton().joints;
+    let hangs_from = |d: usize, j: usize| {
+        let mut k = joints[d].parent;
+        while let Some(p) = k {
+            if p == j {
+                return true;
+            }
+            k = joints[p].parent;
+        }
+        false
+    };
+    let mut rng = fastrand::Rng::with_seed(seed ^ 0x7661_7279);
+    let swings: Vec<(usize, Vector3<f64>, f64, f64, f64)> = VARIED
+        .iter()
+        .filter_map(|&(name, share)| {
+            let j = joints.iter().position(|x| x.name == name)?;
+            let axis = loop {
+                let v = Vector3::new(rng.f64(), rng.f64(), rng.f64()) * 2.0
+                    - Vector3::new(1.0, 1.0, 1.0);
+                let n = v.norm();
+                if (0.1..=1.0).contains(&n) {
+                    break v / n;
+                }
+            };
+            let hz = 0.2 + 0.4 * rng.f64();
+            let phase = std::f64::consts::TAU * rng.f64();
+            Some((j, axis, amplitude_deg.to_radians() * share, hz, phase))
+        })
+        .collect();
+    let t0 = take.frames.first().map_or(0.0, |f| f.time_s);
+    for f in &mut take.frames {
+        let t = f.time_s - t0;
+        for &(j, axis, amplitude, hz, phase) in &swings {
+            let angle = amplitude * (std::f64::consts::TAU * hz * t + phase).sin();
+            let turn = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_unchecked(axis), angle);
+            let about = f.joints[j].position;
+            f.joints[j].orientation = f.joints[j].orientation.map(|o| turn * o);
+            for d in 0..joints.len() {
+                if hangs_from(d, j) {
+                    let s = &mut f.joints[d];
+                    s.position = about + turn * (s.position - about);
+                    s.orientation = s.orientation.map(|o| turn * o);
+                }
+            }
+        }
+    }
+}
+
 /// Armature metres → sensor millimetres: placed, then the sensor's axes (its +X the sensor's
 /// left, which the half turn in `place` has made the body's right).
 fn to_sensor(place: &Isometry3<f64>, p: &Point3<f64>) -> Point3<f64> {
@@ -441,6 +517,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         settings.yaw_deg,
         shown_s,
     )?];
+    vary(&mut actors[0].take, settings.vary_deg, settings.seed);
     let crossing = settings.second.is_some() && settings.second_crosses;
     // How far the first person's clip takes them back from their place.
     let farthest = actors[0].farthest_m();
@@ -594,4 +671,50 @@ fn file_name(p: &Path) -> String {
     p.file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_varied_clip_has_new_poses_the_same_bones_and_the_same_draws_for_a_seed() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/bvh/animdrawings_fair1_wave_hello.bvh");
+        let clip = read_take(&path).unwrap();
+        let joints = &Profile::KinectV1.skeleton().joints;
+        let at = |name: &str| joints.iter().position(|j| j.name == name).unwrap();
+        let varied = |amplitude: f64, seed: u64| {
+            let mut take = clip.clone();
+            vary(&mut take, amplitude, seed);
+            take
+        };
+        assert_eq!(varied(0.0, 1).frames, clip.frames);
+        let (a, b) = (varied(30.0, 1), varied(30.0, 1));
+        assert_eq!(a.frames, b.frames, "the same seed, the same poses");
+        let other = varied(30.0, 2);
+        let (mut moved, mut differ): (f64, usize) = (0.0, 0);
+        for ((f, v), o) in clip.frames.iter().zip(&a.frames).zip(&other.frames) {
+            // The hips stay; every bone keeps its length.
+            let hip = at("HipCenter");
+            assert!((f.joints[hip].position - v.joints[hip].position).norm() < 1e-9);
+            for (d, joint) in joints.iter().enumerate() {
+                if let Some(p) = joint.parent {
+                    let length =
+                        |g: &SkeletonFrame| (g.joints[d].position - g.joints[p].position).norm();
+                    assert!((length(f) - length(v)).abs() < 1e-9, "{}", joint.name);
+                }
+            }
+            let hand = at("HandLeft");
+            moved = moved.max((f.joints[hand].position - v.joints[hand].position).norm());
+            differ +=
+                usize::from((o.joints[hand].position - v.joints[hand].position).norm() > 1e-3);
+        }
+        assert!(
+            differ * 10 > clip.frames.len() * 9,
+            "another seed, other poses"
+        );
+        // A shoulder and an elbow swung up to 30° move the hand by tens of centimetres.
+        assert!(moved > 0.15, "the hand moved {moved} m at most");
+    }
 }
