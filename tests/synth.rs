@@ -197,6 +197,54 @@ fn a_seed_makes_the_same_take_and_two_people_are_told_apart() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+#[test]
+fn a_varied_take_poses_the_body_anew_and_a_wild_amplitude_is_refused() {
+    let dir = scratch("vary");
+    let (plain, varied) = (dir.join("plain.rdepth"), dir.join("varied.rdepth"));
+    let small = ["--frames", "30", "--resolution", "320x240", "--seed", "3"];
+    synth(&plain, &small);
+    synth(&varied, &[&small[..], &["--vary", "30"]].concat());
+    let hands = |path: &Path| {
+        let mut r = Reader::open(path).unwrap();
+        let mut f = DepthFrame::new(1, 1);
+        let mut out = Vec::new();
+        while r.next_frame(&mut f).unwrap() {
+            let hand = r.truth().unwrap().users[0].joints["nite"]["left_hand"];
+            out.push(nalgebra::Vector3::from(hand));
+        }
+        out
+    };
+    let (a, b) = (hands(&plain), hands(&varied));
+    assert_eq!(a.len(), b.len());
+    // The arms swing up to 30° at the shoulder and the elbow: the hand moves by centimetres.
+    let farthest = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max);
+    assert!(farthest > 50.0, "the hand moved {farthest} mm at most");
+    let body = common::third_party("gltf/CesiumMan.glb");
+    let motion = common::third_party("bvh/cmu_131_01_start_walk_stop.bvh");
+    let o = rigmap(&[
+        "synth",
+        "--body",
+        body.to_str().unwrap(),
+        "--motion",
+        motion.to_str().unwrap(),
+        "--vary",
+        "120",
+        "--out",
+        dir.join("wild.rdepth").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--vary 120: expected 0 to 90 degrees"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// How a depth image looks up close: of the horizontally adjacent pixel pairs on smooth
 /// surfaces 0.6–1.3 m away (depths within 30 mm), the share with exactly equal depths (the
 /// disparity's quantisation makes plateaus), the median step between unequal ones, and of the
