@@ -448,6 +448,7 @@ pub fn vary(take: &mut Take, amplitude_deg: f64, seed: u64) {
         }
         false
     };
+    // Drawn apart from the sensor's noise, which the same seed also fixes ("vary" in ASCII).
     let mut rng = fastrand::Rng::with_seed(seed ^ 0x7661_7279);
     let swings: Vec<(usize, Vector3<f64>, f64, f64, f64)> = VARIED
         .iter()

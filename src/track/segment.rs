@@ -1160,8 +1160,8 @@ mod tests {
     }
 
     /// Fills the pixels showing what stands between `across` (sensor x, mm) and from `up.0` to
-    /// `up.1` above the floor, `depth` mm away (what the view shows of it), at each column `column(k)` mm deeper, `k`
-    /// counted from its first column.
+    /// `up.1` above the floor, `depth` mm away (what the view shows of it), at each column
+    /// `column(k)` mm deeper, `k` counted from its first column.
     fn block(
         f: &mut DepthFrame,
         across: (f64, f64),
