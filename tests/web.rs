@@ -9,7 +9,7 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use common::web::{http, start, state, state_becomes};
+use common::web::{http, start, state, state_becomes, state_becomes_within};
 use serde_json::Value;
 
 #[test]
@@ -181,8 +181,9 @@ fn a_depth_source_shows_its_frame_with_the_users_on_it() {
     // The picture is made while a live page is open.
     let mut page = TcpStream::connect(("127.0.0.1", port)).unwrap();
     write!(page, "GET /events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    assert_eq!(state(port)["depth"], true);
+    // The first frame is tracked before it is shown: a 640×480 frame takes the forest about
+    // two seconds in a debug build.
+    state_becomes_within(port, "depth", true.into(), Duration::from_secs(30));
     let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
     // HTTP/1.0: the body as it is, not in chunks.
     write!(s, "GET /depth.png HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n").unwrap();

@@ -82,7 +82,12 @@ pub fn state(port: u16) -> Value {
 
 /// Waits (up to 5 s) until the state's `key` is `want`: it is published ten times a second.
 pub fn state_becomes(port: u16, key: &str, want: Value) {
-    let deadline = Instant::now() + Duration::from_secs(5);
+    state_becomes_within(port, key, want, Duration::from_secs(5));
+}
+
+/// [`state_becomes`], waiting up to `wait`.
+pub fn state_becomes_within(port: u16, key: &str, want: Value, wait: Duration) {
+    let deadline = Instant::now() + wait;
     loop {
         let now = state(port);
         if now[key] == want {
