@@ -202,6 +202,8 @@ fn a_depth_source_shows_its_frame_with_the_users_on_it() {
 #[test]
 fn another_sites_page_and_a_rebound_name_are_refused() {
     let (mut r, port, _board, _slave) = start("");
+    // Once the loop has published its first state (until then /state answers 503, starting).
+    state(port);
     let raw = |request: String| {
         let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
         s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
