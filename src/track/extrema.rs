@@ -543,6 +543,9 @@ impl Extrema {
                 }
             }
         }
+        // A knee is read along its leg, from the foot to the hip, as far behind the surface as
+        // any limb's joint.
+        let (behind, leg) = (LIMB_BEHIND * height, (SHANK * height, THIGH * height));
         for (foot, knee, k, hip) in [
             ("left_foot", "left_knee", found(left_foot), hips[0]),
             ("right_foot", "right_knee", found(right_foot), hips[1]),
@@ -550,11 +553,9 @@ impl Extrema {
             match k {
                 // Below the view: on the floor, under where the leg leaves it.
                 Some(i) if cut(i) => {
-                    let mut p = at(i, LIMB_BEHIND * height);
+                    let mut p = at(i, behind);
                     p.y = bottom.y + FOOT_CUT_UP * height;
                     set(foot, p, 0.5);
-                    let behind = LIMB_BEHIND * height;
-                    let leg = (SHANK * height, THIGH * height);
                     set(knee, paths.bend(i, (&p, &hip), leg, behind), 0.5);
                 }
                 Some(i) => {
@@ -575,8 +576,6 @@ impl Extrema {
                             p
                         });
                     set(foot, p, 0.8);
-                    let behind = LIMB_BEHIND * height;
-                    let leg = (SHANK * height, THIGH * height);
                     set(knee, paths.bend(i, (&p, &hip), leg, behind), 0.6);
                 }
                 None => {
