@@ -175,8 +175,6 @@ pub struct Segmenter {
     open: Vec<bool>,
     /// Whether this frame's heights are above a known floor.
     floored: bool,
-    /// This frame's width, pixels.
-    width: usize,
     /// Buffers kept from frame to frame, so steady state allocates nothing.
     scratch: Scratch,
 }
@@ -314,7 +312,6 @@ impl Segmenter {
         }
         self.labels.fill(0);
         self.floored = floor.is_some();
-        self.width = w;
         for (i, &d) in frame.depth_mm.iter().enumerate() {
             if d == 0 {
                 self.heights[i] = f64::NEG_INFINITY;
@@ -342,7 +339,7 @@ impl Segmenter {
         self.regions.clear();
         self.regions.push(Region::new()); // label 0: none
         self.flood(frame);
-        self.join_stacked();
+        self.join_stacked(h);
         // People side by side, touching: cut wide regions between their heads.
         let regions = self.regions.len();
         for label in 1..regions {
@@ -417,7 +414,7 @@ impl Segmenter {
             let before = self.regions.len();
             self.flood(frame);
             if self.regions.len() > before {
-                self.join_stacked();
+                self.join_stacked(h);
             }
         }
         // Someone touching a table: the table's top stands flat and low beside them.
@@ -431,7 +428,7 @@ impl Segmenter {
             }
             if taken {
                 self.flood(frame);
-                self.join_stacked();
+                self.join_stacked(h);
             }
         }
         // A person 5 m away, 1.7 m × 0.4 m, in pixels.
@@ -600,13 +597,15 @@ impl Segmenter {
     /// the gap between them is under 25 cm. The lower joins the upper; its pixels are
     /// relabelled. Pieces of someone who fills the view, each cut by its top or bottom edge,
     /// are joined side by side: their spans across overlap by [`PIECES_OVERLAP`] of the
-    /// narrower, their depths within 30 cm.
-    fn join_stacked(&mut self) {
+    /// narrower, their depths within 30 cm. `rows` is the frame's height.
+    fn join_stacked(&mut self, rows: usize) {
         let n = self.regions.len();
         let mut into = std::mem::take(&mut self.scratch.into);
         into.clear();
         into.extend(0..n as u32);
-        let rows = self.labels.len() / self.width.max(1);
+        // Near the sensor, someone fills the view and breaks into pieces side by side, a limb
+        // before the body: each cut by the top or the bottom of the view.
+        let cut = |r: &Region| r.rows.0 < EDGE_ROWS || r.rows.1 + EDGE_ROWS >= rows;
         // Only regions of some size below the ceiling (most are a few pixels of noise).
         let mut eligible = std::mem::take(&mut self.scratch.eligible);
         eligible.clear();
@@ -622,9 +621,6 @@ impl Segmenter {
                 let overlap = ra.hi_x.min(rb.hi_x) - ra.lo_x.max(rb.lo_x);
                 let narrower = (ra.hi_x - ra.lo_x).min(rb.hi_x - rb.lo_x).max(1.0);
                 let (za, zb) = (ra.sum.z / ra.pixels as f64, rb.sum.z / rb.pixels as f64);
-                // Near the sensor, someone fills the view and breaks into pieces side by side,
-                // a limb before the body: each cut by the top or the bottom of the view.
-                let cut = |r: &Region| r.rows.0 < EDGE_ROWS || r.rows.1 + EDGE_ROWS >= rows;
                 if a < b
                     && cut(ra)
                     && cut(rb)
