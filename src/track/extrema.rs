@@ -43,7 +43,7 @@ use nalgebra::{Point3, Vector3};
 
 use super::floor::{Floor, Plane};
 use super::segment::{Person, Segmenter, continuous};
-use super::{TrackedUser, Tracker, to_performer};
+use super::{EDGE_ROWS, TrackedUser, Tracker, to_performer};
 use crate::depth::{DepthFrame, DepthInfo};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::{JointSample, MAX_JOINTS, SkeletonFrame};
@@ -800,9 +800,6 @@ const THIGH: f64 = 0.245;
 /// A person of more pixels than this (one standing 2.5 m from a sensor at 320×240 fills about
 /// 4700) has their surface walked on every other pixel of every other row.
 const LATTICE_PIXELS: usize = 8000;
-/// An extremity within this many rows of the bottom of the view is where a leg leaves it; a
-/// person within this many of its top has their head cut off.
-const EDGE_ROWS: usize = 2;
 /// Where a limb that is no extremity hangs below its shoulder or hip, in shares of the height:
 /// the elbow and the hand of an arm by the body, the knee and the foot of a leg.
 const HANG_ELBOW: f64 = 0.19;

@@ -83,6 +83,11 @@ pub fn by_name(name: &str) -> Option<Box<dyn Tracker>> {
     }
 }
 
+/// What is within this many rows of the top or bottom of the view is cut by it: a region
+/// (segmentation), a head (a person this near the top), an extremity where a leg leaves the
+/// view (the extrema tracker). On the sweep's takes, 2 and 3 rows score the same, for either.
+pub(crate) const EDGE_ROWS: usize = 3;
+
 /// The names [`by_name`] knows.
 pub const NAMES: &[&str] = &["rigmap", "extrema", "baseline"];
 

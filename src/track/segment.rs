@@ -30,6 +30,7 @@
 
 use nalgebra::{Point3, Vector3};
 
+use super::EDGE_ROWS;
 use super::floor::Plane;
 use crate::depth::{DepthFrame, DepthInfo};
 
@@ -257,8 +258,6 @@ const FURNITURE_TOP_MM: f64 = 900.0;
 /// third of a second, 7 id swaps over the 36 held-out takes of it; joined, 3 (half the
 /// narrower: 6; a fifth: 3).
 const PIECES_OVERLAP: f64 = 1.0 / 3.0;
-/// A region within this many rows of the top or bottom of the view is cut by it.
-const EDGE_ROWS: usize = 3;
 /// The top of a person (above a known floor) is at least this high.
 const MIN_TOP_MM: f64 = 900.0;
 const FURNITURE_MM: f64 = 400.0;
