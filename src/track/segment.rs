@@ -311,14 +311,17 @@ impl Segmenter {
         }
         self.labels.fill(0);
         self.floored = floor.is_some();
-        for (i, &d) in frame.depth_mm.iter().enumerate() {
-            if d == 0 {
-                self.heights[i] = f64::NEG_INFINITY;
-                continue;
+        for (v, row) in frame.depth_mm.chunks_exact(w.max(1)).enumerate() {
+            for (u, &d) in row.iter().enumerate() {
+                let i = v * w + u;
+                if d == 0 {
+                    self.heights[i] = f64::NEG_INFINITY;
+                    continue;
+                }
+                let p = info.point(u as f64, v as f64, f64::from(d));
+                self.points[i] = p;
+                self.heights[i] = floor.map_or(p.y, |f| f.height_mm(&p));
             }
-            let p = info.point((i % w) as f64, (i / w) as f64, f64::from(d));
-            self.points[i] = p;
-            self.heights[i] = floor.map_or(p.y, |f| f.height_mm(&p));
         }
         // The background: each pixel's farthest depth so far (what stands behind whoever
         // passes in front of it).
@@ -559,6 +562,8 @@ impl Segmenter {
     /// neighbouring depths are continuous.
     fn flood(&mut self, frame: &DepthFrame) {
         let (w, h) = (usize::from(frame.width), usize::from(frame.height));
+        // The stack holds pixels as (row << 16) | column: no division per pixel to find them.
+        let at = |u: usize, v: usize| ((v << 16) | u) as u32;
         for start in 0..w * h {
             if self.labels[start] != 0 || !self.open[start] {
                 continue;
@@ -566,24 +571,30 @@ impl Segmenter {
             let label = self.regions.len() as u32;
             let mut region = Region::new();
             self.stack.clear();
-            self.stack.push(start as u32);
+            self.stack.push(at(start % w, start / w));
             self.labels[start] = label;
-            while let Some(i) = self.stack.pop() {
-                let i = i as usize;
-                let (u, v) = (i % w, i / w);
+            while let Some(packed) = self.stack.pop() {
+                let (u, v) = ((packed & 0xffff) as usize, (packed >> 16) as usize);
+                let i = v * w + u;
                 region.add(&self.points[i], self.heights[i], u, v);
                 let d = frame.depth_mm[i];
-                let neighbours = [
-                    (u > 0).then(|| i - 1),
-                    (u + 1 < w).then(|| i + 1),
-                    (v > 0).then(|| i - w),
-                    (v + 1 < h).then(|| i + w),
-                ];
-                for j in neighbours.into_iter().flatten() {
+                let mut reach = |j: usize, u: usize, v: usize| {
                     if self.labels[j] == 0 && self.open[j] && continuous(d, frame.depth_mm[j]) {
                         self.labels[j] = label;
-                        self.stack.push(j as u32);
+                        self.stack.push(at(u, v));
                     }
+                };
+                if u > 0 {
+                    reach(i - 1, u - 1, v);
+                }
+                if u + 1 < w {
+                    reach(i + 1, u + 1, v);
+                }
+                if v > 0 {
+                    reach(i - w, u, v - 1);
+                }
+                if v + 1 < h {
+                    reach(i + w, u, v + 1);
                 }
             }
             self.regions.push(region);
