@@ -71,10 +71,17 @@ struct Split {
     threshold: i16,
 }
 
+/// A split and where its two sides go (a split's index, or a leaf's with [`LEAF`]): one
+/// read per step down the tree.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Node {
+    split: Split,
+    children: [u32; 2],
+}
+
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Tree {
-    splits: Vec<Split>,
-    children: Vec<[u32; 2]>,
+    nodes: Vec<Node>,
     leaves: Vec<[u8; PARTS]>,
     /// Per leaf, its votes for joints (none in a model of version 1 or 2).
     votes: Vec<[LeafVote; LEAF_VOTES]>,
@@ -157,14 +164,14 @@ impl Tree {
     /// The leaf pixel (x, y) reaches.
     #[inline]
     fn leaf(&self, body: &Body<'_>, x: usize, y: usize, scale: f32) -> usize {
-        if self.splits.is_empty() {
+        if self.nodes.is_empty() {
             return 0;
         }
         let mut node = 0u32;
         loop {
-            let s = &self.splits[node as usize];
+            let Node { split: s, children } = &self.nodes[node as usize];
             let side = usize::from(body.feature(x, y, scale, s) >= i32::from(s.threshold));
-            let next = self.children[node as usize][side];
+            let next = children[side];
             if next & LEAF != 0 {
                 return (next & !LEAF) as usize;
             }
@@ -251,9 +258,13 @@ impl Forest {
             b.extend_from_slice(&x.to_le_bytes());
         }
         for t in &self.trees {
-            b.extend_from_slice(&(t.splits.len() as u32).to_le_bytes());
+            b.extend_from_slice(&(t.nodes.len() as u32).to_le_bytes());
             b.extend_from_slice(&(t.leaves.len() as u32).to_le_bytes());
-            for (s, c) in t.splits.iter().zip(&t.children) {
+            for Node {
+                split: s,
+                children: c,
+            } in &t.nodes
+            {
                 for x in [s.u[0], s.u[1], s.v[0], s.v[1], s.threshold] {
                     b.extend_from_slice(&x.to_le_bytes());
                 }
@@ -324,13 +335,13 @@ impl Forest {
                 for x in &mut v {
                     *x = i16::from_le_bytes(r.take(2)?.try_into().expect("2 bytes"));
                 }
-                let c = [r.u32()?, r.u32()?];
-                t.splits.push(Split {
+                let children = [r.u32()?, r.u32()?];
+                let split = Split {
                     u: [v[0], v[1]],
                     v: [v[2], v[3]],
                     threshold: v[4],
-                });
-                t.children.push(c);
+                };
+                t.nodes.push(Node { split, children });
             }
             for _ in 0..leaves {
                 t.leaves
@@ -359,8 +370,8 @@ impl Forest {
                 }
             }
             // Every child points forward to a split or at a leaf there is: the walk down ends.
-            for (i, c) in t.children.iter().enumerate() {
-                for &n in c {
+            for (i, node) in t.nodes.iter().enumerate() {
+                for &n in &node.children {
                     let ok = if n & LEAF != 0 {
                         ((n & !LEAF) as usize) < leaves
                     } else {
@@ -673,9 +684,11 @@ fn grow_tree(
         }
         let index = match split {
             Some(s) => {
-                let k = tree.splits.len();
-                tree.splits.push(s);
-                tree.children.push([0, 0]);
+                let k = tree.nodes.len();
+                tree.nodes.push(Node {
+                    split: s,
+                    children: [0, 0],
+                });
                 // Those going left first, each side in the order it had (by image: the
                 // features of one image's pixels are read together).
                 right.clear();
@@ -704,7 +717,7 @@ fn grow_tree(
             }
         };
         if let Some((p, side)) = parent {
-            tree.children[p][side] = index;
+            tree.nodes[p].children[side] = index;
         }
     }
     tree
