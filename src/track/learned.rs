@@ -172,13 +172,12 @@ enum Placing {
     Averaged,
 }
 
-/// The joints the extrema tracker keeps. Its torso, the middle of the points, holds on a body
-/// the forest never saw: with a forest grown without the adventurer, the forest's votes put the
-/// adventurer's torso within 10 cm in 36% of the frames, the extrema tracker in 76% (on the
-/// validation takes, of bodies the forest saw, it is the other way round: 74% and 43%). Its
-/// feet, read behind the middle of the foot's pixels near the floor: the forest's alone 31% on
-/// that body against 54%, averaged with them 45% (validation: 47%, 48%, 55%).
-const EXTREMA_KEEPS: [&str; 3] = ["torso", "left_foot", "right_foot"];
+/// The joints the extrema tracker keeps: the feet, read behind the middle of the foot's pixels
+/// near the floor. With a forest grown without the adventurer, on that body the forest's alone
+/// put them within 10 cm in 31% of the frames against 54%; with this release's forest (its
+/// varied takes), averaged with the extrema tracker's, 52% against 62% (on the validation
+/// takes, of bodies the forest saw, averaged 57%, the extrema tracker's 54%).
+const EXTREMA_KEEPS: [&str; 2] = ["left_foot", "right_foot"];
 
 /// The joints the two trackers place halfway between them where they are near. Each alone errs
 /// its own way (the crown and the fingertips walked to over the surface, a hand read a share of
@@ -187,8 +186,12 @@ const EXTREMA_KEEPS: [&str; 3] = ["torso", "left_foot", "right_foot"];
 /// forest's alone) to 51%, the head from 67% to 66%; on the validation takes the hands from 49%
 /// to 55% and the head from 68% to 74%. Farther apart than [`AVERAGED_WITHIN_MM`], one of them
 /// is lost, and the forest's stands: it is the one more often right (the extrema tracker's
-/// there instead: the hands 48% on that body and 42% on the validation takes).
-const AVERAGED: [&str; 3] = ["head", "left_hand", "right_hand"];
+/// there instead: the hands 48% on that body and 42% on the validation takes). The torso too:
+/// the rigs disagree on where it is (15 cm apart), and a forest learns its training bodies'.
+/// The extrema tracker's, the middle of the points, put the adventurer's within 10 cm in 76%
+/// of the frames, the forest grown without it in 39%, halfway between them in 77%; on the
+/// validation takes 43%, 77% and 63%.
+const AVERAGED: [&str; 4] = ["head", "left_hand", "right_hand", "torso"];
 const AVERAGED_WITHIN_MM: f64 = 250.0;
 
 /// Where the forest placed a user's joints in the last frame they were seen.
