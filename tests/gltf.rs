@@ -149,6 +149,14 @@ fn clear_errors_for_bad_files() {
         err.contains("broken.glb: not a valid glTF 2.0 file"),
         "{err}"
     );
+    // A header whose length is shorter than the header itself.
+    let short = dir.join("short.glb");
+    std::fs::write(&short, b"glTF\x02\x00\x00\x00\x04\x00\x00\x00JSON").unwrap();
+    let err = Armature::load(&short, None).unwrap_err().to_string();
+    assert!(
+        err.contains("short.glb: not a valid glTF 2.0 file") && err.contains("length of 4 bytes"),
+        "{err}"
+    );
     let text = dir.join("notjson.gltf");
     std::fs::write(&text, "{ this is not json").unwrap();
     let err = Armature::load(&text, None).unwrap_err().to_string();

@@ -343,6 +343,16 @@ struct Target {
 /// levels).
 fn parse(bytes: &[u8]) -> Result<(Document, Option<Vec<u8>>), String> {
     if bytes.starts_with(b"glTF") {
+        // The `gltf` crate takes the header's own 12 bytes off the length the header gives
+        // without checking it: a shorter length is refused here first.
+        if let Some(length) = bytes.get(8..12)
+            && let length = u32::from_le_bytes([length[0], length[1], length[2], length[3]])
+            && length < 12
+        {
+            return Err(format!(
+                "its header gives a length of {length} bytes, less than the header's own 12"
+            ));
+        }
         let glb = gltf::binary::Glb::from_slice(bytes).map_err(|e| e.to_string())?;
         let doc = serde_json::from_slice(&glb.json).map_err(|e| e.to_string())?;
         Ok((doc, glb.bin.map(|b| b.into_owned())))
