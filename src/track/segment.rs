@@ -198,6 +198,11 @@ struct Scratch {
     /// Per region, its plane, and its points near that plane.
     planes: Vec<FittedPlane>,
     near: Vec<Region>,
+    /// Per region, whether it is someone.
+    found: Vec<bool>,
+    /// Per region, its pixels beside a person's, and beside whose most ([`Segmenter::attach_pieces`]).
+    beside: Vec<u32>,
+    piece_of: Vec<(u32, u32)>,
 }
 
 /// A region's plane, and how far off it a point stands clearly off it (the sensor's noise at
@@ -258,6 +263,12 @@ const FURNITURE_TOP_MM: f64 = 900.0;
 /// third of a second, 7 id swaps over the 36 held-out takes of it; joined, 3 (half the
 /// narrower: 6; a fifth: 3).
 const PIECES_OVERLAP: f64 = 1.0 / 3.0;
+/// A piece of someone the flood fill left apart ([`Segmenter::attach_pieces`]).
+const PIECE_CONTACT: u32 = 3;
+const PIECE_GAP_PIXELS: usize = 2;
+const PIECE_DEPTH_MM: f64 = 450.0;
+const PIECE_SHARE: f64 = 0.35;
+const PIECE_REACH_MM: f64 = 1000.0;
 /// The top of a person (above a known floor) is at least this high.
 const MIN_TOP_MM: f64 = 900.0;
 const FURNITURE_MM: f64 = 400.0;
@@ -437,19 +448,25 @@ impl Segmenter {
         let min_pixels = ((1700.0 * info.intrinsics.fy / 5000.0)
             * (400.0 * info.intrinsics.fx / 5000.0)
             * 0.3) as usize;
-        for (label, r) in self.regions.iter().enumerate().skip(1) {
-            if r.pixels < min_pixels.max(30) {
-                continue;
-            }
+        let mut found = std::mem::take(&mut self.scratch.found);
+        found.clear();
+        for (label, r) in self.regions.iter().enumerate() {
             let tall = match floor {
                 Some(_) => (MIN_TOP_MM..=2400.0).contains(&r.hi_h),
                 None => r.hi_h - r.lo_h >= 400.0,
             };
-            if !tall || r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM {
-                continue;
-            }
-            let share = r.off_plane_share(label as u32, &self.labels, &self.points, w);
-            if share < MIN_OFF_PLANE_SHARE {
+            found.push(
+                label > 0
+                    && r.pixels >= min_pixels.max(30)
+                    && tall
+                    && r.hi_x - r.lo_x <= 2.0 * MAX_WIDTH_MM
+                    && r.off_plane_share(label as u32, &self.labels, &self.points, w)
+                        >= MIN_OFF_PLANE_SHARE,
+            );
+        }
+        self.attach_pieces(frame, &mut found);
+        for (label, r) in self.regions.iter().enumerate() {
+            if !found[label] {
                 continue;
             }
             people.push(Person {
@@ -466,6 +483,7 @@ impl Segmenter {
                 columns: r.columns,
             });
         }
+        self.scratch.found = found;
         self.identify(people, time_s, info.intrinsics.fx);
         let tracks = &self.tracks;
         people.retain(|p| {
@@ -556,6 +574,96 @@ impl Segmenter {
         }
         self.regions[label as usize] = Region::new();
         true
+    }
+
+    /// Joins to each person (`found`, per region) the pieces of them the flood fill left
+    /// apart: with the body turned side on, the far arm held out past it lies 20–40 cm behind
+    /// the body's edge, too far for one surface, and is a region of its own, dropped, or taken
+    /// for someone new beside them. A region is such a piece when at least [`PIECE_CONTACT`]
+    /// of its pixels lie beside the person's (next to them, or across up to
+    /// [`PIECE_GAP_PIXELS`] pixels without depth: the sensor's shadow at the edge) and within
+    /// [`PIECE_DEPTH_MM`] of them in depth, it holds at most [`PIECE_SHARE`] of the person's
+    /// pixels, its middle is within [`PIECE_REACH_MM`] of theirs, and it is no one itself or
+    /// stands off the floor (someone walking behind is farther back, and stands). A piece
+    /// beside two people joins the one it touches most.
+    fn attach_pieces(&mut self, frame: &DepthFrame, found: &mut [bool]) {
+        let n = self.regions.len();
+        if !found.iter().any(|&f| f) {
+            return;
+        }
+        let (w, h) = (usize::from(frame.width), usize::from(frame.height));
+        let mut beside = std::mem::take(&mut self.scratch.beside);
+        let mut piece_of = std::mem::take(&mut self.scratch.piece_of);
+        piece_of.clear();
+        piece_of.resize(n, (0, 0));
+        for person in (1..n).filter(|&k| found[k]) {
+            beside.clear();
+            beside.resize(n, 0);
+            let r = &self.regions[person];
+            let (r0, r1) = r.rows;
+            let (c0, c1) = r.columns;
+            let label = person as u32;
+            for v in r0..=r1 {
+                for u in c0..=c1 {
+                    let i = v * w + u;
+                    if self.labels[i] != label {
+                        continue;
+                    }
+                    let d = frame.depth_mm[i];
+                    // Left, right, up and down, across the pixels without depth.
+                    for (du, dv) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
+                        for step in 1..=PIECE_GAP_PIXELS as isize + 1 {
+                            let (x, y) = (u as isize + du * step, v as isize + dv * step);
+                            if x < 0 || y < 0 || x >= w as isize || y >= h as isize {
+                                break;
+                            }
+                            let j = y as usize * w + x as usize;
+                            let other = self.labels[j];
+                            if other == 0 && frame.depth_mm[j] == 0 {
+                                continue;
+                            }
+                            if other != 0
+                                && other != label
+                                && f64::from(d.abs_diff(frame.depth_mm[j])) <= PIECE_DEPTH_MM
+                            {
+                                beside[other as usize] += 1;
+                            }
+                            break;
+                        }
+                    }
+                }
+            }
+            for (k, &count) in beside.iter().enumerate() {
+                if count > piece_of[k].1 {
+                    piece_of[k] = (label, count);
+                }
+            }
+        }
+        let mut into = std::mem::take(&mut self.scratch.into);
+        into.clear();
+        into.extend(0..n as u32);
+        for (k, &(person, count)) in piece_of.iter().enumerate().skip(1) {
+            if person == 0 || count < PIECE_CONTACT {
+                continue;
+            }
+            let (piece, whole) = (&self.regions[k], &self.regions[person as usize]);
+            let (a, b) = (
+                piece.sum / piece.pixels as f64,
+                whole.sum / whole.pixels as f64,
+            );
+            let standing = !self.floored || piece.lo_h <= FLOOR_CONTACT_MM;
+            if piece.pixels as f64 <= PIECE_SHARE * whole.pixels as f64
+                && (a - b).norm() <= PIECE_REACH_MM
+                && !(found[k] && standing)
+            {
+                into[k] = person;
+                found[k] = false;
+            }
+        }
+        self.merge(&mut into);
+        self.scratch.into = into;
+        self.scratch.beside = beside;
+        self.scratch.piece_of = piece_of;
     }
 
     /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
@@ -1122,6 +1230,45 @@ mod tests {
         someone(&mut f, 160, 2500);
         Segmenter::default().segment(&info, &f, None, 0.0, &mut people);
         assert_eq!(people.len(), 2, "{people:?}");
+    }
+
+    #[test]
+    fn the_far_arm_held_out_past_a_body_turned_side_on_is_theirs_and_someone_behind_is_not() {
+        let info = info();
+        let mut people = Vec::new();
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        someone(&mut f, 140, 2500);
+        // The far arm, 35 cm behind the body's edge (2.68 m there): too far for one surface,
+        // and too small for anyone.
+        for v in 60..70 {
+            for u in 180..240 {
+                f.depth_mm[v * 320 + u] = 3030;
+            }
+        }
+        let mut segmenter = Segmenter::default();
+        segmenter.segment(&info, &f, None, 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        assert_eq!(people[0].columns, (140, 239), "{people:?}");
+        let arm = segmenter.labels()[65 * 320 + 230];
+        assert_eq!(arm, people[0].label);
+
+        // Someone 80 cm behind, beside them, and a piece of them: no one's arm.
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        someone(&mut f, 140, 2500);
+        someone(&mut f, 180, 3300);
+        for v in 60..70 {
+            for u in 100..140 {
+                f.depth_mm[v * 320 + u] = 3300;
+            }
+        }
+        let mut segmenter = Segmenter::default();
+        segmenter.segment(&info, &f, None, 0.0, &mut people);
+        assert_eq!(people.len(), 2, "{people:?}");
+        let near = people.iter().find(|p| p.columns.0 <= 140).unwrap();
+        assert_eq!(near.columns.0, 140, "{people:?}");
+        assert_ne!(segmenter.labels()[65 * 320 + 120], near.label);
     }
 
     #[test]
