@@ -200,7 +200,8 @@ struct Scratch {
     near: Vec<Region>,
     /// Per region, whether it is someone.
     found: Vec<bool>,
-    /// Per region, its pixels beside a person's, and beside whose most ([`Segmenter::attach_pieces`]).
+    /// Per region, how often one person's pixels meet it; and whose meet it most, how often
+    /// ([`Segmenter::attach_pieces`]).
     beside: Vec<u32>,
     piece_of: Vec<(u32, u32)>,
 }
@@ -579,10 +580,10 @@ impl Segmenter {
     /// Joins to each person (`found`, per region) the pieces of them the flood fill left
     /// apart: with the body turned side on, the far arm held out past it lies 20–40 cm behind
     /// the body's edge, too far for one surface, and is a region of its own, dropped, or taken
-    /// for someone new beside them. A region is such a piece when at least [`PIECE_CONTACT`]
-    /// of its pixels lie beside the person's (next to them, or across up to
-    /// [`PIECE_GAP_PIXELS`] pixels without depth: the sensor's shadow at the edge) and within
-    /// [`PIECE_DEPTH_MM`] of them in depth, it holds at most [`PIECE_SHARE`] of the person's
+    /// for someone new beside them. A region is such a piece when the person's pixels meet it
+    /// at least [`PIECE_CONTACT`] times (a pixel of it next to one of theirs, or across up to
+    /// [`PIECE_GAP_PIXELS`] pixels without depth: the sensor's shadow at the edge) within
+    /// [`PIECE_DEPTH_MM`] of it in depth, it holds at most [`PIECE_SHARE`] of the person's
     /// pixels, its middle is within [`PIECE_REACH_MM`] of theirs, and it is no one itself or
     /// stands off the floor (someone walking behind is farther back, and stands). A piece
     /// beside two people joins the one it touches most.
