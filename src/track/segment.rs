@@ -1201,6 +1201,18 @@ mod tests {
         }
     }
 
+    /// Puts `depth` mm in the pixels of `rows` and `columns`.
+    fn fill(
+        f: &mut DepthFrame,
+        rows: std::ops::Range<usize>,
+        columns: std::ops::Range<usize>,
+        depth: u16,
+    ) {
+        for v in rows {
+            f.depth_mm[v * 320 + columns.start..v * 320 + columns.end].fill(depth);
+        }
+    }
+
     #[test]
     fn an_arm_held_out_over_a_striding_leg_is_no_second_person_and_two_side_by_side_are() {
         let info = info();
@@ -1208,19 +1220,12 @@ mod tests {
         let mut f = DepthFrame::new(320, 240);
         f.depth_mm.fill(0);
         someone(&mut f, 140, 2500);
-        let mut put = |rows: std::ops::Range<usize>, columns: std::ops::Range<usize>| {
-            for v in rows {
-                for u in columns.clone() {
-                    f.depth_mm[v * 320 + u] = 2690;
-                }
-            }
-        };
         // The arm out at the shoulder, the hand raised at its end; the leg striding out under
         // it down to the floor (at the depth of the body's side, where they join it).
-        put(60..70, 180..240);
-        put(35..60, 230..240);
-        put(140..150, 180..225);
-        put(150..220, 215..235);
+        fill(&mut f, 60..70, 180..240, 2690);
+        fill(&mut f, 35..60, 230..240, 2690);
+        fill(&mut f, 140..150, 180..225, 2690);
+        fill(&mut f, 150..220, 215..235, 2690);
         Segmenter::default().segment(&info, &f, None, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         assert_eq!(people[0].columns, (140, 239), "{people:?}");
@@ -1242,11 +1247,7 @@ mod tests {
         someone(&mut f, 140, 2500);
         // The far arm, 35 cm behind the body's edge (2.68 m there): too far for one surface,
         // and too small for anyone.
-        for v in 60..70 {
-            for u in 180..240 {
-                f.depth_mm[v * 320 + u] = 3030;
-            }
-        }
+        fill(&mut f, 60..70, 180..240, 3030);
         let mut segmenter = Segmenter::default();
         segmenter.segment(&info, &f, None, 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
@@ -1259,11 +1260,7 @@ mod tests {
         f.depth_mm.fill(0);
         someone(&mut f, 140, 2500);
         someone(&mut f, 180, 3300);
-        for v in 60..70 {
-            for u in 100..140 {
-                f.depth_mm[v * 320 + u] = 3300;
-            }
-        }
+        fill(&mut f, 60..70, 100..140, 3300);
         let mut segmenter = Segmenter::default();
         segmenter.segment(&info, &f, None, 0.0, &mut people);
         assert_eq!(people.len(), 2, "{people:?}");
