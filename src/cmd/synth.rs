@@ -4,7 +4,7 @@
 //!
 //! `rigmap synth --body B.glb --motion M.bvh [--distance 2.5] [--yaw 0]
 //! [--resolution 640x480|320x240] [--seed N] [--second-body B2.glb --second-motion M2.bvh
-//! [--second-crosses]] [--frames N] [--vary DEG] --out take.rdepth`
+//! [--second-crosses]] [--start S] [--frames N] [--vary DEG] --out take.rdepth`
 //!
 //! Poses the skinned glTF body by the BVH clip (rigmap's mapping and match-mode retargeting),
 //! places it `--distance` metres before a simulated Kinect v1, turned by `--yaw` degrees, in a
@@ -60,6 +60,10 @@ pub struct Args {
     /// slowly, about an axis drawn by `--seed` (0: the clip as it is).
     #[arg(long, default_value_t = 0.0, value_name = "DEG")]
     pub vary: f64,
+    /// Where in the clip the take begins, seconds from its first frame (by default the first
+    /// frame, or the next where the first is a calibration pose, as CMU's T-pose frame is).
+    #[arg(long, value_name = "S")]
+    pub start: Option<f64>,
     /// At most this many frames (the whole clip by default, at 30 a second).
     #[arg(long, value_name = "N")]
     pub frames: Option<usize>,
@@ -86,6 +90,12 @@ pub fn run(args: &Args) -> Result<()> {
     if !(0.0..=90.0).contains(&args.vary) {
         bail!("--vary {}: expected 0 to 90 degrees", args.vary);
     }
+    if args.start.is_some_and(|s| !(s.is_finite() && s >= 0.0)) {
+        bail!(
+            "--start {}: expected seconds from the clip's first frame",
+            args.start.unwrap_or(0.0)
+        );
+    }
     let settings = SynthSettings {
         person: Person {
             body: args.body.clone(),
@@ -104,6 +114,7 @@ pub fn run(args: &Args) -> Result<()> {
         seed: args.seed,
         max_frames: args.frames,
         vary_deg: args.vary,
+        start_s: args.start,
         ..SynthSettings::default()
     };
     let r = synth(&settings, &args.out)?;

@@ -84,6 +84,9 @@ pub struct SynthSettings {
     /// Each limb of the first person swings up to this many degrees off the clip's pose (see
     /// [`vary`]), 0 for the clip as it is.
     pub vary_deg: f64,
+    /// The clip time (seconds from its first frame) each take begins at; `None`: the first
+    /// frame, or the one after it where it is a calibration pose ([`begin`]).
+    pub start_s: Option<f64>,
 }
 
 impl Default for SynthSettings {
@@ -104,6 +107,7 @@ impl Default for SynthSettings {
             rate_hz: 30.0,
             max_frames: None,
             vary_deg: 0.0,
+            start_s: None,
         }
     }
 }
@@ -158,6 +162,7 @@ impl Actor {
         user: u8,
         at: Vector3<f64>,
         yaw_deg: f64,
+        start_s: Option<f64>,
         shown_s: Option<f64>,
     ) -> Result<Actor, SynthError> {
         let body = Body::load(&person.body)?;
@@ -177,6 +182,7 @@ impl Actor {
                 why: "no frames".into(),
             });
         }
+        begin(&mut take, start_s);
         face_forward(&mut take);
         let skeleton = Profile::KinectV1.skeleton();
         let m = mapping::map(
@@ -387,6 +393,59 @@ impl Actor {
     }
 }
 
+/// A leading frame is a calibration pose when some joint leaps from it to the next farther than
+/// this (metres) and [`CALIBRATION_LEAP`] times farther than any joint moves between two frames
+/// over the second that follows: CMU's clips, as most converters write them, open on the
+/// skeleton's T-pose and cut to the motion in the next frame (the arms drop 60 cm in 8 ms).
+const CALIBRATION_M: f64 = 0.15;
+const CALIBRATION_LEAP: f64 = 4.0;
+
+/// Drops the frames before `start_s` (seconds from the first; at least one frame stays), or
+/// where it is `None`, a leading calibration pose ([`CALIBRATION_M`]): the take then faces and
+/// moves as the performer did, not as the converter's T-pose stood.
+fn begin(take: &mut Take, start_s: Option<f64>) {
+    let frames = &take.frames;
+    let drop = match start_s {
+        Some(s) => {
+            let t0 = frames[0].time_s;
+            frames
+                .partition_point(|f| f.time_s - t0 < s)
+                .min(frames.len() - 1)
+        }
+        None => usize::from(is_calibration(frames, root_joint(take))),
+    };
+    take.frames.drain(..drop);
+}
+
+/// Whether the first of `frames` is a calibration pose ([`CALIBRATION_M`]).
+fn is_calibration(frames: &[SkeletonFrame], root: usize) -> bool {
+    // The largest move of a joint between two frames, the root's travel taken out.
+    let leap = |a: &SkeletonFrame, b: &SkeletonFrame| {
+        let root = |f: &SkeletonFrame| f.joints.get(root).map(|j| j.position.coords);
+        let travel = root(b)
+            .zip(root(a))
+            .map_or(Vector3::zeros(), |(b, a)| b - a);
+        a.joints
+            .iter()
+            .zip(&b.joints)
+            .map(|(a, b)| (b.position - a.position - travel).norm())
+            .fold(0.0, f64::max)
+    };
+    let [first, second, ..] = frames else {
+        return false;
+    };
+    let jump = leap(first, second);
+    let after = frames[1..]
+        .iter()
+        .take_while(|f| f.time_s - second.time_s <= 1.0)
+        .collect::<Vec<_>>();
+    let usual = after
+        .windows(2)
+        .map(|w| leap(w[0], w[1]))
+        .fold(0.0, f64::max);
+    jump > CALIBRATION_M && jump > CALIBRATION_LEAP * usual
+}
+
 /// Turns a take about the vertical so the performer faces +Z at its first frame (from the line
 /// between the hips): a clip recorded walking across the room then walks towards the sensor,
 /// and `yaw_deg` is measured from facing it.
@@ -516,6 +575,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         1,
         Vector3::new(0.0, floor, d),
         settings.yaw_deg,
+        settings.start_s,
         shown_s,
     )?];
     vary(&mut actors[0].take, settings.vary_deg, settings.seed);
@@ -527,7 +587,14 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
             // Turned a quarter to its left (towards the sensor's right), walking that way from
             // the sensor's left to its right over the take.
             let behind = Vector3::new(0.0, floor, d + farthest + CROSS_BEHIND_M);
-            let mut a = Actor::new(second, 2, behind, settings.yaw_deg + 90.0, shown_s)?;
+            let mut a = Actor::new(
+                second,
+                2,
+                behind,
+                settings.yaw_deg + 90.0,
+                settings.start_s,
+                shown_s,
+            )?;
             let take_s = take_frames(settings, actors[0].duration_s()) as f64 / settings.rate_hz;
             let half = CROSS_HALF_WIDTH_M;
             a.walk = Some((
@@ -541,6 +608,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
                 2,
                 Vector3::new(-0.9, floor, d + 0.6),
                 settings.yaw_deg,
+                settings.start_s,
                 shown_s,
             )?);
         }
@@ -717,5 +785,56 @@ mod tests {
         );
         // A shoulder and an elbow swung up to 30° move the hand by tens of centimetres.
         assert!(moved > 0.15, "the hand moved {moved} m at most");
+    }
+
+    #[test]
+    fn a_leading_calibration_pose_is_dropped_and_a_clip_that_moves_from_its_first_frame_is_not() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/bvh/cmu_131_01_start_walk_stop.bvh");
+        let clip = read_take(&path).unwrap();
+        let mut walk = clip.clone();
+        begin(&mut walk, None);
+        assert_eq!(
+            walk.frames, clip.frames,
+            "a walk from its first frame keeps it"
+        );
+        // The pose a converter writes first: the arms turned up 80° at the shoulders, then the
+        // cut to the walk.
+        let joints = &Profile::KinectV1.skeleton().joints;
+        let mut pose = clip.frames[0].clone();
+        for shoulder in ["ShoulderLeft", "ShoulderRight"] {
+            let s = joints.iter().position(|j| j.name == shoulder).unwrap();
+            let about = pose.joints[s].position;
+            let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 80f64.to_radians());
+            for d in 0..joints.len() {
+                let mut up = joints[d].parent;
+                while up.is_some_and(|p| p != s) {
+                    up = up.and_then(|p| joints[p].parent);
+                }
+                if up == Some(s) {
+                    pose.joints[d].position = about + turn * (pose.joints[d].position - about);
+                }
+            }
+        }
+        let step = clip.frames[1].time_s - clip.frames[0].time_s;
+        pose.time_s -= step;
+        let mut posed = clip.clone();
+        posed.frames.insert(0, pose);
+        let mut dropped = posed.clone();
+        begin(&mut dropped, None);
+        assert_eq!(
+            dropped.frames, clip.frames,
+            "the calibration pose is dropped"
+        );
+        let mut kept = posed.clone();
+        begin(&mut kept, Some(0.0));
+        assert_eq!(kept.frames, posed.frames, "--start 0 keeps it");
+        let mut later = clip.clone();
+        begin(&mut later, Some(1.0));
+        let t = later.frames[0].time_s - clip.frames[0].time_s;
+        assert!((1.0..1.0 + step).contains(&t), "began {t} s in");
+        let mut past = clip.clone();
+        begin(&mut past, Some(1e6));
+        assert_eq!(past.frames.len(), 1, "past the end, the last frame");
     }
 }
