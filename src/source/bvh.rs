@@ -12,7 +12,7 @@
 //! | kinect-v1 | BVH |
 //! |---|---|
 //! | HipCenter | Hips |
-//! | Spine | Chest, Spine1, Spine |
+//! | Spine | Chest, Spine1, Spine (the first not where Neck is) |
 //! | ShoulderCenter | Neck |
 //! | Head | mid(Head, end(Head)), Head |
 //! | ShoulderLeft / Right | LeftArm, LeftShoulder / RightArm, RightShoulder |
@@ -366,6 +366,8 @@ fn position(world: &[Matrix4<f64>], bvh: &Bvh, pick: &Pick) -> Point3<f64> {
 fn picks(bvh: &Bvh) -> Result<Vec<Pick>, String> {
     let profile = Profile::KinectV1.skeleton();
     let mut out = Vec::with_capacity(profile.joints.len());
+    let rest = bvh.world(None);
+    let at_rest = |i: usize| rest[i].fixed_view::<3, 1>(0, 3).into_owned();
     for joint in &profile.joints {
         let (side, base) = if let Some(b) = joint.name.strip_suffix("Left") {
             ("Left", b)
@@ -397,17 +399,25 @@ fn picks(bvh: &Bvh) -> Result<Vec<Pick>, String> {
             "Foot" => vec![format!("{side}ToeBase"), format!("{side}Toe")],
             other => return Err(format!("no BVH name for {other}")),
         };
-        let found = names.iter().find_map(|n| {
-            if let Some(j) = n.strip_prefix("mid:") {
-                let i = bvh.index(j)?;
-                bvh.joints[i].end_site.map(|_| Pick::Mid(i))
-            } else if let Some(j) = n.strip_prefix("end:") {
-                let i = bvh.index(j)?;
-                bvh.joints[i].end_site.map(|_| Pick::End(i))
-            } else {
-                bvh.index(n).map(Pick::Joint)
-            }
-        });
+        let found = |apart: &dyn Fn(usize) -> bool| {
+            names.iter().find_map(|n| {
+                if let Some(j) = n.strip_prefix("mid:") {
+                    let i = bvh.index(j)?;
+                    bvh.joints[i].end_site.map(|_| Pick::Mid(i))
+                } else if let Some(j) = n.strip_prefix("end:") {
+                    let i = bvh.index(j)?;
+                    bvh.joints[i].end_site.map(|_| Pick::End(i))
+                } else {
+                    bvh.index(n).filter(|&i| apart(i)).map(Pick::Joint)
+                }
+            })
+        };
+        // The spine joint must stand apart from the neck: in one CMU naming Spine1 ends where
+        // Neck begins (Neck's offset is 0), and picked there it would leave the upper spine no
+        // length, a bone that never turns (the shoulders would stay put through a pirouette).
+        let neck = (base == "Spine").then(|| bvh.index("Neck")).flatten();
+        let apart = |i: usize| neck.is_none_or(|k| (at_rest(i) - at_rest(k)).norm() > 1e-9);
+        let found = found(&apart).or_else(|| found(&|_| true));
         match found {
             Some(p) => out.push(p),
             None => {
@@ -599,6 +609,40 @@ mod tests {
         assert!(
             err.contains("no joint for kinect-v1 ShoulderCenter (looked for Neck)"),
             "{err}"
+        );
+    }
+
+    #[test]
+    fn the_upper_spine_turns_with_the_shoulders_where_spine1_ends_at_the_neck() {
+        use crate::retarget::human::{HumanTracker, TrackerSettings};
+        // CMU's 5/11 in the MotionBuilder naming: Spine1 and Neck stand at one point. The
+        // kinect-v1 Spine is then the file's Spine, and the upper spine keeps its length.
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/bvh/cmu_05_11_dance_sidesteps_pirouette.bvh");
+        let take = read(&path, Units::Auto).unwrap();
+        let skeleton = Profile::KinectV1.skeleton();
+        let joint = |n: &str| skeleton.joints.iter().position(|j| j.name == n).unwrap();
+        let bone = |n: &str| skeleton.bones.iter().position(|b| b.name == n).unwrap();
+        let (spine, neck) = (joint("Spine"), joint("ShoulderCenter"));
+        let (left, right) = (joint("ShoulderLeft"), joint("ShoulderRight"));
+        let mut tracker = HumanTracker::new(skeleton, TrackerSettings::default());
+        let yaw = |v: Vector3<f64>| v.z.atan2(v.x).to_degrees();
+        let (mut turned, mut off) = (0.0f64, 0usize);
+        for f in &take.frames[1..] {
+            let length = (f.joints[neck].position - f.joints[spine].position).norm();
+            assert!(length > 0.05, "upper spine {length} m at {} s", f.time_s);
+            tracker.update(f);
+            // The upper spine's frame turns as the shoulder line does, through every pirouette.
+            let across = yaw(f.joints[left].position - f.joints[right].position);
+            let turn = yaw(tracker.world_delta(bone("spine.001")) * Vector3::x());
+            turned = turned.max(across.abs());
+            let d = (turn - across + 540.0).rem_euclid(360.0) - 180.0;
+            off += usize::from(d.abs() > 20.0);
+        }
+        assert!(turned > 150.0, "the dancer turns round ({turned}°)");
+        assert!(
+            off * 50 < take.frames.len(),
+            "{off} frames off the shoulder line"
         );
     }
 }

@@ -789,51 +789,30 @@ mod tests {
 
     #[test]
     fn a_leading_calibration_pose_is_dropped_and_a_clip_that_moves_from_its_first_frame_is_not() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data/bvh/cmu_131_01_start_walk_stop.bvh");
-        let clip = read_take(&path).unwrap();
-        let mut walk = clip.clone();
-        begin(&mut walk, None);
+        let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bvh");
+        // CMU's 5/11 opens on its skeleton's T-pose, then cuts to the dance.
+        let dance = read_take(&data.join("cmu_05_11_dance_sidesteps_pirouette.bvh")).unwrap();
+        let mut begun = dance.clone();
+        begin(&mut begun, None);
         assert_eq!(
-            walk.frames, clip.frames,
-            "a walk from its first frame keeps it"
+            begun.frames[..],
+            dance.frames[1..],
+            "the T-pose frame is dropped"
         );
-        // The pose a converter writes first: the arms turned up 80° at the shoulders, then the
-        // cut to the walk.
-        let joints = &Profile::KinectV1.skeleton().joints;
-        let mut pose = clip.frames[0].clone();
-        for shoulder in ["ShoulderLeft", "ShoulderRight"] {
-            let s = joints.iter().position(|j| j.name == shoulder).unwrap();
-            let about = pose.joints[s].position;
-            let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 80f64.to_radians());
-            for d in 0..joints.len() {
-                let mut up = joints[d].parent;
-                while up.is_some_and(|p| p != s) {
-                    up = up.and_then(|p| joints[p].parent);
-                }
-                if up == Some(s) {
-                    pose.joints[d].position = about + turn * (pose.joints[d].position - about);
-                }
-            }
-        }
-        let step = clip.frames[1].time_s - clip.frames[0].time_s;
-        pose.time_s -= step;
-        let mut posed = clip.clone();
-        posed.frames.insert(0, pose);
-        let mut dropped = posed.clone();
-        begin(&mut dropped, None);
-        assert_eq!(
-            dropped.frames, clip.frames,
-            "the calibration pose is dropped"
-        );
-        let mut kept = posed.clone();
+        let mut kept = dance.clone();
         begin(&mut kept, Some(0.0));
-        assert_eq!(kept.frames, posed.frames, "--start 0 keeps it");
-        let mut later = clip.clone();
+        assert_eq!(kept.frames, dance.frames, "--start 0 keeps it");
+        // A walk moves from its first frame on: nothing is dropped.
+        let walk = read_take(&data.join("cmu_131_01_start_walk_stop.bvh")).unwrap();
+        let mut begun = walk.clone();
+        begin(&mut begun, None);
+        assert_eq!(begun.frames, walk.frames);
+        let step = walk.frames[1].time_s - walk.frames[0].time_s;
+        let mut later = walk.clone();
         begin(&mut later, Some(1.0));
-        let t = later.frames[0].time_s - clip.frames[0].time_s;
+        let t = later.frames[0].time_s - walk.frames[0].time_s;
         assert!((1.0..1.0 + step).contains(&t), "began {t} s in");
-        let mut past = clip.clone();
+        let mut past = walk.clone();
         begin(&mut past, Some(1e6));
         assert_eq!(past.frames.len(), 1, "past the end, the last frame");
     }
