@@ -60,8 +60,9 @@ pub struct Args {
     /// slowly, about an axis drawn by `--seed` (0: the clip as it is).
     #[arg(long, default_value_t = 0.0, value_name = "DEG")]
     pub vary: f64,
-    /// Where in the clip the take begins, seconds from its first frame (by default the first
-    /// frame, or the next where the first is a calibration pose, as CMU's T-pose frame is).
+    /// Where in the clips the take begins, seconds from their first frame (by default the
+    /// first frame, or the next where the first is a calibration pose, as CMU's T-pose frame
+    /// is).
     #[arg(long, value_name = "S")]
     pub start: Option<f64>,
     /// At most this many frames (the whole clip by default, at 30 a second).

@@ -435,13 +435,10 @@ fn is_calibration(frames: &[SkeletonFrame], root: usize) -> bool {
         return false;
     };
     let jump = leap(first, second);
-    let after = frames[1..]
-        .iter()
-        .take_while(|f| f.time_s - second.time_s <= 1.0)
-        .collect::<Vec<_>>();
-    let usual = after
+    let within = frames[1..].partition_point(|f| f.time_s - second.time_s <= 1.0);
+    let usual = frames[1..1 + within]
         .windows(2)
-        .map(|w| leap(w[0], w[1]))
+        .map(|w| leap(&w[0], &w[1]))
         .fold(0.0, f64::max);
     jump > CALIBRATION_M && jump > CALIBRATION_LEAP * usual
 }
