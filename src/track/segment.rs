@@ -23,12 +23,13 @@
 //! oldest's id ([`rejoin_pieces`]). Else each person is matched to the nearest person of the
 //! last frames (by floor position, within 0.5 m of where their walk would have taken them,
 //! nearest pairs first); a person not seen is remembered for [`FORGET_S`], so someone hidden
-//! for a moment comes back under their own id. Someone who walks behind a nearer person and comes out on the other side is still
-//! themselves: one unmatched, appearing beside a nearer person, takes the id of someone
-//! remembered who vanished beside that same person, if they could have walked the distance
-//! between (at [`MAX_SPEED_MM_S`]) in the time. Only one not matched in either way is new;
-//! someone new beside someone known (often a piece of them, cut off by whoever passes in
-//! front) is reported only once seen in [`CONFIRM_FRAMES`] frames in a row.
+//! for a moment comes back under their own id. Someone who walks behind a nearer person and
+//! comes out on the other side is still themselves: one unmatched, appearing beside a nearer
+//! person, takes the id of someone remembered who vanished beside that same person, if they
+//! could have walked the distance between (at [`MAX_SPEED_MM_S`]) in the time. Only one not
+//! matched in either way is new; someone new beside someone known (often a piece of them, cut
+//! off by whoever passes in front) is reported only once seen in [`CONFIRM_FRAMES`] frames in
+//! a row.
 
 use nalgebra::{Point3, Vector3};
 
@@ -55,8 +56,8 @@ const NEARER_MM: f64 = 300.0;
 /// depth.
 const BESIDE_MM: f64 = 300.0;
 /// A track at most this old (s), born after another's, may be a piece of that someone
-/// ([`rejoin_pieces`]). Of the script's 108 crossings, the id swaps went from 36 in
-/// 19 takes to 16 in 11, and on its single takes from 16 to 5, with the joints unchanged.
+/// ([`rejoin_pieces`]). Of the script's 108 crossings, the id swaps went from 36 in 19 takes to
+/// 16 in 11, and on its single takes from 16 to 5, with the joints unchanged.
 const PIECE_S: f64 = 1.0;
 const ABOVE_FLOOR_MM: f64 = 80.0;
 const MATCH_MM: f64 = 500.0;
@@ -1074,11 +1075,11 @@ impl Segmenter {
 }
 
 /// Someone whose piece was followed apart for a moment (a part coming out from behind
-/// someone nearer before the rest, an arm the flood fill parted) and has joined them
-/// again: of the tracks seen in the last frame that lie within their span across and
-/// within [`MATCH_MM`] of them, they keep the oldest's id, and the ones born after it and
-/// within the last [`PIECE_S`] end. Else the nearest would win, and the piece's id could take the
-/// whole person over. Marks who is given an id, and which tracks are done.
+/// someone nearer before the rest, an arm the flood fill parted) and has joined them again: of
+/// the tracks seen in the last frame that lie within their span across and within
+/// [`MATCH_MM`] of them, they keep the oldest's id, and the ones born after it and within the
+/// last [`PIECE_S`] end. Else the nearest would win, and the piece's id could take the whole
+/// person over. Marks who is given an id, and which tracks are done.
 fn rejoin_pieces(
     tracks: &mut [Track],
     people: &mut [Person],
