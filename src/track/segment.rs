@@ -1394,11 +1394,7 @@ mod tests {
         }
         let mut joined = DepthFrame::new(320, 240);
         joined.depth_mm.copy_from_slice(&apart.depth_mm);
-        for v in 20..220 {
-            for u in 140..150 {
-                joined.depth_mm[v * 320 + u] = 3000 + 200;
-            }
-        }
+        fill(&mut joined, 20..220, 140..150, 3200);
         let mut seg = Segmenter::default();
         let mut people = Vec::new();
         let mut ids = Vec::new();
