@@ -6,17 +6,19 @@
 //! above the floor (without a floor: at least 0.4 m tall), at most 1.3 m across, and at least
 //! as many pixels as a person 5 m away would fill, and not flat: at least 3% of its points
 //! stand clearly off the plane that fits it best (a piece of wall seen between people is flat
-//! but for the sensor's noise; a person's head, arms and chest are not). A region wider than
-//! a person (people side by side, touching) is cut between their heads (peaks of the outline
-//! with a neck and chest under them, not a hand held out), where the column between them is
-//! mostly empty and each part stands on the floor. What stands on the floor at one end of a
-//! region, lower than anyone and flat on top (a table someone touches), is taken off it. A
-//! region bigger than anyone (someone against a wall is one surface with it) is taken apart
-//! again from only the pixels clearly in front of the background (each pixel's farthest depth
-//! so far, which learns what stands behind a person once they have moved) or clearly off the
-//! region's own plane (fitted to its points near the plane of them all: the wall's), so that
-//! someone before a wall from the first frame, before anything behind them was seen, parts
-//! from it too.
+//! but for the sensor's noise; a person's head, arms and chest are not). A region wider than a
+//! person (people side by side, touching) is cut between their heads (peaks of the outline with
+//! a neck and chest under them, not a hand held out), where the column between them is mostly
+//! empty and each part stands on the floor. Two people known apart in the last frame, one 60 cm
+//! or more behind the other, whose pixels now form one region (a hand of the one behind meets
+//! the edge of the one in front), are parted again halfway between them in depth. What stands
+//! on the floor at one end of a region, lower than anyone and flat on top (a table someone
+//! touches), is taken off it. A region bigger than anyone (someone against a wall is one
+//! surface with it) is taken apart again from only the pixels clearly in front of the
+//! background (each pixel's farthest depth so far, which learns what stands behind a person
+//! once they have moved) or clearly off the region's own plane (fitted to its points near the
+//! plane of them all: the wall's), so that someone before a wall from the first frame, before
+//! anything behind them was seen, parts from it too.
 //!
 //! Ids: a person whose span across holds tracks of the last frame, all but the oldest born
 //! within the last [`PIECE_S`], is someone and their pieces joined again, and keeps the
@@ -26,10 +28,11 @@
 //! for a moment comes back under their own id. Someone who walks behind a nearer person and
 //! comes out on the other side is still themselves: one unmatched, appearing beside a nearer
 //! person, takes the id of someone remembered who vanished beside that same person, if they
-//! could have walked the distance between (at [`MAX_SPEED_MM_S`]) in the time. Only one not
-//! matched in either way is new; someone new beside someone known (often a piece of them, cut
-//! off by whoever passes in front) is reported only once seen in [`CONFIRM_FRAMES`] frames in
-//! a row.
+//! could have walked the distance between (at [`MAX_SPEED_MM_S`]) in the time: across, the
+//! width the nearer person hides more, since the part of them in sight jumps from one side to
+//! the other. Only one not matched in either way is new; someone new beside someone known
+//! (often a piece of them, cut off by whoever passes in front) is reported only once seen in
+//! [`CONFIRM_FRAMES`] frames in a row.
 
 use nalgebra::{Point3, Vector3};
 
@@ -59,6 +62,9 @@ const BESIDE_MM: f64 = 300.0;
 /// ([`rejoin_pieces`]). Of the script's 108 crossings, the id swaps went from 36 in 19 takes to
 /// 16 in 11, and on its single takes from 16 to 5, with the joints unchanged.
 const PIECE_S: f64 = 1.0;
+/// Two people known apart this far in depth (mm) are parted again where their pixels meet
+/// ([`Segmenter::part_known`]).
+const APART_MM: f64 = 600.0;
 const ABOVE_FLOOR_MM: f64 = 80.0;
 const MATCH_MM: f64 = 500.0;
 const MAX_WIDTH_MM: f64 = 1300.0;
@@ -454,6 +460,7 @@ impl Segmenter {
                 self.join_stacked(h);
             }
         }
+        self.part_known(w, time_s);
         // A person 5 m away, 1.7 m × 0.4 m, in pixels.
         let min_pixels = ((1700.0 * info.intrinsics.fy / 5000.0)
             * (400.0 * info.intrinsics.fx / 5000.0)
@@ -593,9 +600,10 @@ impl Segmenter {
     /// at least [`PIECE_CONTACT`] times (a pixel of it next to one of theirs, or across up to
     /// [`PIECE_GAP_PIXELS`] pixels without depth: the sensor's shadow at the edge) within
     /// [`PIECE_DEPTH_MM`] of it in depth, it holds at most [`PIECE_SHARE`] of the person's
-    /// pixels, its middle is within [`PIECE_REACH_MM`] of theirs, and it is no one itself or
-    /// stands off the floor (someone walking behind is farther back, and stands). A piece
-    /// beside two people joins the one it touches most.
+    /// pixels, its middle is within [`PIECE_REACH_MM`] of theirs (and under [`APART_MM`]
+    /// nearer or farther), and it is no one itself or stands off the floor (someone walking
+    /// behind is farther back, and stands; whose legs the person hides stands off the floor,
+    /// but 60 cm or more behind). A piece beside two people joins the one it touches most.
     fn attach_pieces(&mut self, frame: &DepthFrame, found: &mut [bool]) {
         let n = self.regions.len();
         if !found.iter().any(|&f| f) {
@@ -664,6 +672,7 @@ impl Segmenter {
             let standing = !self.floored || piece.lo_h <= FLOOR_CONTACT_MM;
             if piece.pixels as f64 <= PIECE_SHARE * whole.pixels as f64
                 && (a - b).norm() <= PIECE_REACH_MM
+                && (a.z - b.z).abs() < APART_MM
                 && !(found[k] && standing)
             {
                 into[k] = person;
@@ -674,6 +683,61 @@ impl Segmenter {
         self.scratch.into = into;
         self.scratch.beside = beside;
         self.scratch.piece_of = piece_of;
+    }
+
+    /// Parts again two people known apart in the last frame whose pixels now form one region,
+    /// one at least [`APART_MM`] behind the other: where a hand of the one behind meets the
+    /// edge of the one in front, turned away from the sensor, the depth runs on from one to
+    /// the other. The region's pixels farther than halfway between the nearest and the farthest
+    /// of them (by where their walk would have taken them) become a region of their own. `w`
+    /// is the frame's width.
+    fn part_known(&mut self, w: usize, time_s: f64) {
+        let last_s = last_seen(&self.tracks, time_s);
+        for label in 1..self.regions.len() {
+            let r = &self.regions[label];
+            if r.pixels < 30 {
+                continue;
+            }
+            let (mut near, mut far) = (f64::INFINITY, f64::NEG_INFINITY);
+            for t in &self.tracks {
+                let at = t.predicted(time_s);
+                if t.seen_s == last_s
+                    && t.frames >= CONFIRM_FRAMES
+                    && (r.lo_x..=r.hi_x).contains(&at.x)
+                {
+                    near = near.min(at.y);
+                    far = far.max(at.y);
+                }
+            }
+            if far - near < APART_MM {
+                continue;
+            }
+            let cut = 0.5 * (near + far);
+            let (rows, columns) = (r.rows, r.columns);
+            let pixels = |v: usize| (columns.0..=columns.1).map(move |u| (u, v, v * w + u));
+            let behind = (rows.0..=rows.1)
+                .flat_map(pixels)
+                .filter(|&(_, _, i)| self.labels[i] == label as u32 && self.points[i].z > cut)
+                .count();
+            if behind == 0 || behind == r.pixels {
+                continue;
+            }
+            let back = self.regions.len() as u32;
+            let (mut front_part, mut back_part) = (Region::new(), Region::new());
+            for (u, v, i) in (rows.0..=rows.1).flat_map(pixels) {
+                if self.labels[i] != label as u32 {
+                    continue;
+                }
+                if self.points[i].z > cut {
+                    self.labels[i] = back;
+                    back_part.add(&self.points[i], self.heights[i], u, v);
+                } else {
+                    front_part.add(&self.points[i], self.heights[i], u, v);
+                }
+            }
+            self.regions[label] = front_part;
+            self.regions.push(back_part);
+        }
     }
 
     /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
@@ -1005,29 +1069,42 @@ impl Segmenter {
                 continue;
             }
             let person = &people[k];
+            // How wide (mm, at depth `z`) the widest person nearer than both hides what is
+            // behind them, if any touches both `columns` and this person's.
             let behind = |columns: (usize, usize), z: f64| {
-                people.iter().enumerate().any(|(o, p)| {
-                    o != k
-                        && p.centroid.z < z - NEARER_MM
-                        && p.centroid.z < person.centroid.z - NEARER_MM
-                        && touches(columns, p.columns, BESIDE_MM * fx / z)
-                        && touches(
-                            person.columns,
-                            p.columns,
-                            BESIDE_MM * fx / person.centroid.z,
-                        )
-                })
+                people
+                    .iter()
+                    .enumerate()
+                    .filter(|&(o, p)| {
+                        o != k
+                            && p.centroid.z < z - NEARER_MM
+                            && p.centroid.z < person.centroid.z - NEARER_MM
+                            && touches(columns, p.columns, BESIDE_MM * fx / z)
+                            && touches(
+                                person.columns,
+                                p.columns,
+                                BESIDE_MM * fx / person.centroid.z,
+                            )
+                    })
+                    .map(|(_, p)| (p.columns.1 - p.columns.0) as f64 * z / fx)
+                    .reduce(f64::max)
             };
+            // Seen at one side of whoever hid them and now at the other, they may have walked
+            // only the rest of the way across: the part of them in sight was all that moved.
+            // Nearer or farther, no less.
             let came_back = self
                 .tracks
                 .iter()
                 .enumerate()
                 .filter(|&(t, track)| !track_done[t] && track.seen_s < time_s)
                 .filter(|(_, track)| {
-                    let d = (ground(&person.centroid) - ground(&track.centroid)).norm();
-                    d <= MATCH_MM + MAX_SPEED_MM_S * (time_s - track.seen_s)
+                    let Some(hidden) = behind(track.columns, track.centroid.z) else {
+                        return false;
+                    };
+                    let walked = MATCH_MM + MAX_SPEED_MM_S * (time_s - track.seen_s);
+                    let d = ground(&person.centroid) - ground(&track.centroid);
+                    d.y.abs() <= walked && d.norm() <= walked + hidden
                 })
-                .filter(|(_, track)| behind(track.columns, track.centroid.z))
                 .min_by(|a, b| {
                     let d = |t: &Track| (ground(&person.centroid) - ground(&t.centroid)).norm();
                     d(a.1).total_cmp(&d(b.1))
@@ -1088,11 +1165,7 @@ fn rejoin_pieces(
     time_s: f64,
     fx: f64,
 ) {
-    let last_s = tracks
-        .iter()
-        .map(|t| t.seen_s)
-        .filter(|&s| s < time_s)
-        .fold(f64::NEG_INFINITY, f64::max);
+    let last_s = last_seen(tracks, time_s);
     for (k, person) in people.iter_mut().enumerate() {
         let (c0, c1) = person.columns;
         let margin = (BESIDE_MM * fx / person.centroid.z.max(1.0)) as usize;
@@ -1131,6 +1204,15 @@ fn rejoin_pieces(
             tracks[oldest].seen(person, time_s);
         }
     }
+}
+
+/// When the last frame before `time_s` was (the latest time a track was seen before it).
+fn last_seen(tracks: &[Track], time_s: f64) -> f64 {
+    tracks
+        .iter()
+        .map(|t| t.seen_s)
+        .filter(|&s| s < time_s)
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// A point's place on the floor: its sensor x and z.
@@ -1444,6 +1526,133 @@ mod tests {
                 f.depth_mm[v * 320 + u] = (depth + column(u - u0)) as u16;
             }
         }
+    }
+
+    /// Someone 3 m away, and someone 80 cm behind them whose legs they hide, beside them
+    /// (their middle 45 cm across from the nearer one's edge), and with `hand` a hand of the
+    /// one behind reaching towards the nearer one's edge at 1.1 m up: from `hand` mm deep
+    /// beside the edge, 50 mm deeper each column until it meets the one behind.
+    fn behind_beside(hand: Option<u16>) -> DepthFrame {
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        // Each rounded: 17 cm deeper at their sides than in their middle.
+        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
+        block(&mut f, (250.0, 700.0), (700.0, 1700.0), 3800.0, round(17.0));
+        block(&mut f, (-250.0, 250.0), (0.0, 1750.0), 3000.0, round(24.0));
+        if let Some(hand) = hand {
+            let row = |h: f64| {
+                info()
+                    .pixel(&Point3::new(0.0, h - 900.0, 3000.0))
+                    .unwrap()
+                    .1
+            };
+            let (r0, r1) = (row(1180.0).round() as usize, row(1100.0).round() as usize);
+            let line = &f.depth_mm[r0 * 320..(r0 + 1) * 320];
+            // The nearer one's edge, the one behind beyond it (one way or the other across).
+            let near = |u: usize| (1..3400).contains(&line[u]);
+            let edge = (1..319).find(|&u| near(u) && line[u + 1] > 3700);
+            let (edge, step) = match edge {
+                Some(u) => (u as isize, 1),
+                None => {
+                    let u = (1..319).find(|&u| near(u) && line[u - 1] > 3700).unwrap();
+                    (u as isize, -1)
+                }
+            };
+            for v in r0..r1 {
+                for k in 1.. {
+                    let d = hand + 50 * (k - 1) as u16;
+                    let i = v * 320 + (edge + step * k) as usize;
+                    if d + 100 >= f.depth_mm[i] {
+                        break;
+                    }
+                    f.depth_mm[i] = d;
+                }
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn someone_behind_whose_legs_are_hidden_is_no_piece_of_the_one_before_them() {
+        let info = info();
+        let mut people = Vec::new();
+        // Their hand meets the nearer one's edge 40 cm deeper than it: a piece's contact.
+        let f = behind_beside(Some(3400));
+        let mut seg = Segmenter::default();
+        for k in 0..4 {
+            seg.segment(&info, &f, Some(floor()), k as f64 / 30.0, &mut people);
+        }
+        assert_eq!(people.len(), 2, "{people:?}");
+        let near = people.iter().find(|p| p.centroid.z < 3300.0).unwrap();
+        assert!(near.centroid.z < 3100.0, "{people:?}");
+    }
+
+    #[test]
+    fn two_known_apart_whom_one_surface_joins_are_parted_again_and_keep_their_ids() {
+        let info = info();
+        let mut people = Vec::new();
+        let mut seg = Segmenter::default();
+        let apart = behind_beside(None);
+        // Then the hand of the one behind runs on in depth from the nearer one's edge.
+        let joined = behind_beside(Some(3100));
+        let mut ids = Vec::new();
+        for (k, f) in [&apart, &apart, &apart, &apart, &joined, &joined]
+            .into_iter()
+            .enumerate()
+        {
+            seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
+            let mut frame: Vec<(u32, bool)> = people
+                .iter()
+                .map(|p| (p.id, p.centroid.z < 3300.0))
+                .collect();
+            frame.sort();
+            ids.push(frame);
+        }
+        assert_eq!(ids[3].len(), 2, "{ids:?}");
+        assert_eq!(ids[4], ids[3], "{ids:?}");
+        assert_eq!(ids[5], ids[3], "{ids:?}");
+        // One surface: the flood fill alone joins them.
+        let mut fresh = Segmenter::default();
+        fresh.segment(&info, &joined, Some(floor()), 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+    }
+
+    #[test]
+    fn someone_seen_beside_one_edge_of_a_wide_person_and_then_the_other_is_still_themselves() {
+        let info = info();
+        let mut people = Vec::new();
+        let mut seg = Segmenter::default();
+        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
+        // Someone holding their arms out, 1.2 m across at 2.5 m, and behind them, 3.3 m away,
+        // the part of someone walking across that they do not hide: beside their right edge,
+        // then hidden, then beside their left, 1.9 m across from where they were a tenth of a
+        // second before.
+        let scene = |behind: Option<(f64, f64)>| {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            if let Some(across) = behind {
+                block(&mut f, across, (0.0, 1700.0), 3300.0, round(17.0));
+            }
+            block(&mut f, (-600.0, 600.0), (0.0, 1750.0), 2500.0, round(68.0));
+            f
+        };
+        let right = scene(Some((700.0, 1100.0)));
+        let hidden = scene(None);
+        let left = scene(Some((-1100.0, -700.0)));
+        let frames = [
+            &right, &right, &right, &right, &hidden, &hidden, &left, &left, &left,
+        ];
+        let mut ids = Vec::new();
+        for (k, f) in frames.into_iter().enumerate() {
+            seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
+            let far = people.iter().find(|p| p.centroid.z > 3000.0).map(|p| p.id);
+            ids.push((people.len(), far));
+        }
+        assert_eq!(ids[3].0, 2, "{ids:?}");
+        let them = ids[3].1;
+        assert!(them.is_some(), "{ids:?}");
+        assert_eq!(ids[6], (2, them), "back at once, as themselves: {ids:?}");
+        assert_eq!(ids[8], (2, them), "{ids:?}");
     }
 
     #[test]
