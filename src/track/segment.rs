@@ -11,14 +11,16 @@
 //! a neck and chest under them, not a hand held out), where the column between them is mostly
 //! empty and each part stands on the floor. Two people known apart in the last frame, one 60 cm
 //! or more behind the other, whose pixels now form one region (a hand of the one behind meets
-//! the edge of the one in front), are parted again halfway between them in depth. What stands
-//! on the floor at one end of a region, lower than anyone and flat on top (a table someone
-//! touches), is taken off it. A region bigger than anyone (someone against a wall is one
-//! surface with it) is taken apart again from only the pixels clearly in front of the
-//! background (each pixel's farthest depth so far, which learns what stands behind a person
-//! once they have moved) or clearly off the region's own plane (fitted to its points near the
-//! plane of them all: the wall's), so that someone before a wall from the first frame, before
-//! anything behind them was seen, parts from it too.
+//! the edge of the one in front), are parted again halfway between them in depth. Two people
+//! seen either side of someone nearer, within 30 cm of each other in depth and no wider
+//! together than anyone, are one, the part between them hidden. What stands on the floor at one
+//! end of a region, lower than anyone and flat on top (a table someone touches), is taken off
+//! it. A region bigger than anyone (someone against a wall is one surface with it) is taken
+//! apart again from only the pixels clearly in front of the background (each pixel's farthest
+//! depth so far, which learns what stands behind a person once they have moved) or clearly off
+//! the region's own plane (fitted to its points near the plane of them all: the wall's), so
+//! that someone before a wall from the first frame, before anything behind them was seen, parts
+//! from it too.
 //!
 //! Ids: a person whose span across holds tracks of the last frame, all but the oldest born
 //! within the last [`PIECE_S`], is someone and their pieces joined again, and keeps the
@@ -65,6 +67,9 @@ const PIECE_S: f64 = 1.0;
 /// Two people known apart this far in depth (mm) are parted again where their pixels meet
 /// ([`Segmenter::part_known`]).
 const APART_MM: f64 = 600.0;
+/// Two people either side of someone nearer may be one within this much in depth (mm)
+/// ([`Segmenter::join_across`]).
+const ACROSS_DEPTH_MM: f64 = 300.0;
 const ABOVE_FLOOR_MM: f64 = 80.0;
 const MATCH_MM: f64 = 500.0;
 const MAX_WIDTH_MM: f64 = 1300.0;
@@ -482,6 +487,7 @@ impl Segmenter {
             );
         }
         self.attach_pieces(frame, &mut found);
+        self.join_across(&mut found, info.intrinsics.fx);
         for (label, r) in self.regions.iter().enumerate() {
             if !found[label] {
                 continue;
@@ -738,6 +744,51 @@ impl Segmenter {
             self.regions[label] = front_part;
             self.regions.push(back_part);
         }
+    }
+
+    /// Joins two people seen either side of someone nearer (by [`NEARER_MM`] or more, whose
+    /// span across touches both of theirs) who could be one person, the part between hidden:
+    /// their depths within [`ACROSS_DEPTH_MM`], and no wider together than anyone
+    /// ([`MAX_WIDTH_MM`]). Someone walking behind another is seen so, one part shrinking as
+    /// the other grows. `fx` is the sensor's focal length in pixels.
+    fn join_across(&mut self, found: &mut [bool], fx: f64) {
+        let n = self.regions.len();
+        let mut into = std::mem::take(&mut self.scratch.into);
+        into.clear();
+        into.extend(0..n as u32);
+        let z = |r: &Region| r.sum.z / r.pixels.max(1) as f64;
+        let touch = |a: &Region, b: &Region| touches(a.columns, b.columns, BESIDE_MM * fx / z(a));
+        for a in 1..n {
+            for b in a + 1..n {
+                if !found[a] || !found[b] || into[a] != a as u32 || into[b] != b as u32 {
+                    continue;
+                }
+                let (ra, rb) = (&self.regions[a], &self.regions[b]);
+                let (left, right) = if ra.columns.0 <= rb.columns.0 {
+                    (ra, rb)
+                } else {
+                    (rb, ra)
+                };
+                let hidden_between = (1..n).any(|o| {
+                    let ro = &self.regions[o];
+                    found[o]
+                        && z(ro) < z(ra).min(z(rb)) - NEARER_MM
+                        && touch(left, ro)
+                        && touch(right, ro)
+                        && left.columns.1 < ro.columns.1
+                        && right.columns.0 > ro.columns.0
+                });
+                if hidden_between
+                    && (z(ra) - z(rb)).abs() < ACROSS_DEPTH_MM
+                    && ra.hi_x.max(rb.hi_x) - ra.lo_x.min(rb.lo_x) <= MAX_WIDTH_MM
+                {
+                    into[b] = a as u32;
+                    found[b] = false;
+                }
+            }
+        }
+        self.merge(&mut into);
+        self.scratch.into = into;
     }
 
     /// Joins the open pixels not yet in a region into new 4-connected regions, wherever
@@ -1653,6 +1704,48 @@ mod tests {
         assert!(them.is_some(), "{ids:?}");
         assert_eq!(ids[6], (2, them), "back at once, as themselves: {ids:?}");
         assert_eq!(ids[8], (2, them), "{ids:?}");
+    }
+
+    #[test]
+    fn someone_seen_either_side_of_whoever_hides_them_is_one_person_and_two_apart_are_two() {
+        let info = info();
+        let mut people = Vec::new();
+        // Rounded: `side` mm deeper at their sides than in their middle column.
+        let round =
+            |mid: f64, side: f64| move |k: usize| (k as f64 - mid).powi(2) * side / (mid * mid);
+        // Someone 2.5 m away, 50 cm across, hides the middle of whoever stands behind them:
+        // `left` and `right` mm away, each side of them 27 cm of them in sight.
+        let scene = |left: f64, right: f64| {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            // Each side 30 cm across, rounded about its middle.
+            for (across, depth) in [((-600.0, -300.0), left), ((300.0, 600.0), right)] {
+                let mid = 150.0 * info.intrinsics.fx / depth;
+                block(&mut f, across, (0.0, 1700.0), depth, round(mid, 250.0));
+            }
+            let front = round(28.0, 170.0);
+            block(&mut f, (-250.0, 250.0), (0.0, 1750.0), 2500.0, front);
+            f
+        };
+        let mut seg = Segmenter::default();
+        let one = scene(3300.0, 3300.0);
+        for k in 0..4 {
+            seg.segment(&info, &one, Some(floor()), k as f64 / 30.0, &mut people);
+        }
+        assert_eq!(people.len(), 2, "{people:?}");
+        let near = people.iter().find(|p| p.centroid.z < 3000.0).unwrap();
+        let far = people.iter().find(|p| p.centroid.z > 3000.0).unwrap();
+        assert!(
+            far.columns.0 < near.columns.0 && far.columns.1 > near.columns.1,
+            "{people:?}"
+        );
+        // 40 cm apart in depth, they are two.
+        let mut seg = Segmenter::default();
+        let two = scene(3300.0, 3700.0);
+        for k in 0..4 {
+            seg.segment(&info, &two, Some(floor()), k as f64 / 30.0, &mut people);
+        }
+        assert_eq!(people.len(), 3, "{people:?}");
     }
 
     #[test]
