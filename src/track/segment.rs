@@ -13,14 +13,18 @@
 //! or more behind the other, whose pixels now form one region (a hand of the one behind meets
 //! the edge of the one in front), are parted again halfway between them in depth. Two people
 //! seen either side of someone nearer, within 30 cm of each other in depth and no wider
-//! together than anyone, are one, the part between them hidden. What stands on the floor at one
-//! end of a region, lower than anyone and flat on top (a table someone touches), is taken off
-//! it. A region bigger than anyone (someone against a wall is one surface with it) is taken
-//! apart again from only the pixels clearly in front of the background (each pixel's farthest
-//! depth so far, which learns what stands behind a person once they have moved) or clearly off
-//! the region's own plane (fitted to its points near the plane of them all: the wall's), so
-//! that someone before a wall from the first frame, before anything behind them was seen, parts
-//! from it too.
+//! together than anyone, are one, the part between them hidden. Someone known who bends or
+//! crouches lower than anyone stands (bent over towards the sensor, their chest and their legs
+//! are apart in depth by more than any region joins) is kept: the regions that are no one where
+//! their walk would have taken them and within their span across, joined, if they fill as many
+//! pixels as anyone and reach 0.5 m above the floor. What stands on the floor at one end of a
+//! region, lower than anyone and flat on top (a table someone touches), is taken off it. A
+//! region bigger than anyone (someone against a wall is one surface with it) is taken apart
+//! again from only the pixels clearly in front of the background (each pixel's farthest depth
+//! so far, which learns what stands behind a person once they have moved) or clearly off the
+//! region's own plane (fitted to its points near the plane of them all: the wall's), so that
+//! someone before a wall from the first frame, before anything behind them was seen, parts from
+//! it too.
 //!
 //! Ids: a person whose span across holds tracks of the last frame, all but the oldest born
 //! within the last [`PIECE_S`], is someone and their pieces joined again, and keeps the
@@ -292,6 +296,8 @@ const PIECE_SHARE: f64 = 0.35;
 const PIECE_REACH_MM: f64 = 1000.0;
 /// The top of a person (above a known floor) is at least this high.
 const MIN_TOP_MM: f64 = 900.0;
+/// The top of someone known, bent or crouched ([`Segmenter::keep_low`]), is at least this high.
+const LOW_TOP_MM: f64 = 500.0;
 const FURNITURE_MM: f64 = 400.0;
 const FLAT_TOP_MM: f64 = 60.0;
 /// A head's column holds the region in this share of the rows from its top down this far (the
@@ -487,6 +493,9 @@ impl Segmenter {
             );
         }
         self.attach_pieces(frame, &mut found);
+        if floor.is_some() {
+            self.keep_low(&mut found, min_pixels.max(30), time_s, info.intrinsics.fx);
+        }
         self.join_across(&mut found, info.intrinsics.fx);
         for (label, r) in self.regions.iter().enumerate() {
             if !found[label] {
@@ -784,6 +793,65 @@ impl Segmenter {
                 {
                     into[b] = a as u32;
                     found[b] = false;
+                }
+            }
+        }
+        self.merge(&mut into);
+        self.scratch.into = into;
+    }
+
+    /// Keeps someone known who bends or crouches lower than anyone stands
+    /// ([`MIN_TOP_MM`]): a person of the last frame whom no one found now stands near is the
+    /// regions that are no one, where their walk would have taken them (within [`MATCH_MM`])
+    /// and within their span across, joined, if they fill as many pixels as anyone and reach
+    /// [`LOW_TOP_MM`] above the floor. Bent over towards the sensor, the chest and the legs
+    /// are apart in depth by more than any region joins. `fx` is the sensor's focal length in
+    /// pixels.
+    fn keep_low(&mut self, found: &mut [bool], min_pixels: usize, time_s: f64, fx: f64) {
+        let last_s = last_seen(&self.tracks, time_s);
+        let n = self.regions.len();
+        let mut into = std::mem::take(&mut self.scratch.into);
+        into.clear();
+        into.extend(0..n as u32);
+        let at = |r: &Region| nalgebra::Vector2::new(r.sum.x, r.sum.z) / r.pixels.max(1) as f64;
+        for t in &self.tracks {
+            if t.seen_s != last_s || t.frames < CONFIRM_FRAMES {
+                continue;
+            }
+            let near = |r: &Region| (at(r) - t.predicted(time_s)).norm() <= MATCH_MM;
+            if (1..n).any(|k| found[k] && near(&self.regions[k])) {
+                continue;
+            }
+            let margin = (BESIDE_MM * fx / t.centroid.z.max(1.0)) as usize;
+            let within = |r: &Region| {
+                r.columns.0 + margin >= t.columns.0 && r.columns.1 <= t.columns.1 + margin
+            };
+            let mut root = None;
+            let (mut pixels, mut top) = (0, f64::NEG_INFINITY);
+            for k in 1..n {
+                let r = &self.regions[k];
+                if found[k] || into[k] != k as u32 || r.pixels < 30 || r.hi_h > 2400.0 {
+                    continue;
+                }
+                if !near(r) || !within(r) {
+                    continue;
+                }
+                pixels += r.pixels;
+                top = top.max(r.hi_h);
+                match root {
+                    None => root = Some(k),
+                    Some(a) => into[k] = a as u32,
+                }
+            }
+            if let Some(a) = root {
+                if pixels >= min_pixels && top >= LOW_TOP_MM {
+                    found[a] = true;
+                } else {
+                    for (k, to) in into.iter_mut().enumerate() {
+                        if *to == a as u32 {
+                            *to = k as u32;
+                        }
+                    }
                 }
             }
         }
@@ -1746,6 +1814,39 @@ mod tests {
             seg.segment(&info, &two, Some(floor()), k as f64 / 30.0, &mut people);
         }
         assert_eq!(people.len(), 3, "{people:?}");
+    }
+
+    #[test]
+    fn someone_known_who_bends_low_towards_the_sensor_is_still_themselves() {
+        let info = info();
+        let mut people = Vec::new();
+        let round = |k: usize| (k as f64 - 20.0).powi(2) * 0.4;
+        let mut standing = DepthFrame::new(320, 240);
+        standing.depth_mm.fill(0);
+        block(&mut standing, (-250.0, 250.0), (0.0, 1750.0), 3000.0, round);
+        // Bent over towards the sensor: the legs up to the hips, 75 cm, and the back and head
+        // 55 cm nearer, from 45 to 85 cm up. Lower than anyone, and apart in depth.
+        let mut bent = DepthFrame::new(320, 240);
+        bent.depth_mm.fill(0);
+        block(&mut bent, (-150.0, 150.0), (0.0, 750.0), 3000.0, round);
+        block(&mut bent, (-250.0, 250.0), (450.0, 850.0), 2450.0, round);
+        let mut seg = Segmenter::default();
+        let mut ids = Vec::new();
+        let frames = [
+            &standing, &standing, &standing, &standing, &bent, &bent, &bent,
+        ];
+        for (k, f) in frames.into_iter().enumerate() {
+            seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
+            ids.push(people.iter().map(|p| p.id).collect::<Vec<_>>());
+        }
+        assert_eq!(ids[3].len(), 1, "{ids:?}");
+        for bent in &ids[4..] {
+            assert_eq!(bent, &ids[3], "{ids:?}");
+        }
+        assert!(people[0].top_mm < 900.0, "{people:?}");
+        // Seen so from the first frame, they are no one: nothing is known of them.
+        Segmenter::default().segment(&info, &bent, Some(floor()), 0.0, &mut people);
+        assert!(people.is_empty(), "{people:?}");
     }
 
     #[test]
