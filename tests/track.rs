@@ -323,6 +323,37 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
     std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 
+#[test]
+fn someone_waving_close_to_the_sensor_hides_a_crosser_who_comes_out_as_themselves() {
+    use rigmap::synth::{Person, SynthSettings, synth};
+    // RiggedFigure waves at 1.5 m, their arms out across most of the view; Godot's mannequin
+    // walks across 0.8 m behind them. Seen beside one edge of them and then the other (and
+    // in pieces either side for a while), the walker is one person and keeps their id.
+    let out = common::scratch("track", "crossing-close").join("take.rdepth");
+    let settings = SynthSettings {
+        person: Person {
+            body: common::third_party("gltf/RiggedFigure.glb"),
+            motion: common::third_party("bvh/animdrawings_fair1_wave_hello.bvh"),
+        },
+        second: Some(Person {
+            body: common::third_party("gltf/godot_mannequiny.glb"),
+            motion: common::third_party("bvh/cmu_131_01_start_walk_stop.bvh"),
+        }),
+        second_crosses: true,
+        distance_m: 1.5,
+        width: 320,
+        height: 240,
+        max_frames: Some(90),
+        ..SynthSettings::default()
+    };
+    synth(&settings, &out).unwrap();
+    let report = score(&out);
+    assert_eq!(report.id_swaps, 0, "{report:?}");
+    assert_eq!(report.acquired_within_half_s, 1.0, "{report:?}");
+    assert!(report.found_fraction > 0.9, "{report:?}");
+    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
+}
+
 /// A synthetic take of `first` (a body and a clip in `tests/data`) at 320×240, `distance_m`
 /// from the sensor and turned `yaw_deg`, with a `second` person, `frames` long (the whole clip
 /// with `None`), in a scratch folder named `name`.
