@@ -239,26 +239,13 @@ fn a_performer_hidden_for_a_moment_goes_out_of_view_and_comes_back_under_their_i
 
 #[test]
 fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once() {
-    use rigmap::synth::{Person, SynthSettings, synth};
     // CesiumMan waves at 2.5 m; RiggedFigure walks across 0.8 m behind them (from the sensor's
     // left to its right in 3 s), hidden behind them halfway.
-    let out = common::scratch("track", "crossing").join("take.rdepth");
-    let settings = SynthSettings {
-        person: Person {
-            body: common::third_party("gltf/CesiumMan.glb"),
-            motion: common::third_party("bvh/animdrawings_fair1_wave_hello.bvh"),
-        },
-        second: Some(Person {
-            body: common::third_party("gltf/RiggedFigure.glb"),
-            motion: common::third_party("bvh/cmu_131_01_start_walk_stop.bvh"),
-        }),
-        second_crosses: true,
-        width: 320,
-        height: 240,
-        max_frames: Some(90),
-        ..SynthSettings::default()
-    };
-    synth(&settings, &out).unwrap();
+    let wave = (
+        "gltf/CesiumMan.glb",
+        "bvh/animdrawings_fair1_wave_hello.bvh",
+    );
+    let out = crossing("crossing", wave, "gltf/RiggedFigure.glb", 2.5);
     // Per true person, the ids the segmenter gave them, each frame they were found (a found
     // person is the true one most of whose pixels they hold).
     let mut r = Reader::open(&out).unwrap();
@@ -325,33 +312,45 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
 
 #[test]
 fn someone_waving_close_to_the_sensor_hides_a_crosser_who_comes_out_as_themselves() {
-    use rigmap::synth::{Person, SynthSettings, synth};
     // RiggedFigure waves at 1.5 m, their arms out across most of the view; Godot's mannequin
     // walks across 0.8 m behind them. Seen beside one edge of them and then the other (and
     // in pieces either side for a while), the walker is one person and keeps their id.
-    let out = common::scratch("track", "crossing-close").join("take.rdepth");
+    let wave = (
+        "gltf/RiggedFigure.glb",
+        "bvh/animdrawings_fair1_wave_hello.bvh",
+    );
+    let out = crossing("crossing-close", wave, "gltf/godot_mannequiny.glb", 1.5);
+    let report = score(&out);
+    assert_eq!(report.id_swaps, 0, "{report:?}");
+    assert_eq!(report.acquired_within_half_s, 1.0, "{report:?}");
+    assert!(report.found_fraction > 0.9, "{report:?}");
+    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
+}
+
+/// A synthetic take of `first` (a body and a clip in `tests/data`) at 320×240, `distance_m` from
+/// the sensor, while `crosser` (a body) walks across 0.8 m behind them (CMU's walk), 90 frames,
+/// in a scratch folder named `name`.
+fn crossing(name: &str, first: (&str, &str), crosser: &str, distance_m: f64) -> std::path::PathBuf {
+    use rigmap::synth::{Person, SynthSettings, synth};
+    let out = common::scratch("track", name).join("take.rdepth");
     let settings = SynthSettings {
         person: Person {
-            body: common::third_party("gltf/RiggedFigure.glb"),
-            motion: common::third_party("bvh/animdrawings_fair1_wave_hello.bvh"),
+            body: common::third_party(first.0),
+            motion: common::third_party(first.1),
         },
         second: Some(Person {
-            body: common::third_party("gltf/godot_mannequiny.glb"),
+            body: common::third_party(crosser),
             motion: common::third_party("bvh/cmu_131_01_start_walk_stop.bvh"),
         }),
         second_crosses: true,
-        distance_m: 1.5,
+        distance_m,
         width: 320,
         height: 240,
         max_frames: Some(90),
         ..SynthSettings::default()
     };
     synth(&settings, &out).unwrap();
-    let report = score(&out);
-    assert_eq!(report.id_swaps, 0, "{report:?}");
-    assert_eq!(report.acquired_within_half_s, 1.0, "{report:?}");
-    assert!(report.found_fraction > 0.9, "{report:?}");
-    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
+    out
 }
 
 /// A synthetic take of `first` (a body and a clip in `tests/data`) at 320×240, `distance_m`
