@@ -156,11 +156,16 @@ impl Region {
         off as f64 / self.pixels as f64
     }
 
+    /// The mean of the region's points.
+    fn middle(&self) -> Point3<f64> {
+        Point3::from(self.sum / self.pixels.max(1) as f64)
+    }
+
     /// The plane that fits the region's points best: the least eigenvector of their second
     /// moments, through their mean.
     fn plane(&self) -> FittedPlane {
         let n = self.pixels.max(1) as f64;
-        let mean = self.sum / n;
+        let mean = self.middle().coords;
         let spread = self.moments / n - mean * mean.transpose();
         let eigen = spread.symmetric_eigen();
         let k = eigen.eigenvalues.imin();
@@ -505,7 +510,7 @@ impl Segmenter {
                 id: 0,
                 label: label as u32,
                 pixels: r.pixels,
-                centroid: Point3::from(r.sum / r.pixels as f64),
+                centroid: r.middle(),
                 top_mm: if floor.is_some() {
                     r.hi_h
                 } else {
@@ -680,10 +685,7 @@ impl Segmenter {
                 continue;
             }
             let (piece, whole) = (&self.regions[k], &self.regions[person as usize]);
-            let (a, b) = (
-                piece.sum / piece.pixels as f64,
-                whole.sum / whole.pixels as f64,
-            );
+            let (a, b) = (piece.middle(), whole.middle());
             let standing = !self.floored || piece.lo_h <= FLOOR_CONTACT_MM;
             if piece.pixels as f64 <= PIECE_SHARE * whole.pixels as f64
                 && (a - b).norm() <= PIECE_REACH_MM
@@ -765,7 +767,7 @@ impl Segmenter {
         let mut into = std::mem::take(&mut self.scratch.into);
         into.clear();
         into.extend(0..n as u32);
-        let z = |r: &Region| r.sum.z / r.pixels.max(1) as f64;
+        let z = |r: &Region| r.middle().z;
         let touch = |a: &Region, b: &Region| touches(a.columns, b.columns, BESIDE_MM * fx / z(a));
         for a in 1..n {
             for b in a + 1..n {
@@ -813,12 +815,11 @@ impl Segmenter {
         let mut into = std::mem::take(&mut self.scratch.into);
         into.clear();
         into.extend(0..n as u32);
-        let at = |r: &Region| nalgebra::Vector2::new(r.sum.x, r.sum.z) / r.pixels.max(1) as f64;
         for t in &self.tracks {
             if t.seen_s != last_s || t.frames < CONFIRM_FRAMES {
                 continue;
             }
-            let near = |r: &Region| (at(r) - t.predicted(time_s)).norm() <= MATCH_MM;
+            let near = |r: &Region| (ground(&r.middle()) - t.predicted(time_s)).norm() <= MATCH_MM;
             if (1..n).any(|k| found[k] && near(&self.regions[k])) {
                 continue;
             }
@@ -931,7 +932,7 @@ impl Segmenter {
                 let (ra, rb) = (&self.regions[a], &self.regions[b]);
                 let overlap = ra.hi_x.min(rb.hi_x) - ra.lo_x.max(rb.lo_x);
                 let narrower = (ra.hi_x - ra.lo_x).min(rb.hi_x - rb.lo_x).max(1.0);
-                let (za, zb) = (ra.sum.z / ra.pixels as f64, rb.sum.z / rb.pixels as f64);
+                let (za, zb) = (ra.middle().z, rb.middle().z);
                 if a < b
                     && cut(ra)
                     && cut(rb)
