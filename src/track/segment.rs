@@ -68,8 +68,8 @@ const BESIDE_MM: f64 = 300.0;
 /// ([`rejoin_pieces`]). Of the script's 108 crossings, the id swaps went from 36 in 19 takes to
 /// 16 in 11, and on its single takes from 16 to 5, with the joints unchanged.
 const PIECE_S: f64 = 1.0;
-/// Two people known apart this far in depth (mm) are parted again where their pixels meet
-/// ([`Segmenter::part_known`]).
+/// A piece of someone is nearer or farther than they are by less than this (mm): someone
+/// behind whose legs they hide is no piece of them ([`Segmenter::attach_pieces`]).
 const APART_MM: f64 = 600.0;
 /// Two people either side of someone nearer may be one within this much in depth (mm)
 /// ([`Segmenter::join_across`]).
@@ -121,6 +121,9 @@ struct Region {
     hi_x: f64,
     rows: (usize, usize),
     columns: (usize, usize),
+    /// The region [`Segmenter::part_known`] parted this one from (0: none): the two are two
+    /// people's, and no piece of each other.
+    parted_from: u32,
 }
 
 impl Region {
@@ -390,7 +393,11 @@ impl Segmenter {
         for label in 1..regions {
             let r = &self.regions[label];
             // Only what could be people: a wall or a ceiling is left whole.
-            if r.pixels >= 30 && r.hi_x - r.lo_x > 600.0 && r.hi_h <= 2400.0 {
+            if r.pixels >= 30
+                && r.hi_x - r.lo_x > 600.0
+                && r.hi_h <= 2400.0
+                && !self.one_known(r, time_s, info.intrinsics.fx)
+            {
                 self.split(label as u32, w, info.intrinsics.fy);
             }
         }
@@ -662,6 +669,8 @@ impl Segmenter {
                             }
                             if other != 0
                                 && other != label
+                                && self.regions[other as usize].parted_from != label
+                                && r.parted_from != other
                                 && f64::from(d.abs_diff(frame.depth_mm[j])) <= PIECE_DEPTH_MM
                             {
                                 beside[other as usize] += 1;
@@ -703,11 +712,15 @@ impl Segmenter {
     }
 
     /// Parts again two people known apart in the last frame whose pixels now form one region,
-    /// one at least [`APART_MM`] behind the other: where a hand of the one behind meets the
-    /// edge of the one in front, turned away from the sensor, the depth runs on from one to
-    /// the other. The region's pixels farther than halfway between the nearest and the farthest
-    /// of them (by where their walk would have taken them) become a region of their own. `w`
-    /// is the frame's width.
+    /// one more than [`PIECE_DEPTH_MM`] behind the other (farther apart than a piece of
+    /// someone lies from them): where a hand of the one behind meets the edge of the one in
+    /// front, turned away from the sensor, the depth runs on from one to the other, and an arm
+    /// of the one in front, held out behind them, can run on into the one behind. A person of
+    /// the last frame is in the region where their span across then overlaps the region's:
+    /// their middle can lie outside it, when the region is the one behind with the arm of the
+    /// one in front. The region's pixels farther than halfway between the nearest and the
+    /// farthest of them (by where their walk would have taken them) become a region of their
+    /// own. `w` is the frame's width.
     fn part_known(&mut self, w: usize, time_s: f64) {
         let last_s = last_seen(&self.tracks, time_s);
         for label in 1..self.regions.len() {
@@ -720,13 +733,13 @@ impl Segmenter {
                 let at = t.predicted(time_s);
                 if t.seen_s == last_s
                     && t.frames >= CONFIRM_FRAMES
-                    && (r.lo_x..=r.hi_x).contains(&at.x)
+                    && touches(r.columns, t.columns, 0.0)
                 {
                     near = near.min(at.y);
                     far = far.max(at.y);
                 }
             }
-            if far - near < APART_MM {
+            if far - near <= PIECE_DEPTH_MM {
                 continue;
             }
             let cut = 0.5 * (near + far);
@@ -752,6 +765,8 @@ impl Segmenter {
                     front_part.add(&self.points[i], self.heights[i], u, v);
                 }
             }
+            front_part.parted_from = back;
+            back_part.parted_from = label as u32;
             self.regions[label] = front_part;
             self.regions.push(back_part);
         }
@@ -1002,6 +1017,27 @@ impl Segmenter {
                 );
             }
         }
+    }
+
+    /// Whether region `r` is one person known in the last frame, alone, and no wider than they
+    /// were then, give or take [`BESIDE_MM`] at either side (an arm moving), nor than anyone
+    /// ([`MAX_WIDTH_MM`]): someone bent with an arm lifted beside the head shows two peaks
+    /// over two legs, and was cut in two. Someone new who steps in beside them makes the
+    /// region wider than they were. `fx` is the focal length in pixels.
+    fn one_known(&self, r: &Region, time_s: f64, fx: f64) -> bool {
+        let last_s = last_seen(&self.tracks, time_s);
+        let mut inside = self.tracks.iter().filter(|t| {
+            t.seen_s == last_s
+                && t.frames >= CONFIRM_FRAMES
+                && (r.lo_x..=r.hi_x).contains(&t.predicted(time_s).x)
+        });
+        let (Some(t), None) = (inside.next(), inside.next()) else {
+            return false;
+        };
+        let margin = (BESIDE_MM * fx / t.centroid.z.max(1.0)) as usize;
+        r.hi_x - r.lo_x <= MAX_WIDTH_MM
+            && r.columns.0 + margin >= t.columns.0
+            && r.columns.1 <= t.columns.1 + margin
     }
 
     /// Cuts region `label` at the lowest point of its outline between two heads: columns whose
@@ -1815,6 +1851,123 @@ mod tests {
             seg.segment(&info, &two, Some(floor()), k as f64 / 30.0, &mut people);
         }
         assert_eq!(people.len(), 3, "{people:?}");
+    }
+
+    #[test]
+    fn an_arm_of_the_one_in_front_that_runs_on_into_the_one_behind_is_parted_from_them() {
+        let info = info();
+        let mut people = Vec::new();
+        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
+        // Someone 3 m away holding an arm out behind them, 1.0-1.2 m up, in front of someone
+        // 50 cm farther, beside them: first the arm joins the body at their edge, then it is
+        // seen apart from it (two columns without depth, the sensor's shadow) and runs on in
+        // depth into the one
+        // behind (1 cm deeper a column). The middle of the one in front lies outside what the
+        // arm and the one behind span across, and the two are under 60 cm apart.
+        let scene = |reaching: bool| {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            block(&mut f, (300.0, 700.0), (0.0, 1700.0), 3500.0, round(17.0));
+            block(&mut f, (-250.0, 250.0), (0.0, 1750.0), 3000.0, round(24.0));
+            if reaching {
+                // (Columns count from the arm's far end, 65 cm across.)
+                let deeper = |k: usize| 10.0 * 32usize.saturating_sub(k) as f64;
+                block(&mut f, (270.0, 650.0), (1000.0, 1200.0), 3200.0, deeper);
+                // Between the arm and the body's edge, the sensor's shadow.
+                let at = |x: f64, h: f64, z: f64| {
+                    let (u, v) = info.pixel(&Point3::new(x, h - 900.0, z)).unwrap();
+                    (u.round() as usize, v.round() as usize)
+                };
+                let (top, bottom) = (at(0.0, 1200.0, 3200.0).1, at(0.0, 1000.0, 3200.0).1);
+                let edge = at(250.0, 0.0, 3000.0).0;
+                fill(&mut f, top..bottom, edge - 2..edge, 0);
+            } else {
+                block(&mut f, (250.0, 600.0), (1000.0, 1200.0), 3150.0, |_| 0.0);
+            }
+            f
+        };
+        let (held, reaching) = (scene(false), scene(true));
+        let mut seg = Segmenter::default();
+        let mut ids = Vec::new();
+        for (k, f) in [&held, &held, &held, &held, &reaching, &reaching]
+            .into_iter()
+            .enumerate()
+        {
+            seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
+            let mut frame: Vec<(u32, bool)> = people
+                .iter()
+                .map(|p| (p.id, p.centroid.z < 3300.0))
+                .collect();
+            frame.sort();
+            ids.push(frame);
+            if k >= 4 {
+                // No pixel of the one behind is nearer than halfway to the one in front.
+                let behind = people.iter().find(|p| p.centroid.z > 3300.0).unwrap();
+                let nearest = (0..f.depth_mm.len())
+                    .filter(|&i| seg.labels()[i] == behind.label)
+                    .map(|i| f.depth_mm[i])
+                    .min();
+                assert!(nearest > Some(3250), "{nearest:?} {people:?}");
+            }
+        }
+        assert_eq!(ids[3].len(), 2, "{ids:?}");
+        assert_eq!(ids[4], ids[3], "{ids:?}");
+        assert_eq!(ids[5], ids[3], "{ids:?}");
+        // One surface: the flood fill alone joins the arm to the one behind.
+        let mut fresh = Segmenter::default();
+        fresh.segment(&info, &reaching, Some(floor()), 0.0, &mut people);
+        let behind = people.iter().find(|p| p.centroid.z > 3300.0).unwrap();
+        assert!(
+            (0..reaching.depth_mm.len())
+                .any(|i| fresh.labels()[i] == behind.label && reaching.depth_mm[i] < 3250),
+            "{people:?}"
+        );
+    }
+
+    #[test]
+    fn someone_known_alone_whose_outline_shows_two_heads_is_not_cut_and_a_newcomer_is() {
+        let info = info();
+        let mut people = Vec::new();
+        // Someone with an arm out at the shoulder, 70 cm across at 2.5 m, then bent with the
+        // hand raised beside the head: the outline shows two peaks over two legs, as two
+        // people side by side would.
+        let scene = |raised: bool| {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            someone(&mut f, 120, 2500);
+            someone(&mut f, 160, 2500);
+            if !raised {
+                fill(&mut f, 20..50, 160..200, 0);
+            }
+            f
+        };
+        let (out, raised) = (scene(false), scene(true));
+        let mut seg = Segmenter::default();
+        let mut ids = Vec::new();
+        // (A part cut off beside someone known would be reported from its third frame.)
+        let frames = [&out, &out, &out, &out, &raised, &raised, &raised, &raised];
+        for (k, f) in frames.into_iter().enumerate() {
+            seg.segment(&info, f, None, k as f64 / 30.0, &mut people);
+            ids.push(people.iter().map(|p| p.id).collect::<Vec<_>>());
+        }
+        assert_eq!(ids[3].len(), 1, "{ids:?}");
+        assert!(ids[4..].iter().all(|frame| *frame == ids[3]), "{ids:?}");
+        // Seen so from the first frame, they are two.
+        Segmenter::default().segment(&info, &raised, None, 0.0, &mut people);
+        assert_eq!(people.len(), 2, "{people:?}");
+        // Someone known alone, then someone stepping in beside them: wider than the one known
+        // was, so cut, and the newcomer reported from their third frame.
+        let mut alone = DepthFrame::new(320, 240);
+        alone.depth_mm.fill(0);
+        someone(&mut alone, 120, 2500);
+        let mut seg = Segmenter::default();
+        for (k, f) in [&alone, &alone, &alone, &alone, &raised, &raised, &raised]
+            .into_iter()
+            .enumerate()
+        {
+            seg.segment(&info, f, None, k as f64 / 30.0, &mut people);
+        }
+        assert_eq!(people.len(), 2, "{people:?}");
     }
 
     #[test]
