@@ -1247,7 +1247,10 @@ impl Segmenter {
             };
             // Seen at one side of whoever hid them and now at the other, they may have walked
             // only the rest of the way across: the part of them in sight was all that moved.
-            // Nearer or farther, no less.
+            // Nearer or farther, no more than they could walk, and what is seen of them can
+            // stand [`ACROSS_DEPTH_MM`] off their middle: the legs of someone bent towards the
+            // sensor, 35 cm behind their chest, are no one who walked behind them 1 m farther
+            // back a fifth of a second before.
             let came_back = self
                 .tracks
                 .iter()
@@ -1257,9 +1260,10 @@ impl Segmenter {
                     let Some(hidden) = behind(track.columns, track.centroid.z) else {
                         return false;
                     };
-                    let walked = MATCH_MM + MAX_SPEED_MM_S * (time_s - track.seen_s);
+                    let walking = MAX_SPEED_MM_S * (time_s - track.seen_s);
                     let d = ground(&person.centroid) - ground(&track.centroid);
-                    d.y.abs() <= walked && d.norm() <= walked + hidden
+                    d.y.abs() <= ACROSS_DEPTH_MM + walking
+                        && d.norm() <= MATCH_MM + walking + hidden
                 })
                 .min_by(|a, b| {
                     let d = |t: &Track| (ground(&person.centroid) - ground(&t.centroid)).norm();
@@ -1809,6 +1813,62 @@ mod tests {
         assert!(them.is_some(), "{ids:?}");
         assert_eq!(ids[6], (2, them), "back at once, as themselves: {ids:?}");
         assert_eq!(ids[8], (2, them), "{ids:?}");
+    }
+
+    #[test]
+    fn the_legs_of_someone_bent_towards_the_sensor_are_no_one_come_out_from_behind_them() {
+        let info = info();
+        let mut people = Vec::new();
+        let mut seg = Segmenter::default();
+        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
+        // Someone 2.5 m away, and someone walking behind them 3.5 m away, beside them, then
+        // hidden; then the one in front bends towards the sensor: their chest stays 2.5 m
+        // away, and their legs, 35 cm behind it, are seen apart from it.
+        let scene = |walker: bool, bent: bool| {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            if walker {
+                block(&mut f, (350.0, 750.0), (0.0, 1700.0), 3500.0, round(17.0));
+            }
+            if bent {
+                block(&mut f, (-200.0, 200.0), (0.0, 950.0), 2850.0, round(17.0));
+                block(
+                    &mut f,
+                    (-250.0, 250.0),
+                    (1000.0, 1750.0),
+                    2500.0,
+                    round(24.0),
+                );
+            } else {
+                block(&mut f, (-250.0, 250.0), (0.0, 1750.0), 2500.0, round(24.0));
+            }
+            f
+        };
+        let (beside, hidden, bent) = (scene(true, false), scene(false, false), scene(false, true));
+        let frames = [&beside, &beside, &beside, &beside, &hidden, &hidden, &bent];
+        let mut ids = Vec::new();
+        for (k, f) in frames.into_iter().enumerate() {
+            seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
+            ids.push(
+                people
+                    .iter()
+                    .map(|p| (p.id, p.centroid.z as u32 / 100))
+                    .collect::<Vec<_>>(),
+            );
+        }
+        assert_eq!(ids[3].len(), 2, "{ids:?}");
+        let walker = ids[3].iter().find(|(_, z)| *z >= 30).unwrap().0;
+        assert!(ids[6].iter().all(|&(id, _)| id != walker), "{ids:?}");
+        // Someone out from behind them at the walker's depth is the walker.
+        let mut seg = Segmenter::default();
+        let frames = [
+            &beside, &beside, &beside, &beside, &hidden, &hidden, &beside,
+        ];
+        for (k, f) in frames.into_iter().enumerate() {
+            seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
+        }
+        let back = people.iter().find(|p| p.centroid.z > 3000.0).map(|p| p.id);
+        assert_eq!(back, Some(walker), "{people:?}");
     }
 
     #[test]
