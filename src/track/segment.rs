@@ -1177,8 +1177,9 @@ impl Segmenter {
     }
 
     /// Gives each person the id of the nearest person remembered (where their walk would have
-    /// taken them), of someone who went behind the nearer person they appear beside, or a new
-    /// one. `fx` is the focal length in pixels.
+    /// taken them, or where they were last seen, whichever is nearer: someone bending moves
+    /// their middle as fast as a walk, and stays), of someone who went behind the nearer person
+    /// they appear beside, or a new one. `fx` is the focal length in pixels.
     fn identify(&mut self, people: &mut [Person], time_s: f64, fx: f64) {
         self.tracks.retain(|t| time_s - t.seen_s <= FORGET_S);
         let Scratch {
@@ -1190,7 +1191,10 @@ impl Segmenter {
         pairs.clear();
         for (k, person) in people.iter().enumerate() {
             for (t, track) in self.tracks.iter().enumerate() {
-                let d = (ground(&person.centroid) - track.predicted(time_s)).norm();
+                let at = ground(&person.centroid);
+                let d = (at - track.predicted(time_s))
+                    .norm()
+                    .min((at - ground(&track.centroid)).norm());
                 if d <= MATCH_MM {
                     pairs.push((d, k, t));
                 }
@@ -1869,6 +1873,42 @@ mod tests {
         }
         let back = people.iter().find(|p| p.centroid.z > 3000.0).map(|p| p.id);
         assert_eq!(back, Some(walker), "{people:?}");
+    }
+
+    #[test]
+    fn someone_lost_for_a_moment_is_themselves_again_where_they_were_last_seen() {
+        let info = info();
+        let mut people = Vec::new();
+        let mut seg = Segmenter::default();
+        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
+        // Someone 2.5 m away whose middle moves 10 cm a frame for three frames (bending, say:
+        // no walk), who is then lost for 0.4 s and found 20 cm from where they were last. Their
+        // speed would have taken them 70 cm on.
+        let at = |x: Option<f64>| {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            if let Some(x) = x {
+                block(
+                    &mut f,
+                    (x - 250.0, x + 250.0),
+                    (0.0, 1750.0),
+                    2500.0,
+                    round(24.0),
+                );
+            }
+            f
+        };
+        let mut frames = vec![at(Some(0.0)); 4];
+        frames.extend([100.0, 200.0, 300.0].map(|x| at(Some(x))));
+        frames.extend((0..12).map(|_| at(None)));
+        frames.push(at(Some(100.0)));
+        let mut ids = Vec::new();
+        for (k, f) in frames.iter().enumerate() {
+            seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
+            ids.push(people.iter().map(|p| p.id).collect::<Vec<_>>());
+        }
+        assert_eq!(ids[6].len(), 1, "{ids:?}");
+        assert_eq!(ids.last(), Some(&ids[6]), "{ids:?}");
     }
 
     #[test]
