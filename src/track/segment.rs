@@ -1178,7 +1178,8 @@ impl Segmenter {
 
     /// Gives each person the id of the nearest person remembered (where their walk would have
     /// taken them, or where they were last seen, whichever is nearer: someone bending moves
-    /// their middle as fast as a walk, and stays), of someone who went behind the nearer person
+    /// their middle as fast as a walk, and stays; and someone reported before someone not yet
+    /// reported, who may be a piece of them), of someone who went behind the nearer person
     /// they appear beside, or a new one. `fx` is the focal length in pixels.
     fn identify(&mut self, people: &mut [Person], time_s: f64, fx: f64) {
         self.tracks.retain(|t| time_s - t.seen_s <= FORGET_S);
@@ -1200,7 +1201,15 @@ impl Segmenter {
                 }
             }
         }
-        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Someone reported before someone not yet reported (a piece of them, it may be), then
+        // the nearest first.
+        let tracks = &self.tracks;
+        let unconfirmed = |t: usize| tracks[t].frames < CONFIRM_FRAMES;
+        pairs.sort_by(|a, b| {
+            (unconfirmed(a.2), a.0)
+                .partial_cmp(&(unconfirmed(b.2), b.0))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
         person_done.clear();
         person_done.resize(people.len(), false);
         track_done.clear();
@@ -1909,6 +1918,39 @@ mod tests {
         }
         assert_eq!(ids[6].len(), 1, "{ids:?}");
         assert_eq!(ids.last(), Some(&ids[6]), "{ids:?}");
+    }
+
+    #[test]
+    fn a_piece_not_yet_reported_does_not_take_the_place_of_the_one_it_was_cut_from() {
+        let info = info();
+        let mut people = Vec::new();
+        let mut seg = Segmenter::default();
+        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
+        // Someone 2.5 m away, an arm out, then seen in two parts (jumping, the legs kicked
+        // towards the sensor: a part 30 cm nearer beside the rest), then only as the nearer
+        // part, a little wider: nearer the piece's place than theirs, within reach of both, and
+        // narrower than they were (no piece joining them again).
+        // (Each part's middle column, for its rounding.)
+        let scene = |parts: &[((f64, f64), f64, f64)]| {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            for &(across, depth, mid) in parts {
+                block(&mut f, across, (0.0, 1750.0), depth, round(mid));
+            }
+            f
+        };
+        let whole = scene(&[((-450.0, 250.0), 2500.0, 40.0)]);
+        let two = scene(&[((-450.0, 0.0), 2500.0, 26.0), ((50.0, 250.0), 2200.0, 13.0)]);
+        let near = scene(&[((0.0, 250.0), 2200.0, 16.0)]);
+        let frames = [&whole, &whole, &whole, &whole, &two, &near, &near, &near];
+        let mut ids = Vec::new();
+        for (k, f) in frames.into_iter().enumerate() {
+            seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
+            ids.push(people.iter().map(|p| p.id).collect::<Vec<_>>());
+        }
+        assert_eq!(ids[3].len(), 1, "{ids:?}");
+        assert_eq!(ids[4], ids[3], "the piece waits: {ids:?}");
+        assert!(ids[5..].iter().all(|frame| *frame == ids[3]), "{ids:?}");
     }
 
     #[test]
