@@ -1745,6 +1745,16 @@ mod tests {
         f
     }
 
+    /// Each person's id, and whether they are nearer than 3.3 m, in id order.
+    fn near_or_far(people: &[Person]) -> Vec<(u32, bool)> {
+        let mut ids: Vec<(u32, bool)> = people
+            .iter()
+            .map(|p| (p.id, p.centroid.z < 3300.0))
+            .collect();
+        ids.sort();
+        ids
+    }
+
     #[test]
     fn someone_behind_whose_legs_are_hidden_is_no_piece_of_the_one_before_them() {
         let info = info();
@@ -1774,12 +1784,7 @@ mod tests {
             .enumerate()
         {
             seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
-            let mut frame: Vec<(u32, bool)> = people
-                .iter()
-                .map(|p| (p.id, p.centroid.z < 3300.0))
-                .collect();
-            frame.sort();
-            ids.push(frame);
+            ids.push(near_or_far(&people));
         }
         assert_eq!(ids[3].len(), 2, "{ids:?}");
         assert_eq!(ids[4], ids[3], "{ids:?}");
@@ -2036,12 +2041,7 @@ mod tests {
             .enumerate()
         {
             seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
-            let mut frame: Vec<(u32, bool)> = people
-                .iter()
-                .map(|p| (p.id, p.centroid.z < 3300.0))
-                .collect();
-            frame.sort();
-            ids.push(frame);
+            ids.push(near_or_far(&people));
             if k >= 4 {
                 // No pixel of the one behind is nearer than halfway to the one in front.
                 let behind = people.iter().find(|p| p.centroid.z > 3300.0).unwrap();
