@@ -1206,9 +1206,9 @@ impl Segmenter {
         let tracks = &self.tracks;
         let unconfirmed = |t: usize| tracks[t].frames < CONFIRM_FRAMES;
         pairs.sort_by(|a, b| {
-            (unconfirmed(a.2), a.0)
-                .partial_cmp(&(unconfirmed(b.2), b.0))
-                .unwrap_or(std::cmp::Ordering::Equal)
+            unconfirmed(a.2)
+                .cmp(&unconfirmed(b.2))
+                .then(a.0.total_cmp(&b.0))
         });
         person_done.clear();
         person_done.resize(people.len(), false);
@@ -1675,6 +1675,12 @@ mod tests {
         }
     }
 
+    /// A body's rounding, for [`block`]: 17 cm deeper at its sides than in its middle column
+    /// `mid` (counted from its first).
+    fn round(mid: f64) -> impl Fn(usize) -> f64 {
+        move |k| (k as f64 - mid).powi(2) * 170.0 / (mid * mid)
+    }
+
     /// Fills the pixels showing what stands between `across` (sensor x, mm) and from `up.0` to
     /// `up.1` above the floor, `depth` mm away (what the view shows of it), at each column
     /// `column(k)` mm deeper, `k` counted from its first column.
@@ -1709,7 +1715,6 @@ mod tests {
         let mut f = DepthFrame::new(320, 240);
         f.depth_mm.fill(0);
         // Each rounded: 17 cm deeper at their sides than in their middle.
-        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
         block(&mut f, (250.0, 700.0), (700.0, 1700.0), 3800.0, round(17.0));
         block(&mut f, (-250.0, 250.0), (0.0, 1750.0), 3000.0, round(24.0));
         if let Some(hand) = hand {
@@ -1800,7 +1805,6 @@ mod tests {
         let info = info();
         let mut people = Vec::new();
         let mut seg = Segmenter::default();
-        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
         // Someone holding their arms out, 1.2 m across at 2.5 m, and behind them, 3.3 m away,
         // the part of someone walking across that they do not hide: beside their right edge,
         // then hidden, then beside their left, 1.9 m across from where they were a tenth of a
@@ -1838,7 +1842,6 @@ mod tests {
         let info = info();
         let mut people = Vec::new();
         let mut seg = Segmenter::default();
-        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
         // Someone 2.5 m away, and someone walking behind them 3.5 m away, beside them, then
         // hidden; then the one in front bends towards the sensor: their chest stays 2.5 m
         // away, and their legs, 35 cm behind it, are seen apart from it.
@@ -1894,7 +1897,6 @@ mod tests {
         let info = info();
         let mut people = Vec::new();
         let mut seg = Segmenter::default();
-        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
         // Someone 2.5 m away whose middle moves 10 cm a frame for three frames (bending, say:
         // no walk), who is then lost for 0.4 s and found 20 cm from where they were last. Their
         // speed would have taken them 70 cm on.
@@ -1930,7 +1932,6 @@ mod tests {
         let info = info();
         let mut people = Vec::new();
         let mut seg = Segmenter::default();
-        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
         // Someone 2.5 m away, an arm out, then seen in two parts (jumping, the legs kicked
         // towards the sensor: a part 30 cm nearer beside the rest), then only as the nearer
         // part, a little wider: nearer the piece's place than theirs, within reach of both, and
@@ -2004,7 +2005,6 @@ mod tests {
     fn an_arm_of_the_one_in_front_that_runs_on_into_the_one_behind_is_parted_from_them() {
         let info = info();
         let mut people = Vec::new();
-        let round = |mid: f64| move |k: usize| (k as f64 - mid).powi(2) * 170.0 / (mid * mid);
         // Someone 3 m away holding an arm out behind them, 1.0-1.2 m up, in front of someone
         // 50 cm farther, beside them: first the arm joins the body at their edge, then it is
         // seen apart from it (two columns without depth, the sensor's shadow) and runs on in
