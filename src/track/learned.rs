@@ -1,13 +1,14 @@
 //! rigmap's tracker: the extrema tracker's people and skeletons ([`super::extrema`]), their
 //! joints then put where the body-part forest's leaves vote for them ([`super::forest`]), where
-//! the votes are dense enough (the head and the hands halfway between the two; the torso and the
-//! feet stay the extrema tracker's).
+//! the votes are dense enough (the head, the hands and the torso halfway between the two; the
+//! feet stay the extrema tracker's), and every joint steadied by a One Euro filter.
 
 use std::sync::{Arc, OnceLock};
 
 use nalgebra::Point3;
 
 use super::extrema::Extrema;
+use crate::retarget::filter::{OneEuro, OneEuroParams};
 use super::forest::{Body, Forest, PARTS, Proposal, Scratch};
 use super::{TrackedUser, Tracker, to_performer, to_sensor};
 use crate::depth::{DepthFrame, DepthInfo};
@@ -137,11 +138,13 @@ impl Tracker for Learned {
             );
             let k = self.last.iter().position(|m| m.id == user.id);
             let last = k.map(|k| &self.last[k]);
-            let placed = place(user, &found, &self.placing, last);
+            let mut filters = last.map_or([OneEuro::new(STEADY); PARTS], |l| l.filters);
+            let placed = place(user, &found, &self.placing, last, &mut filters);
             let memory = Placed {
                 id: user.id,
                 time_s: user.skeleton.time_s,
                 joints: placed,
+                filters,
             };
             match k {
                 Some(k) => self.last[k] = memory,
@@ -194,50 +197,71 @@ const EXTREMA_KEEPS: [&str; 2] = ["left_foot", "right_foot"];
 const AVERAGED: [&str; 4] = ["head", "left_hand", "right_hand", "torso"];
 const AVERAGED_WITHIN_MM: f64 = 250.0;
 
-/// Where the forest placed a user's joints in the last frame they were seen.
+/// Where a user's joints were placed in the last frame they were seen, and each joint's filter.
 struct Placed {
     id: u32,
     time_s: f64,
     joints: [Option<Point3<f64>>; PARTS],
+    filters: [OneEuro<3>; PARTS],
 }
 
-/// A joint the forest placed in the last frame too (at most this long before) moves this share
-/// of the way to where it finds it now: each frame's modes waver by a few centimetres (the
-/// pixels that vote change), which shakes the bones between them.
-const STEADY_GAIN: f64 = 0.5;
+/// Every joint passes through a One Euro filter (Casiez et al., CHI 2012), the retargeter's
+/// own with its default settings (a 1 Hz cutoff at rest, rising by 10 Hz per m/s of speed;
+/// positions here are millimetres): each frame's modes and extremities waver by a few
+/// centimetres (the pixels that vote change), which shakes the bones between them, and a
+/// joint moving fast must not lag. The release before moved a joint half the way to where it
+/// was found: as steady at rest, but a hand moving at 2 m/s lagged 7 cm behind.
+const STEADY: OneEuroParams = OneEuroParams {
+    min_cutoff_hz: 1.0,
+    beta: 0.01,
+    d_cutoff_hz: 1.0,
+};
+/// The last frame's joints are this recent at most, or the filters start again.
 const STEADY_S: f64 = 0.1;
-/// A joint found this much farther than the last frame's is taken as found (a limb moved fast).
+/// A joint found this much farther than the last frame's is taken as found (a limb moved
+/// fast, or it was lost there): its filter starts again from it.
 const STEADY_JUMP_MM: f64 = 150.0;
 
 /// The joints the forest finds densely enough, in place of the extrema tracker's or averaged
-/// with them ([`Placing`]), steadied by the last frame's; where each was placed (sensor mm).
+/// with them ([`Placing`]), each then steadied by its filter; where each was placed (sensor
+/// mm).
 fn place(
     user: &mut TrackedUser,
     found: &[Option<Proposal>; PARTS],
     placing: &[Placing; PARTS],
     last: Option<&Placed>,
+    filters: &mut [OneEuro<3>; PARTS],
 ) -> [Option<Point3<f64>>; PARTS] {
     let mut placed = [None; PARTS];
     let recent = last.filter(|l| user.skeleton.time_s - l.time_s <= STEADY_S);
+    let dt = recent.map_or(0.0, |l| user.skeleton.time_s - l.time_s);
     let joints = user.skeleton.joints.iter_mut().zip(found).zip(placing);
     for (k, ((j, f), &placing)) in joints.enumerate() {
-        let Some(f) = f.filter(|f| placing != Placing::Extrema && f.density >= DENSE) else {
-            continue;
-        };
-        let mut p = Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z));
-        let mut confidence = j.confidence.max(0.8);
         let theirs = to_sensor(&j.position);
-        if placing == Placing::Averaged
-            && j.confidence > 0.0
-            && (p - theirs).norm() < AVERAGED_WITHIN_MM
-        {
-            p = theirs + (p - theirs) * 0.5;
-            confidence = j.confidence;
-        }
-        if let Some(before) = recent.and_then(|l| l.joints[k])
-            && (p - before).norm() < STEADY_JUMP_MM
-        {
-            p = before + (p - before) * STEADY_GAIN;
+        let forest = f.filter(|f| placing != Placing::Extrema && f.density >= DENSE);
+        let (mut p, confidence) = match forest {
+            None if j.confidence > 0.0 => (theirs, j.confidence),
+            None => continue,
+            Some(f) => {
+                let p = Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z));
+                if placing == Placing::Averaged
+                    && j.confidence > 0.0
+                    && (p - theirs).norm() < AVERAGED_WITHIN_MM
+                {
+                    (theirs + (p - theirs) * 0.5, j.confidence)
+                } else {
+                    (p, j.confidence.max(0.8))
+                }
+            }
+        };
+        match recent.and_then(|l| l.joints[k]) {
+            Some(before) if (p - before).norm() < STEADY_JUMP_MM => {
+                p = filters[k].filter_point(p, dt);
+            }
+            _ => {
+                filters[k].reset();
+                p = filters[k].filter_point(p, dt);
+            }
         }
         placed[k] = Some(p);
         *j = JointSample {
