@@ -359,7 +359,7 @@ fn track_eval_scores_the_baseline_with_the_keys_scripts_read() {
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(doc["frames"], 20);
     assert_eq!(doc["tracker"], "baseline");
-    for key in ["within_10cm", "median_mm", "mean_mm"] {
+    for key in ["within_10cm", "median_mm", "mean_mm", "jitter_mm"] {
         assert!(doc["overall"][key].is_number(), "overall.{key}: {doc}");
     }
     let joints = doc["joints"].as_object().unwrap();

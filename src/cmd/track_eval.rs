@@ -15,15 +15,18 @@
 //!
 //! ```text
 //! {"frames": N, "tracker": "...", "recording": "...",
-//!  "overall": {"within_10cm": f, "median_mm": x, "mean_mm": x, "bias_mm": [x, y, z], "count": n},
+//!  "overall": {"within_10cm": f, "median_mm": x, "mean_mm": x, "bias_mm": [x, y, z], "count": n,
+//!              "jitter_mm": x},
 //!  "joints": {"head": {"within_10cm": f, "median_mm": x, "mean_mm": x, "bias_mm": [x, y, z],
-//!                      "count": n}, ...},
+//!                      "count": n, "jitter_mm": x}, ...},
 //!  "found_fraction": f, "phantom_fraction": f, "id_swaps": n, "acquisitions": n,
 //!  "slowest_acquisition_s": x, "acquired_within_half_s": f, "ms_per_frame": x}
 //! ```
 //!
 //! Fractions are in 0..1; a median or mean with no joint found is `null`. `bias_mm` is the mean
 //! of estimate minus truth in the sensor's frame (x to its left, y up, z away), millimetres.
+//! `jitter_mm` is how much the estimate shakes: the median distance between its change of
+//! speed from frame to frame and the truth's, over joints found three frames in a row.
 //!
 //! A recording without truth (a real sensor's: a fakenect folder, a `.pcd`, PNGs, an
 //! `.rdepth` that `rigmap record` wrote) is measured for steadiness instead: the user seen in
@@ -111,8 +114,8 @@ pub fn run(args: &Args) -> Result<()> {
         r.slowest_acquisition_s
     );
     println!(
-        "{:<16} {:>10} {:>10} {:>9}  bias mm (x to the sensor's left, y up, z away)",
-        "joint", "within 10cm", "median mm", "mean mm"
+        "{:<16} {:>10} {:>10} {:>9} {:>10}  bias mm (x to the sensor's left, y up, z away)",
+        "joint", "within 10cm", "median mm", "mean mm", "jitter mm"
     );
     for (name, s) in r
         .joints
@@ -120,11 +123,12 @@ pub fn run(args: &Args) -> Result<()> {
         .chain(std::iter::once((&"overall".to_string(), &r.overall)))
     {
         println!(
-            "{:<16} {:>10.1}% {:>10.0} {:>9.0}  {:>5.0} {:>5.0} {:>5.0}",
+            "{:<16} {:>10.1}% {:>10.0} {:>9.0} {:>10.1}  {:>5.0} {:>5.0} {:>5.0}",
             name,
             100.0 * s.within_10cm,
             s.median_mm,
             s.mean_mm,
+            s.jitter_mm,
             s.bias_mm[0],
             s.bias_mm[1],
             s.bias_mm[2]

@@ -47,6 +47,11 @@ pub struct Score {
     pub bias_mm: [f64; 3],
     /// True joints counted (found or not).
     pub count: usize,
+    /// How much the estimate shakes: over the joints found in three frames in a row, the
+    /// median distance between the estimate's change of speed and the truth's (the second
+    /// difference of each, millimetres a frame a frame): 0 for a tracker that moves exactly as
+    /// the person does, more for one that jitters or jumps.
+    pub jitter_mm: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -73,6 +78,7 @@ pub struct Report {
 #[derive(Default)]
 struct Tally {
     errors: Vec<f64>,
+    jitter: Vec<f64>,
     offset: nalgebra::Vector3<f64>,
     count: usize,
     within: usize,
@@ -81,6 +87,7 @@ struct Tally {
 impl Tally {
     fn score(&mut self) -> Score {
         self.errors.sort_by(f64::total_cmp);
+        self.jitter.sort_by(f64::total_cmp);
         let n = self.errors.len();
         Score {
             within_10cm: if self.count == 0 {
@@ -100,6 +107,11 @@ impl Tally {
                 (self.offset / n as f64).into()
             },
             count: self.count,
+            jitter_mm: self
+                .jitter
+                .get(self.jitter.len() / 2)
+                .copied()
+                .unwrap_or(f64::NAN),
         }
     }
 }
@@ -185,6 +197,9 @@ pub fn evaluate(
     let mut end_s = 0.0;
     let mut tracking_s = 0.0;
     let mut pixels = [0usize; 256];
+    // Per (person, joint): the frame, estimate and truth of the last two frames it was found in.
+    type Found = Option<(usize, Point3<f64>, Point3<f64>)>;
+    let mut moves: BTreeMap<(u8, usize), [Found; 2]> = BTreeMap::new();
     let mut worst: Vec<Worst> = Vec::new();
     while reader.next_frame(&mut frame)? {
         frames += 1;
@@ -286,11 +301,26 @@ pub fn evaluate(
                 if s.confidence <= 0.0 {
                     continue;
                 }
-                let offset = to_sensor(&s.position) - point(t);
+                let (estimate, true_at) = (to_sensor(&s.position), point(t));
+                let offset = estimate - true_at;
                 let e = offset.norm();
                 frame_sum += e;
                 frame_count += 1;
+                let seq = frames - 1;
+                let now = (seq, estimate, true_at);
+                let shake = match moves.get(&(person.id, j)) {
+                    Some(&[Some(a), Some(b)]) if a.0 + 2 == seq && b.0 + 1 == seq => {
+                        let second = |x: Point3<f64>, y: Point3<f64>, z: Point3<f64>| {
+                            z.coords - 2.0 * y.coords + x.coords
+                        };
+                        Some((second(a.1, b.1, now.1) - second(a.2, b.2, now.2)).norm())
+                    }
+                    _ => None,
+                };
+                let m = moves.entry((person.id, j)).or_default();
+                *m = [m[1], Some(now)];
                 for tally in [&mut per_joint[j], &mut overall] {
+                    tally.jitter.extend(shake);
                     tally.errors.push(e);
                     tally.offset += offset;
                     if e <= 100.0 {
@@ -526,4 +556,110 @@ pub fn steadiness(path: &Path, tracker: &mut dyn Tracker) -> Result<Steadiness, 
             1000.0 * tracking_s / frames as f64
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::depth::rdepth::{Truth, TruthUser, Writer};
+    use crate::depth::{DepthInfo, Intrinsics};
+    use crate::skeleton::frame::{JointSample, SkeletonFrame};
+
+    /// Every joint of the one person, at time `t`: 2 m away, walking across at 1 m/s.
+    fn joints_at(t: f64) -> Vec<(&'static str, Point3<f64>)> {
+        Profile::Nite
+            .skeleton()
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(k, j)| (j.name, Point3::new(1000.0 * t, 40.0 * k as f64, 2000.0)))
+            .collect()
+    }
+
+    /// Reports the person where they are, each joint `shake_mm` off across, to one side then
+    /// the other, frame by frame.
+    struct Shaking {
+        shake_mm: f64,
+        frames: usize,
+    }
+
+    impl Tracker for Shaking {
+        fn name(&self) -> &str {
+            "shaking"
+        }
+
+        fn track(&mut self, _: &DepthInfo, frame: &DepthFrame, users: &mut Vec<TrackedUser>) {
+            let side = if self.frames.is_multiple_of(2) {
+                1.0
+            } else {
+                -1.0
+            };
+            self.frames += 1;
+            let mut s = SkeletonFrame::empty(Profile::Nite, frame.time_s, 1);
+            for (k, (_, p)) in joints_at(frame.time_s).into_iter().enumerate() {
+                let p = p + nalgebra::Vector3::new(side * self.shake_mm, 0.0, 0.0);
+                s.joints[k] = JointSample::tracked(crate::track::to_performer(&p));
+            }
+            users.clear();
+            users.push(TrackedUser { id: 1, skeleton: s });
+        }
+    }
+
+    #[test]
+    fn jitter_is_how_much_the_estimate_shakes_about_the_truths_own_motion() {
+        let dir = std::env::temp_dir().join(format!("rigmap-jitter-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("walk.rdepth");
+        let info = DepthInfo {
+            sensor: "test".into(),
+            width: 64,
+            height: 48,
+            intrinsics: Intrinsics::kinect_v1(64, 48),
+            mirrored: false,
+            rate_hz: 30.0,
+        };
+        let mut w = Writer::create(&path, &info, true).unwrap();
+        // The person fills the frame, in view throughout.
+        let labels = vec![1u8; 64 * 48];
+        for k in 0..10u64 {
+            let mut frame = DepthFrame::new(64, 48);
+            frame.depth_mm.fill(2000);
+            frame.seq = k;
+            frame.time_s = k as f64 / 30.0;
+            let joints = joints_at(frame.time_s)
+                .into_iter()
+                .map(|(n, p)| (n.to_string(), [p.x, p.y, p.z]))
+                .collect();
+            let truth = Truth {
+                users: vec![TruthUser {
+                    id: 1,
+                    joints: BTreeMap::from([("nite".to_string(), joints)]),
+                }],
+            };
+            w.write(&frame, Some(&labels), Some(&truth)).unwrap();
+        }
+        w.finish().unwrap();
+        let score = |shake_mm| {
+            let mut t = Shaking {
+                shake_mm,
+                frames: 0,
+            };
+            evaluate(&path, &mut t, &Pictures::default()).unwrap()
+        };
+        // Moving exactly as the person does, however fast: no jitter (the truth is stored to
+        // a thousandth of a millimetre).
+        let still = score(0.0);
+        assert!(still.overall.jitter_mm < 0.01, "{:?}", still.overall);
+        assert_eq!(still.overall.within_10cm, 1.0);
+        // 10 mm to one side, then the other: each second difference is 40 mm off the truth's.
+        let shaking = score(10.0);
+        assert!(
+            (shaking.overall.jitter_mm - 40.0).abs() < 0.01,
+            "{:?}",
+            shaking.overall
+        );
+        assert!((shaking.joints["left_hand"].jitter_mm - 40.0).abs() < 0.01);
+        assert_eq!(shaking.overall.within_10cm, 1.0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

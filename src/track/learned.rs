@@ -8,10 +8,10 @@ use std::sync::{Arc, OnceLock};
 use nalgebra::Point3;
 
 use super::extrema::Extrema;
-use crate::retarget::filter::{OneEuro, OneEuroParams};
 use super::forest::{Body, Forest, PARTS, Proposal, Scratch};
 use super::{TrackedUser, Tracker, to_performer, to_sensor};
 use crate::depth::{DepthFrame, DepthInfo};
+use crate::retarget::filter::{OneEuro, OneEuroParams};
 use crate::skeleton::Profile;
 use crate::skeleton::frame::JointSample;
 
