@@ -4,7 +4,8 @@
 //!
 //! `rigmap synth --body B.glb --motion M.bvh [--distance 2.5] [--yaw 0]
 //! [--resolution 640x480|320x240] [--seed N] [--second-body B2.glb --second-motion M2.bvh
-//! [--second-crosses]] [--start S] [--frames N] [--vary DEG] --out take.rdepth`
+//! [--second-crosses]] [--start S] [--frames N] [--vary DEG] [--shape PCT [--shape-seed N]]
+//! --out take.rdepth`
 //!
 //! Poses the skinned glTF body by the BVH clip (rigmap's mapping and match-mode retargeting),
 //! places it `--distance` metres before a simulated Kinect v1, turned by `--yaw` degrees, in a
@@ -13,6 +14,8 @@
 //! its label plane and the truth, each person's kinect-v1 and nite joints in sensor
 //! millimetres. `--seed` fixes the noise (and `--vary`'s swings). `--vary` makes new poses for
 //! training: each limb swings up to that many degrees off the clip's ([`crate::synth::vary`]).
+//! `--shape` makes new bodies for training: the limbs, spine and neck longer or shorter and
+//! thicker or thinner ([`crate::synth::shape`]).
 //! Prints what it made and how fast.
 
 use std::path::PathBuf;
@@ -60,6 +63,15 @@ pub struct Args {
     /// slowly, about an axis drawn by `--seed` (0: the clip as it is).
     #[arg(long, default_value_t = 0.0, value_name = "DEG")]
     pub vary: f64,
+    /// A new body, for training: the first person's limbs, spine and neck each up to this
+    /// many percent longer or shorter, their girth up to twice as many, drawn by `--seed`, the
+    /// same on both sides (0: the body as it is).
+    #[arg(long, default_value_t = 0.0, value_name = "PCT")]
+    pub shape: f64,
+    /// The seed `--shape` draws the body's shape by (`--seed` by default), so that takes
+    /// with the same noise and swings can each have a body of their own.
+    #[arg(long, value_name = "N", requires = "shape")]
+    pub shape_seed: Option<u64>,
     /// Where in the clips the take begins, seconds from their first frame (by default the
     /// first frame, or the next where the first is a calibration pose, as CMU's T-pose frame
     /// is).
@@ -91,6 +103,9 @@ pub fn run(args: &Args) -> Result<()> {
     if !(0.0..=90.0).contains(&args.vary) {
         bail!("--vary {}: expected 0 to 90 degrees", args.vary);
     }
+    if !(0.0..=30.0).contains(&args.shape) {
+        bail!("--shape {}: expected 0 to 30 percent", args.shape);
+    }
     if args.start.is_some_and(|s| !(s.is_finite() && s >= 0.0)) {
         bail!(
             "--start {}: expected seconds from the clip's first frame",
@@ -115,6 +130,8 @@ pub fn run(args: &Args) -> Result<()> {
         seed: args.seed,
         max_frames: args.frames,
         vary_deg: args.vary,
+        shape_pct: args.shape,
+        shape_seed: args.shape_seed,
         start_s: args.start,
         ..SynthSettings::default()
     };

@@ -9,7 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Matrix4, Point3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix4, Point3, Translation3, UnitQuaternion, Vector3};
 
 use crate::armature::Armature;
 use crate::retarget::Pose;
@@ -249,6 +249,76 @@ impl Body {
         body.floor_y = lo;
         body.height_m = hi - lo;
         Ok(body)
+    }
+
+    /// Reshapes the body at rest, for training on bodies no rig has: each bone `length[i]`
+    /// times as long (what hangs from it moved with it), the skin it carries `girth[i]` times
+    /// as far from its axis. A vertex moves as its bones' weights share it: each bone takes the
+    /// point of its axis nearest the vertex along with the bone, and scales the vertex's
+    /// distance from it. The bind space becomes the rest pose: poses skin the new shape.
+    pub fn reshape(&mut self, length: &[f64], girth: &[f64]) {
+        let n = self.armature.bones.len();
+        let factor = |v: &[f64], i: usize| v.get(i).copied().filter(|f| f.is_finite() && *f > 0.0);
+        let mut rest = Vec::new();
+        self.skin_rest(&mut rest);
+        let old: Vec<(Point3<f64>, Point3<f64>)> = self
+            .armature
+            .bones
+            .iter()
+            .map(|b| (b.head, b.tail))
+            .collect();
+        let mut new: Vec<(Point3<f64>, Point3<f64>)> = Vec::with_capacity(n);
+        for (i, b) in self.armature.bones.iter().enumerate() {
+            let head = match b.parent {
+                Some(p) => new[p].0 + (old[i].0 - old[p].0) * factor(length, p).unwrap_or(1.0),
+                None => old[i].0,
+            };
+            let tail = head + (old[i].1 - old[i].0) * factor(length, i).unwrap_or(1.0);
+            new.push((head, tail));
+        }
+        for (p, (v, inf)) in self
+            .positions
+            .iter_mut()
+            .zip(rest.iter().zip(&self.influences))
+        {
+            let (mut sum, mut total) = (Vector3::zeros(), 0.0);
+            for &(j, w) in inf.iter().filter(|x| x.1 > 0.0) {
+                let b = self.joints[j as usize].0;
+                let ((h, t), (h2, t2)) = (old[b], new[b]);
+                let axis = t - h;
+                let along = if axis.norm_squared() > 1e-12 {
+                    ((v - h).dot(&axis) / axis.norm_squared()).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let (at, at2) = (h + axis * along, h2 + (t2 - h2) * along);
+                let moved = at2 + (v - at) * factor(girth, b).unwrap_or(1.0);
+                sum += moved.coords * f64::from(w);
+                total += f64::from(w);
+            }
+            *p = if total > 0.0 {
+                Point3::from(sum / total)
+            } else {
+                *v
+            };
+        }
+        for (b, (head, tail)) in self.armature.bones.iter_mut().zip(&new) {
+            b.head = *head;
+            b.tail = *tail;
+        }
+        for (b, m) in &mut self.joints {
+            let bone = &self.armature.bones[*b];
+            let at = Isometry3::from_parts(Translation3::from(bone.head.coords), bone.rest);
+            *m = at.inverse().to_homogeneous();
+        }
+        self.skin_rest(&mut rest);
+        let (lo, hi) = rest
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.y), hi.max(p.y))
+            });
+        self.floor_y = lo;
+        self.height_m = hi - lo;
     }
 
     pub fn vertex_count(&self) -> usize {

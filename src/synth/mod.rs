@@ -84,6 +84,12 @@ pub struct SynthSettings {
     /// Each limb of the first person swings up to this many degrees off the clip's pose (see
     /// [`vary`]), 0 for the clip as it is.
     pub vary_deg: f64,
+    /// The first person's body reshaped, for training on bodies no rig has (see [`shape`]):
+    /// each limb's bones up to this many percent longer or shorter, its girth up to twice as
+    /// many; 0 for the body as it is.
+    pub shape_pct: f64,
+    /// The seed the shape is drawn by (`seed` where `None`).
+    pub shape_seed: Option<u64>,
     /// The clip time (seconds from its first frame) each take begins at; `None`: the first
     /// frame, or the one after it where it is a calibration pose ([`begin`]).
     pub start_s: Option<f64>,
@@ -107,6 +113,8 @@ impl Default for SynthSettings {
             rate_hz: 30.0,
             max_frames: None,
             vary_deg: 0.0,
+            shape_pct: 0.0,
+            shape_seed: None,
             start_s: None,
         }
     }
@@ -164,8 +172,9 @@ impl Actor {
         yaw_deg: f64,
         start_s: Option<f64>,
         shown_s: Option<f64>,
+        reshaped: Option<(f64, u64)>,
     ) -> Result<Actor, SynthError> {
-        let body = Body::load(&person.body)?;
+        let mut body = Body::load(&person.body)?;
         let mut take = read_take(&person.motion)?;
         if take.profile != Profile::KinectV1 {
             return Err(SynthError::Unusable {
@@ -185,17 +194,12 @@ impl Actor {
         begin(&mut take, start_s);
         face_forward(&mut take);
         let skeleton = Profile::KinectV1.skeleton();
-        let m = mapping::map(
-            &body.armature,
-            skeleton,
-            &MappingSettings::default(),
-            &Choices::default(),
-        );
-        let settings = RetargetSettings {
-            mode: Mode::Match,
-            ..RetargetSettings::default()
-        };
-        let plan = Plan::new(&body.armature, &m, &settings, &[]);
+        if let Some((pct, seed)) = reshaped.filter(|s| s.0 > 0.0) {
+            let plan = plan_of(&body);
+            let (length, girth) = shape(&body.armature, |i| plan.human_of(i), pct, seed);
+            body.reshape(&length, &girth);
+        }
+        let plan = plan_of(&body);
         let n = body.armature.bones.len();
         let human_of: Vec<Option<usize>> = (0..n).map(|i| plan.human_of(i)).collect();
         let truth_of = skeleton
@@ -542,6 +546,86 @@ pub fn vary(take: &mut Take, amplitude_deg: f64, seed: u64) {
     }
 }
 
+/// How rigmap maps the kinect-v1 skeleton onto a body and retargets it (match mode).
+fn plan_of(body: &Body) -> Plan {
+    let m = mapping::map(
+        &body.armature,
+        Profile::KinectV1.skeleton(),
+        &MappingSettings::default(),
+        &Choices::default(),
+    );
+    Plan::new(&body.armature, &m, &match_settings(), &[])
+}
+
+fn match_settings() -> RetargetSettings {
+    RetargetSettings {
+        mode: Mode::Match,
+        ..RetargetSettings::default()
+    }
+}
+
+/// The kinect-v1 bones whose lengths and girths [`shape`] draws, as pairs of sides drawn once
+/// (`.L` and `.R` alike): per bone, the share of `pct` its length may change by and the share
+/// its girth may. The hands and feet keep their lengths (the joints at their ends are what a
+/// tracker finds, and their bones are short); the neck carries the head, whose size varies
+/// less than a waist.
+const SHAPED: [(&str, f64, f64); 10] = [
+    ("spine", 1.0, 2.0),
+    ("spine.001", 1.0, 2.0),
+    ("neck", 1.0, 1.0),
+    ("shoulder", 1.0, 2.0),
+    ("upper_arm", 1.0, 2.0),
+    ("forearm", 1.0, 2.0),
+    ("hand", 0.0, 2.0),
+    ("pelvis", 1.0, 2.0),
+    ("thigh", 1.0, 2.0),
+    ("shin", 1.0, 2.0),
+];
+
+/// A new body's shape, for training: per armature bone, a factor for its length and one for
+/// its girth ([`Body::reshape`]), drawn (by `seed`) for each kinect-v1 bone of [`SHAPED`] the
+/// bone drives (`human_of`), the same on both sides, within `pct` percent times the bone's
+/// shares. A bone that drives none (a finger, a head beyond the neck) takes those of the
+/// nearest one above it that does; one with none above it stays as it is.
+pub fn shape(
+    armature: &crate::armature::Armature,
+    human_of: impl Fn(usize) -> Option<usize>,
+    pct: f64,
+    seed: u64,
+) -> (Vec<f64>, Vec<f64>) {
+    // Drawn apart from the noise and the swings the seed also fixes ("shap" in ASCII).
+    let mut rng = fastrand::Rng::with_seed(seed ^ 0x7368_6170);
+    let mut draw = |share: f64| 1.0 + share * pct / 100.0 * (2.0 * rng.f64() - 1.0);
+    let drawn: Vec<(&str, f64, f64)> = SHAPED
+        .iter()
+        .map(|&(name, l, g)| (name, draw(l), draw(g)))
+        .collect();
+    let bones = &Profile::KinectV1.skeleton().bones;
+    let of_human = |h: usize| {
+        let name = bones[h].name;
+        let group = name
+            .strip_suffix(".L")
+            .or_else(|| name.strip_suffix(".R"))
+            .unwrap_or(name);
+        drawn
+            .iter()
+            .find(|d| d.0 == group)
+            .map_or((1.0, 1.0), |d| (d.1, d.2))
+    };
+    let n = armature.bones.len();
+    let (mut length, mut girth) = (vec![1.0; n], vec![1.0; n]);
+    for (i, b) in armature.bones.iter().enumerate() {
+        let (l, g) = match (human_of(i), b.parent) {
+            (Some(h), _) => of_human(h),
+            (None, Some(p)) => (length[p], girth[p]),
+            (None, None) => (1.0, 1.0),
+        };
+        length[i] = l;
+        girth[i] = g;
+    }
+    (length, girth)
+}
+
 /// Armature metres → sensor millimetres: placed, then the sensor's axes (its +X the sensor's
 /// left, which the half turn in `place` has made the body's right).
 fn to_sensor(place: &Isometry3<f64>, p: &Point3<f64>) -> Point3<f64> {
@@ -574,6 +658,10 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         settings.yaw_deg,
         settings.start_s,
         shown_s,
+        Some((
+            settings.shape_pct,
+            settings.shape_seed.unwrap_or(settings.seed),
+        )),
     )?];
     vary(&mut actors[0].take, settings.vary_deg, settings.seed);
     let crossing = settings.second.is_some() && settings.second_crosses;
@@ -591,6 +679,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
                 settings.yaw_deg + 90.0,
                 settings.start_s,
                 shown_s,
+                None,
             )?;
             let take_s = take_frames(settings, actors[0].duration_s()) as f64 / settings.rate_hz;
             let half = CROSS_HALF_WIDTH_M;
@@ -607,6 +696,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
                 settings.yaw_deg,
                 settings.start_s,
                 shown_s,
+                None,
             )?);
         }
     }
@@ -782,6 +872,98 @@ mod tests {
         );
         // A shoulder and an elbow swung up to 30° move the hand by tens of centimetres.
         assert!(moved > 0.15, "the hand moved {moved} m at most");
+    }
+
+    #[test]
+    fn a_shaped_body_has_its_limbs_lengths_and_girths_drawn_the_same_on_both_sides() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/gltf/godot_mannequiny.glb");
+        let body = Body::load(&path).unwrap();
+        let plan = plan_of(&body);
+        let human = |i: usize| plan.human_of(i);
+        let bones = &Profile::KinectV1.skeleton().bones;
+        let arm = |name: &str| {
+            let h = bones.iter().position(|b| b.name == name).unwrap();
+            (0..body.armature.bones.len())
+                .find(|&i| human(i) == Some(h))
+                .unwrap()
+        };
+        let (length, girth) = shape(&body.armature, human, 20.0, 3);
+        assert_eq!(
+            (length.clone(), girth.clone()),
+            shape(&body.armature, human, 20.0, 3)
+        );
+        assert_ne!(
+            length,
+            shape(&body.armature, human, 20.0, 4).0,
+            "another seed, another body"
+        );
+        for (l, r) in [("thigh.L", "thigh.R"), ("forearm.L", "forearm.R")] {
+            assert_eq!(length[arm(l)], length[arm(r)], "{l}");
+            assert_eq!(girth[arm(l)], girth[arm(r)], "{l}");
+        }
+        assert!(length.iter().all(|l| (0.8..=1.2).contains(l)), "{length:?}");
+        assert!(girth.iter().all(|g| (0.6..=1.4).contains(g)), "{girth:?}");
+        assert_eq!(length[arm("hand.L")], 1.0, "the hands keep their length");
+        // Reshaped: each bone as much longer as drawn, and its skin as much thicker.
+        let mut shaped = Body::load(&path).unwrap();
+        shaped.reshape(&length, &girth);
+        let (old, new) = (&body.armature.bones, &shaped.armature.bones);
+        for name in ["thigh.L", "shin.R", "upper_arm.L", "forearm.R", "spine"] {
+            let i = arm(name);
+            let want = old[i].length() * length[i];
+            assert!((new[i].length() - want).abs() < 1e-9, "{name}");
+        }
+        // The legs hang from the hips: the soles move by what the thigh and the shin gained.
+        let leg = |b: &Body| {
+            let (t, s) = (arm("thigh.L"), arm("shin.L"));
+            (b.armature.bones[t].tail - b.armature.bones[t].head).y
+                + (b.armature.bones[s].tail - b.armature.bones[s].head).y
+        };
+        let (lower, longer) = (body.floor_y - shaped.floor_y, leg(&body) - leg(&shaped));
+        assert!(
+            (lower - longer).abs() < 0.01,
+            "soles {lower} m lower, legs {longer} m longer"
+        );
+        assert!(longer.abs() > 0.01, "the draw changed the legs: {longer}");
+        // A thigh's skin, as far from its axis as drawn.
+        let (mut rest, mut moved) = (Vec::new(), Vec::new());
+        body.skin_rest(&mut rest);
+        shaped.skin_rest(&mut moved);
+        let t = arm("thigh.L");
+        let off_axis = |b: &Body, p: &Point3<f64>| {
+            let (h, tail) = (b.armature.bones[t].head, b.armature.bones[t].tail);
+            let axis = (tail - h).normalize();
+            let v = p - h;
+            (v - axis * v.dot(&axis)).norm()
+        };
+        let (mut before, mut after) = (0.0, 0.0);
+        for (k, (a, b)) in rest.iter().zip(&moved).enumerate() {
+            if body.dominant[k] as usize == t {
+                before += off_axis(&body, a);
+                after += off_axis(&shaped, b);
+            }
+        }
+        let ratio = after / before;
+        assert!(
+            (ratio - girth[t]).abs() < 0.1 * girth[t],
+            "{ratio} against {}",
+            girth[t]
+        );
+        // Posed, the shaped body moves as the body does: its bones where its pose puts them.
+        let mut frames = Vec::new();
+        let pose = Retargeter::new(plan_of(&shaped))
+            .step(
+                &read_take(
+                    &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                        .join("tests/data/bvh/animdrawings_fair1_wave_hello.bvh"),
+                )
+                .unwrap()
+                .frames[10],
+            )
+            .clone();
+        shaped.skin(&pose, &mut moved, &mut frames);
+        assert!(moved.iter().all(|p| p.coords.iter().all(|c| c.is_finite())));
     }
 
     #[test]
