@@ -277,6 +277,62 @@ mod tests {
     use super::*;
     use sha2::Digest;
 
+    /// The elbow's positions (sensor mm) as `place` gives them, frame by frame at 30 a
+    /// second, for the forest finding it at `found(k)` in frame `k`.
+    fn placed_elbow(found: impl Fn(usize) -> Point3<f32>) -> Vec<Point3<f64>> {
+        let placing = [Placing::Forest; PARTS];
+        let mut filters = [OneEuro::new(STEADY); PARTS];
+        let mut last: Option<Placed> = None;
+        let mut out = Vec::new();
+        for k in 0..40 {
+            let t = k as f64 / 30.0;
+            let mut user = TrackedUser {
+                id: 1,
+                skeleton: crate::skeleton::frame::SkeletonFrame::empty(Profile::Nite, t, 1),
+            };
+            let mut proposals = [None; PARTS];
+            proposals[ELBOW] = Some(Proposal {
+                p: found(k),
+                density: 2.0,
+            });
+            let joints = place(&mut user, &proposals, &placing, last.as_ref(), &mut filters);
+            out.push(joints[ELBOW].unwrap());
+            last = Some(Placed {
+                id: 1,
+                time_s: t,
+                joints,
+                filters,
+            });
+        }
+        out
+    }
+
+    const ELBOW: usize = 4;
+
+    #[test]
+    fn a_joint_is_steady_at_rest_and_follows_a_fast_limb_closely() {
+        assert_eq!(Profile::Nite.skeleton().joints[ELBOW].name, "left_elbow");
+        // At rest, the votes wavering 5 mm to either side frame by frame: held within 1 mm.
+        let still = placed_elbow(|k| {
+            let side = if k % 2 == 0 { 5.0 } else { -5.0 };
+            Point3::new(side, 1200.0, 2500.0)
+        });
+        for p in &still[20..] {
+            assert!(p.x.abs() < 1.0, "{p:?}");
+        }
+        // Moving at 2 m/s across: found 15 mm behind where it is (the half-way step of the
+        // release before lagged 67 mm, a whole frame's travel).
+        let step = 2000.0 / 30.0;
+        let moving = placed_elbow(|k| Point3::new(k as f32 * step as f32, 1200.0, 2500.0));
+        for (k, p) in moving.iter().enumerate().skip(20) {
+            let lag = k as f64 * step - p.x;
+            assert!((0.0..25.0).contains(&lag), "frame {k}: {lag} mm behind");
+        }
+        // A jump farther than a limb moves in a frame is taken as found.
+        let jump = placed_elbow(|k| Point3::new(if k < 20 { 0.0 } else { 400.0 }, 1200.0, 2500.0));
+        assert!((jump[20].x - 400.0).abs() < 1e-3, "{:?}", jump[20]);
+    }
+
     #[test]
     fn the_shipped_forest_is_the_one_its_checksum_names_and_reads() {
         let sum = include_str!("../../models/forest-v3.rmf.sha256");
