@@ -554,14 +554,11 @@ fn plan_of(body: &Body) -> Plan {
         &MappingSettings::default(),
         &Choices::default(),
     );
-    Plan::new(&body.armature, &m, &match_settings(), &[])
-}
-
-fn match_settings() -> RetargetSettings {
-    RetargetSettings {
+    let settings = RetargetSettings {
         mode: Mode::Match,
         ..RetargetSettings::default()
-    }
+    };
+    Plan::new(&body.armature, &m, &settings, &[])
 }
 
 /// The kinect-v1 bones whose lengths and girths [`shape`] draws, as pairs of sides drawn once
