@@ -239,16 +239,21 @@ impl Body {
             floor_y: 0.0,
             height_m: 0.0,
         };
+        body.measure();
+        Ok(body)
+    }
+
+    /// Its soles and its height, at rest.
+    fn measure(&mut self) {
         let mut rest = Vec::new();
-        body.skin_rest(&mut rest);
+        self.skin_rest(&mut rest);
         let (lo, hi) = rest
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
                 (lo.min(p.y), hi.max(p.y))
             });
-        body.floor_y = lo;
-        body.height_m = hi - lo;
-        Ok(body)
+        self.floor_y = lo;
+        self.height_m = hi - lo;
     }
 
     /// Reshapes the body at rest, for training on bodies no rig has: each bone `length[i]`
@@ -311,14 +316,7 @@ impl Body {
             let at = Isometry3::from_parts(Translation3::from(bone.head.coords), bone.rest);
             *m = at.inverse().to_homogeneous();
         }
-        self.skin_rest(&mut rest);
-        let (lo, hi) = rest
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p.y), hi.max(p.y))
-            });
-        self.floor_y = lo;
-        self.height_m = hi - lo;
+        self.measure();
     }
 
     pub fn vertex_count(&self) -> usize {

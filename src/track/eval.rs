@@ -561,8 +561,8 @@ pub fn steadiness(path: &Path, tracker: &mut dyn Tracker) -> Result<Steadiness, 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::depth::DepthInfo;
     use crate::depth::rdepth::{Truth, TruthUser, Writer};
-    use crate::depth::{DepthInfo, Intrinsics};
     use crate::skeleton::frame::{JointSample, SkeletonFrame};
 
     /// Every joint of the one person, at time `t`: 2 m away, walking across at 1 m/s.
@@ -610,19 +610,12 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("rigmap-jitter-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("walk.rdepth");
-        let info = DepthInfo {
-            sensor: "test".into(),
-            width: 64,
-            height: 48,
-            intrinsics: Intrinsics::kinect_v1(64, 48),
-            mirrored: false,
-            rate_hz: 30.0,
-        };
+        let info = crate::track::test_info();
         let mut w = Writer::create(&path, &info, true).unwrap();
         // The person fills the frame, in view throughout.
-        let labels = vec![1u8; 64 * 48];
+        let labels = vec![1u8; 320 * 240];
         for k in 0..10u64 {
-            let mut frame = DepthFrame::new(64, 48);
+            let mut frame = DepthFrame::new(320, 240);
             frame.depth_mm.fill(2000);
             frame.seq = k;
             frame.time_s = k as f64 / 30.0;
