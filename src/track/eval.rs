@@ -307,18 +307,18 @@ pub fn evaluate(
                 frame_sum += e;
                 frame_count += 1;
                 let seq = frames - 1;
-                let now = (seq, estimate, true_at);
+                let this = (seq, estimate, true_at);
                 let shake = match moves.get(&(person.id, j)) {
                     Some(&[Some(a), Some(b)]) if a.0 + 2 == seq && b.0 + 1 == seq => {
                         let second = |x: Point3<f64>, y: Point3<f64>, z: Point3<f64>| {
                             z.coords - 2.0 * y.coords + x.coords
                         };
-                        Some((second(a.1, b.1, now.1) - second(a.2, b.2, now.2)).norm())
+                        Some((second(a.1, b.1, this.1) - second(a.2, b.2, this.2)).norm())
                     }
                     _ => None,
                 };
                 let m = moves.entry((person.id, j)).or_default();
-                *m = [m[1], Some(now)];
+                *m = [m[1], Some(this)];
                 for tally in [&mut per_joint[j], &mut overall] {
                     tally.jitter.extend(shake);
                     tally.errors.push(e);

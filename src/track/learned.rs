@@ -254,15 +254,11 @@ fn place(
                 }
             }
         };
-        match recent.and_then(|l| l.joints[k]) {
-            Some(before) if (p - before).norm() < STEADY_JUMP_MM => {
-                p = filters[k].filter_point(p, dt);
-            }
-            _ => {
-                filters[k].reset();
-                p = filters[k].filter_point(p, dt);
-            }
+        let before = recent.and_then(|l| l.joints[k]);
+        if !before.is_some_and(|b| (p - b).norm() < STEADY_JUMP_MM) {
+            filters[k].reset();
         }
+        p = filters[k].filter_point(p, dt);
         placed[k] = Some(p);
         *j = JointSample {
             confidence,
