@@ -1,7 +1,7 @@
 //! rigmap's tracker: the extrema tracker's people and skeletons ([`super::extrema`]), their
 //! joints then put where the body-part forest's leaves vote for them ([`super::forest`]), where
-//! the votes are dense enough (the head, the hands and the torso halfway between the two; the
-//! feet stay the extrema tracker's), and every joint steadied by a One Euro filter.
+//! the votes are dense enough (the hands and the torso halfway between the two; the feet stay
+//! the extrema tracker's), and every joint steadied by a One Euro filter.
 
 use std::sync::{Arc, OnceLock};
 
@@ -46,6 +46,8 @@ pub struct Learned {
     scratch: Scratch,
     /// Per nite joint, who places it.
     placing: [Placing; PARTS],
+    /// The nite joints of the left leg's knee and foot, then the right's.
+    legs: Legs,
     last: heapless::Vec<Placed, 8>,
 }
 
@@ -66,8 +68,17 @@ impl Learned {
                 *p = Placing::Averaged;
             }
         }
+        let index = |name: &str| {
+            let joints = &Profile::Nite.skeleton().joints;
+            // The nite profile is rigmap's own table, and has both legs.
+            joints.iter().position(|j| j.name == name).expect("a nite leg joint")
+        };
         Learned {
             placing,
+            legs: [
+                (index("left_knee"), index("left_foot")),
+                (index("right_knee"), index("right_foot")),
+            ],
             last: heapless::Vec::new(),
             extrema: Extrema::default(),
             forest,
@@ -139,6 +150,7 @@ impl Tracker for Learned {
             let k = self.last.iter().position(|m| m.id == user.id);
             let last = k.map(|k| &self.last[k]);
             let mut filters = last.map_or([OneEuro::new(STEADY); PARTS], |l| l.filters);
+            feet_by_knees(user, &found, self.legs);
             let placed = place(user, &found, &self.placing, last, &mut filters);
             let memory = Placed {
                 id: user.id,
@@ -193,9 +205,51 @@ const EXTREMA_KEEPS: [&str; 2] = ["left_foot", "right_foot"];
 /// the rigs disagree on where it is (15 cm apart), and a forest learns its training bodies'.
 /// The extrema tracker's, the middle of the points, put the adventurer's within 10 cm in 76%
 /// of the frames, the forest grown without it in 39%, halfway between them in 77%; on the
-/// validation takes 43%, 77% and 63%.
-const AVERAGED: [&str; 4] = ["head", "left_hand", "right_hand", "torso"];
+/// validation takes 43%, 77% and 63%. The head was averaged too, until the forest learned from
+/// poses no clip has (`--vary`) and side-on bodies: this forest's own head is the nearer on
+/// every set, with the filter 80.4% → 82.4% on the held-out takes, 63.3% → 65.3% on the
+/// adventurer with the forest grown without it (before the filter, 58.9% → 60.5% on the
+/// validation takes).
+const AVERAGED: [&str; 3] = ["left_hand", "right_hand", "torso"];
 const AVERAGED_WITHIN_MM: f64 = 250.0;
+
+/// A leg's knee and foot (nite joints).
+type Legs = [(usize, usize); 2];
+
+/// The feet swap sides where together they lie this much nearer the other side's knees.
+const FEET_CROSSED_MM: f64 = 50.0;
+
+/// The extrema tracker tells its feet apart by side, across the turn the torso shows, so a
+/// leg crossed over the other (a pirouette's) or a back turned to the sensor swaps them; the
+/// forest's knees follow the legs. Where both knees' votes are dense enough and the two feet
+/// lie nearer the other side's knees than their own, by [`FEET_CROSSED_MM`] in all, the feet
+/// change sides. Before the filter, on the validation takes this took the feet from 40.5%
+/// within 10 cm to 41.9%, on the body never seen (the forest grown without it) from 63.9% to
+/// 65.1%, on the held-out takes from 63.7% to 63.9% (0, 10 and 20 cm: 41.6%, 41.8%, 41.0%).
+fn feet_by_knees(user: &mut TrackedUser, found: &[Option<Proposal>; PARTS], legs: Legs) {
+    let knee = |k: usize| {
+        found[k]
+            .filter(|f| f.density >= DENSE)
+            .map(|f| Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z)))
+    };
+    let [(left_knee, left), (right_knee, right)] = legs;
+    let (Some(left_knee), Some(right_knee)) = (knee(left_knee), knee(right_knee)) else {
+        return;
+    };
+    let joints = &mut user.skeleton.joints;
+    let (Some(l), Some(r)) = (joints.get(left), joints.get(right)) else {
+        return;
+    };
+    if l.confidence <= 0.0 || r.confidence <= 0.0 {
+        return;
+    }
+    let (l, r) = (to_sensor(&l.position), to_sensor(&r.position));
+    let own = (l - left_knee).norm() + (r - right_knee).norm();
+    let crossed = (l - right_knee).norm() + (r - left_knee).norm();
+    if crossed + FEET_CROSSED_MM < own {
+        joints.swap(left, right);
+    }
+}
 
 /// Where a user's joints were placed in the last frame they were seen, and each joint's filter.
 struct Placed {
@@ -327,6 +381,57 @@ mod tests {
         // A jump farther than a limb moves in a frame is taken as found.
         let jump = placed_elbow(|k| Point3::new(if k < 20 { 0.0 } else { 400.0 }, 1200.0, 2500.0));
         assert!((jump[20].x - 400.0).abs() < 1e-3, "{:?}", jump[20]);
+    }
+
+    #[test]
+    fn feet_read_on_the_wrong_sides_follow_their_knees() {
+        let learned = Learned::default();
+        let [(left_knee, left_foot), (right_knee, right_foot)] = learned.legs;
+        // Sensor mm: x to the sensor's left, so the performer's left leg (facing it) at -x.
+        let (left_x, right_x) = (-100.0, 100.0);
+        let feet = |l: f64, r: f64| {
+            let mut user = TrackedUser {
+                id: 1,
+                skeleton: crate::skeleton::frame::SkeletonFrame::empty(Profile::Nite, 0.0, 1),
+            };
+            user.skeleton.joints[left_foot] =
+                JointSample::tracked(to_performer(&Point3::new(l, 100.0, 2500.0)));
+            user.skeleton.joints[right_foot] =
+                JointSample::tracked(to_performer(&Point3::new(r, 100.0, 2500.0)));
+            user
+        };
+        let knees = |l: f32, r: f32| {
+            let mut found = [None; PARTS];
+            found[left_knee] = Some(Proposal {
+                p: Point3::new(l, 500.0, 2500.0),
+                density: 2.0,
+            });
+            found[right_knee] = Some(Proposal {
+                p: Point3::new(r, 500.0, 2500.0),
+                density: 2.0,
+            });
+            found
+        };
+        let x = |user: &TrackedUser, k: usize| to_sensor(&user.skeleton.joints[k].position).x;
+        // The legs crossed (a pirouette's passé, the knees read apart by the forest), the
+        // extrema tracker's feet by side: they change sides.
+        let mut crossed = feet(left_x, right_x);
+        feet_by_knees(&mut crossed, &knees(right_x as f32, left_x as f32), learned.legs);
+        assert!((x(&crossed, left_foot) - right_x).abs() < 1e-6);
+        assert!((x(&crossed, right_foot) - left_x).abs() < 1e-6);
+        // Under their own knees, or a little over to the other side (nearer the other knees
+        // by less than 5 cm in all: 1 cm to 2 cm), they stay.
+        for (l, r) in [(left_x, right_x), (10.0, -10.0)] {
+            let mut stay = feet(l, r);
+            feet_by_knees(&mut stay, &knees(left_x as f32, right_x as f32), learned.legs);
+            assert!((x(&stay, left_foot) - l).abs() < 1e-6);
+        }
+        // A knee whose votes are too thin says nothing.
+        let mut thin = knees(right_x as f32, left_x as f32);
+        thin[left_knee] = thin[left_knee].map(|p| Proposal { density: 0.5, ..p });
+        let mut kept = feet(left_x, right_x);
+        feet_by_knees(&mut kept, &thin, learned.legs);
+        assert!((x(&kept, left_foot) - left_x).abs() < 1e-6);
     }
 
     #[test]
