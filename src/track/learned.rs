@@ -71,7 +71,10 @@ impl Learned {
         let index = |name: &str| {
             let joints = &Profile::Nite.skeleton().joints;
             // The nite profile is rigmap's own table, and has both legs.
-            joints.iter().position(|j| j.name == name).expect("a nite leg joint")
+            joints
+                .iter()
+                .position(|j| j.name == name)
+                .expect("a nite leg joint")
         };
         Learned {
             placing,
@@ -416,14 +419,22 @@ mod tests {
         // The legs crossed (a pirouette's passé, the knees read apart by the forest), the
         // extrema tracker's feet by side: they change sides.
         let mut crossed = feet(left_x, right_x);
-        feet_by_knees(&mut crossed, &knees(right_x as f32, left_x as f32), learned.legs);
+        feet_by_knees(
+            &mut crossed,
+            &knees(right_x as f32, left_x as f32),
+            learned.legs,
+        );
         assert!((x(&crossed, left_foot) - right_x).abs() < 1e-6);
         assert!((x(&crossed, right_foot) - left_x).abs() < 1e-6);
-        // Under their own knees, or a little over to the other side (nearer the other knees
-        // by less than 5 cm in all: 1 cm to 2 cm), they stay.
+        // Under their own knees, or a little over to the other side (1 cm past the middle
+        // each, nearer the other knees by about 1 cm in all: under 5), they stay.
         for (l, r) in [(left_x, right_x), (10.0, -10.0)] {
             let mut stay = feet(l, r);
-            feet_by_knees(&mut stay, &knees(left_x as f32, right_x as f32), learned.legs);
+            feet_by_knees(
+                &mut stay,
+                &knees(left_x as f32, right_x as f32),
+                learned.legs,
+            );
             assert!((x(&stay, left_foot) - l).abs() < 1e-6);
         }
         // A knee whose votes are too thin says nothing.
