@@ -30,7 +30,7 @@ use crate::depth::rdepth::Reader;
 use crate::skeleton::Profile;
 use crate::track::Tracker as _;
 use crate::track::extrema::Extrema;
-use crate::track::forest::{self, Forest, Growth, Image, PARTS};
+use crate::track::forest::{self, Forest, Growth, Image, PARTS, Window};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -170,13 +170,28 @@ fn read(
                 continue;
             };
             let turn_deg = tracker.turn_deg(id).unwrap_or(0.0);
-            let mut depth = vec![0u16; w * h];
+            // The image holds the person's box alone: the trainer keeps tens of thousands.
+            let theirs = |i: usize| segmented[i] == label && frame.depth_mm[i] != 0;
+            let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+            for i in (0..w * h).filter(|&i| theirs(i)) {
+                let (x, y) = (i % w, i / w);
+                (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+            }
+            if x0 > x1 {
+                continue;
+            }
+            let window = Window {
+                left: x0,
+                top: y0,
+                width: x1 - x0 + 1,
+            };
+            let mut depth = vec![0u16; window.width * (y1 - y0 + 1)];
             let mut pixels = Vec::new();
-            for (i, (&l, &d)) in segmented.iter().zip(&frame.depth_mm).enumerate() {
-                if l != label || d == 0 {
+            for (i, &d) in frame.depth_mm.iter().enumerate() {
+                if !theirs(i) {
                     continue;
                 }
-                depth[i] = d;
+                depth[(i / w - y0) * window.width + i % w - x0] = d;
                 let p = info.point((i % w) as f64, (i / w) as f64, f64::from(d));
                 let part = joints
                     .iter()
@@ -191,6 +206,7 @@ fn read(
             out.push(Example {
                 image: Image {
                     depth,
+                    window,
                     width: w,
                     height: h,
                     fx: info.intrinsics.fx as f32,
@@ -346,13 +362,14 @@ const VOTE_FEWEST: usize = 4;
 /// The offsets a leaf's vote is the mode of, at most (evenly drawn from those it has).
 const VOTE_MODE_OF: usize = 256;
 
-/// A training pixel near a joint: its tree, its leaf there, the joint's part, and where the
-/// joint lies from it (mm).
-type Near = (u32, u32, u8, [f32; 3]);
+/// A training pixel near a joint: its leaf in the tree measured, the joint's part, and where
+/// the joint lies from it (mm).
+type Near = (u32, u8, [f32; 3]);
 
 /// Each leaf's votes: for the [`forest::LEAF_VOTES`] joints most of its pixels lie within
 /// [`VOTE_REACH_MM`] of, the mode of where the joint lies from them and the share of the leaf's
-/// pixels that near. Measured on [`VOTE_PIXELS`] drawn from every image.
+/// pixels that near. Measured on [`VOTE_PIXELS`] drawn from every image, the same pixels for
+/// every tree, one tree at a time (a tree's pixels near joints are a few GB).
 fn learn_votes(
     forest: &mut Forest,
     images: &[Image],
@@ -360,10 +377,24 @@ fn learn_votes(
     infos: &[crate::depth::DepthInfo],
     seed: u64,
 ) {
-    let trees = forest.trees();
+    for t in 0..forest.trees() {
+        let votes = tree_votes(forest, t, images, examples, infos, seed);
+        forest.set_votes(t, votes);
+    }
+}
+
+/// Tree `t`'s leaves' votes ([`learn_votes`]).
+fn tree_votes(
+    forest: &Forest,
+    t: usize,
+    images: &[Image],
+    examples: &[([Point3<f64>; PARTS], usize, f32)],
+    infos: &[crate::depth::DepthInfo],
+    seed: u64,
+) -> Vec<[forest::LeafVote; forest::LEAF_VOTES]> {
     let mut rng = fastrand::Rng::with_seed(seed);
-    // Per tree and leaf, the pixels that reached it; and every (tree, leaf, part, offset).
-    let mut reached: Vec<Vec<u32>> = (0..trees).map(|t| vec![0; forest.leaves(t)]).collect();
+    // Per leaf, the pixels that reached it; and every (leaf, part, offset).
+    let mut reached = vec![0u32; forest.leaves(t)];
     let mut near: Vec<Near> = Vec::new();
     for (image, (joints, take, _)) in images.iter().zip(examples) {
         let info = &infos[*take];
@@ -371,29 +402,25 @@ fn learn_votes(
         for _ in 0..VOTE_PIXELS.min(image.pixels.len()) {
             let (x, y, _) = image.pixels[rng.usize(..image.pixels.len())];
             let (x, y) = (usize::from(x), usize::from(y));
-            let d = f64::from(image.depth[y * image.width + x]);
+            let d = f64::from(body.at(x, y));
             let p = info.point(x as f64, y as f64, d);
-            for (t, reached) in reached.iter_mut().enumerate() {
-                let leaf = forest.leaf_of(t, &body, x, y);
-                reached[leaf] += 1;
-                for (k, j) in joints.iter().enumerate() {
-                    let o = j - p;
-                    if o.norm() < VOTE_REACH_MM {
-                        let o = [o.x as f32, o.y as f32, o.z as f32];
-                        near.push((t as u32, leaf as u32, k as u8, o));
-                    }
+            let leaf = forest.leaf_of(t, &body, x, y);
+            reached[leaf] += 1;
+            for (k, j) in joints.iter().enumerate() {
+                let o = j - p;
+                if o.norm() < VOTE_REACH_MM {
+                    let o = [o.x as f32, o.y as f32, o.z as f32];
+                    near.push((leaf as u32, k as u8, o));
                 }
             }
         }
     }
-    near.sort_by_key(|&(t, leaf, k, _)| (t, leaf, k));
-    let mut votes: Vec<Vec<[forest::LeafVote; forest::LEAF_VOTES]>> = (0..trees)
-        .map(|t| vec![Default::default(); forest.leaves(t)])
-        .collect();
+    near.sort_by_key(|&(leaf, k, _)| (leaf, k));
+    let mut votes = vec![[forest::LeafVote::default(); forest::LEAF_VOTES]; forest.leaves(t)];
     // Per leaf, its parts' offsets in a run each.
-    for leaf in near.chunk_by(|a, b| (a.0, a.1) == (b.0, b.1)) {
-        let (t, l) = (leaf[0].0 as usize, leaf[0].1 as usize);
-        let mut parts: Vec<&[Near]> = leaf.chunk_by(|a, b| a.2 == b.2).collect();
+    for leaf in near.chunk_by(|a, b| a.0 == b.0) {
+        let l = leaf[0].0 as usize;
+        let mut parts: Vec<&[Near]> = leaf.chunk_by(|a, b| a.1 == b.1).collect();
         parts.sort_by_key(|p| std::cmp::Reverse(p.len()));
         for (slot, part) in parts.iter().take(forest::LEAF_VOTES).enumerate() {
             if part.len() < VOTE_FEWEST {
@@ -403,7 +430,7 @@ fn learn_votes(
             let offsets: Vec<forest::Vote> = part
                 .iter()
                 .step_by(step)
-                .map(|&(_, _, _, o)| forest::Vote {
+                .map(|&(_, _, o)| forest::Vote {
                     p: Point3::new(o[0], o[1], o[2]),
                     weight: 1.0,
                 })
@@ -411,15 +438,13 @@ fn learn_votes(
             let Some((m, _)) = forest::mode(&offsets, 3) else {
                 continue;
             };
-            let share = part.len() as f64 / f64::from(reached[t][l].max(1));
-            votes[t][l][slot] = forest::LeafVote {
-                part: part[0].2,
+            let share = part.len() as f64 / f64::from(reached[l].max(1));
+            votes[l][slot] = forest::LeafVote {
+                part: part[0].1,
                 offset_mm: [m.x, m.y, m.z].map(|c| c.round() as i16),
                 weight: (255.0 * share).round().clamp(1.0, 255.0) as u8,
             };
         }
     }
-    for (t, v) in votes.into_iter().enumerate() {
-        forest.set_votes(t, v);
-    }
+    votes
 }

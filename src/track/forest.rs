@@ -111,7 +111,10 @@ pub struct Forest {
 /// A person's depth, alone: 0 where the pixel is not theirs.
 #[derive(Clone, Copy)]
 pub struct Body<'a> {
+    /// The depth of the [`Window`]'s pixels, row by row.
     pub depth: &'a [u16],
+    pub window: Window,
+    /// The frame's size, pixels.
     pub width: usize,
     pub height: usize,
     /// The focal length across, pixels.
@@ -123,11 +126,43 @@ pub struct Body<'a> {
     pub turn_deg: f32,
 }
 
+/// The part of a frame a [`Body`]'s depth holds: the whole frame, or a training image cut to
+/// its person (off the window, a pixel is off the person).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Window {
+    pub left: usize,
+    pub top: usize,
+    pub width: usize,
+}
+
+impl Window {
+    /// The whole of a frame this wide.
+    pub fn whole(width: usize) -> Window {
+        Window {
+            left: 0,
+            top: 0,
+            width,
+        }
+    }
+}
+
 impl Body<'_> {
+    /// The depth of the frame's pixel (x, y): 0 off the person, and off the window.
+    #[inline]
+    pub fn at(&self, x: usize, y: usize) -> u16 {
+        let w = self.window;
+        match (x.checked_sub(w.left), y.checked_sub(w.top)) {
+            (Some(c), Some(r)) if c < w.width => {
+                self.depth.get(r * w.width + c).copied().unwrap_or(0)
+            }
+            _ => 0,
+        }
+    }
+
     /// Pixels per millimetre across at the depth of pixel (x, y), signed for a mirrored view.
     #[inline]
     fn scale(&self, x: usize, y: usize) -> f32 {
-        let d = f32::from(self.depth[y * self.width + x]).max(1.0);
+        let d = f32::from(self.at(x, y)).max(1.0);
         let s = self.fx / d;
         if self.mirrored { -s } else { s }
     }
@@ -145,7 +180,7 @@ impl Body<'_> {
     #[inline]
     fn probe(&self, x: usize, y: usize, scale: f32, off: [i16; 2]) -> i32 {
         if off == [0, 0] {
-            return i32::from(self.depth[y * self.width + x]);
+            return i32::from(self.at(x, y));
         }
         let down = scale.abs();
         let px = x as f32 + f32::from(off[0]) * scale;
@@ -153,7 +188,7 @@ impl Body<'_> {
         if px < 0.0 || py < 0.0 || px >= self.width as f32 || py >= self.height as f32 {
             return BACKGROUND_MM;
         }
-        match self.depth[py as usize * self.width + px as usize] {
+        match self.at(px as usize, py as usize) {
             0 => BACKGROUND_MM,
             d => i32::from(d),
         }
@@ -444,9 +479,12 @@ pub struct Growth {
     pub threads: usize,
 }
 
-/// A person's depth alone (`depth`, 0 off them) and their pixels with their parts.
+/// A person's depth alone (`depth`: the [`Window`]'s, 0 off them) and their pixels with their
+/// parts (frame pixels).
 pub struct Image {
     pub depth: Vec<u16>,
+    pub window: Window,
+    /// The frame's size.
     pub width: usize,
     pub height: usize,
     pub fx: f32,
@@ -458,6 +496,7 @@ impl Image {
     pub fn body(&self) -> Body<'_> {
         Body {
             depth: &self.depth,
+            window: self.window,
             width: self.width,
             height: self.height,
             fx: self.fx,
@@ -850,7 +889,7 @@ impl Forest {
         let mut shares = [0u16; PARTS];
         for v in (rows.0..=rows.1.min(body.height - 1)).step_by(stride.max(1)) {
             for u in (columns.0..=columns.1.min(body.width - 1)).step_by(stride.max(1)) {
-                let d = body.depth[v * body.width + u];
+                let d = body.at(u, v);
                 if d == 0 {
                     continue;
                 }
@@ -900,7 +939,7 @@ impl Forest {
         let per = 1.0 / (255.0 * self.trees.len() as f32);
         'pixels: for v in (rows.0..=rows.1.min(body.height - 1)).step_by(stride.max(1)) {
             for u in (columns.0..=columns.1.min(body.width - 1)).step_by(stride.max(1)) {
-                let d = body.depth[v * body.width + u];
+                let d = body.at(u, v);
                 if d == 0 {
                     continue;
                 }
@@ -959,6 +998,7 @@ mod tests {
         }
         Image {
             depth,
+            window: Window::whole(w),
             width: w,
             height: h,
             fx: 72.0,
@@ -1001,6 +1041,42 @@ mod tests {
             forest,
             "the same seed grows the same"
         );
+    }
+
+    #[test]
+    fn an_image_cut_to_its_person_grows_and_reads_as_the_whole_frame() {
+        let whole = board();
+        let window = Window {
+            left: 24,
+            top: 8,
+            width: 16,
+        };
+        let depth = (8..40)
+            .flat_map(|y| (24..40).map(move |x| (x, y)))
+            .map(|(x, y)| whole.depth[y * whole.width + x])
+            .collect();
+        let cut = Image {
+            depth,
+            window,
+            pixels: whole.pixels.clone(),
+            ..board()
+        };
+        let forest = grow(std::slice::from_ref(&whole), &growth(), |_| {});
+        assert_eq!(grow(std::slice::from_ref(&cut), &growth(), |_| {}), forest);
+        // Every pixel of the frame, the person's and off them, reads the same depth.
+        let (a, b) = (whole.body(), cut.body());
+        for y in 0..whole.height + 2 {
+            for x in 0..whole.width + 2 {
+                assert_eq!(a.at(x, y), b.at(x, y), "({x}, {y})");
+            }
+        }
+        // A feature that reaches off the window reads the background, as off the person.
+        let (mut sa, mut sb) = ([0u16; PARTS], [0u16; PARTS]);
+        for &(x, y, _) in &whole.pixels {
+            forest.classify(&a, usize::from(x), usize::from(y), &mut sa);
+            forest.classify(&b, usize::from(x), usize::from(y), &mut sb);
+            assert_eq!(sa, sb);
+        }
     }
 
     #[test]

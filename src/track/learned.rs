@@ -8,7 +8,7 @@ use std::sync::{Arc, OnceLock};
 use nalgebra::Point3;
 
 use super::extrema::Extrema;
-use super::forest::{Body, Forest, PARTS, Proposal, Scratch};
+use super::forest::{Body, Forest, PARTS, Proposal, Scratch, Window};
 use super::{TrackedUser, Tracker, to_performer, to_sensor};
 use crate::depth::{DepthFrame, DepthInfo};
 use crate::retarget::filter::{OneEuro, OneEuroParams};
@@ -134,6 +134,7 @@ impl Tracker for Learned {
             }
             let body = Body {
                 depth: &self.body,
+                window: Window::whole(w),
                 width: w,
                 height: usize::from(frame.height),
                 fx: info.intrinsics.fx as f32,
