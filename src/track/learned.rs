@@ -1,7 +1,8 @@
 //! rigmap's tracker: the extrema tracker's people and skeletons ([`super::extrema`]), their
 //! joints then put where the body-part forest's leaves vote for them ([`super::forest`]), where
 //! the votes are dense enough (the hands and the torso halfway between the two; the feet stay
-//! the extrema tracker's), and every joint steadied by a One Euro filter.
+//! the extrema tracker's, their sides checked against the forest's knees), and every joint
+//! steadied by a One Euro filter.
 
 use std::sync::{Arc, OnceLock};
 
