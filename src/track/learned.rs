@@ -212,9 +212,10 @@ const EXTREMA_KEEPS: [&str; 2] = ["left_foot", "right_foot"];
 /// of the frames, the forest grown without it in 39%, halfway between them in 77%; on the
 /// validation takes 43%, 77% and 63%. The head was averaged too, until the forest learned from
 /// poses no clip has (`--vary`) and side-on bodies: this forest's own head is the nearer on
-/// every set, with the filter 80.4% → 82.4% on the held-out takes, 63.3% → 65.3% on the
-/// adventurer with the forest grown without it (before the filter, 58.9% → 60.5% on the
-/// validation takes).
+/// every set of single takes, with the filter 80.4% → 82.4% on the held-out takes, 63.3% →
+/// 65.3% on the adventurer with the forest grown without it (before the filter, 58.9% →
+/// 60.5% on the validation takes). Not on the crossings, whose crosser walks side on: 79.4%
+/// → 77.5% over their eight sets.
 const AVERAGED: [&str; 3] = ["left_hand", "right_hand", "torso"];
 const AVERAGED_WITHIN_MM: f64 = 250.0;
 
