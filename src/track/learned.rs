@@ -219,6 +219,11 @@ const EXTREMA_KEEPS: [&str; 2] = ["left_foot", "right_foot"];
 const AVERAGED: [&str; 3] = ["left_hand", "right_hand", "torso"];
 const AVERAGED_WITHIN_MM: f64 = 250.0;
 
+/// Where the forest put a joint (sensor mm), if its votes are [`DENSE`] enough there.
+fn dense(found: Option<Proposal>) -> Option<Point3<f64>> {
+    found.filter(|f| f.density >= DENSE).map(|f| f.p.cast())
+}
+
 /// A leg's knee and foot (nite joints).
 type Legs = [(usize, usize); 2];
 
@@ -233,13 +238,9 @@ const FEET_CROSSED_MM: f64 = 50.0;
 /// within 10 cm to 41.9%, on the body never seen (the forest grown without it) from 63.9% to
 /// 65.1%, on the held-out takes from 63.7% to 63.9% (0, 10 and 20 cm: 41.6%, 41.8%, 41.0%).
 fn feet_by_knees(user: &mut TrackedUser, found: &[Option<Proposal>; PARTS], legs: Legs) {
-    let knee = |k: usize| {
-        found[k]
-            .filter(|f| f.density >= DENSE)
-            .map(|f| Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z)))
-    };
     let [(left_knee, left), (right_knee, right)] = legs;
-    let (Some(left_knee), Some(right_knee)) = (knee(left_knee), knee(right_knee)) else {
+    let (Some(left_knee), Some(right_knee)) = (dense(found[left_knee]), dense(found[right_knee]))
+    else {
         return;
     };
     let joints = &mut user.skeleton.joints;
@@ -298,12 +299,11 @@ fn place(
     let joints = user.skeleton.joints.iter_mut().zip(found).zip(placing);
     for (k, ((j, f), &placing)) in joints.enumerate() {
         let theirs = to_sensor(&j.position);
-        let forest = f.filter(|f| placing != Placing::Extrema && f.density >= DENSE);
+        let forest = dense(*f).filter(|_| placing != Placing::Extrema);
         let (mut p, confidence) = match forest {
             None if j.confidence > 0.0 => (theirs, j.confidence),
             None => continue,
-            Some(f) => {
-                let p = Point3::new(f64::from(f.p.x), f64::from(f.p.y), f64::from(f.p.z));
+            Some(p) => {
                 if placing == Placing::Averaged
                     && j.confidence > 0.0
                     && (p - theirs).norm() < AVERAGED_WITHIN_MM
