@@ -4,7 +4,8 @@
 //!
 //! `rigmap synth --body B.glb --motion M.bvh [--distance 2.5] [--yaw 0]
 //! [--resolution 640x480|320x240] [--seed N] [--second-body B2.glb --second-motion M2.bvh
-//! [--second-crosses]] [--start S] [--frames N] [--vary DEG] [--shape PCT [--shape-seed N]]
+//! [--second-crosses]] [--start S] [--frames N] [--vary DEG] [--bend DEG]
+//! [--shape PCT [--shape-seed N]]
 //! --out take.rdepth`
 //!
 //! Poses the skinned glTF body by the BVH clip (rigmap's mapping and match-mode retargeting),
@@ -13,7 +14,8 @@
 //! disparity quantisation and noise ([`crate::synth`]), as a depth recording: every frame with
 //! its label plane and the truth, each person's kinect-v1 and nite joints in sensor
 //! millimetres. `--seed` fixes the noise (and `--vary`'s swings). `--vary` makes new poses for
-//! training: each limb swings up to that many degrees off the clip's ([`crate::synth::vary`]).
+//! training: each limb swings up to that many degrees off the clip's ([`crate::synth::vary`]);
+//! `--bend` bends the trunk forward at the hips, up to that many ([`crate::synth::bend`]).
 //! `--shape` makes new bodies for training: the limbs, spine and neck longer or shorter and
 //! thicker or thinner ([`crate::synth::shape`]).
 //! Prints what it made and how fast.
@@ -63,6 +65,10 @@ pub struct Args {
     /// slowly, about an axis drawn by `--seed` (0: the clip as it is).
     #[arg(long, default_value_t = 0.0, value_name = "DEG")]
     pub vary: f64,
+    /// New poses, for training: the trunk bends forward at the hips, slowly, between upright
+    /// and this many degrees (0: the clip as it is).
+    #[arg(long, default_value_t = 0.0, value_name = "DEG")]
+    pub bend: f64,
     /// A new body, for training: the first person's limbs, spine and neck each up to this
     /// many percent longer or shorter, their girth up to twice as many, drawn by `--seed`, the
     /// same on both sides (0: the body as it is).
@@ -103,6 +109,9 @@ pub fn run(args: &Args) -> Result<()> {
     if !(0.0..=90.0).contains(&args.vary) {
         bail!("--vary {}: expected 0 to 90 degrees", args.vary);
     }
+    if !(0.0..=90.0).contains(&args.bend) {
+        bail!("--bend {}: expected 0 to 90 degrees", args.bend);
+    }
     if !(0.0..=30.0).contains(&args.shape) {
         bail!("--shape {}: expected 0 to 30 percent", args.shape);
     }
@@ -130,6 +139,7 @@ pub fn run(args: &Args) -> Result<()> {
         seed: args.seed,
         max_frames: args.frames,
         vary_deg: args.vary,
+        bend_deg: args.bend,
         shape_pct: args.shape,
         shape_seed: args.shape_seed,
         start_s: args.start,

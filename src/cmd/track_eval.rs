@@ -19,14 +19,20 @@
 //!              "jitter_mm": x},
 //!  "joints": {"head": {"within_10cm": f, "median_mm": x, "mean_mm": x, "bias_mm": [x, y, z],
 //!                      "count": n, "jitter_mm": x}, ...},
+//!  "in_frame": {...}, "joints_in_frame": {"head": {...}, ...},
 //!  "found_fraction": f, "phantom_fraction": f, "id_swaps": n, "acquisitions": n,
 //!  "slowest_acquisition_s": x, "acquired_within_half_s": f, "ms_per_frame": x}
 //! ```
 //!
-//! Fractions are in 0..1; a median or mean with no joint found is `null`. `bias_mm` is the mean
+//! Fractions are in 0..1; a median or mean with no joint found, a share with no joint counted,
+//! is `null`. `bias_mm` is the mean
 //! of estimate minus truth in the sensor's frame (x to its left, y up, z away), millimetres.
 //! `jitter_mm` is how much the estimate shakes: the median distance between its change of
 //! speed from frame to frame and the truth's, over joints found three frames in a row.
+//! `in_frame` and `joints_in_frame` are the same scores over only the true joints inside the
+//! sensor's view (in the picture, within its range): Shotton et al.'s measure does not count
+//! a joint outside the picture against a tracker, as the feet and head of someone 1.5 m from
+//! a Kinect are. The table's `in view` column is their `within_10cm`.
 //!
 //! A recording without truth (a real sensor's: a fakenect folder, a `.pcd`, PNGs, an
 //! `.rdepth` that `rigmap record` wrote) is measured for steadiness instead: the user seen in
@@ -114,18 +120,33 @@ pub fn run(args: &Args) -> Result<()> {
         r.slowest_acquisition_s
     );
     println!(
-        "{:<16} {:>10} {:>10} {:>9} {:>10}  bias mm (x to the sensor's left, y up, z away)",
-        "joint", "within 10cm", "median mm", "mean mm", "jitter mm"
+        "{:<16} {:>10} {:>8} {:>10} {:>9} {:>10}  bias mm (x to the sensor's left, y up, z away)",
+        "joint", "within 10cm", "in view", "median mm", "mean mm", "jitter mm"
     );
-    for (name, s) in r
+    let overall = "overall".to_string();
+    // A share with no joint counted (every one outside the picture) reads as a dash.
+    let share = |x: f64| {
+        if x.is_nan() {
+            "-".to_string()
+        } else {
+            format!("{:.1}%", 100.0 * x)
+        }
+    };
+    for ((name, s), inside) in r
         .joints
         .iter()
-        .chain(std::iter::once((&"overall".to_string(), &r.overall)))
+        .chain(std::iter::once((&overall, &r.overall)))
+        .zip(
+            r.joints_in_frame
+                .values()
+                .chain(std::iter::once(&r.in_frame)),
+        )
     {
         println!(
-            "{:<16} {:>10.1}% {:>10.0} {:>9.0} {:>10.1}  {:>5.0} {:>5.0} {:>5.0}",
+            "{:<16} {:>11} {:>8} {:>10.0} {:>9.0} {:>10.1}  {:>5.0} {:>5.0} {:>5.0}",
             name,
-            100.0 * s.within_10cm,
+            share(s.within_10cm),
+            share(inside.within_10cm),
             s.median_mm,
             s.mean_mm,
             s.jitter_mm,

@@ -84,6 +84,9 @@ pub struct SynthSettings {
     /// Each limb of the first person swings up to this many degrees off the clip's pose (see
     /// [`vary`]), 0 for the clip as it is.
     pub vary_deg: f64,
+    /// The first person bends forward at the hips, slowly, between upright and this many
+    /// degrees (see [`bend`]), 0 for the clip as it is.
+    pub bend_deg: f64,
     /// The first person's body reshaped, for training on bodies no rig has (see [`shape`]):
     /// each limb's bones up to this many percent longer or shorter, its girth up to twice as
     /// many; 0 for the body as it is.
@@ -113,6 +116,7 @@ impl Default for SynthSettings {
             rate_hz: 30.0,
             max_frames: None,
             vary_deg: 0.0,
+            bend_deg: 0.0,
             shape_pct: 0.0,
             shape_seed: None,
             start_s: None,
@@ -546,6 +550,60 @@ pub fn vary(take: &mut Take, amplitude_deg: f64, seed: u64) {
     }
 }
 
+/// New poses from a clip, for training: the trunk (the spine and all that hangs from it: the
+/// head and the arms) turns forward about the hip centre, across the hips, between upright and
+/// `max_deg` forward, slowly (a raised cosine with a period of 2–5 s, its phase drawn by
+/// `seed`), as someone bends to pick something up or leans towards what is in front of them.
+/// Forward is where the body faces, read each frame from its hips (left hip minus right,
+/// crossed with up); the legs and the hips stay where the clip has them.
+pub fn bend(take: &mut Take, max_deg: f64, seed: u64) {
+    if max_deg == 0.0 || take.profile != Profile::KinectV1 {
+        return;
+    }
+    let joints = &Profile::KinectV1.skeleton().joints;
+    let at = |name: &str| joints.iter().position(|j| j.name == name);
+    let (Some(root), Some(spine), Some(left), Some(right)) =
+        (at("HipCenter"), at("Spine"), at("HipLeft"), at("HipRight"))
+    else {
+        return;
+    };
+    let trunk: Vec<usize> = (0..joints.len())
+        .filter(|&d| {
+            let mut k = Some(d);
+            while let Some(j) = k {
+                if j == spine {
+                    return true;
+                }
+                k = joints[j].parent;
+            }
+            false
+        })
+        .collect();
+    // Drawn apart from the noise and from `vary`'s swings ("bend" in ASCII).
+    let mut rng = fastrand::Rng::with_seed(seed ^ 0x6265_6e64);
+    let hz = 0.2 + 0.3 * rng.f64();
+    let phase = std::f64::consts::TAU * rng.f64();
+    let up = Vector3::y();
+    let t0 = take.frames.first().map_or(0.0, |f| f.time_s);
+    for f in &mut take.frames {
+        let across = f.joints[left].position - f.joints[right].position;
+        let facing = across.cross(&up);
+        let axis = up.cross(&facing);
+        let Some(axis) = nalgebra::Unit::try_new(axis, 1e-6) else {
+            continue;
+        };
+        let t = f.time_s - t0;
+        let share = 0.5 - 0.5 * (std::f64::consts::TAU * hz * t + phase).cos();
+        let turn = UnitQuaternion::from_axis_angle(&axis, max_deg.to_radians() * share);
+        let about = f.joints[root].position;
+        for &d in &trunk {
+            let s = &mut f.joints[d];
+            s.position = about + turn * (s.position - about);
+            s.orientation = s.orientation.map(|o| turn * o);
+        }
+    }
+}
+
 /// How rigmap maps the kinect-v1 skeleton onto a body and retargets it (match mode).
 fn plan_of(body: &Body) -> Plan {
     let m = mapping::map(
@@ -661,6 +719,7 @@ pub fn synth(settings: &SynthSettings, out: &Path) -> Result<SynthReport, SynthE
         )),
     )?];
     vary(&mut actors[0].take, settings.vary_deg, settings.seed);
+    bend(&mut actors[0].take, settings.bend_deg, settings.seed);
     let crossing = settings.second.is_some() && settings.second_crosses;
     // How far the first person's clip takes them back from their place.
     let farthest = actors[0].farthest_m();
@@ -829,6 +888,54 @@ fn file_name(p: &Path) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_bent_clip_leans_its_trunk_forward_and_keeps_its_legs() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/bvh/animdrawings_fair1_wave_hello.bvh");
+        let clip = read_take(&path).unwrap();
+        let joints = &Profile::KinectV1.skeleton().joints;
+        let at = |name: &str| joints.iter().position(|j| j.name == name).unwrap();
+        let bent = |max_deg: f64, seed: u64| {
+            let mut take = clip.clone();
+            bend(&mut take, max_deg, seed);
+            take
+        };
+        assert_eq!(bent(0.0, 1).frames, clip.frames);
+        let a = bent(70.0, 1);
+        assert_eq!(a.frames, bent(70.0, 1).frames, "the same seed, the same bends");
+        assert_ne!(a.frames, bent(70.0, 2).frames, "another seed, other bends");
+        let (root, head) = (at("HipCenter"), at("Head"));
+        let mut deepest: f64 = 0.0;
+        for (f, b) in clip.frames.iter().zip(&a.frames) {
+            // The legs stay; the trunk keeps its lengths.
+            for leg in ["HipLeft", "KneeLeft", "AnkleRight", "FootRight"] {
+                assert_eq!(f.joints[at(leg)].position, b.joints[at(leg)].position);
+            }
+            let length = |g: &SkeletonFrame| {
+                (g.joints[head].position - g.joints[root].position).norm()
+            };
+            assert!((length(f) - length(b)).abs() < 1e-9);
+            // Forward, where the toes point: the head moves that way and down.
+            let toe = |foot: &str, ankle: &str| {
+                f.joints[at(foot)].position - f.joints[at(ankle)].position
+            };
+            let toes = toe("FootLeft", "AnkleLeft") + toe("FootRight", "AnkleRight");
+            let moved = b.joints[head].position - f.joints[head].position;
+            let lean = |g: &SkeletonFrame| {
+                let v = (g.joints[head].position - g.joints[root].position).normalize();
+                v.y.clamp(-1.0, 1.0).acos().to_degrees()
+            };
+            let deeper = lean(b) - lean(f);
+            if deeper > 5.0 {
+                assert!(moved.dot(&toes) > 0.0, "the head moves forward: {moved:?}");
+                assert!(moved.y < 0.0, "and down");
+            }
+            assert!(deeper < 70.0 + 1.0);
+            deepest = deepest.max(deeper);
+        }
+        assert!(deepest > 40.0, "the take bends deep at times: {deepest:.0}°");
+    }
 
     #[test]
     fn a_varied_clip_has_new_poses_the_same_bones_and_the_same_draws_for_a_seed() {

@@ -20,7 +20,8 @@ use nalgebra::Point3;
 use super::{TrackedUser, Tracker, to_sensor};
 use crate::depth::paced::Frames;
 use crate::depth::rdepth::Reader;
-use crate::depth::{DepthError, DepthFrame};
+use crate::depth::picture::FAR_MM;
+use crate::depth::{DepthError, DepthFrame, DepthInfo};
 use crate::skeleton::Profile;
 
 /// Fewer labelled pixels with a depth than this, and a person counts as out of view.
@@ -39,6 +40,7 @@ pub enum EvalError {
 /// Errors of one joint (or all), summed up.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Score {
+    /// The share of true joints estimated within 10 cm; NaN (`null` in JSON) with none counted.
     pub within_10cm: f64,
     pub median_mm: f64,
     pub mean_mm: f64,
@@ -61,6 +63,13 @@ pub struct Report {
     pub frames: usize,
     pub overall: Score,
     pub joints: BTreeMap<String, Score>,
+    /// The same, over only the true joints inside the sensor's view: their point falls inside
+    /// the picture and within the sensor's range ([`FAR_MM`]). Shotton et al. count these
+    /// alone ("joints invisible in the image are not penalized"); a joint hidden behind the
+    /// body is still counted, only one outside the picture (the feet and the head of someone
+    /// 1.5 m away, above and below a Kinect's 46° view) is not.
+    pub in_frame: Score,
+    pub joints_in_frame: BTreeMap<String, Score>,
     pub found_fraction: f64,
     /// The share of frames in which the tracker reports someone who is no one: a user whose
     /// torso is farther than [`MATCH_MM`] from every true person's (a piece of wall, a table).
@@ -91,7 +100,7 @@ impl Tally {
         let n = self.errors.len();
         Score {
             within_10cm: if self.count == 0 {
-                0.0
+                f64::NAN
             } else {
                 self.within as f64 / self.count as f64
             },
@@ -159,6 +168,15 @@ fn in_sight<'a>(
         .flatten()
 }
 
+/// Whether a true joint (sensor space, mm) lies inside the sensor's view: its pixel inside the
+/// picture and its depth within the sensor's range.
+fn in_frame(info: &DepthInfo, p: &Point3<f64>) -> bool {
+    p.z <= FAR_MM
+        && info.pixel(p).is_some_and(|(u, v)| {
+            (0.0..f64::from(info.width)).contains(&u) && (0.0..f64::from(info.height)).contains(&v)
+        })
+}
+
 /// A frame's error, for the worst frames, where someone in view was not found.
 const MISSED_MM: f64 = 1e9;
 
@@ -186,6 +204,8 @@ pub fn evaluate(
     let mut users: Vec<TrackedUser> = Vec::with_capacity(8);
     let mut per_joint: Vec<Tally> = nite.joints.iter().map(|_| Tally::default()).collect();
     let mut overall = Tally::default();
+    let mut per_joint_in: Vec<Tally> = nite.joints.iter().map(|_| Tally::default()).collect();
+    let mut overall_in = Tally::default();
     let (mut seen, mut found, mut swaps, mut frames) = (0usize, 0usize, 0usize, 0usize);
     let (mut phantom_frames, mut truth_frames) = (0usize, 0usize);
     let mut last_id: BTreeMap<u8, u32> = BTreeMap::new();
@@ -294,8 +314,17 @@ pub fn evaluate(
                 let Some(t) = joints.get(joint.name) else {
                     continue;
                 };
-                per_joint[j].count += 1;
-                overall.count += 1;
+                // Every joint in the first two, those in view in the other two as well.
+                let inside = in_frame(&info, &point(t));
+                let mut tallies = [
+                    (&mut per_joint[j], true),
+                    (&mut overall, true),
+                    (&mut per_joint_in[j], inside),
+                    (&mut overall_in, inside),
+                ];
+                for (tally, _) in tallies.iter_mut().filter(|t| t.1) {
+                    tally.count += 1;
+                }
                 let Some(u) = matched else { continue };
                 let s = u.skeleton.joints[j];
                 if s.confidence <= 0.0 {
@@ -319,7 +348,7 @@ pub fn evaluate(
                 };
                 let m = moves.entry((person.id, j)).or_default();
                 *m = [m[1], Some(this)];
-                for tally in [&mut per_joint[j], &mut overall] {
+                for (tally, _) in tallies.iter_mut().filter(|t| t.1) {
                     tally.jitter.extend(shake);
                     tally.errors.push(e);
                     tally.offset += offset;
@@ -418,6 +447,13 @@ pub fn evaluate(
             .joints
             .iter()
             .zip(per_joint.iter_mut())
+            .map(|(j, t)| (j.name.to_string(), t.score()))
+            .collect(),
+        in_frame: overall_in.score(),
+        joints_in_frame: nite
+            .joints
+            .iter()
+            .zip(per_joint_in.iter_mut())
             .map(|(j, t)| (j.name.to_string(), t.score()))
             .collect(),
         found_fraction: if seen == 0 {
@@ -605,13 +641,11 @@ mod tests {
         }
     }
 
-    #[test]
-    fn jitter_is_how_much_the_estimate_shakes_about_the_truths_own_motion() {
-        let dir = std::env::temp_dir().join(format!("rigmap-jitter-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("walk.rdepth");
+    /// Writes a take of ten frames of the one person filling the picture, their true joints
+    /// `truth(t)` at time `t`.
+    fn take(path: &Path, truth: impl Fn(f64) -> Vec<(&'static str, Point3<f64>)>) {
         let info = crate::track::test_info();
-        let mut w = Writer::create(&path, &info, true).unwrap();
+        let mut w = Writer::create(path, &info, true).unwrap();
         // The person fills the frame, in view throughout.
         let labels = vec![1u8; 320 * 240];
         for k in 0..10u64 {
@@ -619,7 +653,7 @@ mod tests {
             frame.depth_mm.fill(2000);
             frame.seq = k;
             frame.time_s = k as f64 / 30.0;
-            let joints = joints_at(frame.time_s)
+            let joints = truth(frame.time_s)
                 .into_iter()
                 .map(|(n, p)| (n.to_string(), [p.x, p.y, p.z]))
                 .collect();
@@ -632,6 +666,19 @@ mod tests {
             w.write(&frame, Some(&labels), Some(&truth)).unwrap();
         }
         w.finish().unwrap();
+    }
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("rigmap-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn jitter_is_how_much_the_estimate_shakes_about_the_truths_own_motion() {
+        let dir = scratch("jitter");
+        let path = dir.join("walk.rdepth");
+        take(&path, joints_at);
         let score = |shake_mm| {
             let mut t = Shaking {
                 shake_mm,
@@ -653,6 +700,37 @@ mod tests {
         );
         assert!((shaking.joints["left_hand"].jitter_mm - 40.0).abs() < 0.01);
         assert_eq!(shaking.overall.within_10cm, 1.0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn joints_outside_the_picture_count_in_every_joint_but_not_in_those_in_view() {
+        let dir = scratch("in-frame");
+        let path = dir.join("close.rdepth");
+        // The true feet 2 m below the sensor at 2 m away, under the picture's bottom edge (a
+        // 46° view reaches 0.85 m down there); the tracker puts them where it puts the rest.
+        take(&path, |t| {
+            let mut joints = joints_at(t);
+            for (name, p) in &mut joints {
+                if name.ends_with("_foot") {
+                    p.y = -2000.0;
+                }
+            }
+            joints
+        });
+        let mut tracker = Shaking {
+            shake_mm: 0.0,
+            frames: 0,
+        };
+        let r = evaluate(&path, &mut tracker, &Pictures::default()).unwrap();
+        assert_eq!(r.overall.count, 15 * 10);
+        assert_eq!(r.in_frame.count, 13 * 10);
+        assert!((r.overall.within_10cm - 13.0 / 15.0).abs() < 1e-9, "{:?}", r.overall);
+        assert_eq!(r.in_frame.within_10cm, 1.0);
+        assert_eq!(r.joints["left_foot"].within_10cm, 0.0);
+        assert_eq!(r.joints_in_frame["left_foot"].count, 0);
+        assert!(r.joints_in_frame["left_foot"].within_10cm.is_nan());
+        assert_eq!(r.joints_in_frame["left_hand"], r.joints["left_hand"]);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
