@@ -903,7 +903,11 @@ mod tests {
         };
         assert_eq!(bent(0.0, 1).frames, clip.frames);
         let a = bent(70.0, 1);
-        assert_eq!(a.frames, bent(70.0, 1).frames, "the same seed, the same bends");
+        assert_eq!(
+            a.frames,
+            bent(70.0, 1).frames,
+            "the same seed, the same bends"
+        );
         assert_ne!(a.frames, bent(70.0, 2).frames, "another seed, other bends");
         let (root, head) = (at("HipCenter"), at("Head"));
         let mut deepest: f64 = 0.0;
@@ -912,9 +916,8 @@ mod tests {
             for leg in ["HipLeft", "KneeLeft", "AnkleRight", "FootRight"] {
                 assert_eq!(f.joints[at(leg)].position, b.joints[at(leg)].position);
             }
-            let length = |g: &SkeletonFrame| {
-                (g.joints[head].position - g.joints[root].position).norm()
-            };
+            let length =
+                |g: &SkeletonFrame| (g.joints[head].position - g.joints[root].position).norm();
             assert!((length(f) - length(b)).abs() < 1e-9);
             // Forward, where the toes point: the head moves that way and down.
             let toe = |foot: &str, ankle: &str| {
@@ -934,7 +937,10 @@ mod tests {
             assert!(deeper < 70.0 + 1.0);
             deepest = deepest.max(deeper);
         }
-        assert!(deepest > 40.0, "the take bends deep at times: {deepest:.0}°");
+        assert!(
+            deepest > 40.0,
+            "the take bends deep at times: {deepest:.0}°"
+        );
     }
 
     #[test]

@@ -19,8 +19,8 @@ use nalgebra::Point3;
 
 use super::{TrackedUser, Tracker, to_sensor};
 use crate::depth::paced::Frames;
-use crate::depth::rdepth::Reader;
 use crate::depth::picture::FAR_MM;
+use crate::depth::rdepth::Reader;
 use crate::depth::{DepthError, DepthFrame, DepthInfo};
 use crate::skeleton::Profile;
 
@@ -64,10 +64,10 @@ pub struct Report {
     pub overall: Score,
     pub joints: BTreeMap<String, Score>,
     /// The same, over only the true joints inside the sensor's view: their point falls inside
-    /// the picture and within the sensor's range ([`FAR_MM`]). Shotton et al. count these
-    /// alone ("joints invisible in the image are not penalized"); a joint hidden behind the
-    /// body is still counted, only one outside the picture (the feet and the head of someone
-    /// 1.5 m away, above and below a Kinect's 46° view) is not.
+    /// the picture and within the sensor's range ([`FAR_MM`]). Shotton et al. do not count a
+    /// joint invisible in the image against a tracker; here a joint hidden behind the body
+    /// still counts, only one outside the picture (the feet and the head of someone 1.5 m
+    /// away, below and above a Kinect's 45° view) does not.
     pub in_frame: Score,
     pub joints_in_frame: BTreeMap<String, Score>,
     pub found_fraction: f64,
@@ -708,7 +708,7 @@ mod tests {
         let dir = scratch("in-frame");
         let path = dir.join("close.rdepth");
         // The true feet 2 m below the sensor at 2 m away, under the picture's bottom edge (a
-        // 46° view reaches 0.85 m down there); the tracker puts them where it puts the rest.
+        // 45° view reaches 0.83 m down there); the tracker puts them where it puts the rest.
         take(&path, |t| {
             let mut joints = joints_at(t);
             for (name, p) in &mut joints {
@@ -725,7 +725,11 @@ mod tests {
         let r = evaluate(&path, &mut tracker, &Pictures::default()).unwrap();
         assert_eq!(r.overall.count, 15 * 10);
         assert_eq!(r.in_frame.count, 13 * 10);
-        assert!((r.overall.within_10cm - 13.0 / 15.0).abs() < 1e-9, "{:?}", r.overall);
+        assert!(
+            (r.overall.within_10cm - 13.0 / 15.0).abs() < 1e-9,
+            "{:?}",
+            r.overall
+        );
         assert_eq!(r.in_frame.within_10cm, 1.0);
         assert_eq!(r.joints["left_foot"].within_10cm, 0.0);
         assert_eq!(r.joints_in_frame["left_foot"].count, 0);

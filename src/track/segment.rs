@@ -208,6 +208,13 @@ pub struct Segmenter {
     open: Vec<bool>,
     /// Whether this frame's heights are above a known floor.
     floored: bool,
+    /// Per pixel, whose it was in the last frame: 1 + the index in `owners` of the person
+    /// reported whose region held it (0: no one's), and its depth then
+    /// ([`Segmenter::keep_continuing`]).
+    owner: Vec<u8>,
+    owner_depth: Vec<u16>,
+    /// The ids of the people reported in the last frame, at most [`MAX_OWNERS`].
+    owners: Vec<u32>,
     /// Buffers kept from frame to frame, so steady state allocates nothing.
     scratch: Scratch,
 }
@@ -236,6 +243,9 @@ struct Scratch {
     /// ([`Segmenter::attach_pieces`]).
     beside: Vec<u32>,
     piece_of: Vec<(u32, u32)>,
+    /// Per region and owner of the last frame, how many of its pixels were theirs then, at
+    /// the same depth ([`Segmenter::keep_continuing`]).
+    continuing: Vec<u32>,
 }
 
 /// A region's plane, and how far off it a point stands clearly off it (the sensor's noise at
@@ -304,6 +314,14 @@ const PIECE_SHARE: f64 = 0.35;
 const PIECE_REACH_MM: f64 = 1000.0;
 /// The top of a person (above a known floor) is at least this high.
 const MIN_TOP_MM: f64 = 900.0;
+/// The people of the last frame whose pixels [`Segmenter::keep_continuing`] follows.
+const MAX_OWNERS: usize = 8;
+/// A pixel nearer or farther than this from its depth in the last frame is no longer the same
+/// surface.
+const CONTINUING_MM: f64 = 100.0;
+/// The share of a region's pixels that must be someone's last frame, at the same depth, for
+/// the region to be theirs still.
+const CONTINUING_SHARE: f64 = 0.5;
 /// The top of someone known, bent or crouched ([`Segmenter::keep_low`]), is at least this high.
 const LOW_TOP_MM: f64 = 500.0;
 const FURNITURE_MM: f64 = 400.0;
@@ -504,6 +522,7 @@ impl Segmenter {
                         >= MIN_OFF_PLANE_SHARE,
             );
         }
+        self.keep_continuing(frame, &mut found);
         self.attach_pieces(frame, &mut found);
         if floor.is_some() {
             self.keep_low(&mut found, min_pixels.max(30), time_s, info.intrinsics.fx);
@@ -535,6 +554,91 @@ impl Segmenter {
                 .iter()
                 .any(|t| t.id == p.id && t.frames >= CONFIRM_FRAMES)
         });
+        self.remember_owners(frame, people);
+    }
+
+    /// Remembers, per pixel, which of the people reported this frame it belonged to, and its
+    /// depth ([`Segmenter::keep_continuing`] reads them in the next frame).
+    fn remember_owners(&mut self, frame: &DepthFrame, people: &[Person]) {
+        let n = self.labels.len();
+        if self.owner.len() != n {
+            self.owner = vec![0; n];
+            self.owner_depth = vec![0; n];
+            self.owners = Vec::with_capacity(MAX_OWNERS);
+        }
+        self.owners.clear();
+        self.owners
+            .extend(people.iter().take(MAX_OWNERS).map(|p| p.id));
+        for ((owner, depth), (&label, &d)) in self
+            .owner
+            .iter_mut()
+            .zip(self.owner_depth.iter_mut())
+            .zip(self.labels.iter().zip(&frame.depth_mm))
+        {
+            *owner = people
+                .iter()
+                .take(MAX_OWNERS)
+                .position(|p| p.label == label && label != 0)
+                .map_or(0, |k| k as u8 + 1);
+            *depth = d;
+        }
+    }
+
+    /// Joins to someone reported in the last frame the regions that are no one by themselves
+    /// but most of whose pixels ([`CONTINUING_SHARE`]) were theirs then, at the same depth
+    /// (within [`CONTINUING_MM`]), and lie across within the region of theirs that holds the
+    /// most such pixels: bent towards the sensor, a person's legs stand 40–55 cm behind their
+    /// chest, too far for one surface, and, standing on the floor, no piece of them
+    /// ([`Segmenter::attach_pieces`]); they were lost, and the skeleton with them, though they
+    /// had been the person's a moment before, as they bent. Someone who walks in front of a
+    /// person shows other depths there; a wall or a table they touch is no more theirs than
+    /// it was.
+    fn keep_continuing(&mut self, frame: &DepthFrame, found: &mut [bool]) {
+        let n = self.regions.len();
+        let owners = self.owners.len();
+        if owners == 0 || self.owner.len() != self.labels.len() {
+            return;
+        }
+        let continuing = &mut self.scratch.continuing;
+        continuing.clear();
+        continuing.resize(n * owners, 0);
+        for (i, (&label, &d)) in self.labels.iter().zip(&frame.depth_mm).enumerate() {
+            let o = self.owner[i];
+            if label == 0 || o == 0 {
+                continue;
+            }
+            if (f64::from(d) - f64::from(self.owner_depth[i])).abs() <= CONTINUING_MM {
+                continuing[label as usize * owners + usize::from(o) - 1] += 1;
+            }
+        }
+        let mut into = std::mem::take(&mut self.scratch.into);
+        into.clear();
+        into.extend(0..n as u32);
+        for o in 0..owners {
+            // Their region now: the one someone that holds the most of their pixels.
+            let Some(home) = (1..n)
+                .filter(|&k| found[k])
+                .max_by_key(|&k| continuing[k * owners + o])
+                .filter(|&k| continuing[k * owners + o] > 0)
+            else {
+                continue;
+            };
+            let h = &self.regions[home];
+            for k in 1..n {
+                let r = &self.regions[k];
+                if found[k] || into[k] != k as u32 || r.pixels < 30 {
+                    continue;
+                }
+                let overlap = r.hi_x.min(h.hi_x) - r.lo_x.max(h.lo_x);
+                if f64::from(continuing[k * owners + o]) >= CONTINUING_SHARE * r.pixels as f64
+                    && overlap >= 0.5 * (r.hi_x - r.lo_x)
+                {
+                    into[k] = home as u32;
+                }
+            }
+        }
+        self.merge(&mut into);
+        self.scratch.into = into;
     }
 
     /// Takes off region `label` what stands on the floor at one end of it, lower than anyone
@@ -2143,6 +2247,77 @@ mod tests {
         // Seen so from the first frame, they are no one: nothing is known of them.
         Segmenter::default().segment(&info, &bent, Some(floor()), 0.0, &mut people);
         assert!(people.is_empty(), "{people:?}");
+    }
+
+    #[test]
+    fn someone_bending_towards_the_sensor_keeps_their_legs_and_a_box_behind_them_stays_apart() {
+        let info = info();
+        let mut people = Vec::new();
+        let round = |k: usize| (k as f64 - 20.0).powi(2) * 0.4;
+        // Up to the hips, the legs 3 m away; the trunk and head above, from 0.8 m to 1.5 m,
+        // bending towards the sensor: 8 cm nearer each frame, to 45 cm nearer. Tall enough for
+        // someone alone, off the floor; the legs lower than anyone.
+        let pose = |nearer: f64| {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            block(&mut f, (-150.0, 150.0), (0.0, 800.0), 3000.0, round);
+            block(
+                &mut f,
+                (-250.0, 250.0),
+                (800.0, 1500.0),
+                3000.0 - nearer,
+                round,
+            );
+            f
+        };
+        let feet = info
+            .pixel(&Point3::new(0.0, 100.0 - 900.0, 3000.0))
+            .unwrap()
+            .1;
+        let frames: Vec<DepthFrame> = [0.0, 0.0, 0.0, 0.0, 80.0, 160.0, 240.0, 320.0, 400.0, 450.0]
+            .into_iter()
+            .map(pose)
+            .collect();
+        let mut seg = Segmenter::default();
+        let mut ids = Vec::new();
+        for (k, f) in frames.iter().enumerate() {
+            seg.segment(&info, f, Some(floor()), k as f64 / 30.0, &mut people);
+            ids.push(people.iter().map(|p| p.id).collect::<Vec<_>>());
+            if k >= 3 {
+                assert_eq!(people.len(), 1, "frame {k}: {people:?}");
+                // Down to their feet: the legs, more than 30 cm behind the trunk from the
+                // eighth frame on (too far for the halves of someone to be joined), are theirs.
+                let p = &people[0];
+                assert!(
+                    p.rows.1 as f64 >= feet,
+                    "frame {k}: {p:?}, feet at row {feet}"
+                );
+                assert_eq!(ids[k], ids[3], "{ids:?}");
+            }
+        }
+        // Seen so from the first frame, nothing says the legs were theirs: the trunk alone.
+        Segmenter::default().segment(&info, &frames[9], Some(floor()), 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        assert!((people[0].rows.1 as f64) < feet - 10.0, "{people:?}");
+        // A box 60 cm behind someone, seen between their legs from the first frame, was never
+        // theirs: it stays apart.
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        block(&mut f, (-60.0, 60.0), (0.0, 500.0), 3100.0, |_| 0.0);
+        block(&mut f, (-250.0, -80.0), (0.0, 800.0), 2500.0, |_| 0.0);
+        block(&mut f, (80.0, 250.0), (0.0, 800.0), 2500.0, |_| 0.0);
+        block(&mut f, (-250.0, 250.0), (800.0, 1750.0), 2500.0, round);
+        let mut seg = Segmenter::default();
+        for k in 0..6 {
+            seg.segment(&info, &f, Some(floor()), k as f64 / 30.0, &mut people);
+        }
+        assert_eq!(people.len(), 1, "{people:?}");
+        let box_at = info
+            .pixel(&Point3::new(0.0, 250.0 - 900.0, 3100.0))
+            .unwrap();
+        let i = box_at.1.round() as usize * 320 + box_at.0.round() as usize;
+        assert_eq!(f.depth_mm[i], 3100, "the box is seen there");
+        assert_ne!(seg.labels()[i], people[0].label, "{people:?}");
     }
 
     #[test]
