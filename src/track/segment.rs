@@ -587,7 +587,7 @@ impl Segmenter {
     /// Joins to someone reported in the last frame the regions that are no one by themselves
     /// but most of whose pixels ([`CONTINUING_SHARE`]) were theirs then, at the same depth
     /// (within [`CONTINUING_MM`]), and lie across within the region of theirs that holds the
-    /// most such pixels: bent towards the sensor, a person's legs stand 40–55 cm behind their
+    /// most such pixels (of the regions someone whose pixels of a frame ago are mostly theirs): bent towards the sensor, a person's legs stand 40–55 cm behind their
     /// chest, too far for one surface, and, standing on the floor, no piece of them
     /// ([`Segmenter::attach_pieces`]); they were lost, and the skeleton with them, though they
     /// had been the person's a moment before, as they bent. Someone who walks in front of a
@@ -615,11 +615,17 @@ impl Segmenter {
         into.clear();
         into.extend(0..n as u32);
         for o in 0..owners {
-            // Their region now: the one someone that holds the most of their pixels.
+            // Their region now: of the regions someone that are mostly theirs (of the pixels
+            // anyone's a frame ago, at least half theirs), the one that holds the most of
+            // their pixels. Not someone else's that a few of theirs ran on into.
+            let theirs = |k: usize| continuing[k * owners + o];
+            let mostly = |k: usize| {
+                let all: u32 = continuing[k * owners..(k + 1) * owners].iter().sum();
+                2 * theirs(k) >= all
+            };
             let Some(home) = (1..n)
-                .filter(|&k| found[k])
-                .max_by_key(|&k| continuing[k * owners + o])
-                .filter(|&k| continuing[k * owners + o] > 0)
+                .filter(|&k| found[k] && theirs(k) > 0 && mostly(k))
+                .max_by_key(|&k| theirs(k))
             else {
                 continue;
             };
