@@ -586,9 +586,10 @@ impl Segmenter {
 
     /// Joins to someone reported in the last frame the regions that are no one by themselves
     /// but most of whose pixels ([`CONTINUING_SHARE`]) were theirs then, at the same depth
-    /// (within [`CONTINUING_MM`]), and lie across within the region of theirs that holds the
-    /// most such pixels (of the regions someone whose pixels of a frame ago are mostly theirs): bent towards the sensor, a person's legs stand 40–55 cm behind their
-    /// chest, too far for one surface, and, standing on the floor, no piece of them
+    /// (within [`CONTINUING_MM`]), and lie across within their region now: of the regions that
+    /// are someone and whose pixels of a frame ago are mostly theirs, the one holding the most
+    /// of them. Bent towards the sensor, a person's legs stand 40–55 cm behind their chest, too
+    /// far for one surface, and, standing on the floor, no piece of them
     /// ([`Segmenter::attach_pieces`]); they were lost, and the skeleton with them, though they
     /// had been the person's a moment before, as they bent. Someone who walks in front of a
     /// person shows other depths there; a wall or a table they touch is no more theirs than
@@ -2253,6 +2254,82 @@ mod tests {
         // Seen so from the first frame, they are no one: nothing is known of them.
         Segmenter::default().segment(&info, &bent, Some(floor()), 0.0, &mut people);
         assert!(people.is_empty(), "{people:?}");
+    }
+
+    #[test]
+    fn pixels_of_someone_behind_that_ran_on_into_the_one_in_front_do_not_make_the_front_theirs() {
+        let info = info();
+        let mut people = Vec::new();
+        // Someone 2.5 m away, their head above their shoulders; behind them, at 3.3 m, someone
+        // else, beside them at first and then all but hidden (the side nearer the front one
+        // kept where it was): what shows of them is above the front one's shoulder, beside the
+        // head.
+        // (Their rounding stays with them: each column as deep as it was.)
+        let column = |x: f64| {
+            info.pixel(&Point3::new(x, -900.0, 3300.0))
+                .unwrap()
+                .0
+                .round()
+        };
+        let scene = |behind: (f64, f64)| {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            let first = column(behind.0).min(column(behind.1)) - column(900.0).min(column(100.0));
+            let rounded = round(34.0);
+            block(&mut f, behind, (0.0, 1750.0), 3300.0, |k| {
+                rounded((k as f64 + first) as usize)
+            });
+            block(&mut f, (-250.0, 250.0), (0.0, 1400.0), 2500.0, round(20.0));
+            block(&mut f, (-100.0, 100.0), (1400.0, 1750.0), 2500.0, |_| 0.0);
+            f
+        };
+        let mut seg = Segmenter::default();
+        let beside = scene((100.0, 900.0));
+        for k in 0..6 {
+            seg.segment(&info, &beside, Some(floor()), k as f64 / 30.0, &mut people);
+        }
+        assert_eq!(people.len(), 2, "{people:?}");
+        let front_at = info
+            .pixel(&Point3::new(0.0, 700.0 - 900.0, 2500.0))
+            .unwrap();
+        let front_pixel = front_at.1.round() as usize * 320 + front_at.0.round() as usize;
+        let front = people
+            .iter()
+            .find(|p| p.label == seg.labels()[front_pixel])
+            .cloned()
+            .expect("the one in front");
+        let behind = people.iter().find(|p| p.id != front.id).unwrap().id;
+        // A few of the front one's pixels went to the one behind in that frame, at the front
+        // one's depth, as an edge's pixels can.
+        let as_behind = seg.owners.iter().position(|&id| id == behind).unwrap() as u8 + 1;
+        for (owner, _) in seg
+            .owner
+            .iter_mut()
+            .zip(&seg.labels)
+            .filter(|(_, label)| **label == front.label)
+            .take(200)
+        {
+            *owner = as_behind;
+        }
+        let hidden = scene((100.0, 240.0));
+        seg.segment(&info, &hidden, Some(floor()), 6.0 / 30.0, &mut people);
+        let over_shoulder = info
+            .pixel(&Point3::new(190.0, 1600.0 - 900.0, 3300.0))
+            .unwrap();
+        let i = over_shoulder.1.round() as usize * 320 + over_shoulder.0.round() as usize;
+        assert!(
+            (3300..3500).contains(&hidden.depth_mm[i]),
+            "the one behind shows there: {}",
+            hidden.depth_mm[i]
+        );
+        let front_now = people
+            .iter()
+            .find(|p| p.id == front.id)
+            .expect("the front one");
+        // What shows of the one behind was theirs, at that depth, but the front one's region is
+        // mostly the front one's: it is not the one behind's to join it to (were it, what shows
+        // of them would go to the front one).
+        assert_ne!(seg.labels()[i], front_now.label, "{people:?}");
     }
 
     #[test]
