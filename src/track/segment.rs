@@ -1792,6 +1792,15 @@ mod tests {
         move |k| (k as f64 - mid).powi(2) * 170.0 / (mid * mid)
     }
 
+    /// The index of the pixel showing the point `across` (sensor x, mm), `up` above the floor and
+    /// `depth` mm away.
+    fn pixel_of(across: f64, up: f64, depth: f64) -> usize {
+        let (u, v) = info()
+            .pixel(&Point3::new(across, up - 900.0, depth))
+            .expect("in front of the sensor");
+        v.round() as usize * 320 + u.round() as usize
+    }
+
     /// Fills the pixels showing what stands between `across` (sensor x, mm) and from `up.0` to
     /// `up.1` above the floor, `depth` mm away (what the view shows of it), at each column
     /// `column(k)` mm deeper, `k` counted from its first column.
@@ -2289,10 +2298,7 @@ mod tests {
             seg.segment(&info, &beside, Some(floor()), k as f64 / 30.0, &mut people);
         }
         assert_eq!(people.len(), 2, "{people:?}");
-        let front_at = info
-            .pixel(&Point3::new(0.0, 700.0 - 900.0, 2500.0))
-            .unwrap();
-        let front_pixel = front_at.1.round() as usize * 320 + front_at.0.round() as usize;
+        let front_pixel = pixel_of(0.0, 700.0, 2500.0);
         let front = people
             .iter()
             .find(|p| p.label == seg.labels()[front_pixel])
@@ -2313,10 +2319,7 @@ mod tests {
         }
         let hidden = scene((100.0, 240.0));
         seg.segment(&info, &hidden, Some(floor()), 6.0 / 30.0, &mut people);
-        let over_shoulder = info
-            .pixel(&Point3::new(190.0, 1600.0 - 900.0, 3300.0))
-            .unwrap();
-        let i = over_shoulder.1.round() as usize * 320 + over_shoulder.0.round() as usize;
+        let i = pixel_of(190.0, 1600.0, 3300.0);
         assert!(
             (3300..3500).contains(&hidden.depth_mm[i]),
             "the one behind shows there: {}",
@@ -2395,10 +2398,7 @@ mod tests {
             seg.segment(&info, &f, Some(floor()), k as f64 / 30.0, &mut people);
         }
         assert_eq!(people.len(), 1, "{people:?}");
-        let box_at = info
-            .pixel(&Point3::new(0.0, 250.0 - 900.0, 3100.0))
-            .unwrap();
-        let i = box_at.1.round() as usize * 320 + box_at.0.round() as usize;
+        let i = pixel_of(0.0, 250.0, 3100.0);
         assert_eq!(f.depth_mm[i], 3100, "the box is seen there");
         assert_ne!(seg.labels()[i], people[0].label, "{people:?}");
     }
