@@ -214,7 +214,7 @@ pub struct Segmenter {
     owner: Vec<u8>,
     owner_depth: Vec<u16>,
     /// The ids of the people reported in the last frame, at most [`MAX_OWNERS`].
-    owners: Vec<u32>,
+    owners: heapless::Vec<u32, MAX_OWNERS>,
     /// Buffers kept from frame to frame, so steady state allocates nothing.
     scratch: Scratch,
 }
@@ -246,6 +246,9 @@ struct Scratch {
     /// Per region and owner of the last frame, how many of its pixels were theirs then, at
     /// the same depth ([`Segmenter::keep_continuing`]).
     continuing: Vec<u32>,
+    /// Per region, 1 + the index in `owners` of the person whose it is (0: no one's), for
+    /// [`Segmenter::remember_owners`].
+    owner_of: Vec<u8>,
 }
 
 /// A region's plane, and how far off it a point stands clearly off it (the sensor's noise at
@@ -522,7 +525,7 @@ impl Segmenter {
                         >= MIN_OFF_PLANE_SHARE,
             );
         }
-        self.keep_continuing(frame, &mut found);
+        self.keep_continuing(frame, &found);
         self.attach_pieces(frame, &mut found);
         if floor.is_some() {
             self.keep_low(&mut found, min_pixels.max(30), time_s, info.intrinsics.fx);
@@ -564,22 +567,25 @@ impl Segmenter {
         if self.owner.len() != n {
             self.owner = vec![0; n];
             self.owner_depth = vec![0; n];
-            self.owners = Vec::with_capacity(MAX_OWNERS);
         }
         self.owners.clear();
-        self.owners
-            .extend(people.iter().take(MAX_OWNERS).map(|p| p.id));
+        let owner_of = &mut self.scratch.owner_of;
+        owner_of.clear();
+        owner_of.resize(self.regions.len(), 0);
+        for (k, p) in people.iter().take(MAX_OWNERS).enumerate() {
+            // Fewer than MAX_OWNERS taken: there is room.
+            let _ = self.owners.push(p.id);
+            if let Some(o) = owner_of.get_mut(p.label as usize).filter(|_| p.label != 0) {
+                *o = k as u8 + 1;
+            }
+        }
         for ((owner, depth), (&label, &d)) in self
             .owner
             .iter_mut()
             .zip(self.owner_depth.iter_mut())
             .zip(self.labels.iter().zip(&frame.depth_mm))
         {
-            *owner = people
-                .iter()
-                .take(MAX_OWNERS)
-                .position(|p| p.label == label && label != 0)
-                .map_or(0, |k| k as u8 + 1);
+            *owner = owner_of.get(label as usize).copied().unwrap_or(0);
             *depth = d;
         }
     }
@@ -594,7 +600,7 @@ impl Segmenter {
     /// had been the person's a moment before, as they bent. Someone who walks in front of a
     /// person shows other depths there; a wall or a table they touch is no more theirs than
     /// it was.
-    fn keep_continuing(&mut self, frame: &DepthFrame, found: &mut [bool]) {
+    fn keep_continuing(&mut self, frame: &DepthFrame, found: &[bool]) {
         let n = self.regions.len();
         let owners = self.owners.len();
         if owners == 0 || self.owner.len() != self.labels.len() {
@@ -616,9 +622,9 @@ impl Segmenter {
         into.clear();
         into.extend(0..n as u32);
         for o in 0..owners {
-            // Their region now: of the regions someone that are mostly theirs (of the pixels
-            // anyone's a frame ago, at least half theirs), the one that holds the most of
-            // their pixels. Not someone else's that a few of theirs ran on into.
+            // Their region now: of the regions that are someone and mostly theirs (at least
+            // half of the pixels anyone's a frame ago were theirs), the one that holds the most
+            // of their pixels. Not someone else's that a few of theirs ran on into.
             let theirs = |k: usize| continuing[k * owners + o];
             let mostly = |k: usize| {
                 let all: u32 = continuing[k * owners..(k + 1) * owners].iter().sum();
