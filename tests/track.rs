@@ -473,3 +473,52 @@ fn someone_whose_feet_are_below_the_view_stands_on_the_floor() {
     assert!(left >= 0.6 && right >= 0.6, "{left} {right}");
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
+
+#[test]
+fn a_walker_mostly_hidden_behind_someone_is_held_whole_not_read_from_what_shows() {
+    // CesiumMan waves at 1.8 m; Godot's mannequin walks across 0.8 m behind them. For a few
+    // frames only their legs show beside CesiumMan's, or their head and an arm: a skeleton
+    // read from those put their torso at their knees, 50–70 cm from it.
+    let out = crossing("crossing-hidden", WAVING, "gltf/godot_mannequiny.glb", 1.8);
+    let mut r = Reader::open(&out).unwrap();
+    let info = r.info().clone();
+    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+    let (mut f, mut users) = (DepthFrame::new(1, 1), Vec::new());
+    // Per frame: how much of the walker shows, and of every user reported, the farthest from
+    // anyone's true torso (sensor mm).
+    let mut shows = Vec::new();
+    let mut off = Vec::new();
+    while r.next_frame(&mut f).unwrap() {
+        tracker.track(&info, &f, &mut users);
+        shows.push(r.labels().iter().filter(|&&l| l == 2).count());
+        let truth = r.truth().unwrap();
+        let torsos: Vec<nalgebra::Point3<f64>> = truth
+            .users
+            .iter()
+            .map(|u| nalgebra::Point3::from(u.joints["nite"]["torso"]))
+            .collect();
+        let farthest = users
+            .iter()
+            .filter_map(|u| u.sensor_joints().get("torso").copied())
+            .map(|s| {
+                let s = nalgebra::Point3::from(s);
+                torsos
+                    .iter()
+                    .map(|t| (s - t).norm())
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(0.0, f64::max);
+        off.push(farthest);
+    }
+    let most = *shows.iter().max().unwrap();
+    let hidden: Vec<usize> = (0..shows.len()).filter(|&k| 3 * shows[k] < most).collect();
+    assert!(hidden.len() >= 5, "{shows:?}");
+    let worst = hidden.iter().map(|&k| off[k]).fold(0.0, f64::max);
+    eprintln!("hidden in frames {hidden:?}: torsos off by {worst:.0} mm at most");
+    assert!(
+        worst < 400.0,
+        "{:?}",
+        hidden.iter().map(|&k| off[k] as i64).collect::<Vec<_>>()
+    );
+    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
+}

@@ -72,6 +72,9 @@ pub struct Extrema {
     heap: BinaryHeap<Reverse<(u64, u32)>>,
     /// Each user's last skeleton, for [`Extrema::hold`].
     last: heapless::Vec<Memory, 8>,
+    /// The users of this frame hidden in part behind something nearer, each with how far
+    /// their held skeleton moved ([`Extrema::hidden_in_part`]).
+    hidden: heapless::Vec<(u32, Vector3<f64>), 16>,
 }
 
 impl Extrema {
@@ -86,6 +89,16 @@ impl Extrema {
     pub fn turn_deg(&self, id: u32) -> Option<f32> {
         let m = self.last.iter().find(|m| m.user.id == id)?;
         Some(m.back.x.atan2(m.back.z).to_degrees() as f32)
+    }
+
+    /// Whether user `id` was hidden in part behind something nearer in the frame just tracked,
+    /// their skeleton held as last seen and moved on as they were moving; if so, how far it
+    /// moved in that frame (sensor mm).
+    pub fn hidden(&self, id: u32) -> Option<Vector3<f64>> {
+        self.hidden
+            .iter()
+            .find(|(k, _)| *k == id)
+            .map(|(_, moved)| *moved)
     }
 }
 
@@ -176,6 +189,7 @@ impl Tracker for Extrema {
 
     fn track(&mut self, info: &DepthInfo, frame: &DepthFrame, users: &mut Vec<TrackedUser>) {
         users.clear();
+        self.hidden.clear();
         let n = frame.depth_mm.len();
         if self.distance.len() != n {
             self.distance = vec![f64::INFINITY; n];
@@ -186,9 +200,15 @@ impl Tracker for Extrema {
         self.segmenter
             .segment(info, frame, plane, frame.time_s, &mut people);
         let w = usize::from(frame.width);
-        // Each user's turn this frame, and their height where seen whole, for the next.
-        let mut seen: heapless::Vec<(u32, Vector3<f64>, Option<f64>), 16> = heapless::Vec::new();
+        // Each user's turn this frame, their height where seen whole and how much of them
+        // shows, for the next; those hidden in part are held instead.
+        let mut seen: heapless::Vec<Seen, 16> = heapless::Vec::new();
         for person in &people {
+            if let Some((user, moved)) = self.hidden_in_part(info, frame, plane, person) {
+                let _ = self.hidden.push((user.id, moved));
+                users.push(user);
+                continue;
+            }
             let label = person.label;
             // Reset this person's pixels only.
             let (r0, r1) = person.rows;
@@ -244,7 +264,14 @@ impl Tracker for Extrema {
             }
             let (mut user, back, height) = self.pose(info, frame, plane, person, start, &extrema);
             self.hold(&mut user);
-            let _ = seen.push((user.id, back, height));
+            let _ = seen.push(Seen {
+                id: user.id,
+                back,
+                height,
+                // How much of the picture they fill, at 1 m, where the sides and the top of
+                // the view cut nothing off.
+                area: inside(person, w).then(|| at_one_metre(person)),
+            });
             users.push(user);
         }
         self.people = people;
@@ -262,15 +289,26 @@ impl Tracker for Extrema {
                         found_s: [f64::NEG_INFINITY; MAX_JOINTS],
                         back: Vector3::z(),
                         height_mm: None,
+                        whole_s: u.skeleton.time_s,
+                        velocity: Vector3::zeros(),
+                        area: None,
                     });
                     self.last.len() - 1
                 }
             };
             let m = &mut self.last[k];
+            let before = m.user.skeleton.clone();
             m.user.clone_from(u);
-            if let Some((_, back, height)) = seen.iter().find(|(id, ..)| *id == u.id) {
-                m.back = *back;
-                if let Some(h) = *height {
+            if let Some(seen) = seen.iter().find(|s| s.id == u.id) {
+                m.whole_s = u.skeleton.time_s;
+                m.velocity = moving(&before, &u.skeleton, m.velocity);
+                m.back = seen.back;
+                if let Some(a) = seen.area {
+                    let dt = (u.skeleton.time_s - before.time_s).clamp(0.0, 1.0);
+                    let kept = m.area.map_or(a, |k| k * (1.0 - AREA_FADE_S * dt));
+                    m.area = Some(a.max(kept));
+                }
+                if let Some(h) = seen.height {
                     m.height_mm = Some(m.height_mm.map_or(h, |k| k + HEIGHT_GAIN * (h - k)));
                 }
             }
@@ -284,13 +322,88 @@ impl Tracker for Extrema {
 }
 
 /// A user's last skeleton (with what was held), when each joint was last found, which way
-/// their back was turned, and how tall they stood in the frames that showed them whole.
+/// their back was turned, how tall they stood in the frames that showed them whole, when they
+/// were last seen not hidden in part, and how fast their torso was moving across then (sensor
+/// mm a second).
 struct Memory {
     user: TrackedUser,
     found_s: [f64; MAX_JOINTS],
     back: Vector3<f64>,
     height_mm: Option<f64>,
+    whole_s: f64,
+    velocity: Vector3<f64>,
+    /// The most of them a frame has shown, fading ([`AREA_FADE_S`]): their pixels at 1 m
+    /// (pixels times depth in metres squared).
+    area: Option<f64>,
 }
+
+/// What a frame showed of a user not hidden in part: which way their back was turned, their
+/// height where seen whole, and their pixels at 1 m where the view's edges cut none off.
+struct Seen {
+    id: u32,
+    back: Vector3<f64>,
+    height: Option<f64>,
+    area: Option<f64>,
+}
+
+/// Whether a person is clear of the sides and the top of a view `w` pixels wide.
+fn inside(person: &Person, w: usize) -> bool {
+    person.rows.0 >= EDGE_ROWS && person.columns.0 >= EDGE_ROWS && person.columns.1 + EDGE_ROWS < w
+}
+
+/// How much of the picture a person fills, as if at 1 m: their pixels times their depth in
+/// metres squared.
+fn at_one_metre(person: &Person) -> f64 {
+    person.pixels as f64 * (person.centroid.z / 1000.0).powi(2)
+}
+
+/// The most a user has shown of themselves (their pixels at 1 m) fades by this share a second:
+/// nothing in front of them shows more of them, so the most is kept, and a body turning side on
+/// shows less of itself for good reason.
+const AREA_FADE_S: f64 = 0.2;
+
+/// The share of a frame's own speed that goes into the speed kept.
+const VELOCITY_GAIN: f64 = 0.3;
+/// Faster than this (mm a second across the floor) is no one walking or dancing: a torso
+/// that jumped between two pieces of a body.
+const VELOCITY_MAX_MM_S: f64 = 3000.0;
+
+/// How fast a torso moves across the floor (sensor x and z, mm a second), from one frame's
+/// skeleton to the next, smoothed into `kept`.
+fn moving(before: &SkeletonFrame, now: &SkeletonFrame, kept: Vector3<f64>) -> Vector3<f64> {
+    let torso = joint("torso");
+    let dt = now.time_s - before.time_s;
+    let (Some(a), Some(b)) = (before.joints.get(torso), now.joints.get(torso)) else {
+        return kept;
+    };
+    if !(dt > 0.0 && dt <= 0.2) || a.confidence <= 0.0 || b.confidence <= 0.0 {
+        return Vector3::zeros();
+    }
+    let mut v = (super::to_sensor(&b.position) - super::to_sensor(&a.position)) / dt;
+    v.y = 0.0;
+    if v.norm() > VELOCITY_MAX_MM_S {
+        return kept;
+    }
+    kept + (v - kept) * VELOCITY_GAIN
+}
+
+/// Someone is hidden in part where this many of their pixels border one at least
+/// [`NEARER_MM`] nearer (someone or something in front of them).
+const HIDDEN_EDGE_PIXELS: usize = 10;
+const NEARER_MM: u16 = 250;
+/// Beside someone nearer, a structured-light sensor measures nothing over the shadow their
+/// edge casts from its projector, this share of the focal length wide at most (a baseline of
+/// 7.5 cm, depths 1.5 m and 3.5 m: 3% of it); the nearer one is looked for across it.
+const SHADOW_SHARE: f64 = 0.03;
+/// ... and what shows of them is under this share of the most they have shown (their pixels
+/// at 1 m, [`AREA_FADE_S`]; turned side on, a body shows about two thirds of itself facing the
+/// sensor).
+const HIDDEN_SHARE: f64 = 0.6;
+/// For this long after they were last seen not hidden, their skeleton is held; then what is
+/// seen of them stands again.
+const HIDDEN_S: f64 = 1.0;
+/// The confidence of every joint of a skeleton held so.
+const HIDDEN_CONFIDENCE: f32 = 0.3;
 
 /// A head the top of the view cuts this wide (mm) is cut off: a crown just touching the top is
 /// narrower there (a head 16 cm across cut 1.5 cm below its crown is 10 cm wide at the cut).
@@ -314,6 +427,93 @@ const HOLD_S: f64 = 0.3;
 const HELD: f32 = 0.5;
 
 impl Extrema {
+    /// A person walking behind another shows only their legs below the other's arm, or their
+    /// head above a shoulder, for a few frames, and a skeleton read from that puts the torso at
+    /// the knees. Where someone seen within [`HIDDEN_S`] now shows too little of themselves
+    /// ([`HIDDEN_SHARE`]) beside something nearer ([`Extrema::behind_something`]), their
+    /// last skeleton is held, moved on at the speed their torso had, each joint at
+    /// [`HIDDEN_CONFIDENCE`]; and how far it moved (sensor mm).
+    fn hidden_in_part(
+        &self,
+        info: &DepthInfo,
+        frame: &DepthFrame,
+        floor: Option<Plane>,
+        person: &Person,
+    ) -> Option<(TrackedUser, Vector3<f64>)> {
+        floor?;
+        let m = self.last.iter().find(|m| m.user.id == person.id)?;
+        let area = m.area?;
+        let now = frame.time_s;
+        let dt = now - m.user.skeleton.time_s;
+        let fresh = (0.0..=HIDDEN_S).contains(&(now - m.whole_s)) && dt > 0.0;
+        if !fresh {
+            return None;
+        }
+        if at_one_metre(person) >= HIDDEN_SHARE * area
+            || !self.behind_something(info, frame, person)
+        {
+            return None;
+        }
+        let moved = m.velocity * dt;
+        let mut user = m.user.clone();
+        user.skeleton.time_s = now;
+        for j in user
+            .skeleton
+            .joints
+            .iter_mut()
+            .filter(|j| j.confidence > 0.0)
+        {
+            j.position = to_performer(&(super::to_sensor(&j.position) + moved));
+            j.confidence = j.confidence.min(HIDDEN_CONFIDENCE);
+        }
+        Some((user, moved))
+    }
+
+    /// Whether at least [`HIDDEN_EDGE_PIXELS`] of a person's pixels border one [`NEARER_MM`]
+    /// nearer.
+    fn behind_something(&self, info: &DepthInfo, frame: &DepthFrame, person: &Person) -> bool {
+        let (w, h) = (usize::from(frame.width), usize::from(frame.height));
+        let labels = self.segmenter.labels();
+        let depth = &frame.depth_mm;
+        let (r0, r1) = person.rows;
+        let (c0, c1) = person.columns;
+        let gap = (info.intrinsics.fx * SHADOW_SHARE).ceil() as usize;
+        let nearer = |k: usize, d: u16| {
+            labels[k] != person.label && depth[k] > 0 && depth[k].saturating_add(NEARER_MM) < d
+        };
+        // Across: the first pixel measured past the shadow, if within `gap`.
+        let across = |v: usize, u: usize, d: u16, step: isize| {
+            (1..=gap as isize)
+                .map(|k| u as isize + step * k)
+                .take_while(|&x| x >= 0 && (x as usize) < w)
+                .map(|x| v * w + x as usize)
+                .find(|&k| depth[k] > 0)
+                .is_some_and(|k| nearer(k, d))
+        };
+        let mut edge = 0;
+        for v in r0..=r1 {
+            for u in c0..=c1 {
+                let i = v * w + u;
+                if labels[i] != person.label {
+                    continue;
+                }
+                let d = depth[i];
+                let beside = |k: usize| labels[k] != person.label;
+                if (u > 0 && beside(i - 1) && across(v, u, d, -1))
+                    || (u + 1 < w && beside(i + 1) && across(v, u, d, 1))
+                    || (v > 0 && nearer(i - w, d))
+                    || (v + 1 < h && nearer(i + w, d))
+                {
+                    edge += 1;
+                    if edge >= HIDDEN_EDGE_PIXELS {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+
     /// Where a joint was found recently and is only guessed now, it stays where it was found,
     /// carried along by the torso, for up to [`HOLD_S`]: a limb the extremities lose for a few
     /// frames does not jump to its resting guess and back.

@@ -121,6 +121,10 @@ impl Tracker for Learned {
             let Some(person) = people.iter().find(|p| p.id == user.id) else {
                 continue;
             };
+            if let Some(moved) = self.extrema.hidden(user.id) {
+                hold_hidden(&mut self.last, user, moved);
+                continue;
+            }
             let (r0, r1) = person.rows;
             let (c0, c1) = person.columns;
             for v in r0..=r1 {
@@ -255,6 +259,27 @@ fn feet_by_knees(user: &mut TrackedUser, found: &[Option<Proposal>; PARTS], legs
     let crossed = (l - right_knee).norm() + (r - left_knee).norm();
     if crossed + FEET_CROSSED_MM < own {
         joints.swap(left, right);
+    }
+}
+
+/// A user hidden in part behind something nearer ([`Extrema::hidden`]): what shows of them
+/// is not them whole, and the forest would place their joints on it. The joints placed
+/// when they were last seen are held instead, moved on as the extrema tracker moved its
+/// own, at its confidence; and the filters start again when they are seen.
+fn hold_hidden(last: &mut [Placed], user: &mut TrackedUser, moved: nalgebra::Vector3<f64>) {
+    let Some(last) = last.iter_mut().find(|m| m.id == user.id) else {
+        return;
+    };
+    for (j, placed) in user.skeleton.joints.iter_mut().zip(last.joints.iter_mut()) {
+        let Some(p) = placed.as_mut() else { continue };
+        *p += moved;
+        if j.confidence > 0.0 {
+            j.position = to_performer(p);
+        }
+    }
+    last.time_s = user.skeleton.time_s;
+    for f in last.filters.iter_mut() {
+        f.reset();
     }
 }
 
