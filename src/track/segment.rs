@@ -215,6 +215,9 @@ pub struct Segmenter {
     owner_depth: Vec<u16>,
     /// The ids of the people reported in the last frame, at most [`MAX_OWNERS`].
     owners: heapless::Vec<u32, MAX_OWNERS>,
+    /// Regions far off too small to be someone by themselves, followed to see whether they
+    /// walk ([`Segmenter::find_walkers`]).
+    walkers: heapless::Vec<Walker, MAX_WALKERS>,
     /// Buffers kept from frame to frame, so steady state allocates nothing.
     scratch: Scratch,
 }
@@ -249,7 +252,34 @@ struct Scratch {
     /// Per region, 1 + the index in `owners` of the person whose it is (0: no one's), for
     /// [`Segmenter::remember_owners`].
     owner_of: Vec<u8>,
+    /// Per region, whether it is shaped like someone, however few its pixels
+    /// ([`Segmenter::find_walkers`]).
+    shaped: Vec<bool>,
 }
+
+/// A region followed by [`Segmenter::find_walkers`]: where it was first seen and last, when
+/// last, and whether it has walked.
+#[derive(Debug, Clone, Copy)]
+struct Walker {
+    first: Point3<f64>,
+    last: Point3<f64>,
+    last_s: f64,
+    walking: bool,
+}
+
+const MAX_WALKERS: usize = 8;
+/// Nearer than this (mm, a Kinect v1's rated range for skeletons), everyone shows enough
+/// pixels.
+const WALKER_MM: f64 = 4000.0;
+/// A walker far off shows at least this share of a person's pixels 5 m away.
+const WALKER_SHARE: f64 = 0.5;
+/// From one frame to the next, a walker moves at most this far across the floor (mm), and a
+/// region followed not seen for this long (s) is forgotten.
+const WALKER_STEP_MM: f64 = 300.0;
+const WALKER_LOST_S: f64 = 0.3;
+/// A region followed is someone once this far (mm) across the floor from where first seen:
+/// at a walk (1.2 m/s), in an eighth of a second.
+const WALKER_MOVED_MM: f64 = 150.0;
 
 /// A region's plane, and how far off it a point stands clearly off it (the sensor's noise at
 /// the region's depth).
@@ -511,20 +541,27 @@ impl Segmenter {
             * 0.3) as usize;
         let mut found = std::mem::take(&mut self.scratch.found);
         found.clear();
+        let mut shaped = std::mem::take(&mut self.scratch.shaped);
+        shaped.clear();
         for (label, r) in self.regions.iter().enumerate() {
             let tall = match floor {
                 Some(_) => (MIN_TOP_MM..=2400.0).contains(&r.hi_h),
                 None => r.hi_h - r.lo_h >= 400.0,
             };
-            found.push(
-                label > 0
-                    && r.pixels >= min_pixels.max(30)
-                    && tall
-                    && r.hi_x - r.lo_x <= 2.0 * MAX_WIDTH_MM
-                    && r.off_plane_share(label as u32, &self.labels, &self.points, w)
-                        >= MIN_OFF_PLANE_SHARE,
-            );
+            // Shaped like someone (however few their pixels).
+            let like = label > 0
+                && r.pixels >= 30
+                && tall
+                && r.hi_x - r.lo_x <= 2.0 * MAX_WIDTH_MM
+                && r.off_plane_share(label as u32, &self.labels, &self.points, w)
+                    >= MIN_OFF_PLANE_SHARE;
+            shaped.push(like);
+            found.push(like && r.pixels >= min_pixels);
         }
+        if floor.is_some() {
+            self.find_walkers(&shaped, &mut found, min_pixels, time_s);
+        }
+        self.scratch.shaped = shaped;
         self.keep_continuing(frame, &found);
         self.attach_pieces(frame, &mut found);
         if floor.is_some() {
@@ -587,6 +624,57 @@ impl Segmenter {
         {
             *owner = owner_of.get(label as usize).copied().unwrap_or(0);
             *depth = d;
+        }
+    }
+
+    /// Someone walking across the back of the room, beyond the sensor's rated range for
+    /// skeletons and turned side on, shows few pixels: a Kinect v1 loses their legs (too thin
+    /// at that depth for its correlation window) and what is left is under the pixels of a
+    /// person 5 m away. A region shaped like someone (`shaped`), at least [`WALKER_MM`] away,
+    /// with at least [`WALKER_SHARE`] of those pixels, is followed from frame to frame
+    /// (nearest, within [`WALKER_STEP_MM`] of where it was); once it has walked
+    /// [`WALKER_MOVED_MM`] across the floor from where it was first seen, it is someone, as
+    /// long as it is followed. Nothing standing there (a coat stand, a lamp) walks.
+    fn find_walkers(
+        &mut self,
+        shaped: &[bool],
+        found: &mut [bool],
+        min_pixels: usize,
+        time_s: f64,
+    ) {
+        self.walkers
+            .retain(|w| (0.0..=WALKER_LOST_S).contains(&(time_s - w.last_s)));
+        let few = (WALKER_SHARE * min_pixels as f64) as usize;
+        for (label, r) in self.regions.iter().enumerate() {
+            let at = r.middle();
+            if !shaped[label] || found[label] || r.pixels < few || at.z < WALKER_MM {
+                continue;
+            }
+            let across =
+                |w: &Walker| ((w.last.x - at.x).powi(2) + (w.last.z - at.z).powi(2)).sqrt();
+            let near = self
+                .walkers
+                .iter_mut()
+                .filter(|w| w.last_s < time_s && across(w) <= WALKER_STEP_MM)
+                .min_by(|a, b| across(a).total_cmp(&across(b)));
+            match near {
+                Some(w) => {
+                    w.last = at;
+                    w.last_s = time_s;
+                    let moved = ((w.first.x - at.x).powi(2) + (w.first.z - at.z).powi(2)).sqrt();
+                    w.walking |= moved >= WALKER_MOVED_MM;
+                    found[label] = w.walking;
+                }
+                None => {
+                    // Room for a few: more than that far off at once is no show.
+                    let _ = self.walkers.push(Walker {
+                        first: at,
+                        last: at,
+                        last_s: time_s,
+                        walking: false,
+                    });
+                }
+            }
         }
     }
 
@@ -1884,6 +1972,53 @@ mod tests {
             .collect();
         ids.sort();
         ids
+    }
+
+    #[test]
+    fn someone_far_off_too_few_pixels_to_be_anyone_is_someone_once_they_walk_and_a_lamp_never() {
+        let info = info();
+        let mut seg = Segmenter::default();
+        let mut people = Vec::new();
+        let mut first = None;
+        // 4.5 m away, 16 cm wide (side on), their legs lost below 50 cm: under the pixels of
+        // someone 5 m away; one walks at 1.2 m/s, the other stands.
+        for k in 0..12 {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            let x = -600.0 + 40.0 * k as f64;
+            block(&mut f, (x, x + 160.0), (500.0, 1450.0), 4500.0, round(5.0));
+            block(&mut f, (800.0, 960.0), (500.0, 1450.0), 4500.0, round(5.0));
+            seg.segment(&info, &f, Some(floor()), k as f64 / 30.0, &mut people);
+            let r = &seg.regions[seg.labels[pixel_of(x + 80.0, 1000.0, 4500.0)] as usize];
+            assert!(r.pixels < 676 && r.pixels > 400, "{}", r.pixels);
+            assert!(
+                people.iter().all(|p| p.centroid.x < 700.0),
+                "{k}: {people:?}"
+            );
+            if first.is_none() && !people.is_empty() {
+                first = Some(k);
+            }
+            if let Some(k0) = first {
+                assert_eq!(people.len(), 1, "{k} (found at {k0}): {people:?}");
+            }
+        }
+        // Once they have walked 15 cm.
+        assert_eq!(first, Some(4));
+        // Seen standing still from the first frame, no one.
+        let mut seg = Segmenter::default();
+        for k in 0..12 {
+            let mut f = DepthFrame::new(320, 240);
+            f.depth_mm.fill(0);
+            block(
+                &mut f,
+                (-600.0, -440.0),
+                (500.0, 1450.0),
+                4500.0,
+                round(5.0),
+            );
+            seg.segment(&info, &f, Some(floor()), k as f64 / 30.0, &mut people);
+            assert!(people.is_empty(), "{k}: {people:?}");
+        }
     }
 
     #[test]
