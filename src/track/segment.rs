@@ -252,8 +252,8 @@ struct Scratch {
     /// Per region, 1 + the index in `owners` of the person whose it is (0: no one's), for
     /// [`Segmenter::remember_owners`].
     owner_of: Vec<u8>,
-    /// Per region, whether it is shaped like someone, however few its pixels
-    /// ([`Segmenter::find_walkers`]).
+    /// Per region, whether it is shaped like someone, with the pixels of someone or of a
+    /// walker far off ([`Segmenter::find_walkers`]).
     shaped: Vec<bool>,
 }
 
@@ -541,6 +541,7 @@ impl Segmenter {
             * 0.3) as usize;
         let mut found = std::mem::take(&mut self.scratch.found);
         found.clear();
+        let walker_pixels = (WALKER_SHARE * min_pixels as f64) as usize;
         let mut shaped = std::mem::take(&mut self.scratch.shaped);
         shaped.clear();
         for (label, r) in self.regions.iter().enumerate() {
@@ -548,9 +549,13 @@ impl Segmenter {
                 Some(_) => (MIN_TOP_MM..=2400.0).contains(&r.hi_h),
                 None => r.hi_h - r.lo_h >= 400.0,
             };
-            // Shaped like someone (however few their pixels).
+            // Shaped like someone, with the pixels of someone, or of a walker far off
+            // ([`Segmenter::find_walkers`]).
+            let enough =
+                r.pixels >= min_pixels || (r.pixels >= walker_pixels && r.middle().z >= WALKER_MM);
             let like = label > 0
                 && r.pixels >= 30
+                && enough
                 && tall
                 && r.hi_x - r.lo_x <= 2.0 * MAX_WIDTH_MM
                 && r.off_plane_share(label as u32, &self.labels, &self.points, w)
@@ -559,7 +564,7 @@ impl Segmenter {
             found.push(like && r.pixels >= min_pixels);
         }
         if floor.is_some() {
-            self.find_walkers(&shaped, &mut found, min_pixels, time_s);
+            self.find_walkers(&shaped, &mut found, time_s);
         }
         self.scratch.shaped = shaped;
         self.keep_continuing(frame, &found);
@@ -630,24 +635,17 @@ impl Segmenter {
     /// Someone walking across the back of the room, beyond the sensor's rated range for
     /// skeletons and turned side on, shows few pixels: a Kinect v1 loses their legs (too thin
     /// at that depth for its correlation window) and what is left is under the pixels of a
-    /// person 5 m away. A region shaped like someone (`shaped`), at least [`WALKER_MM`] away,
-    /// with at least [`WALKER_SHARE`] of those pixels, is followed from frame to frame
+    /// person 5 m away. A region shaped like someone (`shaped`, with at least [`WALKER_SHARE`]
+    /// of those pixels) at least [`WALKER_MM`] away is followed from frame to frame
     /// (nearest, within [`WALKER_STEP_MM`] of where it was); once it has walked
     /// [`WALKER_MOVED_MM`] across the floor from where it was first seen, it is someone, as
     /// long as it is followed. Nothing standing there (a coat stand, a lamp) walks.
-    fn find_walkers(
-        &mut self,
-        shaped: &[bool],
-        found: &mut [bool],
-        min_pixels: usize,
-        time_s: f64,
-    ) {
+    fn find_walkers(&mut self, shaped: &[bool], found: &mut [bool], time_s: f64) {
         self.walkers
             .retain(|w| (0.0..=WALKER_LOST_S).contains(&(time_s - w.last_s)));
-        let few = (WALKER_SHARE * min_pixels as f64) as usize;
         for (label, r) in self.regions.iter().enumerate() {
             let at = r.middle();
-            if !shaped[label] || found[label] || r.pixels < few || at.z < WALKER_MM {
+            if !shaped[label] || found[label] || at.z < WALKER_MM {
                 continue;
             }
             let across =
