@@ -297,14 +297,18 @@ impl Tracker for Extrema {
                 }
             };
             let m = &mut self.last[k];
-            let before = m.user.skeleton.clone();
+            // From their skeleton of the last frame, before it is replaced.
+            let (velocity, last_s) = (
+                moving(&m.user.skeleton, &u.skeleton, m.velocity),
+                m.user.skeleton.time_s,
+            );
             m.user.clone_from(u);
             if let Some(seen) = seen.iter().find(|s| s.id == u.id) {
                 m.whole_s = u.skeleton.time_s;
-                m.velocity = moving(&before, &u.skeleton, m.velocity);
+                m.velocity = velocity;
                 m.back = seen.back;
                 if let Some(a) = seen.area {
-                    let dt = (u.skeleton.time_s - before.time_s).clamp(0.0, 1.0);
+                    let dt = (u.skeleton.time_s - last_s).clamp(0.0, 1.0);
                     let kept = m.area.map_or(a, |k| k * (1.0 - AREA_FADE_S * dt));
                     m.area = Some(a.max(kept));
                 }

@@ -261,8 +261,9 @@ struct Scratch {
 /// last, and whether it has walked.
 #[derive(Debug, Clone, Copy)]
 struct Walker {
-    first: Point3<f64>,
-    last: Point3<f64>,
+    /// On the floor ([`ground`]).
+    first: nalgebra::Vector2<f64>,
+    last: nalgebra::Vector2<f64>,
     last_s: f64,
     walking: bool,
 }
@@ -644,12 +645,12 @@ impl Segmenter {
         self.walkers
             .retain(|w| (0.0..=WALKER_LOST_S).contains(&(time_s - w.last_s)));
         for (label, r) in self.regions.iter().enumerate() {
-            let at = r.middle();
-            if !shaped[label] || found[label] || at.z < WALKER_MM {
+            let middle = r.middle();
+            if !shaped[label] || found[label] || middle.z < WALKER_MM {
                 continue;
             }
-            let across =
-                |w: &Walker| ((w.last.x - at.x).powi(2) + (w.last.z - at.z).powi(2)).sqrt();
+            let at = ground(&middle);
+            let across = |w: &Walker| (w.last - at).norm();
             let near = self
                 .walkers
                 .iter_mut()
@@ -659,8 +660,7 @@ impl Segmenter {
                 Some(w) => {
                     w.last = at;
                     w.last_s = time_s;
-                    let moved = ((w.first.x - at.x).powi(2) + (w.first.z - at.z).powi(2)).sqrt();
-                    w.walking |= moved >= WALKER_MOVED_MM;
+                    w.walking |= (w.first - at).norm() >= WALKER_MOVED_MM;
                     found[label] = w.walking;
                 }
                 None => {
