@@ -77,6 +77,16 @@ const ACROSS_DEPTH_MM: f64 = 300.0;
 const ABOVE_FLOOR_MM: f64 = 80.0;
 const MATCH_MM: f64 = 500.0;
 const MAX_WIDTH_MM: f64 = 1300.0;
+/// No one shows the sensor more surface than this (mm²). Of the people found over 220 takes
+/// of the sweep (8902 regions in single takes, 12819 in crossings), the most was 0.57 m² (a
+/// jumping jack); a piece of the back wall behind someone 1.5 m from the sensor, 1.6 m² and
+/// more.
+const MAX_AREA_MM2: f64 = 1.2e6;
+/// A region with at least this share of its points on the plane of a region bigger than
+/// anyone is a piece of that surface ([`Segmenter::pieces_of_surfaces`]).
+const ON_SURFACE_SHARE: f64 = 0.25;
+/// Planes tried by [`Segmenter::most_points_plane`].
+const PLANE_TRIES: usize = 40;
 
 /// A person found in a frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -157,6 +167,12 @@ impl Region {
             }
         }
         off as f64 / self.pixels as f64
+    }
+
+    /// The surface the region shows the sensor, mm²: each pixel stands for a patch `z / fx`
+    /// wide and `z / fy` high at its depth `z`.
+    fn area_mm2(&self, fx: f64, fy: f64) -> f64 {
+        self.moments[(2, 2)] / (fx * fy)
     }
 
     /// The mean of the region's points.
@@ -240,6 +256,13 @@ struct Scratch {
     /// Per region, its plane, and its points near that plane.
     planes: Vec<FittedPlane>,
     near: Vec<Region>,
+    /// The regions bigger than anyone, and per region how many of its points were looked at,
+    /// how many of them lie on the plane of one of those, and the last such
+    /// ([`Segmenter::pieces_of_surfaces`]).
+    surfaces: Vec<usize>,
+    on_surface: Vec<(u32, u32, u32)>,
+    /// Points of one region ([`Segmenter::most_points_plane`]).
+    sample: Vec<Point3<f64>>,
     /// Per region, whether it is someone.
     found: Vec<bool>,
     /// Per region, how often one person's pixels meet it; and whose meet it most, how often
@@ -454,14 +477,17 @@ impl Segmenter {
             }
         }
         // A region bigger than anyone (a person against a wall, or touching the table, is one
-        // with it) is taken apart again.
+        // with it; or a piece of the wall someone near the sensor cuts in two) is taken apart
+        // again.
+        let (fx, fy) = (info.intrinsics.fx, info.intrinsics.fy);
         let oversized = &mut self.scratch.oversized;
         oversized.clear();
-        oversized.extend(
-            self.regions.iter().map(|r| {
-                r.pixels >= 30 && (r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM || r.hi_h > 2400.0)
-            }),
-        );
+        oversized.extend(self.regions.iter().map(|r| {
+            r.pixels >= 30
+                && (r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM
+                    || r.hi_h > 2400.0
+                    || r.area_mm2(fx, fy) > MAX_AREA_MM2)
+        }));
         if oversized.iter().any(|&o| o) {
             // Their pixels again, those that stand clearly in front of the background there
             // or clearly off the plane of the region (a wall, the larger part of it): someone
@@ -502,6 +528,20 @@ impl Segmenter {
                     *plane = near.plane();
                 }
             }
+            // Where that leaves most of the region off its plane (the plane of them all runs
+            // along something else: a piece of wall narrower than the table before it is
+            // deep), the plane most of its points lie on is looked for.
+            for label in 1..self.regions.len() {
+                let sampled = self.regions[label].pixels / 4;
+                if self.scratch.oversized[label]
+                    && (self.scratch.near[label].pixels as f64) < 0.5 * sampled as f64
+                    && let Some(plane) = self.most_points_plane(label, w)
+                {
+                    self.scratch.planes[label] = plane;
+                }
+            }
+            self.pieces_of_surfaces(w);
+            let (oversized, planes) = (&self.scratch.oversized, &self.scratch.planes);
             for i in 0..n {
                 let label = self.labels[i] as usize;
                 if oversized[label] {
@@ -601,6 +641,102 @@ impl Segmenter {
                 .any(|t| t.id == p.id && t.frames >= CONFIRM_FRAMES)
         });
         self.remember_owners(frame, people);
+    }
+
+    /// The plane most of the points of region `label` lie on (RANSAC over every fourth pixel
+    /// of every fourth row, fixed seed, then refitted to the points on it), if any holds half
+    /// of them.
+    fn most_points_plane(&mut self, label: usize, w: usize) -> Option<FittedPlane> {
+        let r = &self.regions[label];
+        let margin = r.plane().margin;
+        let sample = &mut self.scratch.sample;
+        sample.clear();
+        for v in (r.rows.0..=r.rows.1).step_by(4) {
+            for u in (r.columns.0..=r.columns.1).step_by(4) {
+                let i = v * w + u;
+                if self.labels[i] as usize == label {
+                    sample.push(self.points[i]);
+                }
+            }
+        }
+        if sample.len() < 10 {
+            return None;
+        }
+        let mut rng = fastrand::Rng::with_seed(0x3A11);
+        let mut best = (0usize, FittedPlane::NONE);
+        for _ in 0..PLANE_TRIES {
+            let (a, b, c) = (
+                sample[rng.usize(..sample.len())],
+                sample[rng.usize(..sample.len())],
+                sample[rng.usize(..sample.len())],
+            );
+            let normal = (b - a).cross(&(c - a));
+            if normal.norm() < 1e-6 {
+                continue;
+            }
+            let plane = FittedPlane {
+                normal: normal.normalize(),
+                mean: a.coords,
+                margin,
+            };
+            let on = sample.iter().filter(|p| !plane.off(p)).count();
+            if on > best.0 {
+                best = (on, plane);
+            }
+        }
+        if best.0 * 2 < sample.len() {
+            return None;
+        }
+        let mut on = Region::new();
+        for p in sample.iter().filter(|p| !best.1.off(p)) {
+            on.add(p, 0.0, 0, 0);
+        }
+        Some(on.plane())
+    }
+
+    /// Pieces of a surface bigger than anyone (a wall that someone near the sensor cuts in
+    /// two, a piece of it behind the table): a region not bigger than anyone whose points lie
+    /// mostly on the plane of one that is (in [`Scratch::oversized`], its plane in
+    /// [`Scratch::planes`]) is marked bigger than anyone too, with that plane, and is taken
+    /// apart the same way. (Every other pixel of every other row, as for the planes.)
+    fn pieces_of_surfaces(&mut self, w: usize) {
+        let s = &mut self.scratch;
+        s.surfaces.clear();
+        s.surfaces.extend(
+            s.oversized
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| **o)
+                .map(|(label, _)| label),
+        );
+        if s.surfaces.is_empty() {
+            return;
+        }
+        s.on_surface.clear();
+        s.on_surface.resize(self.regions.len(), (0, 0, 0));
+        for (u, v) in (0..self.labels.len() / w)
+            .step_by(2)
+            .flat_map(|v| (0..w).step_by(2).map(move |u| (u, v)))
+        {
+            let i = v * w + u;
+            let label = self.labels[i] as usize;
+            if label == 0 || s.oversized[label] || self.regions[label].pixels < 30 {
+                continue;
+            }
+            let p = &self.points[i];
+            let (seen, on, of) = &mut s.on_surface[label];
+            *seen += 1;
+            if let Some(&k) = s.surfaces.iter().find(|&&k| !s.planes[k].off(p)) {
+                *on += 1;
+                *of = k as u32;
+            }
+        }
+        for (label, &(seen, on, of)) in s.on_surface.iter().enumerate() {
+            if seen >= 3 && f64::from(on) >= ON_SURFACE_SHARE * f64::from(seen) {
+                s.oversized[label] = true;
+                s.planes[label] = s.planes[of as usize];
+            }
+        }
     }
 
     /// Remembers, per pixel, which of the people reported this frame it belonged to, and its
