@@ -13,7 +13,9 @@
 //! - `--replay FILE`: depth from a file (a `.rdepth`, a fakenect folder, an `.oni`, a `.pcd`,
 //!   PNG images), read as fast as it can be.
 //!
-//! `--snapshot` writes the last frame as a picture (near warm, far cool, no depth black).
+//! `--snapshot` writes the last frame as a picture (near warm, far cool, no depth black), with
+//! the people rigmap's tracker finds there, having followed every frame read (what it learns
+//! over frames, the room behind the people and who is who, is in the picture).
 //! `--tilt` and `--led` drive a model-1414 Kinect's motor. Exits non-zero when no depth frames
 //! came.
 
@@ -97,6 +99,7 @@ pub fn measure(
     let (mut valid, mut total) = (0usize, 0usize);
     let mut first: Option<Instant> = None;
     let mut waited = Instant::now();
+    let mut follow = snapshot.map(|_| Following::default());
     while report.frames < frames {
         match source.read(&mut frame, timeout.min(Duration::from_millis(200)))? {
             Read::Frame => {}
@@ -112,6 +115,9 @@ pub fn measure(
         waited = Instant::now();
         first.get_or_insert_with(Instant::now);
         report.frames += 1;
+        if let Some(f) = follow.as_mut() {
+            f.track(&info, &frame);
+        }
         (report.width, report.height) = (frame.width, frame.height);
         total += frame.depth_mm.len();
         valid += frame.depth_mm.iter().filter(|&&d| d > 0).count();
@@ -128,26 +134,39 @@ pub fn measure(
         let mid = depths.len() / 2;
         report.median_mm = *depths.select_nth_unstable(mid).1;
     }
-    if let Some(p) = snapshot {
-        write_snapshot(p, &info, &frame, None)?;
+    if let (Some(p), Some(f)) = (snapshot, follow.as_ref()) {
+        write_snapshot(p, &info, &frame, f, None)?;
     }
     Ok(report)
 }
 
-/// The frame as a picture with the people rigmap's tracker finds in it: each one's pixels
-/// tinted, their skeleton in red, and `truth` (a synthetic take's true skeletons) in white.
+/// rigmap's tracker following the frames read, for a snapshot.
+#[derive(Default)]
+struct Following {
+    tracker: crate::track::learned::Learned,
+    users: Vec<crate::track::TrackedUser>,
+}
+
+impl Following {
+    fn track(&mut self, info: &depth::DepthInfo, frame: &DepthFrame) {
+        use crate::track::Tracker;
+        self.tracker.track(info, frame, &mut self.users);
+    }
+}
+
+/// The frame as a picture with the people rigmap's tracker (`follow`, which has tracked it)
+/// finds in it: each one's pixels tinted, their skeleton in red, and `truth` (a synthetic
+/// take's true skeletons) in white.
 fn write_snapshot(
     png: &Path,
     info: &depth::DepthInfo,
     frame: &DepthFrame,
+    follow: &Following,
     truth: Option<&depth::rdepth::Truth>,
 ) -> Result<()> {
     use crate::skeleton::Profile;
-    use crate::track::Tracker;
-    let mut tracker = crate::track::learned::Learned::default();
-    let mut users = Vec::new();
-    tracker.track(info, frame, &mut users);
-    let (people, labels) = tracker.people();
+    let users = &follow.users;
+    let (people, labels) = follow.tracker.people();
     // One tint per person, in the order found.
     let tints: Vec<u8> = labels
         .iter()
@@ -164,14 +183,17 @@ fn write_snapshot(
             depth::picture::skeleton(&mut rgb, info, Profile::Nite, joints, [255, 255, 255]);
         }
     }
-    for u in &users {
+    for u in users {
         let joints = u.sensor_joints();
         depth::picture::skeleton(&mut rgb, info, Profile::Nite, &joints, [255, 0, 0]);
     }
     depth::picture::write_rgb(png, info.width, info.height, &rgb)?;
     println!(
-        "snapshot: {} people tracked ({})",
-        users.len(),
+        "snapshot: {} tracked ({})",
+        match users.len() {
+            1 => "1 person".to_string(),
+            n => format!("{n} people"),
+        },
         png.display()
     );
     Ok(())
@@ -201,14 +223,16 @@ fn truth_snapshot(file: &Path, frames: usize, png: &Path) -> Result<()> {
     let info = r.info().clone();
     // The reader keeps the last frame it read (and its truth) when the file ends.
     let mut frame = DepthFrame::new(info.width, info.height);
+    let mut follow = Following::default();
     let mut read = 0;
     while read < frames.max(1) && r.next_frame(&mut frame)? {
+        follow.track(&info, &frame);
         read += 1;
     }
     if read == 0 {
         return Ok(());
     }
-    write_snapshot(png, &info, &frame, r.truth())
+    write_snapshot(png, &info, &frame, &follow, r.truth())
 }
 
 /// Reads depth from `source` and reports it.

@@ -77,11 +77,13 @@ const ACROSS_DEPTH_MM: f64 = 300.0;
 const ABOVE_FLOOR_MM: f64 = 80.0;
 const MATCH_MM: f64 = 500.0;
 const MAX_WIDTH_MM: f64 = 1300.0;
-/// No one shows the sensor more surface than this (mm²). Of the people found over 220 takes
-/// of the sweep (8902 regions in single takes, 12819 in crossings), the most was 0.57 m² (a
-/// jumping jack); a piece of the back wall behind someone 1.5 m from the sensor, 1.6 m² and
-/// more.
-const MAX_AREA_MM2: f64 = 1.2e6;
+/// A region showing the sensor more surface than this (mm²), most of it on one plane (this
+/// share of its points, [`Segmenter::most_points_plane`]), is a wall. Of the people found
+/// over 220 takes of the sweep (8902 regions in single takes, 12819 in crossings), the most
+/// was 0.57 m² (a jumping jack), and three touching side by side show under 2 m², rounded;
+/// a piece of the back wall behind someone 1.5 m from the sensor, 3 m² and more.
+const MAX_AREA_MM2: f64 = 2.0e6;
+const MOSTLY_FLAT: f64 = 0.7;
 /// A region with at least this share of its points on the plane of a region bigger than
 /// anyone is a piece of that surface ([`Segmenter::pieces_of_surfaces`]).
 const ON_SURFACE_SHARE: f64 = 0.25;
@@ -480,14 +482,21 @@ impl Segmenter {
         // with it; or a piece of the wall someone near the sensor cuts in two) is taken apart
         // again.
         let (fx, fy) = (info.intrinsics.fx, info.intrinsics.fy);
-        let oversized = &mut self.scratch.oversized;
+        let mut oversized = std::mem::take(&mut self.scratch.oversized);
         oversized.clear();
-        oversized.extend(self.regions.iter().map(|r| {
-            r.pixels >= 30
+        for label in 0..self.regions.len() {
+            let r = &self.regions[label];
+            let big = r.pixels >= 30
                 && (r.hi_x - r.lo_x > 2.0 * MAX_WIDTH_MM
                     || r.hi_h > 2400.0
-                    || r.area_mm2(fx, fy) > MAX_AREA_MM2)
-        }));
+                    || (r.area_mm2(fx, fy) > MAX_AREA_MM2
+                        && self
+                            .most_points_plane(label, w)
+                            .is_some_and(|(_, on)| on >= MOSTLY_FLAT)));
+            oversized.push(big);
+        }
+        self.scratch.oversized = oversized;
+        let oversized = &self.scratch.oversized;
         if oversized.iter().any(|&o| o) {
             // Their pixels again, those that stand clearly in front of the background there
             // or clearly off the plane of the region (a wall, the larger part of it): someone
@@ -535,7 +544,8 @@ impl Segmenter {
                 let sampled = self.regions[label].pixels / 4;
                 if self.scratch.oversized[label]
                     && (self.scratch.near[label].pixels as f64) < 0.5 * sampled as f64
-                    && let Some(plane) = self.most_points_plane(label, w)
+                    && let Some((plane, on)) = self.most_points_plane(label, w)
+                    && on >= 0.5
                 {
                     self.scratch.planes[label] = plane;
                 }
@@ -644,9 +654,9 @@ impl Segmenter {
     }
 
     /// The plane most of the points of region `label` lie on (RANSAC over every fourth pixel
-    /// of every fourth row, fixed seed, then refitted to the points on it), if any holds half
-    /// of them.
-    fn most_points_plane(&mut self, label: usize, w: usize) -> Option<FittedPlane> {
+    /// of every fourth row, fixed seed, then refitted to the points on it), and the share of
+    /// its points that do; `None` when it has too few.
+    fn most_points_plane(&mut self, label: usize, w: usize) -> Option<(FittedPlane, f64)> {
         let r = &self.regions[label];
         let margin = r.plane().margin;
         let sample = &mut self.scratch.sample;
@@ -684,14 +694,14 @@ impl Segmenter {
                 best = (on, plane);
             }
         }
-        if best.0 * 2 < sample.len() {
+        if best.0 < 3 {
             return None;
         }
         let mut on = Region::new();
         for p in sample.iter().filter(|p| !best.1.off(p)) {
             on.add(p, 0.0, 0, 0);
         }
-        Some(on.plane())
+        Some((on.plane(), best.0 as f64 / sample.len() as f64))
     }
 
     /// Pieces of a surface bigger than anyone (a wall that someone near the sensor cuts in
@@ -2777,5 +2787,67 @@ mod tests {
         Segmenter::default().segment(&info, &f, Some(floor()), 0.0, &mut people);
         assert_eq!(people.len(), 1, "{people:?}");
         assert!(people[0].columns.0 + 5 < q.columns.0, "{people:?} {q:?}");
+    }
+
+    /// A back wall 3 m away filling the view, a radiator 10 cm before it (15 to 75 cm up) on
+    /// either side, and someone 1.5 m from the sensor, 50 cm wide, from the floor past the top
+    /// of the view, cutting the wall in two: a piece 1.9 m wide on one side, 40 cm on the
+    /// other. Neither is flat (the radiator stands off it), nor wider or higher than anyone.
+    fn wall_cut_in_two(time_s: f64) -> DepthFrame {
+        let mut f = DepthFrame::new(320, 240);
+        f.time_s = time_s;
+        f.depth_mm.fill(0);
+        block(&mut f, (-3000.0, 3000.0), (0.0, 3000.0), 3000.0, |_| 0.0);
+        block(&mut f, (-1200.0, -300.0), (150.0, 750.0), 2900.0, |_| 0.0);
+        block(&mut f, (1350.0, 3000.0), (150.0, 750.0), 2900.0, |_| 0.0);
+        block(&mut f, (150.0, 650.0), (0.0, 1750.0), 1500.0, round(47.0));
+        f
+    }
+
+    #[test]
+    fn a_wall_someone_near_the_sensor_cuts_in_two_is_no_one_and_they_are_found() {
+        let info = info();
+        let mut seg = Segmenter::default();
+        let mut people = Vec::new();
+        // The wider piece shows more surface than anyone; the narrower one less, but most of
+        // it lies on the wider one's plane. Without either rule, that piece is someone.
+        for k in 0..6 {
+            let t = f64::from(k) / 30.0;
+            seg.segment(&info, &wall_cut_in_two(t), Some(floor()), t, &mut people);
+            assert_eq!(people.len(), 1, "frame {k}: {people:?}");
+            let p = &people[0];
+            assert!((1450.0..1650.0).contains(&p.centroid.z), "frame {k}: {p:?}");
+            assert!(p.columns.1 - p.columns.0 < 110, "frame {k}: {p:?}");
+        }
+    }
+
+    #[test]
+    fn the_plane_of_a_wall_with_a_door_open_before_it_is_the_walls() {
+        let info = info();
+        // A strip of wall 3 m away, 50 cm wide, 1.5 m high; at its edge a door stands open
+        // towards the sensor, 1 m deep: from the wall's depth to 2 m away. One surface, whose
+        // points' plane runs along neither.
+        let mut f = DepthFrame::new(320, 240);
+        f.depth_mm.fill(0);
+        block(&mut f, (300.0, 800.0), (0.0, 1500.0), 3000.0, |_| 0.0);
+        block(&mut f, (533.0, 700.0), (0.0, 1500.0), 2000.0, |k| {
+            42.0 * k as f64
+        });
+        let mut seg = Segmenter::default();
+        let mut people = Vec::new();
+        seg.segment(&info, &f, Some(floor()), 0.0, &mut people);
+        let label = seg.labels[pixel_of(550.0, 1000.0, 3000.0)] as usize;
+        assert!(label > 0);
+        let door = pixel_of(650.0, 1000.0, 2000.0);
+        assert_eq!(seg.labels[door] as usize, label, "one surface");
+        let all = seg.regions[label].plane();
+        assert!(all.normal.z.abs() < 0.95, "{all:?}");
+        let (wall, on) = seg.most_points_plane(label, 320).expect("a plane");
+        assert!(on > 0.5, "{on}");
+        assert!(wall.normal.z.abs() > 0.999, "{wall:?}");
+        assert!(
+            wall.distance(&Point3::new(550.0, 100.0, 3000.0)) < 5.0,
+            "{wall:?}"
+        );
     }
 }
