@@ -520,5 +520,49 @@ fn a_walker_mostly_hidden_behind_someone_is_held_whole_not_read_from_what_shows(
         "{:?}",
         hidden.iter().map(|&k| off[k] as i64).collect::<Vec<_>>()
     );
+    // `rigmap sensor --snapshot` shows who the tracker follows after the frames read, as the
+    // tracker above has them: ids kept since each came into view, not those a tracker seeing
+    // the last frame alone would give.
+    let who = |users: &[rigmap::track::TrackedUser]| {
+        users
+            .iter()
+            .map(|u| {
+                format!(
+                    "user {} at {:.2} m",
+                    u.id,
+                    u.sensor_joints()["torso"][2] / 1000.0
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let followed = who(&users);
+    let mut alone = Vec::new();
+    rigmap::track::by_name("rigmap")
+        .unwrap()
+        .track(&info, &f, &mut alone);
+    assert_ne!(who(&alone), followed, "the last frame alone tells the same");
+    let png = out.with_file_name("snapshot.png");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_rigmap"))
+        .args(["sensor", "--replay"])
+        .arg(&out)
+        .args(["--frames", "1000", "--snapshot"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}");
+    let last = stdout
+        .lines()
+        .rfind(|l| l.starts_with("snapshot:"))
+        .unwrap();
+    let count = match users.len() {
+        1 => "1 person".to_string(),
+        n => format!("{n} people"),
+    };
+    assert!(
+        last.starts_with(&format!("snapshot: {count} tracked: {followed} (")),
+        "{last} / {followed}"
+    );
     std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }

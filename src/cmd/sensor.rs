@@ -188,15 +188,25 @@ fn write_snapshot(
         depth::picture::skeleton(&mut rgb, info, Profile::Nite, &joints, [255, 0, 0]);
     }
     depth::picture::write_rgb(png, info.width, info.height, &rgb)?;
-    println!(
-        "snapshot: {} tracked ({})",
-        match users.len() {
-            1 => "1 person".to_string(),
-            n => format!("{n} people"),
-        },
-        png.display()
-    );
+    println!("snapshot: {} ({})", tracked(users), png.display());
     Ok(())
+}
+
+/// Who is tracked, for people: `"2 people tracked: user 1 at 1.80 m, user 2 at 2.62 m"`
+/// (each user's torso's distance from the sensor).
+fn tracked(users: &[crate::track::TrackedUser]) -> String {
+    let mut line = match users.len() {
+        1 => "1 person tracked".to_string(),
+        n => format!("{n} people tracked"),
+    };
+    for (k, u) in users.iter().enumerate() {
+        line += if k == 0 { ": " } else { ", " };
+        line += &format!("user {}", u.id);
+        if let Some(torso) = u.sensor_joints().get("torso") {
+            line += &format!(" at {:.2} m", torso[2] / 1000.0);
+        }
+    }
+    line
 }
 
 fn print_report(sensor: &str, r: &DepthReport) {

@@ -19,12 +19,16 @@
 //! their walk would have taken them and within their span across, joined, if they fill as many
 //! pixels as anyone and reach 0.5 m above the floor. What stands on the floor at one end of a
 //! region, lower than anyone and flat on top (a table someone touches), is taken off it. A
-//! region bigger than anyone (someone against a wall is one surface with it) is taken apart
-//! again from only the pixels clearly in front of the background (each pixel's farthest depth
-//! so far, which learns what stands behind a person once they have moved) or clearly off the
-//! region's own plane (fitted to its points near the plane of them all: the wall's), so that
+//! region bigger than anyone (someone against a wall is one surface with it; wider than 2.6 m,
+//! higher than 2.4 m, or showing the sensor over 2 m² of surface, 70% of it on one plane) is
+//! taken apart again from only the pixels clearly in front of the background (each pixel's
+//! farthest depth so far, which learns what stands behind a person once they have moved) or
+//! clearly off the region's own plane (fitted to its points near the plane of them all: the
+//! wall's; or, where that leaves most of them off it, the plane most of them lie on), so that
 //! someone before a wall from the first frame, before anything behind them was seen, parts from
-//! it too.
+//! it too. So is a region a quarter of whose points lie on the plane of one bigger than anyone:
+//! a piece of the same wall, cut off by someone near the sensor who stands from the floor up
+//! past the top of the view.
 //!
 //! Ids: a person whose span across holds tracks of the last frame, all but the oldest born
 //! within the last [`PIECE_S`], is someone and their pieces joined again, and keeps the
@@ -87,6 +91,8 @@ const MOSTLY_FLAT: f64 = 0.7;
 /// A region with at least this share of its points on the plane of a region bigger than
 /// anyone is a piece of that surface ([`Segmenter::pieces_of_surfaces`]).
 const ON_SURFACE_SHARE: f64 = 0.25;
+/// 1 / 2.1² < [`ON_SURFACE_SHARE`]: see [`Segmenter::pieces_of_surfaces`].
+const REACH_SPREADS: f64 = 2.1;
 /// Planes tried by [`Segmenter::most_points_plane`].
 const PLANE_TRIES: usize = 40;
 
@@ -263,6 +269,8 @@ struct Scratch {
     /// ([`Segmenter::pieces_of_surfaces`]).
     surfaces: Vec<usize>,
     on_surface: Vec<(u32, u32, u32)>,
+    /// Per region, whether its points may reach the plane of one of those.
+    may_reach: Vec<bool>,
     /// Points of one region ([`Segmenter::most_points_plane`]).
     sample: Vec<Point3<f64>>,
     /// Per region, whether it is someone.
@@ -705,10 +713,12 @@ impl Segmenter {
     }
 
     /// Pieces of a surface bigger than anyone (a wall that someone near the sensor cuts in
-    /// two, a piece of it behind the table): a region not bigger than anyone whose points lie
-    /// mostly on the plane of one that is (in [`Scratch::oversized`], its plane in
-    /// [`Scratch::planes`]) is marked bigger than anyone too, with that plane, and is taken
-    /// apart the same way. (Every other pixel of every other row, as for the planes.)
+    /// two, a piece of it behind the table): a region not bigger than anyone with at least
+    /// [`ON_SURFACE_SHARE`] of its points on the plane of one that is (in
+    /// [`Scratch::oversized`], its plane in [`Scratch::planes`]) is marked bigger than anyone
+    /// too, with that plane, and is taken apart the same way. Someone apart from a wall has
+    /// none of their points on its plane; someone touching it is one region with it. (Every
+    /// other pixel of every other row, as for the planes.)
     fn pieces_of_surfaces(&mut self, w: usize) {
         let s = &mut self.scratch;
         s.surfaces.clear();
@@ -719,7 +729,28 @@ impl Segmenter {
                 .filter(|(_, o)| **o)
                 .map(|(label, _)| label),
         );
-        if s.surfaces.is_empty() {
+        // Only regions whose points may reach a surface's plane are looked at: by Chebyshev's
+        // inequality, under a quarter of a region's points stand more than 2.1 of their
+        // spreads (along the plane's normal) from their mean.
+        s.may_reach.clear();
+        s.may_reach
+            .extend(self.regions.iter().enumerate().map(|(label, r)| {
+                label > 0
+                    && !s.oversized[label]
+                    && r.pixels >= 30
+                    && s.surfaces.iter().any(|&k| {
+                        let plane = &s.planes[k];
+                        let n = r.pixels as f64;
+                        let mean = r.middle().coords;
+                        let spread = plane
+                            .normal
+                            .dot(&((r.moments / n - mean * mean.transpose()) * plane.normal))
+                            .max(0.0)
+                            .sqrt();
+                        plane.distance(&r.middle()) - plane.margin <= REACH_SPREADS * spread
+                    })
+            }));
+        if s.surfaces.is_empty() || !s.may_reach.iter().any(|&m| m) {
             return;
         }
         s.on_surface.clear();
@@ -730,7 +761,7 @@ impl Segmenter {
         {
             let i = v * w + u;
             let label = self.labels[i] as usize;
-            if label == 0 || s.oversized[label] || self.regions[label].pixels < 30 {
+            if !s.may_reach[label] {
                 continue;
             }
             let p = &self.points[i];
