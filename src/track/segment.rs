@@ -558,7 +558,7 @@ impl Segmenter {
                     self.scratch.planes[label] = plane;
                 }
             }
-            self.pieces_of_surfaces(w);
+            self.pieces_of_surfaces(w, fx, fy);
             let (oversized, planes) = (&self.scratch.oversized, &self.scratch.planes);
             for i in 0..n {
                 let label = self.labels[i] as usize;
@@ -714,19 +714,24 @@ impl Segmenter {
 
     /// Pieces of a surface bigger than anyone (a wall that someone near the sensor cuts in
     /// two, a piece of it behind the table): a region not bigger than anyone with at least
-    /// [`ON_SURFACE_SHARE`] of its points on the plane of one that is (in
+    /// [`ON_SURFACE_SHARE`] of its points on the plane of one that is and shows more surface
+    /// than anyone ([`MAX_AREA_MM2`]; in
     /// [`Scratch::oversized`], its plane in [`Scratch::planes`]) is marked bigger than anyone
     /// too, with that plane, and is taken apart the same way. Someone apart from a wall has
     /// none of their points on its plane; someone touching it is one region with it. (Every
     /// other pixel of every other row, as for the planes.)
-    fn pieces_of_surfaces(&mut self, w: usize) {
+    fn pieces_of_surfaces(&mut self, w: usize, fx: f64, fy: f64) {
         let s = &mut self.scratch;
         s.surfaces.clear();
+        // Only those that show more surface than anyone: the plane of a sliver (a corner of
+        // wall at the top of the view, higher than anyone) is not known well enough to run
+        // on through the room.
         s.surfaces.extend(
             s.oversized
                 .iter()
+                .zip(&self.regions)
                 .enumerate()
-                .filter(|(_, o)| **o)
+                .filter(|(_, (o, r))| **o && r.area_mm2(fx, fy) > MAX_AREA_MM2)
                 .map(|(label, _)| label),
         );
         // Only regions whose points may reach a surface's plane are looked at: by Chebyshev's
