@@ -526,12 +526,9 @@ fn a_walker_mostly_hidden_behind_someone_is_held_whole_not_read_from_what_shows(
     let who = |users: &[rigmap::track::TrackedUser]| {
         users
             .iter()
-            .map(|u| {
-                format!(
-                    "user {} at {:.2} m",
-                    u.id,
-                    u.sensor_joints()["torso"][2] / 1000.0
-                )
+            .map(|u| match u.sensor_joints().get("torso") {
+                Some(t) => format!("user {} at {:.2} m", u.id, t[2] / 1000.0),
+                None => format!("user {}", u.id),
             })
             .collect::<Vec<_>>()
             .join(", ")
