@@ -191,16 +191,21 @@ impl Region {
     /// The plane that fits the region's points best: the least eigenvector of their second
     /// moments, through their mean.
     fn plane(&self) -> FittedPlane {
-        let n = self.pixels.max(1) as f64;
         let mean = self.middle().coords;
-        let spread = self.moments / n - mean * mean.transpose();
-        let eigen = spread.symmetric_eigen();
+        let eigen = self.spread().symmetric_eigen();
         let k = eigen.eigenvalues.imin();
         FittedPlane {
             normal: eigen.eigenvectors.column(k).into_owned(),
             mean,
-            margin: OFF_PLANE_NOISES * noise_mm(mean.z) + OFF_PLANE_MM,
+            margin: off_plane_margin(mean.z),
         }
+    }
+
+    /// The second moments of the region's points about their mean (their covariance).
+    fn spread(&self) -> nalgebra::Matrix3<f64> {
+        let n = self.pixels.max(1) as f64;
+        let mean = self.middle().coords;
+        self.moments / n - mean * mean.transpose()
     }
 
     fn add(&mut self, p: &Point3<f64>, height: f64, u: usize, v: usize) {
@@ -356,6 +361,11 @@ const MIN_OFF_PLANE_SHARE: f64 = 0.03;
 /// growing with the square of the depth (Khoshelham and Elberink 2012).
 fn noise_mm(z: f64) -> f64 {
     1e-6 * z * z
+}
+
+/// How far off a plane, at depth `z` mm, a point stands clearly off it (mm).
+fn off_plane_margin(z: f64) -> f64 {
+    OFF_PLANE_NOISES * noise_mm(z) + OFF_PLANE_MM
 }
 
 /// At most this share of a region's rows may hold it in the column where it is cut in two.
@@ -666,7 +676,7 @@ impl Segmenter {
     /// its points that do; `None` when it has too few.
     fn most_points_plane(&mut self, label: usize, w: usize) -> Option<(FittedPlane, f64)> {
         let r = &self.regions[label];
-        let margin = r.plane().margin;
+        let margin = off_plane_margin(r.middle().z);
         let sample = &mut self.scratch.sample;
         sample.clear();
         for v in (r.rows.0..=r.rows.1).step_by(4) {
@@ -745,11 +755,9 @@ impl Segmenter {
                     && r.pixels >= 30
                     && s.surfaces.iter().any(|&k| {
                         let plane = &s.planes[k];
-                        let n = r.pixels as f64;
-                        let mean = r.middle().coords;
                         let spread = plane
                             .normal
-                            .dot(&((r.moments / n - mean * mean.transpose()) * plane.normal))
+                            .dot(&(r.spread() * plane.normal))
                             .max(0.0)
                             .sqrt();
                         plane.distance(&r.middle()) - plane.margin <= REACH_SPREADS * spread
