@@ -55,6 +55,52 @@ fn pcls_five_people_are_five_people() {
     assert_eq!(ids.len(), 5);
 }
 
+#[test]
+fn the_desk_a_real_kinect_stands_on_is_no_floor_and_the_two_seated_at_it_are_found() {
+    // A real Kinect v1 on a desk, two people seated at it 0.6–1.2 m away, no floor in view.
+    let mut dump =
+        rigmap::depth::fakenect::Dump::open(&common::third_party("depth/fakenect_desk")).unwrap();
+    let info = dump.info().clone();
+    let (mut floor, mut seg, mut people) = (Floor::default(), Segmenter::default(), Vec::new());
+    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+    let mut users = Vec::new();
+    let mut f = DepthFrame::new(1, 1);
+    let mut frames = 0;
+    while dump.next_frame(&mut f).unwrap() {
+        frames += 1;
+        // The desk is the lowest surface in view, and flat: it was taken for the floor, and
+        // the two, their heads 0.5–0.6 m above it, were lower than anyone stands.
+        let plane = floor.update(&info, &f);
+        assert_eq!(plane, None, "frame {}", f.seq);
+        let table = floor.table().expect("the desk");
+        assert!(
+            (30.0..200.0).contains(&table.offset_mm) && table.normal.y > 0.9,
+            "{table:?}"
+        );
+        seg.stand_on(floor.table());
+        seg.segment(&info, &f, plane, f.time_s, &mut people);
+        tracker.track(&info, &f, &mut users);
+    }
+    assert_eq!(frames, 6);
+    for p in &people {
+        eprintln!("{p:?}");
+    }
+    // The two seated, each apart from the desk before them: the desk fills the lower third of
+    // the view, and with it one of them reached row 456 of 480.
+    let near: Vec<_> = people.iter().filter(|p| p.centroid.z < 1500.0).collect();
+    assert_eq!(near.len(), 2, "{people:?}");
+    for p in &near {
+        assert!(p.rows.1 < 320, "{p:?}");
+    }
+    // The tracker finds them too, each with a skeleton.
+    let torsos: Vec<f64> = users
+        .iter()
+        .filter_map(|u| u.sensor_joints().get("torso").map(|t| t[2]))
+        .filter(|&z| z < 1500.0)
+        .collect();
+    assert_eq!(torsos.len(), 2, "{users:?}");
+}
+
 /// CesiumMan waving, as the tracker's tests take them.
 const WAVING: (&str, &str) = (
     "gltf/CesiumMan.glb",

@@ -196,6 +196,7 @@ impl Tracker for Extrema {
             self.previous = vec![0; n];
         }
         let plane = self.floor.update(info, frame);
+        self.segmenter.stand_on(self.floor.table());
         let mut people = std::mem::take(&mut self.people);
         self.segmenter
             .segment(info, frame, plane, frame.time_s, &mut people);

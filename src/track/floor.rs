@@ -15,6 +15,11 @@
 //! fit close to the current floor (within 5° and 10 cm) is blended in by a tenth; a different
 //! one replaces it only after 15 fits in a row agree (the sensor was moved; while one is being
 //! confirmed, every frame is fitted). Buffers are sized at the first frame.
+//!
+//! A plane fitted less than [`MIN_DROP_MM`] below the sensor is no floor: nothing in view lies
+//! under it, but the sensor stands on it (a Kinect on a desk, people seated at the desk, no
+//! floor in view). It is kept as the table ([`Floor::table`]), fitted again every fourth frame,
+//! and people are looked for above it; heights above it are not heights above a floor.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
@@ -169,10 +174,17 @@ fn refit(plane: &Plane, points: &[Point3<f64>]) -> Option<Plane> {
 const REFITS: usize = 3;
 const SPREADS: f64 = 2.5;
 
+/// A plane fitted less than this far (mm) below the sensor is no floor: it is the table the
+/// sensor stands on (a sensor set up to see people whole stands 0.6–1.8 m above the floor, the
+/// synthetic one 0.9 m; on the real desk recording, 7–11 cm above the desk, no floor in view).
+pub const MIN_DROP_MM: f64 = 300.0;
+
 /// The floor as it is kept over time.
 #[derive(Debug, Default)]
 pub struct Floor {
     plane: Option<Plane>,
+    /// With no floor in view, the table the sensor stands on, as last fitted.
+    table: Option<Plane>,
     /// A different floor, and how many frames in a row have agreed on it.
     candidate: Option<(Plane, u32)>,
     points: Vec<Point3<f64>>,
@@ -190,17 +202,31 @@ impl Floor {
         self.plane
     }
 
-    /// Fits this frame (or, for a floor already found, every [`FIT_EVERY`]th) and folds the
-    /// fit in.
+    /// With no floor found, the table the sensor stands on, if it sees one: a plane fitted
+    /// less than [`MIN_DROP_MM`] below it.
+    pub fn table(&self) -> Option<Plane> {
+        self.table.filter(|_| self.plane.is_none())
+    }
+
+    /// Fits this frame (or, for a floor or a table already found, every [`FIT_EVERY`]th) and
+    /// folds the fit in.
     pub fn update(&mut self, info: &DepthInfo, frame: &DepthFrame) -> Option<Plane> {
         self.since_fit += 1;
-        if self.plane.is_some() && self.candidate.is_none() && self.since_fit < FIT_EVERY {
+        if (self.plane.is_some() || self.table.is_some())
+            && self.candidate.is_none()
+            && self.since_fit < FIT_EVERY
+        {
             return self.plane;
         }
         self.since_fit = 0;
         let Some(fitted) = fit(info, frame, &mut self.points) else {
             return self.plane;
         };
+        if fitted.offset_mm < MIN_DROP_MM {
+            // (A plane above the sensor is neither.)
+            self.table = Some(fitted).filter(|t| t.offset_mm > 0.0);
+            return self.plane;
+        }
         let close = |a: &Plane, b: &Plane| {
             a.angle_deg(b) <= 5.0 && (a.offset_mm - b.offset_mm).abs() <= 100.0
         };

@@ -1,7 +1,7 @@
 //! People in a depth frame: connected regions standing on the floor, with ids kept over time.
 //!
-//! Per frame: the pixels more than 8 cm above the floor (all pixels, when no floor is known)
-//! are joined into 4-connected regions wherever neighbouring depths are continuous (within
+//! Per frame: the pixels more than 8 cm above the floor (all pixels, when no floor is known;
+//! those more than 8 cm above the table the sensor stands on, when it sees one) are joined into 4-connected regions wherever neighbouring depths are continuous (within
 //! 4 cm + 4% of the depth). A region is a person when it is person-sized: its top 0.9–2.4 m
 //! above the floor (without a floor: at least 0.4 m tall), at most 1.3 m across, and at least
 //! as many pixels as a person 5 m away would fill, and not flat: at least 3% of its points
@@ -237,6 +237,8 @@ pub struct Segmenter {
     open: Vec<bool>,
     /// Whether this frame's heights are above a known floor.
     floored: bool,
+    /// With no floor known, the table the sensor stands on ([`Segmenter::stand_on`]).
+    table: Option<Plane>,
     /// Per pixel, whose it was in the last frame: 1 + the index in `owners` of the person
     /// reported whose region held it (0: no one's), and its depth then
     /// ([`Segmenter::keep_continuing`]).
@@ -432,6 +434,13 @@ impl Segmenter {
         &self.points
     }
 
+    /// With no floor in view, the table the sensor stands on (people seated at it, the sensor
+    /// on it): what lies on it or under it is no one. The next frames are segmented above it,
+    /// until a floor is known.
+    pub fn stand_on(&mut self, table: Option<Plane>) {
+        self.table = table;
+    }
+
     /// Finds the people in `frame` (at `time_s`), standing on `floor`.
     pub fn segment(
         &mut self,
@@ -473,10 +482,15 @@ impl Segmenter {
         for (b, &d) in self.background.iter_mut().zip(&frame.depth_mm) {
             *b = (*b).max(d);
         }
+        let table = self.table.filter(|_| floor.is_none());
         for (i, open) in self.open.iter_mut().enumerate() {
-            *open = match floor {
-                Some(_) => self.heights[i] > ABOVE_FLOOR_MM,
-                None => self.heights[i] > f64::NEG_INFINITY,
+            *open = match (floor, table) {
+                (Some(_), _) => self.heights[i] > ABOVE_FLOOR_MM,
+                (None, Some(t)) => {
+                    self.heights[i] > f64::NEG_INFINITY
+                        && (t.height_mm(&self.points[i]) > ABOVE_FLOOR_MM)
+                }
+                (None, None) => self.heights[i] > f64::NEG_INFINITY,
             };
         }
         self.regions.clear();
