@@ -49,6 +49,13 @@ impl Plane {
 }
 
 const ITERATIONS: usize = 300;
+/// A floor holds at least this share of the points sampled (its score: those on it, less ten
+/// for each clearly under it).
+const FLOOR_SHARE: f64 = 0.05;
+/// A table the sensor stands on fills much of the lower view: it holds at least this share (on
+/// the real desk recording 22–26%; a performer's arms held out level at the sensor's height,
+/// taken for it at 1.5 m, 8%).
+const TABLE_SHARE: f64 = 0.15;
 const MAX_TILT_DEG: f64 = 35.0;
 const STEP: usize = 4;
 
@@ -56,8 +63,17 @@ fn tolerance_mm(p: &Point3<f64>) -> f64 {
     15.0 + 0.01 * p.z
 }
 
-/// Fits the floor to one frame; `None` when no floor-like plane holds enough points.
-pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) -> Option<Plane> {
+/// The floor fitted to one frame, if a floor-like plane holds enough points, and the table the
+/// sensor stands on, if one does (a plane less than [`MIN_DROP_MM`] below the sensor).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Fit {
+    pub floor: Option<Plane>,
+    pub table: Option<Plane>,
+}
+
+/// Fits the floor, and the table the sensor stands on, to one frame: the best plane of each
+/// kind, each refitted.
+pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) -> Fit {
     let (w, h) = (usize::from(frame.width), usize::from(frame.height));
     points.clear();
     for v in (h * 2 / 5..h).step_by(STEP) {
@@ -69,11 +85,12 @@ pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) 
         }
     }
     if points.len() < 50 {
-        return None;
+        return Fit::default();
     }
     let mut rng = fastrand::Rng::with_seed(0x5EED);
     let min_up = MAX_TILT_DEG.to_radians().cos();
-    let mut best: Option<(i64, Plane)> = None;
+    // The best floor, and the best table.
+    let mut best: [Option<(i64, Plane)>; 2] = [None, None];
     for _ in 0..ITERATIONS {
         let (a, b, c) = (
             points[rng.usize(..points.len())],
@@ -95,6 +112,12 @@ pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) 
             normal: n,
             offset_mm: -n.dot(&a.coords),
         };
+        // (A plane above the sensor is neither.)
+        let kind = match plane.offset_mm {
+            o if o >= MIN_DROP_MM => 0,
+            o if o > 0.0 => 1,
+            _ => continue,
+        };
         let (mut inliers, mut below) = (0i64, 0i64);
         for p in points.iter() {
             let e = plane.height_mm(p);
@@ -105,15 +128,24 @@ pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) 
             }
         }
         let score = inliers - 10 * below;
-        if best.is_none_or(|(s, _)| score > s) {
-            best = Some((score, plane));
+        if best[kind].is_none_or(|(s, _)| score > s) {
+            best[kind] = Some((score, plane));
         }
     }
-    let (score, plane) = best?;
-    if score < (points.len() as i64) / 20 {
-        return None;
+    let enough = [
+        (points.len() as f64 * FLOOR_SHARE) as i64,
+        (points.len() as f64 * TABLE_SHARE) as i64,
+    ];
+    let [floor, table] = [0, 1].map(|kind| {
+        best[kind]
+            .filter(|(score, _)| *score >= enough[kind])
+            .and_then(|(_, plane)| refit(&plane, points))
+    });
+    Fit {
+        // A refit may move a plane across the line between the two kinds.
+        floor: floor.filter(|p| p.offset_mm >= MIN_DROP_MM),
+        table: table.filter(|p| (0.0..MIN_DROP_MM).contains(&p.offset_mm)),
     }
-    refit(&plane, points)
 }
 
 /// How far the sensor's depth may put a point of `plane` off it: its noise and its steps along
@@ -219,14 +251,11 @@ impl Floor {
             return self.plane;
         }
         self.since_fit = 0;
-        let Some(fitted) = fit(info, frame, &mut self.points) else {
+        let fit = fit(info, frame, &mut self.points);
+        self.table = fit.table;
+        let Some(fitted) = fit.floor else {
             return self.plane;
         };
-        if fitted.offset_mm < MIN_DROP_MM {
-            // (A plane above the sensor is neither.)
-            self.table = Some(fitted).filter(|t| t.offset_mm > 0.0);
-            return self.plane;
-        }
         let close = |a: &Plane, b: &Plane| {
             a.angle_deg(b) <= 5.0 && (a.offset_mm - b.offset_mm).abs() <= 100.0
         };

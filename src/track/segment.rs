@@ -125,6 +125,11 @@ struct Track {
     frames: u32,
     /// When first seen.
     born_s: f64,
+    /// Whether seen standing above a known floor (their top at least [`MIN_TOP_MM`] up): only
+    /// they are kept bent low ([`Segmenter::keep_low`]). A table found as someone while no
+    /// floor was known (the first frames of a bent performer, whose back the floor's fit took
+    /// for the table the sensor stands on) is not.
+    stood: bool,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -393,6 +398,8 @@ const PIECE_SHARE: f64 = 0.35;
 const PIECE_REACH_MM: f64 = 1000.0;
 /// The top of a person (above a known floor) is at least this high.
 const MIN_TOP_MM: f64 = 900.0;
+/// A person's pixels reach at least this far from top to bottom.
+const MIN_EXTENT_MM: f64 = 400.0;
 /// The people of the last frame whose pixels [`Segmenter::keep_continuing`] follows.
 const MAX_OWNERS: usize = 8;
 /// A pixel nearer or farther than this from its depth in the last frame is no longer the same
@@ -629,8 +636,12 @@ impl Segmenter {
         shaped.clear();
         for (label, r) in self.regions.iter().enumerate() {
             let tall = match floor {
-                Some(_) => (MIN_TOP_MM..=2400.0).contains(&r.hi_h),
-                None => r.hi_h - r.lo_h >= 400.0,
+                Some(_) => {
+                    (MIN_TOP_MM..=2400.0).contains(&r.hi_h)
+                        && (std::env::var_os("RIGMAP_EXTENT").is_none()
+                            || r.hi_h - r.lo_h >= MIN_EXTENT_MM)
+                }
+                None => r.hi_h - r.lo_h >= MIN_EXTENT_MM,
             };
             // Shaped like someone, with the pixels of someone, or of a walker far off
             // ([`Segmenter::find_walkers`]).
@@ -1238,7 +1249,7 @@ impl Segmenter {
         into.clear();
         into.extend(0..n as u32);
         for t in &self.tracks {
-            if t.seen_s != last_s || t.frames < CONFIRM_FRAMES {
+            if t.seen_s != last_s || t.frames < CONFIRM_FRAMES || !t.stood {
                 continue;
             }
             let near = |r: &Region| (ground(&r.middle()) - t.predicted(time_s)).norm() <= MATCH_MM;
@@ -1722,7 +1733,15 @@ impl Segmenter {
                     seen_s: time_s,
                     frames: if beside_known { 1 } else { CONFIRM_FRAMES },
                     born_s: time_s,
+                    stood: false,
                 });
+            }
+        }
+        if self.floored {
+            for p in people.iter().filter(|p| p.top_mm >= MIN_TOP_MM) {
+                if let Some(t) = self.tracks.iter_mut().find(|t| t.id == p.id) {
+                    t.stood = true;
+                }
             }
         }
         // Someone not yet reported who was not seen in this frame starts again.
