@@ -136,9 +136,13 @@ pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) 
         (points.len() as f64 * FLOOR_SHARE) as i64,
         (points.len() as f64 * TABLE_SHARE) as i64,
     ];
+    // The floor where it holds as many points as the table or more (the points under a table
+    // count against it: a floor in view makes it no table), else the table.
+    let score = |kind: usize| best[kind].map_or(i64::MIN, |(s, _)| s);
+    let wins = [score(0) >= score(1), score(1) > score(0)];
     let [floor, table] = [0, 1].map(|kind| {
         best[kind]
-            .filter(|(score, _)| *score >= enough[kind])
+            .filter(|(score, _)| wins[kind] && *score >= enough[kind])
             .and_then(|(_, plane)| refit(&plane, points))
     });
     Fit {
