@@ -288,3 +288,60 @@ impl Floor {
         self.plane
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A room seen from a sensor `desk_mm` above a desk that stands before it over the columns
+    /// `desk_columns` (from 0.5 m out to 1.5 m), the floor 0.9 m below the sensor, a wall 4 m
+    /// away.
+    fn room(desk_mm: f64, desk_columns: std::ops::Range<usize>) -> (DepthInfo, DepthFrame) {
+        let info = crate::track::test_info();
+        let (w, h) = (usize::from(info.width), usize::from(info.height));
+        let (fy, cy) = (info.intrinsics.fy, info.intrinsics.cy);
+        let mut f = DepthFrame::new(info.width, info.height);
+        for v in 0..h {
+            // Where the pixel's ray meets a level plane `below` mm under the sensor.
+            let meets = |below: f64| (v as f64 > cy).then(|| below * fy / (v as f64 - cy));
+            for u in 0..w {
+                let desk = meets(desk_mm)
+                    .filter(|_| desk_columns.contains(&u))
+                    .filter(|&z| z <= 1500.0);
+                let z = match desk {
+                    Some(z) if z < 500.0 => 0.0,
+                    Some(z) => z,
+                    None => meets(900.0).map_or(4000.0, |z| z.min(4000.0)),
+                };
+                f.depth_mm[v * w + u] = z as u16;
+            }
+        }
+        (info, f)
+    }
+
+    #[test]
+    fn a_desk_just_under_the_sensor_is_the_table_it_stands_on_and_no_floor() {
+        let (info, f) = room(80.0, 0..320);
+        let fit = fit(&info, &f, &mut Vec::new());
+        assert_eq!(fit.floor, None, "{fit:?}");
+        let table = fit.table.expect("the desk");
+        assert!((table.offset_mm - 80.0).abs() < 5.0, "{table:?}");
+        assert!(table.normal.y > 0.999, "{table:?}");
+        let mut floor = Floor::default();
+        assert_eq!(floor.update(&info, &f), None);
+        assert_eq!(floor.table(), fit.table);
+    }
+
+    #[test]
+    fn with_the_floor_in_view_beside_the_desk_the_floor_is_the_floor_and_there_is_no_table() {
+        // The floor's points lie 82 cm under the desk's plane, and count against it.
+        let (info, f) = room(80.0, 0..100);
+        let fit = fit(&info, &f, &mut Vec::new());
+        let floor = fit.floor.expect("the floor");
+        assert!((floor.offset_mm - 900.0).abs() < 10.0, "{floor:?}");
+        assert_eq!(fit.table, None, "{fit:?}");
+        let mut kept = Floor::default();
+        assert_eq!(kept.update(&info, &f), fit.floor);
+        assert_eq!(kept.table(), None);
+    }
+}

@@ -2595,6 +2595,30 @@ mod tests {
     }
 
     #[test]
+    fn a_barrel_found_before_the_floor_was_known_is_no_one_bent_low_once_it_is() {
+        let info = info();
+        let mut people = Vec::new();
+        // A barrel 75 cm high and 60 cm across, 2.5 m away: with no floor known, tall enough
+        // for someone (0.4 m from top to bottom), and round, not flat.
+        let mut barrel = DepthFrame::new(320, 240);
+        block(
+            &mut barrel,
+            (-300.0, 300.0),
+            (0.0, 750.0),
+            2500.0,
+            round(30.0),
+        );
+        let mut seg = Segmenter::default();
+        seg.segment(&info, &barrel, None, 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
+        // Then the floor is found: lower than anyone stands, and never seen standing.
+        for k in 1..4 {
+            seg.segment(&info, &barrel, Some(floor()), k as f64 / 30.0, &mut people);
+            assert!(people.is_empty(), "frame {k}: {people:?}");
+        }
+    }
+
+    #[test]
     fn someone_known_who_bends_low_towards_the_sensor_is_still_themselves() {
         let info = info();
         let mut people = Vec::new();
