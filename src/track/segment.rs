@@ -1,10 +1,11 @@
 //! People in a depth frame: connected regions standing on the floor, with ids kept over time.
 //!
 //! Per frame: the pixels more than 8 cm above the floor (all pixels, when no floor is known;
-//! those more than 8 cm above the table the sensor stands on, when it sees one) are joined into 4-connected regions wherever neighbouring depths are continuous (within
-//! 4 cm + 4% of the depth). A region is a person when it is person-sized: its top 0.9–2.4 m
-//! above the floor (without a floor: at least 0.4 m tall), at most 1.3 m across, and at least
-//! as many pixels as a person 5 m away would fill, and not flat: at least 3% of its points
+//! those more than 8 cm above the table the sensor stands on, when it sees one) are joined
+//! into 4-connected regions wherever neighbouring depths are continuous (within 4 cm + 4% of
+//! the depth). A region is a person when it is person-sized: its top 0.9–2.4 m above the floor,
+//! at least 0.4 m from top to bottom (with a floor or without), at most 1.3 m across, and at
+//! least as many pixels as a person 5 m away would fill, and not flat: at least 3% of its points
 //! stand clearly off the plane that fits it best (a piece of wall seen between people is flat
 //! but for the sensor's noise; a person's head, arms and chest are not). A region wider than a
 //! person (people side by side, touching) is cut between their heads (peaks of the outline with
@@ -398,7 +399,11 @@ const PIECE_SHARE: f64 = 0.35;
 const PIECE_REACH_MM: f64 = 1000.0;
 /// The top of a person (above a known floor) is at least this high.
 const MIN_TOP_MM: f64 = 900.0;
-/// A person's pixels reach at least this far from top to bottom.
+/// A person's pixels reach at least this far from top to bottom, with a floor known or not: a
+/// piece of someone on its own (an arm hanging from someone bent double at 1.5 m, 18 cm from
+/// top to bottom and a metre above the floor) is no one. Over the 936 takes of the sweep, the
+/// single takes' frames with a user who is no one went from 0.046% to 0.015%, the crossings'
+/// from 0.30% to 0.28%.
 const MIN_EXTENT_MM: f64 = 400.0;
 /// The people of the last frame whose pixels [`Segmenter::keep_continuing`] follows.
 const MAX_OWNERS: usize = 8;
@@ -637,9 +642,7 @@ impl Segmenter {
         for (label, r) in self.regions.iter().enumerate() {
             let tall = match floor {
                 Some(_) => {
-                    (MIN_TOP_MM..=2400.0).contains(&r.hi_h)
-                        && (std::env::var_os("RIGMAP_EXTENT").is_none()
-                            || r.hi_h - r.lo_h >= MIN_EXTENT_MM)
+                    (MIN_TOP_MM..=2400.0).contains(&r.hi_h) && r.hi_h - r.lo_h >= MIN_EXTENT_MM
                 }
                 None => r.hi_h - r.lo_h >= MIN_EXTENT_MM,
             };
@@ -2592,6 +2595,33 @@ mod tests {
             seg.segment(&info, f, None, k as f64 / 30.0, &mut people);
         }
         assert_eq!(people.len(), 2, "{people:?}");
+    }
+
+    #[test]
+    fn a_piece_of_someone_floating_a_metre_up_is_no_one_by_itself() {
+        // 18 cm from top to bottom, from 1 m up, 60 cm across, round: as high as anyone's top,
+        // with the pixels of someone 5 m away, but no one stands there.
+        let mut piece = DepthFrame::new(320, 240);
+        block(
+            &mut piece,
+            (-300.0, 300.0),
+            (1000.0, 1180.0),
+            2500.0,
+            round(30.0),
+        );
+        let mut people = Vec::new();
+        Segmenter::default().segment(&info(), &piece, Some(floor()), 0.0, &mut people);
+        assert!(people.is_empty(), "{people:?}");
+        // Someone standing there is someone.
+        block(
+            &mut piece,
+            (-250.0, 250.0),
+            (0.0, 1000.0),
+            2500.0,
+            round(25.0),
+        );
+        Segmenter::default().segment(&info(), &piece, Some(floor()), 0.0, &mut people);
+        assert_eq!(people.len(), 1, "{people:?}");
     }
 
     #[test]
