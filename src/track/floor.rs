@@ -16,10 +16,12 @@
 //! one replaces it only after 15 fits in a row agree (the sensor was moved; while one is being
 //! confirmed, every frame is fitted). Buffers are sized at the first frame.
 //!
-//! A plane fitted less than [`MIN_DROP_MM`] below the sensor is no floor: nothing in view lies
-//! under it, but the sensor stands on it (a Kinect on a desk, people seated at the desk, no
-//! floor in view). It is kept as the table ([`Floor::table`]), fitted again every fourth frame,
-//! and people are looked for above it; heights above it are not heights above a floor.
+//! A plane less than [`MIN_DROP_MM`] below the sensor is no floor: the floor is the best plane
+//! lower than that, and the best plane nearer the sensor, where it holds more points than the
+//! floor and at least [`TABLE_SHARE`] of those sampled, is the table the sensor stands on (a
+//! Kinect on a desk, people seated at it, no floor in view: [`Floor::table`]). It is fitted
+//! again every fourth frame, and people are looked for above it; heights above it are not
+//! heights above a floor.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 

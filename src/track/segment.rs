@@ -128,8 +128,8 @@ struct Track {
     born_s: f64,
     /// Whether seen standing above a known floor (their top at least [`MIN_TOP_MM`] up): only
     /// they are kept bent low ([`Segmenter::keep_low`]). A table found as someone while no
-    /// floor was known (the first frames of a bent performer, whose back the floor's fit took
-    /// for the table the sensor stands on) is not.
+    /// floor was known (in the first frame of a take whose floor the fit missed: a performer
+    /// 1.5 m away hid most of it) is not.
     stood: bool,
 }
 
@@ -500,7 +500,7 @@ impl Segmenter {
                 (Some(_), _) => self.heights[i] > ABOVE_FLOOR_MM,
                 (None, Some(t)) => {
                     self.heights[i] > f64::NEG_INFINITY
-                        && (t.height_mm(&self.points[i]) > ABOVE_FLOOR_MM)
+                        && t.height_mm(&self.points[i]) > ABOVE_FLOOR_MM
                 }
                 (None, None) => self.heights[i] > f64::NEG_INFINITY,
             };
