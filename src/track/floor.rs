@@ -114,12 +114,7 @@ pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) 
             normal: n,
             offset_mm: -n.dot(&a.coords),
         };
-        // (A plane above the sensor is neither.)
-        let kind = match plane.offset_mm {
-            o if o >= MIN_DROP_MM => 0,
-            o if o > 0.0 => 1,
-            _ => continue,
-        };
+        let Some(kind) = kind(&plane) else { continue };
         let (mut inliers, mut below) = (0i64, 0i64);
         for p in points.iter() {
             let e = plane.height_mm(p);
@@ -149,8 +144,18 @@ pub fn fit(info: &DepthInfo, frame: &DepthFrame, points: &mut Vec<Point3<f64>>) 
     });
     Fit {
         // A refit may move a plane across the line between the two kinds.
-        floor: floor.filter(|p| p.offset_mm >= MIN_DROP_MM),
-        table: table.filter(|p| (0.0..MIN_DROP_MM).contains(&p.offset_mm)),
+        floor: floor.filter(|p| kind(p) == Some(0)),
+        table: table.filter(|p| kind(p) == Some(1)),
+    }
+}
+
+/// Which a plane may be: 0, the floor (at least [`MIN_DROP_MM`] below the sensor); 1, the table
+/// the sensor stands on (nearer); `None` for a plane above the sensor, neither.
+fn kind(plane: &Plane) -> Option<usize> {
+    match plane.offset_mm {
+        o if o >= MIN_DROP_MM => Some(0),
+        o if o > 0.0 => Some(1),
+        _ => None,
     }
 }
 
