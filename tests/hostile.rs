@@ -124,10 +124,16 @@ fn a_reload_of_a_huge_armature_never_stalls_the_frame_loop_or_the_e_stop() {
     .unwrap();
     let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
     r.wait_log("running", Duration::from_secs(20));
-    // 40,000 bones: seconds of loading and mapping, all on the reload's worker.
+    // Seconds of loading and mapping, all on the reload's worker: 40,000 bones in a debug build,
+    // ten times as many in an optimised one, which loads them about ten times faster.
+    let huge = if cfg!(debug_assertions) {
+        40_000
+    } else {
+        400_000
+    };
     std::fs::write(
         &config,
-        chain_config(&dir, 40_000, &pts, port, [1000.0, 2000.0]),
+        chain_config(&dir, huge, &pts, port, [1000.0, 2000.0]),
     )
     .unwrap();
     while out.recv(&mut [0u8; 65_536]).is_ok() {}
