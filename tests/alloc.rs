@@ -326,7 +326,8 @@ fn the_open_tracker_allocates_nothing_in_steady_state() {
 
     // Two people, one waving, one walking, at 320x240: the floor, the segmentation with its
     // joins and splits, the ids, the extrema and the outline all run.
-    let dir = scratch("alloc", "tracker");
+    let tmp = scratch("alloc", "tracker");
+    let dir = tmp.path();
     let take = dir.join("two.rdepth");
     let person = |motion: &str| Person {
         body: root().join("tests/data/gltf/CesiumMan.glb"),
@@ -377,5 +378,5 @@ fn the_open_tracker_allocates_nothing_in_steady_state() {
         frames.len()
     );
     assert_eq!(tracked, seen);
-    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
 }

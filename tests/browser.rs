@@ -91,7 +91,7 @@ fn chromium_shows_the_show_and_its_estop_stops_the_servos() {
             "--remote-debugging-port=0",
             "--window-size=1280,1200",
         ])
-        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("--user-data-dir={}", profile.path().display()))
         .arg("about:blank")
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
@@ -182,7 +182,8 @@ fn chromium_shows_the_show_and_its_estop_stops_the_servos() {
     let png = base64::engine::general_purpose::STANDARD
         .decode(shot["data"].as_str().unwrap())
         .unwrap();
-    let path = scratch("browser", "shot").join("live-view.png");
+    // The screenshot stays for whoever looks, one file written over by each run.
+    let path = std::env::temp_dir().join("rigmap-live-view.png");
     std::fs::write(&path, &png).unwrap();
     if let Some(dir) = std::env::var_os("RIGMAP_SCREENSHOT_DIR") {
         std::fs::write(std::path::Path::new(&dir).join("live-view.png"), &png).unwrap();
@@ -231,6 +232,4 @@ fn chromium_shows_the_show_and_its_estop_stops_the_servos() {
     let _ = browser.wait();
     r.signal("TERM");
     r.wait_exit(Duration::from_secs(10));
-    // Chromium's profile is a few megabytes; the screenshot stays for whoever looks.
-    let _ = std::fs::remove_dir_all(&profile);
 }

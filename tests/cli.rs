@@ -3,7 +3,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use common::*;
@@ -23,10 +23,8 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigmap-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn scratch(name: &str) -> tempfile::TempDir {
+    common::scratch("cli", name)
 }
 
 fn s(p: &Path) -> &str {
@@ -163,7 +161,8 @@ fn explain_names_the_runner_up() {
 
 #[test]
 fn svg_draws_both_skeletons_with_every_name() {
-    let dir = tmp("svg");
+    let tmp = scratch("svg");
+    let dir = tmp.path();
     let file = dir.join("dog.svg");
     let o = rigmap(&["map", "--svg", s(&file), s(&armature("dog.toml"))]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -181,7 +180,6 @@ fn svg_draws_both_skeletons_with_every_name() {
     }
     // 17 armature bones + 19 human bones, each a line.
     assert_eq!(svg.matches("<line x1").count(), 17 + 19 + 1);
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -200,7 +198,8 @@ fn skeleton_option_switches_profiles() {
 
 #[test]
 fn write_pins_the_mapping_and_keeps_comments() {
-    let dir = tmp("write");
+    let tmp = scratch("write");
+    let dir = tmp.path();
     let config = dir.join("puppet.toml");
     std::fs::copy(armature("dog.toml"), dir.join("dog.toml")).unwrap();
     std::fs::write(
@@ -259,7 +258,6 @@ fn write_pins_the_mapping_and_keeps_comments() {
     assert!(text.contains("file = \"../dog.toml\""), "{text}");
     let o = rigmap(&["map", s(&fresh)]);
     assert!(o.status.success(), "{}", stderr(&o));
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -272,7 +270,8 @@ fn errors_name_the_file_and_exit_non_zero() {
         stderr(&o)
     );
 
-    let dir = tmp("errors");
+    let tmp = scratch("errors");
+    let dir = tmp.path();
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[armature]\n[[armature.bone]]\nname = \"a\"\ntail = [0, 1, 0]\n[[armature.bone]]\nname = \"b\"\nparent = \"c\"\ntail = [0, 2, 0]\n").unwrap();
     let o = rigmap(&["map", s(&bad)]);
@@ -290,7 +289,6 @@ fn errors_name_the_file_and_exit_non_zero() {
         "{}",
         stderr(&o)
     );
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -420,7 +418,8 @@ fn retarget_summary_and_errors() {
         stderr(&o)
     );
 
-    let dir = tmp("retarget-config");
+    let tmp = scratch("retarget-config");
+    let dir = tmp.path();
     let cfg = dir.join("r.toml");
     std::fs::write(
         &cfg,
@@ -443,13 +442,13 @@ fn retarget_summary_and_errors() {
         "{}",
         stderr(&o)
     );
-    std::fs::remove_dir_all(dir).ok();
 }
 
 /// The errors a newcomer meets first say what to write, about what they wrote.
 #[test]
 fn a_newcomers_mistakes_get_errors_that_say_what_to_do() {
-    let dir = tmp("newcomer");
+    let tmp = scratch("newcomer");
+    let dir = tmp.path();
     // Single brackets where the table is a list.
     let cfg = dir.join("single.toml");
     std::fs::write(
@@ -551,7 +550,6 @@ fn a_newcomers_mistakes_get_errors_that_say_what_to_do() {
     let o = child.wait_with_output().unwrap();
     assert!(quiet_end(&o.status), "{:?}: {}", o.status, stderr(&o));
     assert!(stderr(&o).is_empty(), "{}", stderr(&o));
-    std::fs::remove_dir_all(dir).ok();
 }
 
 /// What people expect of a Unix tool: completions bash can use, a man page groff renders, and
@@ -560,7 +558,8 @@ fn a_newcomers_mistakes_get_errors_that_say_what_to_do() {
 fn completions_man_page_and_ports() {
     let o = rigmap(&["completions", "bash"]);
     assert!(o.status.success());
-    let dir = tmp("unix");
+    let tmp = scratch("unix");
+    let dir = tmp.path();
     let script = dir.join("rigmap.bash");
     std::fs::write(&script, &o.stdout).unwrap();
     if let Some(bash) = peer("bash", "apt-get install bash") {
@@ -654,5 +653,4 @@ fn completions_man_page_and_ports() {
         out.contains("ssc32") && out.contains("usb = \"0403:6001\""),
         "{out}"
     );
-    std::fs::remove_dir_all(dir).ok();
 }

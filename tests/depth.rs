@@ -20,7 +20,7 @@ fn rigmap(args: &[&str], env: &[(&str, &Path)]) -> Output {
     c.output().expect("run rigmap")
 }
 
-fn scratch(name: &str) -> PathBuf {
+fn scratch(name: &str) -> tempfile::TempDir {
     common::scratch("depth", name)
 }
 
@@ -89,7 +89,8 @@ fn libfreenects_own_replay_gives_the_same_millimetres() {
     let Some(lib) = fakenect_library() else {
         return;
     };
-    let dir = scratch("fakenect");
+    let tmp = scratch("fakenect");
+    let dir = tmp.path();
     let dump = common::third_party("depth/fakenect_desk");
     let take = dir.join("desk.rdepth");
     // Exactly what Debian's `fakenect DUMP COMMAND` wrapper sets.
@@ -157,7 +158,6 @@ fn libfreenects_own_replay_gives_the_same_millimetres() {
         err.contains("fakenect replay of") && err.contains("tracked by rigmap"),
         "{err}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -200,7 +200,8 @@ fn pcls_five_people_become_a_depth_frame_with_its_camera() {
     let people = row.iter().filter(|&&d| (1700..3100).contains(&d)).count();
     assert!(people > 300, "{people} of 640 pixels on the people");
     // `rigmap sensor --snapshot` draws the people rigmap's tracker finds in it: all five.
-    let dir = scratch("snapshot");
+    let tmp = scratch("snapshot");
+    let dir = tmp.path();
     let png = dir.join("people.png");
     let o = rigmap(
         &[
@@ -216,7 +217,6 @@ fn pcls_five_people_become_a_depth_frame_with_its_camera() {
     assert!(o.status.success(), "{out}");
     assert!(out.contains("snapshot: 5 people tracked"), "{out}");
     assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
-    std::fs::remove_dir_all(&dir).unwrap();
     // A point of the cloud unprojects back onto itself.
     let info = cloud.info();
     let p = info.point(320.0, 240.0, f64::from(f.at(320, 240)));
@@ -226,7 +226,8 @@ fn pcls_five_people_become_a_depth_frame_with_its_camera() {
 
 #[test]
 fn a_depth_recording_replays_what_was_recorded_even_when_cut_off() {
-    let dir = scratch("record");
+    let tmp = scratch("record");
+    let dir = tmp.path();
     let take = dir.join("desk.rdepth");
     let dump = common::third_party("depth/fakenect_desk");
     let spec = format!("replay:{}", dump.display());
@@ -280,12 +281,12 @@ fn a_depth_recording_replays_what_was_recorded_even_when_cut_off() {
         "{out}"
     );
     assert!(err.contains("ends after frame 5"), "{err}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn what_is_not_a_depth_file_is_named() {
-    let dir = scratch("bad");
+    let tmp = scratch("bad");
+    let dir = tmp.path();
     let bad = dir.join("notes.txt");
     std::fs::write(&bad, "hello").unwrap();
     let o = rigmap(&["sensor", "--replay", bad.to_str().unwrap()], &[]);
@@ -325,5 +326,4 @@ fn what_is_not_a_depth_file_is_named() {
         err.contains("broken.pcd: 2 bytes of points, expected 3686400"),
         "{err}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

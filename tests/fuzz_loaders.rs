@@ -9,7 +9,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use common::*;
 use proptest::prelude::*;
@@ -91,16 +91,9 @@ fn mutate(seed: &[u8], mutations: &[Mutation]) -> Vec<u8> {
     b
 }
 
-fn scratch() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigmap-fuzz-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Writes `bytes` as `name` (a name per thread: proptest runs cases one at a time per test,
-/// but the tests run in parallel).
-fn write(name: &str, bytes: &[u8]) -> PathBuf {
-    let p = scratch().join(name);
+/// Writes `bytes` to a scratch file of its own ending in `name`, removed when dropped.
+fn write(name: &str, bytes: &[u8]) -> tempfile::TempPath {
+    let p = scratch_file("fuzz", "case", name);
     std::fs::write(&p, bytes).unwrap();
     p
 }
@@ -321,12 +314,12 @@ proptest! {
         let dump = third_party("depth/fakenect_desk");
         let name = std::fs::read_to_string(dump.join("INDEX.txt")).unwrap();
         let first = name.lines().next().unwrap().to_string();
-        let dir = scratch().join(format!("fuzz_fakenect_{:?}", std::thread::current().id()).replace(['(', ')'], ""));
-        std::fs::create_dir_all(&dir).unwrap();
+        let tmp = scratch("fuzz", "fakenect");
+        let dir = tmp.path();
         std::fs::write(dir.join("INDEX.txt"), format!("{first}\n")).unwrap();
         let frame = mutate(&std::fs::read(dump.join(&first)).unwrap(), &m);
         std::fs::write(dir.join(&first), frame).unwrap();
-        read_depth(&dir)?;
+        read_depth(dir)?;
     }
 
     #[test]

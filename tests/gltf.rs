@@ -102,8 +102,8 @@ fn chooses_a_skin_by_name() {
     let mut doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     doc["skins"].as_array_mut().unwrap().reverse();
-    let dir = std::env::temp_dir().join(format!("rigmap-skins-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = scratch("gltf", "skins");
+    let dir = tmp.path();
     let reversed = dir.join("two_skins_reversed.gltf");
     std::fs::write(&reversed, doc.to_string()).unwrap();
     let largest = Armature::load(&reversed, None).unwrap();
@@ -199,8 +199,8 @@ fn bones_that_deform_nothing_are_helpers_where_the_weights_can_be_read() {
 
     // Where the weights cannot be read (the buffer missing, a compressed primitive), nothing
     // is set aside for it, and the skeleton still loads.
-    let dir = std::env::temp_dir().join(format!("rigmap-weights-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = scratch("gltf", "weights");
+    let dir = tmp.path();
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let alone = dir.join("no_buffer.gltf");

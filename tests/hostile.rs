@@ -4,7 +4,6 @@
 mod common;
 
 use std::net::UdpSocket;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -12,11 +11,8 @@ use std::time::{Duration, Instant};
 use common::run::*;
 use common::*;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigmap-hostile-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn scratch(name: &str) -> tempfile::TempDir {
+    common::scratch("hostile", name)
 }
 
 fn lamp_servo_config(input: u16, pts: &str, extra: &str) -> String {
@@ -43,7 +39,8 @@ fn perform(from: &UdpSocket, to: u16, frames: usize, left_arm_deg: f64) {
 fn a_datagram_of_nested_bundles_is_dropped_and_the_show_goes_on() {
     let input = free_port();
     let (mut board, _slave, pts) = pty();
-    let dir = tmp("nested");
+    let tmp = scratch("nested");
+    let dir = tmp.path();
     let config = dir.join("rigmap.toml");
     std::fs::write(&config, lamp_servo_config(input, &pts, "")).unwrap();
     let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
@@ -74,7 +71,6 @@ fn a_datagram_of_nested_bundles_is_dropped_and_the_show_goes_on() {
     );
     r.signal("TERM");
     assert!(r.wait_exit(Duration::from_secs(10)).success());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// A servo on channel 0 bound to `b0` of a synthetic glTF chain, OSC out to `out`, pulses off
@@ -115,13 +111,10 @@ fn a_reload_of_a_huge_armature_never_stalls_the_frame_loop_or_the_e_stop() {
     out.set_read_timeout(Some(Duration::from_millis(20)))
         .unwrap();
     let port = out.local_addr().unwrap().port();
-    let dir = tmp("huge-reload");
+    let tmp = scratch("huge-reload");
+    let dir = tmp.path();
     let config = dir.join("rigmap.toml");
-    std::fs::write(
-        &config,
-        chain_config(&dir, 50, &pts, port, [1000.0, 2000.0]),
-    )
-    .unwrap();
+    std::fs::write(&config, chain_config(dir, 50, &pts, port, [1000.0, 2000.0])).unwrap();
     let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
     r.wait_log("running", Duration::from_secs(20));
     // Seconds of loading and mapping, all on the reload's worker: 40,000 bones in a debug build,
@@ -133,7 +126,7 @@ fn a_reload_of_a_huge_armature_never_stalls_the_frame_loop_or_the_e_stop() {
     };
     std::fs::write(
         &config,
-        chain_config(&dir, huge, &pts, port, [1000.0, 2000.0]),
+        chain_config(dir, huge, &pts, port, [1000.0, 2000.0]),
     )
     .unwrap();
     while out.recv(&mut [0u8; 65_536]).is_ok() {}
@@ -180,7 +173,6 @@ fn a_reload_of_a_huge_armature_never_stalls_the_frame_loop_or_the_e_stop() {
     assert!(applied.contains("prepared in"), "{applied}");
     r.signal("TERM");
     assert!(r.wait_exit(Duration::from_secs(10)).success());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -188,21 +180,18 @@ fn a_reload_that_narrows_the_limits_eases_in_at_the_slew_limit() {
     let (mut board, _slave, pts) = pty();
     let out = UdpSocket::bind("127.0.0.1:0").unwrap();
     let port = out.local_addr().unwrap().port();
-    let dir = tmp("narrow");
+    let tmp = scratch("narrow");
+    let dir = tmp.path();
     let config = dir.join("rigmap.toml");
     // Neutral at 1800 µs ...
-    let wide = chain_config(&dir, 20, &pts, port, [1600.0, 2000.0]);
+    let wide = chain_config(dir, 20, &pts, port, [1600.0, 2000.0]);
     std::fs::write(&config, &wide).unwrap();
     let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
     r.wait_log("running", Duration::from_secs(20));
     let before = first_targets(&mut board, Duration::from_secs(5));
     assert_eq!(before.last().map(|t| t.1), Some(7200), "{before:?}");
     // ... then limits of 1300..1500 µs: the servo stands 300 µs outside them.
-    std::fs::write(
-        &config,
-        chain_config(&dir, 20, &pts, port, [1300.0, 1500.0]),
-    )
-    .unwrap();
+    std::fs::write(&config, chain_config(dir, 20, &pts, port, [1300.0, 1500.0])).unwrap();
     r.signal("HUP");
     let stop = Arc::new(AtomicBool::new(false));
     let recorder = common::board::record_timed(board, common::board::Kind::Maestro, stop.clone());
@@ -232,14 +221,14 @@ fn a_reload_that_narrows_the_limits_eases_in_at_the_slew_limit() {
     );
     r.signal("TERM");
     assert!(r.wait_exit(Duration::from_secs(10)).success());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn frames_from_hosts_outside_the_allow_list_never_drive_the_puppet() {
     let input = free_port();
     let (mut board, _slave, pts) = pty();
-    let dir = tmp("allow");
+    let tmp = scratch("allow");
+    let dir = tmp.path();
     let config = dir.join("rigmap.toml");
     let text = lamp_servo_config(input, &pts, "").replace(
         "coordinates = \"millimetres\"\n",
@@ -296,5 +285,4 @@ fn frames_from_hosts_outside_the_allow_list_never_drive_the_puppet() {
     );
     r.signal("TERM");
     assert!(r.wait_exit(Duration::from_secs(10)).success());
-    std::fs::remove_dir_all(&dir).unwrap();
 }

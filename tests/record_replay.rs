@@ -17,10 +17,8 @@ fn rigmap(args: &[&str]) -> std::process::Output {
         .expect("run rigmap")
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("rigmap-rr-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn scratch(name: &str) -> tempfile::TempDir {
+    common::scratch("rr", name)
 }
 
 /// Everything a source says until it finishes (or `limit` entries).
@@ -39,7 +37,8 @@ fn drain(s: &mut dyn Source, limit: usize) -> Vec<Event> {
 
 #[test]
 fn record_then_replay_reproduces_every_frame() {
-    let dir = tmp("demo");
+    let tmp = scratch("demo");
+    let dir = tmp.path();
     let first = dir.join("first.jsonl");
     let o = rigmap(&[
         "record",
@@ -101,7 +100,6 @@ fn record_then_replay_reproduces_every_frame() {
             .collect::<Vec<_>>()
     };
     assert_eq!(frames_of(&again), frames_of(&recorded));
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]

@@ -191,13 +191,7 @@ fn tentacle(limit_deg: Option<f64>) -> Armature {
             "[[armature.bone]]\nname = \"t{k}\"\nparent = \"{parent}\"\nlength = 0.1\n{limits}"
         );
     }
-    let dir = std::env::temp_dir().join(format!(
-        "rigmap-tentacle-{}-{}",
-        std::process::id(),
-        limit_deg.unwrap_or(0.0)
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("tentacle.toml");
+    let path = scratch_file("retarget", "tentacle", ".toml");
     std::fs::write(&path, text).unwrap();
     Armature::load(&path, None).unwrap()
 }
@@ -280,9 +274,7 @@ fn limited_dog() -> Config {
     );
     text = text.replace("parent = \"back_leg.R\"\n", "parent = \"back_leg.R\"\nlimits_deg = { x = [-90.0, 0.0], y = [-5.0, 5.0], z = [-5.0, 5.0] }\n");
     text += "\n[retarget.bone.\"front_leg.L.001\"]\nremap_deg = { x = [-30.0, 120.0] }\n";
-    let dir = std::env::temp_dir().join(format!("rigmap-limited-dog-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("dog.toml");
+    let path = scratch_file("retarget", "limited-dog", ".toml");
     std::fs::write(&path, text).unwrap();
     Config::load(&path, &Overrides::default()).unwrap()
 }

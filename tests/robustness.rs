@@ -9,10 +9,8 @@ use common::*;
 use rigmap::armature::Armature;
 use rigmap::config::{Config, Overrides};
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("rigmap-robust-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn scratch(name: &str) -> tempfile::TempDir {
+    common::scratch("robust", name)
 }
 
 /// Loads `bytes` as `name` and maps it when it loads; errors must name the file.
@@ -30,10 +28,11 @@ fn try_load(dir: &Path, name: &str, bytes: &[u8]) {
 
 #[test]
 fn truncated_and_corrupted_toml_armatures() {
-    let dir = scratch("toml");
+    let tmp = scratch("toml");
+    let dir = tmp.path();
     let text = std::fs::read(armature("dog.toml")).unwrap();
     for cut in (0..text.len()).step_by(37) {
-        try_load(&dir, "cut.toml", &text[..cut]);
+        try_load(dir, "cut.toml", &text[..cut]);
     }
     let s = String::from_utf8(text).unwrap();
     for (from, to) in [
@@ -47,27 +46,27 @@ fn truncated_and_corrupted_toml_armatures() {
         ("up = \"z\"", "up = 3"),
         ("[[armature.bone]]", "[[armature.bones]]"),
     ] {
-        try_load(&dir, "changed.toml", s.replacen(from, to, 1).as_bytes());
+        try_load(dir, "changed.toml", s.replacen(from, to, 1).as_bytes());
     }
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn truncated_and_corrupted_gltf() {
-    let dir = scratch("gltf");
+    let tmp = scratch("gltf");
+    let dir = tmp.path();
     for file in [
         third_party("gltf/CesiumMan.glb"),
         fixture("blender/quadruped.glb"),
     ] {
         let bytes = std::fs::read(&file).unwrap();
         for cut in (0..bytes.len()).step_by(bytes.len() / 60 + 1) {
-            try_load(&dir, "cut.glb", &bytes[..cut]);
+            try_load(dir, "cut.glb", &bytes[..cut]);
         }
         // Flip bytes through the JSON chunk.
         for at in (20..2000.min(bytes.len())).step_by(53) {
             let mut b = bytes.clone();
             b[at] ^= 0x5a;
-            try_load(&dir, "flipped.glb", &b);
+            try_load(dir, "flipped.glb", &b);
         }
     }
     let json = std::fs::read_to_string(fixture("gltf/no_mesh_no_ibm.gltf")).unwrap();
@@ -88,26 +87,26 @@ fn truncated_and_corrupted_gltf() {
             "\"scale\": [0, 0, 0]",
         ),
     ] {
-        try_load(&dir, "changed.gltf", json.replacen(from, to, 1).as_bytes());
+        try_load(dir, "changed.gltf", json.replacen(from, to, 1).as_bytes());
     }
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn every_loader_error_names_its_file() {
-    let dir = scratch("empty");
+    let tmp = scratch("empty");
+    let dir = tmp.path();
     for name in ["empty.toml", "empty.gltf", "empty.glb"] {
         std::fs::write(dir.join(name), b"").unwrap();
         let err = Armature::load(&dir.join(name), None).unwrap_err();
         assert!(err.to_string().contains(name), "{err}");
     }
-    std::fs::remove_dir_all(dir).ok();
 }
 
 /// Files that once panicked or overflowed the stack at boot and on SIGHUP.
 #[test]
 fn gltf_files_that_once_crashed_the_loader() {
-    let dir = scratch("crashed");
+    let tmp = scratch("crashed");
+    let dir = tmp.path();
     let json = std::fs::read_to_string(fixture("gltf/no_mesh_no_ibm.gltf")).unwrap();
     let value: serde_json::Value = serde_json::from_str(&json).unwrap();
 
@@ -182,7 +181,6 @@ fn gltf_files_that_once_crashed_the_loader() {
         let e = Armature::load(&path, None).unwrap_err().to_string();
         assert!(e.contains(name) && e.contains(needle), "{e}");
     }
-    std::fs::remove_dir_all(dir).ok();
 }
 
 /// Nesting that a recursive parser would follow until the stack overflows: TOML arrays and
@@ -190,7 +188,8 @@ fn gltf_files_that_once_crashed_the_loader() {
 /// on a thread with a small stack.
 #[test]
 fn deep_nesting_in_toml_and_bvh_is_refused_or_loaded_without_recursion() {
-    let dir = scratch("nesting");
+    let tmp = scratch("nesting");
+    let dir = tmp.path();
     let deep = 100_000;
     let cases: Vec<(&str, String)> = vec![
         (
@@ -244,5 +243,4 @@ fn deep_nesting_in_toml_and_bvh_is_refused_or_loaded_without_recursion() {
         .join()
         .unwrap();
     assert_eq!(joints.unwrap(), deep + 1);
-    std::fs::remove_dir_all(dir).ok();
 }

@@ -15,11 +15,8 @@ use std::time::{Duration, Instant};
 use common::run::*;
 use common::*;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigmap-service-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn scratch(name: &str) -> tempfile::TempDir {
+    common::scratch("service", name)
 }
 
 fn lamp() -> String {
@@ -102,7 +99,8 @@ fn osc_in_drives_servos_and_osc_out_then_holds_eases_to_neutral_and_stops_cleanl
         return;
     };
     let (mut board, _slave, pts) = pty();
-    let dir = tmp("follow");
+    let tmp = scratch("follow");
+    let dir = tmp.path();
     let config = dir.join("rigmap.toml");
     std::fs::write(
         &config,
@@ -181,7 +179,6 @@ fn osc_in_drives_servos_and_osc_out_then_holds_eases_to_neutral_and_stops_cleanl
     );
     r.wait_log("stopped", Duration::from_secs(1));
     let _ = recv.kill();
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn demo_config(dir: &Path, out: u16, address: &str, extra: &str) -> PathBuf {
@@ -200,8 +197,9 @@ fn sighup_keeps_the_running_config_when_the_new_one_is_broken_and_applies_a_good
     let Some((mut recv, osc)) = python_receiver(out, 60.0) else {
         return;
     };
-    let dir = tmp("reload");
-    let config = demo_config(&dir, out, "/a/{bone}", "");
+    let tmp = scratch("reload");
+    let dir = tmp.path();
+    let config = demo_config(dir, out, "/a/{bone}", "");
     let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
     r.wait_log("running", Duration::from_secs(10));
     let sent =
@@ -227,7 +225,7 @@ fn sighup_keeps_the_running_config_when_the_new_one_is_broken_and_applies_a_good
     );
 
     // A good one: applied at a frame boundary, without remapping (same armature and mapping).
-    demo_config(&dir, out, "/b/{bone}", "");
+    demo_config(dir, out, "/b/{bone}", "");
     r.signal("HUP");
     r.wait_log("applied", Duration::from_secs(5));
     assert!(
@@ -248,7 +246,6 @@ fn sighup_keeps_the_running_config_when_the_new_one_is_broken_and_applies_a_good
     r.signal("TERM");
     assert!(r.wait_exit(Duration::from_secs(10)).success());
     let _ = recv.kill();
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn estop(from: &str, to: u16, on: i32) {
@@ -290,10 +287,11 @@ fn estop_from_a_stranger_is_ignored_engaging_is_open_to_allowed_hosts_and_releas
  {
     let control = free_port();
     let (mut board, _slave, pts) = pty();
-    let dir = tmp("estop");
+    let tmp = scratch("estop");
+    let dir = tmp.path();
     let secret = "correct horse battery staple";
     let config = demo_config(
-        &dir,
+        dir,
         free_port(),
         "/x/{bone}",
         &format!(
@@ -381,18 +379,18 @@ fn estop_from_a_stranger_is_ignored_engaging_is_open_to_allowed_hosts_and_releas
         [(0, 0), (1, 0), (2, 0)],
         "pulses off last: {t:?}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn systemd_hears_ready_watchdog_status_and_stopping() {
-    let dir = tmp("notify");
+    let tmp = scratch("notify");
+    let dir = tmp.path();
     let socket_path = dir.join("notify.sock");
     let socket = UnixDatagram::bind(&socket_path).unwrap();
     socket
         .set_read_timeout(Some(Duration::from_millis(100)))
         .unwrap();
-    let config = demo_config(&dir, free_port(), "/x/{bone}", "");
+    let config = demo_config(dir, free_port(), "/x/{bone}", "");
     let mut r = Rigmap::start(
         &["run", "--config", config.to_str().unwrap()],
         &[
@@ -443,7 +441,6 @@ fn systemd_hears_ready_watchdog_status_and_stopping() {
     }
     assert!(stopping);
     assert!(r.wait_exit(Duration::from_secs(10)).success());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -557,7 +554,8 @@ fn check_prints_the_mapping_channels_and_budget_and_names_errors() {
         !out.contains("Settings {") && !out.contains("Some("),
         "{out}"
     );
-    let dir = tmp("check");
+    let tmp = scratch("check");
+    let dir = tmp.path();
     let bad = dir.join("bad.toml");
     std::fs::write(
         &bad,
@@ -574,7 +572,6 @@ fn check_prints_the_mapping_channels_and_budget_and_names_errors() {
         err.contains("bad.toml:4: safety.hold_ms = -5: must be between 0 and 600000"),
         "{err}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -591,7 +588,8 @@ fn doctor_says_what_is_wrong_and_how_to_fix_it() {
     };
     // A Maestro by USB id that is not plugged in, an OSC port already taken.
     let taken = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let dir = tmp("doctor");
+    let tmp = scratch("doctor");
+    let dir = tmp.path();
     let config = dir.join("rigmap.toml");
     std::fs::write(
         &config,
@@ -661,13 +659,13 @@ fn doctor_says_what_is_wrong_and_how_to_fix_it() {
             "{out}"
         );
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_reload_that_changes_a_servo_output_takes_over_its_pulses_instead_of_jumping_to_neutral() {
     let (mut board, _slave, pts) = pty();
-    let dir = tmp("reload-servo");
+    let tmp = scratch("reload-servo");
+    let dir = tmp.path();
     let servo = |speed: u32| {
         format!(
             "[[output.servo]]\ncontroller = \"maestro\"\nport = {pts:?}\nerrors_every_ms = 0\nkeepalive_ms = 60000\nsafe_speed_deg_s = 360\n\
@@ -675,7 +673,7 @@ fn a_reload_that_changes_a_servo_output_takes_over_its_pulses_instead_of_jumping
              [[output.servo.channel]]\nchannel = 1\nbone = \"shade\"\naxis = \"z\"\nspeed_deg_s = {speed}\n"
         )
     };
-    let config = demo_config(&dir, free_port(), "/x/{bone}", &servo(300));
+    let config = demo_config(dir, free_port(), "/x/{bone}", &servo(300));
     let mut r = Rigmap::start(&["run", "--config", config.to_str().unwrap()], &[]);
     r.wait_log("following", Duration::from_secs(10));
     std::thread::sleep(Duration::from_millis(1500));
@@ -687,7 +685,7 @@ fn a_reload_that_changes_a_servo_output_takes_over_its_pulses_instead_of_jumping
         "the demo moves the shade: {before:?}"
     );
     // Another speed: the servo output is replaced, its port reopened.
-    demo_config(&dir, free_port(), "/x/{bone}", &servo(200));
+    demo_config(dir, free_port(), "/x/{bone}", &servo(200));
     r.signal("HUP");
     r.wait_log("applied", Duration::from_secs(5));
     let after = targets_for(&mut board, Duration::from_millis(800));
@@ -707,5 +705,4 @@ fn a_reload_that_changes_a_servo_output_takes_over_its_pulses_instead_of_jumping
     );
     r.signal("TERM");
     assert!(r.wait_exit(Duration::from_secs(10)).success());
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -6,7 +6,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use rigmap::depth::paced::Frames;
@@ -20,7 +20,7 @@ fn rigmap(args: &[&str]) -> Output {
         .expect("run rigmap")
 }
 
-fn scratch(name: &str) -> PathBuf {
+fn scratch(name: &str) -> tempfile::TempDir {
     common::scratch("synth", name)
 }
 
@@ -47,7 +47,8 @@ fn synth_with(clip: &str, out: &Path, extra: &[&str]) {
 
 #[test]
 fn the_truth_lies_inside_the_people_the_sensor_sees() {
-    let dir = scratch("inside");
+    let tmp = scratch("inside");
+    let dir = tmp.path();
     let take = dir.join("walk.rdepth");
     synth(
         &take,
@@ -111,14 +112,14 @@ fn the_truth_lies_inside_the_people_the_sensor_sees() {
         inside as f64 >= 0.98 * joints as f64,
         "{inside} of {joints} joints inside the silhouette"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_take_cut_short_is_centred_on_its_distance() {
     // CMU's hop starts far back: centred over the whole clip, its first 60 frames stood the
     // performer 5.2 m away, beyond the sensor's range.
-    let dir = scratch("short");
+    let tmp = scratch("short");
+    let dir = tmp.path();
     let take = dir.join("hop.rdepth");
     let args = [
         "--frames",
@@ -152,12 +153,12 @@ fn a_take_cut_short_is_centred_on_its_distance() {
         (z - 3500.0).abs() < 500.0,
         "the torso {z:.0} mm away on average"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_seed_makes_the_same_take_and_two_people_are_told_apart() {
-    let dir = scratch("seed");
+    let tmp = scratch("seed");
+    let dir = tmp.path();
     let (a, b, c) = (
         dir.join("a.rdepth"),
         dir.join("b.rdepth"),
@@ -194,12 +195,12 @@ fn a_seed_makes_the_same_take_and_two_people_are_told_apart() {
         let n = r.labels().iter().filter(|&&l| l == id).count();
         assert!(n > 200, "person {id}: {n} pixels");
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_varied_take_poses_the_body_anew_and_a_wild_amplitude_is_refused() {
-    let dir = scratch("vary");
+    let tmp = scratch("vary");
+    let dir = tmp.path();
     let (plain, varied) = (dir.join("plain.rdepth"), dir.join("varied.rdepth"));
     let small = ["--frames", "30", "--resolution", "320x240", "--seed", "3"];
     synth(&plain, &small);
@@ -242,7 +243,6 @@ fn a_varied_take_poses_the_body_anew_and_a_wild_amplitude_is_refused() {
         err.contains("--vary 120: expected 0 to 90 degrees"),
         "{err}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// How a depth image looks up close: of the horizontally adjacent pixel pairs on smooth
@@ -305,7 +305,8 @@ fn the_synthetic_sensor_fails_as_a_real_kinect_does() {
     while dump.next_frame(&mut f).unwrap() {
         real.push(f.clone());
     }
-    let dir = scratch("texture");
+    let tmp = scratch("texture");
+    let dir = tmp.path();
     let take = dir.join("near.rdepth");
     // Up close, as the real recording's people are, standing still.
     synth_with(
@@ -337,12 +338,12 @@ fn the_synthetic_sensor_fails_as_a_real_kinect_does() {
         real_left > 0.55 && synth_left > 0.55,
         "{real_left} {synth_left}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn track_eval_scores_the_baseline_with_the_keys_scripts_read() {
-    let dir = scratch("eval");
+    let tmp = scratch("eval");
+    let dir = tmp.path();
     let take = dir.join("walk.rdepth");
     synth(&take, &["--frames", "20", "--resolution", "320x240"]);
     let png = dir.join("worst.png");
@@ -437,12 +438,12 @@ fn track_eval_scores_the_baseline_with_the_keys_scripts_read() {
     .read_info()
     .unwrap();
     assert_eq!((reader.info().width, reader.info().height), (640, 240));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn the_extrema_tracker_reads_a_pose_the_baseline_does_not() {
-    let dir = scratch("extrema");
+    let tmp = scratch("extrema");
+    let dir = tmp.path();
     let take = dir.join("wave.rdepth");
     synth_with(
         "bvh/animdrawings_fair1_wave_hello.bvh",
@@ -478,12 +479,12 @@ fn the_extrema_tracker_reads_a_pose_the_baseline_does_not() {
     let hand = |d: &serde_json::Value, j: &str| d["joints"][j]["median_mm"].as_f64().unwrap();
     let best_hand = hand(&extrema, "left_hand").min(hand(&extrema, "right_hand"));
     assert!(best_hand < 200.0, "{extrema}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_depth_recording_replays_as_a_tracked_performer() {
-    let dir = scratch("tracked");
+    let tmp = scratch("tracked");
+    let dir = tmp.path();
     let take = dir.join("wave.rdepth");
     synth_with(
         "bvh/animdrawings_fair1_wave_hello.bvh",
@@ -542,12 +543,12 @@ fn a_depth_recording_replays_as_a_tracked_performer() {
         err.contains("source.tracker = \"nite\": expected \"rigmap\", \"extrema\" or \"baseline\""),
         "{err}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn track_train_grows_the_same_model_twice_keeps_its_trees_and_refuses_a_take_without_truth() {
-    let dir = scratch("train");
+    let tmp = scratch("train");
+    let dir = tmp.path();
     let take = dir.join("walk.rdepth");
     synth(
         &take,
@@ -620,5 +621,4 @@ fn track_train_grows_the_same_model_twice_keeps_its_trees_and_refuses_a_take_wit
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(err.contains("plain.rdepth: no truth in it"), "{err}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

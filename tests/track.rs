@@ -111,7 +111,7 @@ const HOPPING: (&str, &str) = ("gltf/RiggedFigure.glb", "bvh/cmu_131_03_start_ho
 
 /// A synthetic take of CesiumMan waving, `frames` frames at 320×240, with RiggedFigure hopping
 /// as a `second` person.
-fn take(name: &str, second: bool, frames: usize) -> std::path::PathBuf {
+fn take(name: &str, second: bool, frames: usize) -> tempfile::TempPath {
     rendered(
         name,
         WAVING,
@@ -218,7 +218,6 @@ fn the_tracker_keeps_a_waving_performer_and_their_bones_steady() {
         assert!((100.0..600.0).contains(&median), "{name}: {median} mm");
         assert!(steady >= least, "{name}: {:.0}% within 10%", 100.0 * steady);
     }
-    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 
 #[test]
@@ -280,7 +279,6 @@ fn a_performer_hidden_for_a_moment_goes_out_of_view_and_comes_back_under_their_i
         "{frames} frames"
     );
     assert_eq!(frames, 35);
-    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 
 #[test]
@@ -353,7 +351,6 @@ fn two_people_crossing_keep_their_ids_and_the_hidden_one_is_found_again_at_once(
     assert!(report.found_fraction > 0.9, "{report:?}");
     // Nothing but the two of them is taken for anyone.
     assert_eq!(report.phantom_fraction, 0.0, "{report:?}");
-    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 
 #[test]
@@ -370,15 +367,14 @@ fn someone_waving_close_to_the_sensor_hides_a_crosser_who_comes_out_as_themselve
     assert_eq!(report.id_swaps, 0, "{report:?}");
     assert_eq!(report.acquired_within_half_s, 1.0, "{report:?}");
     assert!(report.found_fraction > 0.9, "{report:?}");
-    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 
 /// A synthetic take of `first` (a body and a clip in `tests/data`) at 320×240, `distance_m` from
 /// the sensor, while `crosser` (a body) walks across 0.8 m behind them (CMU's walk), 90 frames,
-/// in a scratch folder named `name`.
-fn crossing(name: &str, first: (&str, &str), crosser: &str, distance_m: f64) -> std::path::PathBuf {
+/// in a scratch file named after `name`.
+fn crossing(name: &str, first: (&str, &str), crosser: &str, distance_m: f64) -> tempfile::TempPath {
     use rigmap::synth::{Person, SynthSettings, synth};
-    let out = common::scratch("track", name).join("take.rdepth");
+    let out = common::scratch_file("track", name, ".rdepth");
     let settings = SynthSettings {
         person: Person {
             body: common::third_party(first.0),
@@ -401,20 +397,20 @@ fn crossing(name: &str, first: (&str, &str), crosser: &str, distance_m: f64) -> 
 
 /// A synthetic take of `first` (a body and a clip in `tests/data`) at 320×240, `distance_m`
 /// from the sensor and turned `yaw_deg`, with a `second` person, `frames` long (the whole clip
-/// with `None`), in a scratch folder named `name`.
+/// with `None`), in a scratch file named after `name`.
 fn rendered(
     name: &str,
     first: (&str, &str),
     second: Option<(&str, &str)>,
     (distance_m, yaw_deg): (f64, f64),
     frames: Option<usize>,
-) -> std::path::PathBuf {
+) -> tempfile::TempPath {
     use rigmap::synth::{Person, SynthSettings, synth};
     let person = |(body, clip): (&str, &str)| Person {
         body: common::third_party(body),
         motion: common::third_party(clip),
     };
-    let path = common::scratch("track", name).join("take.rdepth");
+    let path = common::scratch_file("track", name, ".rdepth");
     let settings = SynthSettings {
         person: person(first),
         second: second.map(person),
@@ -438,7 +434,6 @@ fn someone_hopping_beside_the_table_is_found_apart_from_it() {
     let report = score(&path);
     assert!(report.found_fraction >= 0.9, "{report:?}");
     assert!(report.phantom_fraction <= 0.1, "{report:?}");
-    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 
 #[test]
@@ -455,7 +450,6 @@ fn a_walkers_feet_are_read_at_their_ankles_from_the_whole_foot_not_its_tip() {
     let (left, right) = (within("left_foot"), within("right_foot"));
     assert!(left >= 0.55 && right >= 0.55, "{left} {right}");
     assert!(left + right >= 1.4, "{left} {right}");
-    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 
 #[test]
@@ -490,7 +484,6 @@ fn a_walker_turned_away_has_each_foot_on_its_own_side() {
         rigmap.overall.within_10cm,
         report.overall.within_10cm
     );
-    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 
 #[test]
@@ -503,7 +496,6 @@ fn someone_whose_head_the_view_cuts_off_is_sized_as_an_adult() {
     let report = score(&path);
     let within = report.overall.within_10cm;
     assert!(within >= 0.64, "{within}");
-    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 
 #[test]
@@ -517,7 +509,6 @@ fn someone_whose_feet_are_below_the_view_stands_on_the_floor() {
     let within = |joint: &str| report.joints[joint].within_10cm;
     let (left, right) = (within("left_foot"), within("right_foot"));
     assert!(left >= 0.6 && right >= 0.6, "{left} {right}");
-    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 
 #[test]
@@ -607,5 +598,4 @@ fn a_walker_mostly_hidden_behind_someone_is_held_whole_not_read_from_what_shows(
         last.starts_with(&format!("snapshot: {count} tracked: {followed} (")),
         "{last} / {followed}"
     );
-    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }

@@ -83,7 +83,8 @@ fn raise_left_arm() -> String {
 
 #[test]
 fn a_performer_raising_the_left_arm_moves_the_dogs_left_front_leg_only() {
-    let dir = scratch("track-dog", "e2e");
+    let tmp = scratch("track-dog", "e2e");
+    let dir = tmp.path();
     let clip = dir.join("raise.bvh");
     std::fs::write(&clip, raise_left_arm()).unwrap();
     let take = dir.join("raise.rdepth");
@@ -153,5 +154,4 @@ fn a_performer_raising_the_left_arm_moves_the_dogs_left_front_leg_only() {
         r0.max(r1) <= 0.4 * l0.max(l1),
         "the right leg moved too: {r0} / {r1} µs against {l0} / {l1} µs\n{log}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

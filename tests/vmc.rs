@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 use common::run::{Rigmap, arm_bundle, lines};
 use common::*;
 
-fn config_file(name: &str, text: &str) -> std::path::PathBuf {
-    let path = scratch("vmc", name).join("rigmap.toml");
+fn config_file(name: &str, text: &str) -> tempfile::TempPath {
+    let path = scratch_file("vmc", name, ".toml");
     std::fs::write(&path, text).unwrap();
     path
 }

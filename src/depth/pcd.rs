@@ -341,8 +341,11 @@ mod tests {
 
     #[test]
     fn an_ascii_cloud_gives_its_depths_and_its_camera() {
-        let dir = std::env::temp_dir().join(format!("rigmap-pcd-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let tmp = tempfile::Builder::new()
+            .prefix("rigmap-pcd-")
+            .tempdir()
+            .unwrap();
+        let dir = tmp.path();
         let path = dir.join("tiny.pcd");
         std::fs::write(&path, ascii()).unwrap();
         let mut c = Cloud::open(&path).unwrap();

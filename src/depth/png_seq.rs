@@ -204,14 +204,16 @@ mod tests {
 
     #[test]
     fn a_folder_of_pngs_plays_in_name_order_and_tum_scales() {
-        let dir = std::env::temp_dir().join(format!("rigmap-png-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
+        let tmp = tempfile::Builder::new()
+            .prefix("rigmap-png-")
+            .tempdir()
+            .unwrap();
+        let dir = tmp.path();
         for k in [2u16, 0, 1] {
             let depth: Vec<u16> = (0..12).map(|i| 1000 + 100 * k + i).collect();
             write(&dir.join(format!("{k:03}.png")), 4, 3, &depth).unwrap();
         }
-        let mut s = Sequence::open(&dir).unwrap();
+        let mut s = Sequence::open(dir).unwrap();
         assert_eq!((s.info().width, s.info().height), (4, 3));
         let mut f = DepthFrame::new(1, 1);
         let mut firsts = Vec::new();
@@ -228,7 +230,7 @@ mod tests {
             "# depth maps\n# file: x\n100.5 001.png\n100.6 002.png\n",
         )
         .unwrap();
-        let mut s = Sequence::open(&dir).unwrap();
+        let mut s = Sequence::open(dir).unwrap();
         assert!(s.next_frame(&mut f).unwrap());
         // 1100 units of a fifth of a millimetre.
         assert_eq!(f.depth_mm[0], 220);

@@ -501,7 +501,8 @@ mod tests {
 
     #[test]
     fn frames_labels_and_truth_come_back_exactly() {
-        let dir = tempdir();
+        let tmp = tempdir();
+        let dir = tmp.path();
         let path = dir.join("take.rdepth");
         let mut w = Writer::create(&path, &info(), true).unwrap();
         let labels: Vec<u8> = (0..64 * 48).map(|i| u8::from(i % 5 == 0)).collect();
@@ -540,7 +541,8 @@ mod tests {
 
     #[test]
     fn a_cut_off_recording_plays_to_its_last_whole_frame() {
-        let dir = tempdir();
+        let tmp = tempdir();
+        let dir = tmp.path();
         let path = dir.join("cut.rdepth");
         let mut w = Writer::create(&path, &info(), false).unwrap();
         for k in 0..4 {
@@ -579,7 +581,8 @@ mod tests {
 
     #[test]
     fn what_is_not_a_recording_is_named() {
-        let dir = tempdir();
+        let tmp = tempdir();
+        let dir = tmp.path();
         let path = dir.join("x.rdepth");
         std::fs::write(&path, b"P5 640 480 65535\n").unwrap();
         let e = Reader::open(&path).err().unwrap().to_string();
@@ -589,15 +592,10 @@ mod tests {
         assert!(e.contains("header"), "{e}");
     }
 
-    fn tempdir() -> PathBuf {
-        use std::sync::atomic::{AtomicUsize, Ordering};
-        static N: AtomicUsize = AtomicUsize::new(0);
-        let d = std::env::temp_dir().join(format!(
-            "rigmap-rdepth-{}-{}",
-            std::process::id(),
-            N.fetch_add(1, Ordering::Relaxed)
-        ));
-        std::fs::create_dir_all(&d).unwrap();
-        d
+    fn tempdir() -> tempfile::TempDir {
+        tempfile::Builder::new()
+            .prefix("rigmap-rdepth-")
+            .tempdir()
+            .unwrap()
     }
 }

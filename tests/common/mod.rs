@@ -74,12 +74,24 @@ pub fn free_port() -> u16 {
     panic!("no free port between {FIRST} and {}", FIRST + COUNT)
 }
 
-/// An empty folder of this test process's own under the temporary directory.
-pub fn scratch(prefix: &str, name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rigmap-{prefix}-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// An empty folder of this test's own under the temporary directory, removed with it when
+/// the value is dropped.
+pub fn scratch(prefix: &str, name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rigmap-{prefix}-{name}-"))
+        .tempdir()
+        .unwrap()
+}
+
+/// A file of this test's own under the temporary directory, named `rigmap-{prefix}-{name}-…`
+/// and ending in `suffix`, removed when the value is dropped.
+pub fn scratch_file(prefix: &str, name: &str, suffix: &str) -> tempfile::TempPath {
+    tempfile::Builder::new()
+        .prefix(&format!("rigmap-{prefix}-{name}-"))
+        .suffix(suffix)
+        .tempfile()
+        .unwrap()
+        .into_temp_path()
 }
 
 pub fn root() -> PathBuf {

@@ -25,6 +25,8 @@ pub struct Rigmap {
     pub child: Child,
     pub log: Receiver<String>,
     pub seen: Vec<String>,
+    /// Files the service reads while it runs (its config), removed once it has stopped.
+    pub files: Vec<tempfile::TempPath>,
 }
 
 impl Rigmap {
@@ -43,6 +45,7 @@ impl Rigmap {
             child,
             log,
             seen: Vec::new(),
+            files: Vec::new(),
         }
     }
 

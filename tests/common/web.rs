@@ -7,11 +7,11 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use super::run::{Rigmap, pty};
-use super::{armature, free_port, scratch};
+use super::{armature, free_port, scratch_file};
 
 /// A config: the lamp on a Maestro (a pseudo-terminal), the demo performer, the live view.
-pub fn config(port: &str, http: u16, extra: &str) -> std::path::PathBuf {
-    let path = scratch("web", &http.to_string()).join("rigmap.toml");
+pub fn config(port: &str, http: u16, extra: &str) -> tempfile::TempPath {
+    let path = scratch_file("web", &http.to_string(), ".toml");
     std::fs::write(
         &path,
         format!(
@@ -109,5 +109,6 @@ pub fn start(extra: &str) -> (Rigmap, u16, serialport::TTYPort, serialport::TTYP
     let mut r = Rigmap::start(&["run", "--config", c.to_str().unwrap()], &[]);
     r.wait_log("live view on", Duration::from_secs(20));
     r.wait_log("running", Duration::from_secs(20));
+    r.files.push(c);
     (r, http, board, slave)
 }
