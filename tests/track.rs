@@ -231,7 +231,7 @@ fn a_performer_hidden_for_a_moment_goes_out_of_view_and_comes_back_under_their_i
     // The waving performer, their pixels blanked (as a passer-by's shadow would) for 10
     // frames, a third of a second.
     let path = take("hidden", false, 45);
-    let hidden = path.with_file_name("hidden.rdepth");
+    let hidden = common::scratch_file("track", "hidden-blanked", ".rdepth");
     let mut r = Reader::open(&path).unwrap();
     let info = r.info().clone();
     let mut w = Writer::create(&hidden, &info, true).unwrap();
@@ -576,7 +576,7 @@ fn a_walker_mostly_hidden_behind_someone_is_held_whole_not_read_from_what_shows(
         .unwrap()
         .track(&info, &f, &mut alone);
     assert_ne!(who(&alone), followed, "the last frame alone tells the same");
-    let png = out.with_file_name("snapshot.png");
+    let png = common::scratch_file("track", "snapshot", ".png");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_rigmap"))
         .args(["sensor", "--replay"])
         .arg(&out)
