@@ -324,8 +324,9 @@ fn the_open_tracker_allocates_nothing_in_steady_state() {
     use rigmap::depth::rdepth::Reader;
     use rigmap::synth::{Person, SynthSettings, synth};
 
-    // Two people, one waving, one walking, at 320x240: the floor, the segmentation with its
-    // joins and splits, the ids, the extrema and the outline all run.
+    // Two people, one waving, one walking, at 640x480 as a Kinect gives them (tracked at
+    // half that size): the halving, the floor, the segmentation with its joins and splits,
+    // the ids, the extrema and the outline all run.
     let tmp = scratch("alloc", "tracker");
     let dir = tmp.path();
     let take = dir.join("two.rdepth");
@@ -336,8 +337,8 @@ fn the_open_tracker_allocates_nothing_in_steady_state() {
     let settings = SynthSettings {
         person: person("animdrawings_fair1_wave_hello.bvh"),
         second: Some(person("cmu_131_01_start_walk_stop.bvh")),
-        width: 320,
-        height: 240,
+        width: 640,
+        height: 480,
         max_frames: Some(20),
         ..SynthSettings::default()
     };
@@ -378,5 +379,4 @@ fn the_open_tracker_allocates_nothing_in_steady_state() {
         frames.len()
     );
     assert_eq!(tracked, seen);
-    std::fs::remove_dir_all(dir).unwrap();
 }

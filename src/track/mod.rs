@@ -11,6 +11,7 @@ pub mod eval;
 pub mod extrema;
 pub mod floor;
 pub mod forest;
+pub mod halve;
 pub mod learned;
 pub mod segment;
 
@@ -71,16 +72,18 @@ impl TrackedUser {
     }
 }
 
-/// The trackers rigmap has, by name.
+/// The trackers rigmap has, by name; each tracks frames 640 columns wide or wider at half
+/// their size ([`halve`]).
 pub fn by_name(name: &str) -> Option<Box<dyn Tracker>> {
     match name {
-        "baseline" => Some(Box::new(baseline::Baseline::default())),
+        "baseline" => Some(halve::Halved::new(Box::new(baseline::Baseline::default()))),
         // rigmap's own, the default: the extrema tracker's people, their joints placed by the
         // body-part forest.
-        "rigmap" => Some(Box::new(learned::Learned::default())),
-        "extrema" => Some(Box::new(extrema::Extrema::default())),
+        "rigmap" => Some(halve::Halved::new(Box::new(learned::Learned::default()))),
+        "extrema" => Some(halve::Halved::new(Box::new(extrema::Extrema::default()))),
         _ => None,
     }
+    .map(|t| Box::new(t) as Box<dyn Tracker>)
 }
 
 /// What is within this many rows of the top or bottom of the view is cut by it: a region

@@ -1,0 +1,219 @@
+//! Frames 640 columns wide or wider are tracked at half their size.
+//!
+//! rigmap's trackers were tuned, trained and measured at 320×240, and a Kinect v1 gives
+//! 640×480. At full size the tracker does four times the work for no better joints: on the
+//! real desk recording 29 ms a frame on this machine, which a Raspberry Pi 4 core (about
+//! four times slower) cannot keep at 30 fps. [`Halved`] hands its tracker every other pixel
+//! of every other row, the depth a sensor at half the resolution would measure there (no
+//! mixing of depths across an edge, which would make points in the air between a hand and
+//! the wall behind it), with the intrinsics halved to match: the points, and so the
+//! skeletons, are where they were. The segmentation it gives back for pictures is the full
+//! frame's again, each label on its pixel's 2×2 block where the sensor saw depth.
+
+use super::{TrackedUser, Tracker};
+use crate::depth::{DepthFrame, DepthInfo, Intrinsics};
+
+/// Frames at least this many columns wide are halved.
+pub const HALVED_FROM_COLUMNS: u16 = 640;
+
+pub struct Halved {
+    inner: Box<dyn Tracker>,
+    /// The full frames' description, and the half frames'.
+    full: Option<DepthInfo>,
+    half_info: Option<DepthInfo>,
+    half: DepthFrame,
+    /// The last frame's segmentation at full size, and the people's labels.
+    labels: Vec<u32>,
+    people: heapless::Vec<u32, 16>,
+    /// Whether the last frame was halved.
+    halved: bool,
+}
+
+impl Halved {
+    pub fn new(inner: Box<dyn Tracker>) -> Halved {
+        Halved {
+            inner,
+            full: None,
+            half_info: None,
+            half: DepthFrame::new(0, 0),
+            labels: Vec::new(),
+            people: heapless::Vec::new(),
+            halved: false,
+        }
+    }
+}
+
+/// What a sensor at half `info`'s resolution sampling its even columns and rows would be.
+fn halved(info: &DepthInfo) -> DepthInfo {
+    let i = info.intrinsics;
+    DepthInfo {
+        width: info.width / 2,
+        height: info.height / 2,
+        // Half-size pixel u is full-size pixel 2u: (u - cx/2) / (fx/2) = (2u - cx) / fx.
+        intrinsics: Intrinsics {
+            fx: i.fx / 2.0,
+            fy: i.fy / 2.0,
+            cx: i.cx / 2.0,
+            cy: i.cy / 2.0,
+        },
+        ..info.clone()
+    }
+}
+
+impl Tracker for Halved {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn track(&mut self, info: &DepthInfo, frame: &DepthFrame, users: &mut Vec<TrackedUser>) {
+        self.halved = frame.width >= HALVED_FROM_COLUMNS && info.width == frame.width;
+        if !self.halved {
+            self.inner.track(info, frame, users);
+            return;
+        }
+        if self.full.as_ref() != Some(info) {
+            self.half_info = Some(halved(info));
+            self.full = Some(info.clone());
+        }
+        let Some(half_info) = self.half_info.as_ref() else {
+            return;
+        };
+        let (w, h) = (usize::from(frame.width), usize::from(frame.height));
+        let (hw, hh) = (w / 2, h / 2);
+        self.half.resize(half_info.width, half_info.height);
+        self.half.time_s = frame.time_s;
+        self.half.seq = frame.seq;
+        for (v, row) in self.half.depth_mm.chunks_exact_mut(hw).enumerate() {
+            let full = &frame.depth_mm[2 * v * w..2 * v * w + w];
+            for (d, &f) in row.iter_mut().zip(full.iter().step_by(2)) {
+                *d = f;
+            }
+        }
+        self.inner.track(half_info, &self.half, users);
+        self.labels.resize(w * h, 0);
+        self.people.clear();
+        let Some((labels, people)) = self.inner.labels() else {
+            self.labels.fill(0);
+            return;
+        };
+        self.people = people;
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                let (hu, hv) = ((u / 2).min(hw - 1), (v / 2).min(hh - 1));
+                self.labels[i] = if frame.depth_mm[i] == 0 {
+                    0
+                } else {
+                    labels.get(hv * hw + hu).copied().unwrap_or(0)
+                };
+            }
+        }
+    }
+
+    fn labels(&self) -> Option<(&[u32], heapless::Vec<u32, 16>)> {
+        if self.halved {
+            Some((&self.labels, self.people.clone()))
+        } else {
+            self.inner.labels()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::{Arc, Mutex};
+
+    use nalgebra::Point3;
+
+    use super::*;
+    use crate::track::test_info;
+
+    /// A Kinect v1 at 640×480.
+    fn full_info() -> DepthInfo {
+        DepthInfo {
+            width: 640,
+            height: 480,
+            intrinsics: Intrinsics::kinect_v1(640, 480),
+            ..test_info()
+        }
+    }
+
+    /// Where the tracker behind was given the point `P`: the frame's width, and its depth and
+    /// point at the pixel `P` falls on.
+    type Saw = (u16, u16, Point3<f64>);
+    const P: Point3<f64> = Point3::new(500.0, -250.0, 2000.0);
+
+    /// Says what it was given, and labels 1 every pixel with depth.
+    struct Seen {
+        saw: Arc<Mutex<Vec<Saw>>>,
+        labels: Vec<u32>,
+    }
+
+    impl Tracker for Seen {
+        fn name(&self) -> &str {
+            "seen"
+        }
+        fn track(&mut self, info: &DepthInfo, frame: &DepthFrame, _: &mut Vec<TrackedUser>) {
+            let (u, v) = info.pixel(&P).unwrap();
+            let d = frame.at(u.round() as usize, v.round() as usize);
+            let p = info.point(u.round(), v.round(), f64::from(d));
+            self.saw.lock().unwrap().push((frame.width, d, p));
+            self.labels = frame.depth_mm.iter().map(|&d| u32::from(d > 0)).collect();
+        }
+        fn labels(&self) -> Option<(&[u32], heapless::Vec<u32, 16>)> {
+            Some((&self.labels, heapless::Vec::from_slice(&[1]).unwrap()))
+        }
+    }
+
+    fn halved_seen() -> (Halved, Arc<Mutex<Vec<Saw>>>) {
+        let saw = Arc::new(Mutex::new(Vec::new()));
+        let seen = Seen {
+            saw: saw.clone(),
+            labels: Vec::new(),
+        };
+        (Halved::new(Box::new(seen)), saw)
+    }
+
+    #[test]
+    fn a_640_column_frame_is_tracked_at_half_size_with_its_points_where_they_were() {
+        let info = full_info();
+        let mut frame = DepthFrame::new(640, 480);
+        // A 40×40 block at 2 m around where P falls, nothing elsewhere.
+        let (u, v) = info.pixel(&P).unwrap();
+        let (u, v) = (u.round() as usize, v.round() as usize);
+        for v in v - 20..v + 20 {
+            frame.depth_mm[v * 640 + u - 20..v * 640 + u + 20].fill(2000);
+        }
+        let (mut t, saw) = halved_seen();
+        t.track(&info, &frame, &mut Vec::new());
+        // The tracker behind saw 320 columns, and the block's point where it is.
+        let (width, d, p) = saw.lock().unwrap()[0];
+        assert_eq!((width, d), (320, 2000));
+        assert!((p - P).norm() < 8.0, "{p} against {P}");
+        // The segmentation is the full frame's again: the block's pixels and no others (but
+        // an odd column or row at its edge, whose block's even pixel was outside it).
+        let (labels, people) = t.labels().unwrap();
+        assert_eq!(people.as_slice(), &[1]);
+        assert_eq!(labels.len(), 640 * 480);
+        assert!(
+            labels
+                .iter()
+                .zip(&frame.depth_mm)
+                .all(|(&l, &d)| l == 0 || d > 0)
+        );
+        let labelled = labels.iter().filter(|&&l| l == 1).count();
+        assert!((39 * 39..=40 * 40).contains(&labelled), "{labelled}");
+    }
+
+    #[test]
+    fn a_320_column_frame_is_tracked_as_it_is() {
+        let mut frame = DepthFrame::new(320, 240);
+        frame.depth_mm[1000] = 1500;
+        let (mut t, saw) = halved_seen();
+        t.track(&test_info(), &frame, &mut Vec::new());
+        assert_eq!(saw.lock().unwrap()[0].0, 320);
+        let (labels, _) = t.labels().unwrap();
+        assert_eq!(labels.len(), 320 * 240);
+        assert_eq!(labels.iter().sum::<u32>(), 1);
+    }
+}
