@@ -323,9 +323,10 @@ fn the_open_tracker_allocates_nothing_in_steady_state() {
     use rigmap::depth::paced::Frames;
     use rigmap::depth::rdepth::Reader;
     use rigmap::synth::{Person, SynthSettings, synth};
+    use rigmap::track::Tracker as _;
 
-    // Two people, one waving, one walking, at 640x480 as a Kinect gives them (tracked at
-    // half that size): the halving, the floor, the segmentation with its joins and splits,
+    // Two people, one waving, one walking, at 640x480 as a Kinect gives them, tracked at half
+    // that size (`tracker_resolution = "half"`): the halving, the floor, the segmentation with its joins and splits,
     // the ids, the extrema and the outline all run.
     let tmp = scratch("alloc", "tracker");
     let dir = tmp.path();
@@ -350,7 +351,7 @@ fn the_open_tracker_allocates_nothing_in_steady_state() {
     while reader.next_frame(&mut f).unwrap() {
         frames.push(f.clone());
     }
-    let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+    let mut tracker = rigmap::track::halve::Halved::new(rigmap::track::by_name("rigmap").unwrap());
     let mut users = Vec::with_capacity(8);
     // The first pass sizes every buffer; the second, on the same frames, is steady state.
     let mut seen = 0;

@@ -66,6 +66,7 @@ fn record_then_replay_reproduces_every_frame() {
         looping: false,
         profile: None,
         tracker: None,
+        half: false,
     })
     .unwrap();
     let replayed = drain(&mut replay, 10_000);
@@ -112,6 +113,7 @@ fn replays_keep_their_own_rate_and_speed() {
             looping: false,
             profile: None,
             tracker: None,
+            half: false,
         })
         .unwrap();
         let start = std::time::Instant::now();
@@ -155,6 +157,7 @@ fn bvh_and_kinect_captures_replay_their_frames() {
             looping: false,
             profile: None,
             tracker: None,
+            half: false,
         })
         .unwrap();
         assert_eq!(r.profile(), motion.profile);
@@ -181,6 +184,7 @@ fn a_looping_replay_keeps_time_running_forward() {
         looping: true,
         profile: None,
         tracker: None,
+        half: false,
     })
     .unwrap();
     let mut last = f64::NEG_INFINITY;

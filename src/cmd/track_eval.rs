@@ -2,7 +2,7 @@
 //!
 //! # Format
 //!
-//! `rigmap track-eval TAKE.rdepth [--tracker rigmap|extrema|baseline|nite] [--json]
+//! `rigmap track-eval TAKE.rdepth [--tracker rigmap|extrema|baseline|nite] [--half] [--json]
 //! [--png DIR] [--worst-png FILE.png]`
 //!
 //! Runs the tracker (`rigmap`, rigmap's own, by default) over every frame of a recording
@@ -55,6 +55,10 @@ pub struct Args {
     /// The tracker to score: rigmap (rigmap's own), extrema, baseline (the simplest), nite.
     #[arg(long, default_value = "rigmap", value_name = "NAME")]
     pub tracker: String,
+    /// Track frames 640 columns wide or wider at half their size, as `[source]
+    /// tracker_resolution = "half"` does.
+    #[arg(long)]
+    pub half: bool,
     /// Print one JSON document.
     #[arg(long)]
     pub json: bool,
@@ -77,7 +81,15 @@ pub fn run(args: &Args) -> Result<()> {
             "--tracker nite: NiTE2 tracks live OpenNI2 devices and .oni recordings, and rigmap's scored takes are .rdepth (with their truth), which NiTE2 cannot read; where NiTE2 is installed, compare it on the same scene live (`rigmap sensor` with [source] tracker = \"nite\", then \"rigmap\"), or score rigmap's trackers here"
         );
     }
-    let Some(mut tracker) = track::by_name(&args.tracker) else {
+    let open = || {
+        let t = track::by_name(&args.tracker)?;
+        Some(if args.half {
+            Box::new(track::halve::Halved::new(t))
+        } else {
+            t
+        })
+    };
+    let Some(mut tracker) = open() else {
         bail!(
             "--tracker {:?}: expected one of {}",
             args.tracker,
@@ -94,7 +106,7 @@ pub fn run(args: &Args) -> Result<()> {
         Some(Ok(r)) => r,
         Some(Err(eval::EvalError::NoTruth(_))) | None => {
             // A recording without truth (a real sensor's): how steady the skeletons are.
-            let mut tracker = track::by_name(&args.tracker).expect("known above");
+            let mut tracker = open().expect("known above");
             return steadiness(args, tracker.as_mut());
         }
         Some(Err(e)) => return Err(e.into()),

@@ -843,6 +843,15 @@ length = 1.0
         };
         assert_eq!(k.driver, crate::depth::Driver::Freenect);
         assert_eq!(k.device.as_deref(), Some("1"));
+        assert!(!k.half, "full frames unless the config says half");
+        let c = load(&format!(
+            "{LAMP}\n[source]\nkind = \"kinect\"\ndriver = \"freenect\"\ntracker_resolution = \"half\"\n"
+        ))
+        .unwrap();
+        let SourceSettings::Kinect(k) = c.source else {
+            panic!("{:?}", c.source)
+        };
+        assert!(k.half);
 
         for (source, expect) in [
             (
@@ -889,6 +898,18 @@ length = 1.0
             (
                 "kind = \"osc\"\ndriver = \"freenect\"",
                 "source.driver = …: is not a setting of a osc source",
+            ),
+            (
+                "kind = \"kinect\"\ntracker_resolution = \"quarter\"",
+                "source.tracker_resolution = \"quarter\": expected \"full\" or \"half\"",
+            ),
+            (
+                "kind = \"kinect\"\ntracker = \"nite\"\ntracker_resolution = \"half\"",
+                "source.tracker_resolution = \"half\": NiTE2 tracks at the sensor's resolution",
+            ),
+            (
+                "kind = \"osc\"\ntracker_resolution = \"half\"",
+                "source.tracker_resolution = …: is not a setting of a osc source",
             ),
             (
                 "kind = \"replay\"\nfile = \"gone.jsonl\"",

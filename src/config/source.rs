@@ -40,6 +40,7 @@ pub struct RawSource {
     pub nite: Option<Spanned<String>>,
     pub driver: Option<Spanned<String>>,
     pub tracker: Option<Spanned<String>>,
+    pub tracker_resolution: Option<Spanned<String>>,
     pub device: Option<Spanned<String>>,
     pub tilt_deg: Option<Spanned<f64>>,
     pub orientations: Option<Spanned<bool>>,
@@ -74,6 +75,7 @@ pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
             looping: false,
             profile: None,
             tracker: None,
+            half: false,
         })),
         ("osc", rest) => {
             let mut o = OscSettings::default();
@@ -146,7 +148,7 @@ pub(super) fn source_settings(
     // Keys of other kinds are mistakes worth naming.
     let allowed: &[&str] = match kind {
         "demo" => &[],
-        "replay" => &["file", "speed", "loop", "tracker"],
+        "replay" => &["file", "speed", "loop", "tracker", "tracker_resolution"],
         "osc" => &[
             "bind",
             "format",
@@ -162,6 +164,7 @@ pub(super) fn source_settings(
             "nite",
             "driver",
             "tracker",
+            "tracker_resolution",
             "device",
             "follow",
             "mirror",
@@ -177,7 +180,7 @@ pub(super) fn source_settings(
             ));
         }
     };
-    let given: [(&str, Option<std::ops::Range<usize>>); 17] = [
+    let given: [(&str, Option<std::ops::Range<usize>>); 18] = [
         ("allow", raw.allow.as_ref().map(|v| v.span())),
         ("file", raw.file.as_ref().map(|v| v.span())),
         ("speed", raw.speed.as_ref().map(|v| v.span())),
@@ -195,6 +198,10 @@ pub(super) fn source_settings(
         ("nite", raw.nite.as_ref().map(|v| v.span())),
         ("driver", raw.driver.as_ref().map(|v| v.span())),
         ("tracker", raw.tracker.as_ref().map(|v| v.span())),
+        (
+            "tracker_resolution",
+            raw.tracker_resolution.as_ref().map(|v| v.span()),
+        ),
         ("device", raw.device.as_ref().map(|v| v.span())),
         ("tilt_deg", raw.tilt_deg.as_ref().map(|v| v.span())),
         ("orientations", raw.orientations.as_ref().map(|v| v.span())),
@@ -229,6 +236,14 @@ pub(super) fn source_settings(
             },
         }
     };
+    let half = match &raw.tracker_resolution {
+        Some(r) => check.one_of(
+            r,
+            "source.tracker_resolution",
+            &[("full", false), ("half", true)],
+        )?,
+        None => false,
+    };
     Ok(match kind {
         "demo" => SourceSettings::Demo,
         "replay" => {
@@ -259,6 +274,7 @@ pub(super) fn source_settings(
                     )?),
                     None => None,
                 },
+                half,
             })
         }
         "osc" | "vmc" => {
@@ -375,6 +391,15 @@ pub(super) fn source_settings(
             k.mirror = raw.mirror.as_ref().is_some_and(|m| *m.get_ref());
             k.tilt_deg = check.within_opt(&raw.tilt_deg, "source.tilt_deg", -31.0..=31.0)?;
             k.orientations = raw.orientations.as_ref().is_some_and(|o| *o.get_ref());
+            if let (None, Some(r)) = (k.own_tracker(), &raw.tracker_resolution) {
+                return Err(check.invalid(
+                    r.span(),
+                    "source.tracker_resolution",
+                    format!("{:?}", r.get_ref()),
+                    "NiTE2 tracks at the sensor's resolution: this is for rigmap's trackers".into(),
+                ));
+            }
+            k.half = half;
             SourceSettings::Kinect(k)
         }
     })

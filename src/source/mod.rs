@@ -256,6 +256,9 @@ pub struct KinectSettings {
     pub tilt_deg: Option<f64>,
     /// Pass NiTE's joint orientations on (positions only, by default).
     pub orientations: bool,
+    /// rigmap's tracker works on frames 640 columns wide or wider at half their size
+    /// (`tracker_resolution = "half"`, [`crate::track::halve`]).
+    pub half: bool,
 }
 
 impl Default for KinectSettings {
@@ -269,6 +272,7 @@ impl Default for KinectSettings {
             mirror: false,
             tilt_deg: None,
             orientations: false,
+            half: false,
         }
     }
 }
@@ -305,12 +309,18 @@ impl Tracker {
         }
     }
 
-    /// One of rigmap's own trackers; `None` for NiTE2, which is not one.
-    pub fn open(self) -> Option<Box<dyn crate::track::Tracker>> {
-        match self {
+    /// One of rigmap's own trackers, tracking frames 640 columns wide or wider at half their
+    /// size where `half` ([`crate::track::halve`]); `None` for NiTE2, which is not one.
+    pub fn open(self, half: bool) -> Option<Box<dyn crate::track::Tracker>> {
+        let t = match self {
             Tracker::Nite => None,
             other => crate::track::by_name(other.name()),
-        }
+        }?;
+        Some(if half {
+            Box::new(crate::track::halve::Halved::new(t))
+        } else {
+            t
+        })
     }
 }
 
@@ -338,7 +348,7 @@ pub fn open(settings: &SourceSettings) -> Result<Box<dyn Source>, SourceError> {
             let depth =
                 crate::depth::open_file(&r.file, playback).map_err(depth_error("replay"))?;
             let tracker = r.tracker.unwrap_or(Tracker::Rigmap);
-            let Some(t) = tracker.open() else {
+            let Some(t) = tracker.open(r.half) else {
                 return Err(SourceError::Open {
                     source_name: "replay".into(),
                     message: "NiTE2 tracks OpenNI2 devices only: a depth file takes tracker = \"rigmap\", \"extrema\" or \"baseline\"".into(),
@@ -351,7 +361,7 @@ pub fn open(settings: &SourceSettings) -> Result<Box<dyn Source>, SourceError> {
         SourceSettings::Kinect(k) if k.own_tracker().is_some() => {
             let t = k
                 .own_tracker()
-                .and_then(Tracker::open)
+                .and_then(|t| t.open(k.half))
                 .expect("one of rigmap's");
             let depth =
                 crate::depth::open_sensor(k.driver, k.device.as_deref(), Default::default())

@@ -27,6 +27,9 @@ pub struct ReplaySettings {
     pub profile: Option<Profile>,
     /// A depth file's tracker (`None`: rigmap's best open one).
     pub tracker: Option<super::Tracker>,
+    /// A depth file's frames 640 columns wide or wider are tracked at half their size
+    /// (`tracker_resolution = "half"`).
+    pub half: bool,
 }
 
 pub struct ReplaySource {

@@ -1,14 +1,18 @@
-//! Frames 640 columns wide or wider are tracked at half their size.
+//! `[source] tracker_resolution = "half"`: frames 640 columns wide or wider are tracked at half
+//! their size.
 //!
 //! rigmap's trackers were tuned, trained and measured at 320×240, and a Kinect v1 gives
-//! 640×480. At full size the tracker does four times the work for no better joints: on the
-//! real desk recording 29 ms a frame on this machine, which a Raspberry Pi 4 core (about
-//! four times slower) cannot keep at 30 fps. [`Halved`] hands its tracker every other pixel
-//! of every other row, the depth a sensor at half the resolution would measure there (no
-//! mixing of depths across an edge, which would make points in the air between a hand and
-//! the wall behind it), with the intrinsics halved to match: the points, and so the
-//! skeletons, are where they were. The segmentation it gives back for pictures is the full
-//! frame's again, each label on its pixel's 2×2 block where the sensor saw depth.
+//! 640×480. [`Halved`] hands its tracker every other pixel of every other row, the depth a
+//! sensor at half the resolution would measure there (no mixing of depths across an edge,
+//! which would put points in the air between a hand and the wall behind it), with the
+//! intrinsics halved to match: the points, and so the skeletons, are where they were. The
+//! segmentation it gives back for pictures is the full frame's again, each label on its
+//! pixel's 2×2 block where the sensor saw depth.
+//!
+//! On synthetic takes rendered at 640×480 it scores as the full frames do, in 40% of the time;
+//! on the real desk recording, whose two people sit 0.9 and 1.4 m from the sensor cut off by
+//! the desk, it halves the time and their bones are less steady. So it is the technician's
+//! choice, for a small board that cannot keep up with full frames (see the README).
 
 use super::{TrackedUser, Tracker};
 use crate::depth::{DepthFrame, DepthInfo, Intrinsics};

@@ -72,18 +72,16 @@ impl TrackedUser {
     }
 }
 
-/// The trackers rigmap has, by name; each tracks frames 640 columns wide or wider at half
-/// their size ([`halve`]).
+/// The trackers rigmap has, by name.
 pub fn by_name(name: &str) -> Option<Box<dyn Tracker>> {
     match name {
-        "baseline" => Some(halve::Halved::new(Box::new(baseline::Baseline::default()))),
+        "baseline" => Some(Box::new(baseline::Baseline::default())),
         // rigmap's own, the default: the extrema tracker's people, their joints placed by the
         // body-part forest.
-        "rigmap" => Some(halve::Halved::new(Box::new(learned::Learned::default()))),
-        "extrema" => Some(halve::Halved::new(Box::new(extrema::Extrema::default()))),
+        "rigmap" => Some(Box::new(learned::Learned::default())),
+        "extrema" => Some(Box::new(extrema::Extrema::default())),
         _ => None,
     }
-    .map(|t| Box::new(t) as Box<dyn Tracker>)
 }
 
 /// What is within this many rows of the top or bottom of the view is cut by it: a region
