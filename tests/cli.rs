@@ -654,3 +654,38 @@ fn completions_man_page_and_ports() {
         "{out}"
     );
 }
+
+#[test]
+fn check_says_at_what_resolution_rigmaps_tracker_works() {
+    let tmp = scratch("tracker-resolution");
+    let dir = tmp.path();
+    let lamp = s(&armature("lamp.toml")).to_string();
+    let desk = root().join("tests/data/depth/fakenect_desk");
+    for (source, says) in [
+        (
+            "kind = \"kinect\"\ndriver = \"freenect\"".to_string(),
+            "tracker = \"rigmap\", tracker_resolution = \"full\"",
+        ),
+        (
+            "kind = \"kinect\"\ndriver = \"freenect\"\ntracker_resolution = \"half\"".to_string(),
+            "tracker = \"rigmap\", tracker_resolution = \"half\"",
+        ),
+        (
+            format!(
+                "kind = \"replay\"\nfile = {:?}\ntracker_resolution = \"half\"",
+                s(&desk)
+            ),
+            "loop = true, tracker_resolution = \"half\"",
+        ),
+    ] {
+        let cfg = dir.join("rigmap.toml");
+        std::fs::write(
+            &cfg,
+            format!("[armature]\nfile = {lamp:?}\n[source]\n{source}\n"),
+        )
+        .unwrap();
+        let o = rigmap(&["check", "--config", s(&cfg)]);
+        assert!(o.status.success(), "{source}: {}", stderr(&o));
+        assert!(stdout(&o).contains(says), "{source}: {}", stdout(&o));
+    }
+}

@@ -169,10 +169,15 @@ impl SourceSettings {
         match self {
             SourceSettings::Demo => "kind = \"demo\"".into(),
             SourceSettings::Replay(r) => format!(
-                "kind = \"replay\", file = {:?}, speed = {}, loop = {}",
+                "kind = \"replay\", file = {:?}, speed = {}, loop = {}{}",
                 r.file.display().to_string(),
                 r.speed,
-                r.looping
+                r.looping,
+                if r.half {
+                    ", tracker_resolution = \"half\""
+                } else {
+                    ""
+                }
             ),
             SourceSettings::Osc(o) => {
                 let (format, extra) = match o.format {
@@ -207,10 +212,12 @@ impl SourceSettings {
                 "kind = \"kinect\", driver = \"{}\", tracker = \"{}\"{}, device = {}, follow = {}, mirror = {}{}, orientations = {}",
                 k.driver.name(),
                 k.own_tracker().map_or("nite", Tracker::name),
-                if k.own_tracker().is_none() {
-                    format!(", nite = {:?}", k.nite.display().to_string())
-                } else {
-                    String::new()
+                match (k.own_tracker(), k.half) {
+                    (None, _) => format!(", nite = {:?}", k.nite.display().to_string()),
+                    (Some(_), half) => format!(
+                        ", tracker_resolution = \"{}\"",
+                        if half { "half" } else { "full" }
+                    ),
                 },
                 k.device
                     .as_ref()
