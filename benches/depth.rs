@@ -169,6 +169,19 @@ fn bench(c: &mut Criterion) {
                 k += 1;
             })
         });
+        if width >= rigmap::track::halve::HALVED_FROM_COLUMNS {
+            let mut tracker =
+                rigmap::track::halve::Halved::new(rigmap::track::by_name("rigmap").unwrap());
+            let mut k = 0;
+            let name =
+                format!("rigmap tracker, tracker_resolution = half: a {width}x{height} frame");
+            c.bench_function(&name, |b| {
+                b.iter(|| {
+                    tracker.track(&info, &frames[k % frames.len()], &mut users);
+                    k += 1;
+                })
+            });
+        }
     }
 
     let settings = SynthSettings {
