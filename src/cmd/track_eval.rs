@@ -81,14 +81,7 @@ pub fn run(args: &Args) -> Result<()> {
             "--tracker nite: NiTE2 tracks live OpenNI2 devices and .oni recordings, and rigmap's scored takes are .rdepth (with their truth), which NiTE2 cannot read; where NiTE2 is installed, compare it on the same scene live (`rigmap sensor` with [source] tracker = \"nite\", then \"rigmap\"), or score rigmap's trackers here"
         );
     }
-    let open = || {
-        let t = track::by_name(&args.tracker)?;
-        Some(if args.half {
-            Box::new(track::halve::Halved::new(t))
-        } else {
-            t
-        })
-    };
+    let open = || track::by_name(&args.tracker).map(|t| track::halve::halved_if(args.half, t));
     let Some(mut tracker) = open() else {
         bail!(
             "--tracker {:?}: expected one of {}",

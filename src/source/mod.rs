@@ -319,15 +319,11 @@ impl Tracker {
     /// One of rigmap's own trackers, tracking frames 640 columns wide or wider at half their
     /// size where `half` ([`crate::track::halve`]); `None` for NiTE2, which is not one.
     pub fn open(self, half: bool) -> Option<Box<dyn crate::track::Tracker>> {
-        let t = match self {
+        match self {
             Tracker::Nite => None,
             other => crate::track::by_name(other.name()),
-        }?;
-        Some(if half {
-            Box::new(crate::track::halve::Halved::new(t))
-        } else {
-            t
-        })
+        }
+        .map(|t| crate::track::halve::halved_if(half, t))
     }
 }
 

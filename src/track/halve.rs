@@ -47,6 +47,15 @@ impl Halved {
     }
 }
 
+/// `tracker`, in a [`Halved`] where `half`.
+pub fn halved_if(half: bool, tracker: Box<dyn Tracker>) -> Box<dyn Tracker> {
+    if half {
+        Box::new(Halved::new(tracker))
+    } else {
+        tracker
+    }
+}
+
 /// What a sensor at half `info`'s resolution sampling its even columns and rows would be.
 fn halved(info: &DepthInfo) -> DepthInfo {
     let i = info.intrinsics;
