@@ -11,8 +11,11 @@
 # (--force-script-chrootless), as in a bootstrap.
 set -euo pipefail
 deb="$(realpath "$1")"
-root="$(mktemp -d)"
-trap 'rm -rf "$root"' EXIT
+# Everything the test writes is in one scratch folder, removed however it ends.
+scratch="$(mktemp -d)"
+trap 'rm -rf "$scratch"' EXIT
+root="$scratch/root"
+mkdir "$root"
 fail() { echo "deb-test: $*" >&2; exit 1; }
 admin="$root/var/lib/dpkg"
 mkdir -p "$admin/info" "$admin/updates" "$admin/triggers" "$root/etc"
@@ -25,7 +28,7 @@ printf 'root:x:0:\ndialout:x:20:\nplugdev:x:46:\n' >"$root/etc/group"
 printf 'root:*:19000:0:99999:7:::\n' >"$root/etc/shadow"
 printf 'root:*::\ndialout:*::\nplugdev:*::\n' >"$root/etc/gshadow"
 chmod 600 "$root/etc/shadow" "$root/etc/gshadow"
-before="$(mktemp)"
+before="$scratch/before"
 (cd "$root" && find . -path ./var/lib/dpkg -prune -o -path ./etc -prune -o -print | sort) >"$before"
 dpkg_() { dpkg --root="$root" --force-script-chrootless --log=/dev/null "$@"; }
 
@@ -52,7 +55,8 @@ bash -c "source '$root/usr/share/bash-completion/completions/rigmap' && complete
     || fail "the bash completions do not load"
 
 # systemd reads the installed unit (with the installed binary where the unit names it).
-unit="$(mktemp -d)/rigmap.service"
+mkdir "$scratch/unit"
+unit="$scratch/unit/rigmap.service"
 sed "s#/usr/bin/rigmap#$root/usr/bin/rigmap#" "$root/usr/lib/systemd/system/rigmap.service" >"$unit"
 said="$(systemd-analyze verify "$unit" 2>&1)" || fail "systemd-analyze verify: $said"
 [[ -z "$said" ]] || fail "systemd-analyze verify: $said"
@@ -83,7 +87,7 @@ dpkg_ -P rigmap || fail "dpkg -P failed"
 [[ ! -e "$root/var/lib/rigmap" ]] || fail "the purge left /var/lib/rigmap"
 status="$(dpkg-query --admindir="$admin" -W -f='${db:Status-Status}' rigmap 2>/dev/null || true)"
 [[ -z "$status" || "$status" == not-installed ]] || fail "rigmap is $status after the purge"
-after="$(mktemp)"
+after="$scratch/after"
 (cd "$root" && find . -path ./var/lib/dpkg -prune -o -path ./etc -prune -o -print | sort) >"$after"
 left="$(comm -13 "$before" "$after")"
 [[ -z "$left" ]] || fail "the purge left: $left"
