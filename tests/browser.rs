@@ -93,6 +93,9 @@ fn chromium_shows_the_show_and_its_estop_stops_the_servos() {
         ])
         .arg(format!("--user-data-dir={}", profile.path().display()))
         .arg("about:blank")
+        // Chromium's own scratch folders (org.chromium.Chromium.*) go in the profile too, and
+        // with it when the test ends.
+        .env("TMPDIR", profile.path())
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
         .spawn()
