@@ -22,9 +22,8 @@ pub const HALVED_FROM_COLUMNS: u16 = 640;
 
 pub struct Halved {
     inner: Box<dyn Tracker>,
-    /// The full frames' description, and the half frames'.
-    full: Option<DepthInfo>,
-    half_info: Option<DepthInfo>,
+    /// The full frames' description, and the half frames' made from it.
+    infos: Option<(DepthInfo, DepthInfo)>,
     half: DepthFrame,
     /// The last frame's segmentation at full size, and the people's labels.
     labels: Vec<u32>,
@@ -37,8 +36,7 @@ impl Halved {
     pub fn new(inner: Box<dyn Tracker>) -> Halved {
         Halved {
             inner,
-            full: None,
-            half_info: None,
+            infos: None,
             half: DepthFrame::new(0, 0),
             labels: Vec::new(),
             people: heapless::Vec::new(),
@@ -84,13 +82,12 @@ impl Tracker for Halved {
             self.inner.track(info, frame, users);
             return;
         }
-        if self.full.as_ref() != Some(info) {
-            self.half_info = Some(halved(info));
-            self.full = Some(info.clone());
+        if self.infos.as_ref().is_some_and(|(full, _)| full != info) {
+            self.infos = None;
         }
-        let Some(half_info) = self.half_info.as_ref() else {
-            return;
-        };
+        let (_, half_info) = self
+            .infos
+            .get_or_insert_with(|| (info.clone(), halved(info)));
         let (w, h) = (usize::from(frame.width), usize::from(frame.height));
         let (hw, hh) = (w / 2, h / 2);
         self.half.resize(half_info.width, half_info.height);
