@@ -398,6 +398,19 @@ fn track_eval_scores_the_baseline_with_the_keys_scripts_read() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.contains("(no truth: steadiness): 6 frames"), "{out}");
+    assert!(
+        out.contains("followed (follow = first): user 1, seen in 6 frames"),
+        "{out}"
+    );
+    let o = rigmap(&["track-eval", plain.to_str().unwrap(), "--follow", "7"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("follow = 7: nobody was followed"), "{out}");
+    let o = rigmap(&["track-eval", plain.to_str().unwrap(), "--follow", "last"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("\"last\": expected first, nearest or a user id"),
+        "{err}"
+    );
     let o = rigmap(&["track-eval", take.to_str().unwrap(), "--tracker", "nite2"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(

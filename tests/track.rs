@@ -6,6 +6,7 @@ mod common;
 use rigmap::depth::paced::Frames;
 use rigmap::depth::rdepth::Reader;
 use rigmap::depth::{DepthFrame, pcd};
+use rigmap::source::follow::Follow;
 use rigmap::track::floor::{Floor, Plane};
 use rigmap::track::segment::Segmenter;
 
@@ -193,7 +194,7 @@ fn the_tracker_keeps_a_waving_performer_and_their_bones_steady() {
     // the performer is in view throughout.
     let path = take("steady", false, 45);
     let mut tracker = rigmap::track::by_name("rigmap").unwrap();
-    let s = rigmap::track::eval::steadiness(&path, tracker.as_mut()).unwrap();
+    let s = rigmap::track::eval::steadiness(&path, tracker.as_mut(), Follow::First).unwrap();
     eprintln!("{s:?}");
     assert_eq!(s.frames, 45);
     assert_eq!(s.ids, 1, "{s:?}");
@@ -598,4 +599,64 @@ fn a_walker_mostly_hidden_behind_someone_is_held_whole_not_read_from_what_shows(
         last.starts_with(&format!("snapshot: {count} tracked: {followed} (")),
         "{last} / {followed}"
     );
+}
+
+#[test]
+fn steadiness_reports_everyone_seen_and_follows_whom_the_service_would() {
+    // The real desk: the two seated and still things behind them, all seen in every frame.
+    let dir = common::third_party("depth/fakenect_desk");
+    let report = |follow| {
+        let mut tracker = rigmap::track::by_name("rigmap").unwrap();
+        rigmap::track::eval::steadiness(&dir, tracker.as_mut(), follow).unwrap()
+    };
+    // Whom the service's own depth source delivers frames of, most often.
+    let delivered = |follow| {
+        let depth = rigmap::depth::open_file(
+            &dir,
+            rigmap::depth::Playback {
+                speed: 0.0,
+                looping: false,
+            },
+        )
+        .unwrap();
+        let tracker = rigmap::track::by_name("rigmap").unwrap();
+        let mut source = rigmap::source::tracked::TrackedSource::new(depth, tracker, follow, false);
+        let mut count = std::collections::BTreeMap::<u32, usize>::new();
+        use rigmap::source::{Event, Source};
+        while let Ok(e) = source.next(std::time::Duration::from_secs(1)) {
+            if let Some(Event::Frame(f)) = e {
+                *count.entry(f.user).or_default() += 1;
+            }
+        }
+        count.into_iter().max_by_key(|&(_, n)| n).map(|(id, _)| id)
+    };
+    let first = report(Follow::First);
+    eprintln!("{first:?}");
+    assert_eq!(first.frames, 6);
+    assert!(first.users.len() >= 3, "{first:?}");
+    assert_eq!(first.ids, first.users.len());
+    // Someone is followed in every frame anyone is seen, one at a time.
+    let followed: usize = first.users.iter().map(|u| u.followed_frames).sum();
+    assert_eq!(followed, first.frames_with_users, "{first:?}");
+    for u in &first.users {
+        assert!(
+            u.followed_frames <= u.frames && u.longest_run <= u.frames,
+            "{u:?}"
+        );
+        assert!(!u.bones.is_empty(), "{u:?}");
+    }
+    for follow in [Follow::First, Follow::Nearest] {
+        let r = report(follow);
+        assert_eq!(r.follow, follow.to_string());
+        assert_eq!(r.followed, delivered(follow), "follow = {follow}: {r:?}");
+    }
+    // Pinned to either seated person (within 1.5 m), that one is reported, bones and all.
+    let seated: Vec<_> = first.users.iter().filter(|u| u.distance_m < 1.5).collect();
+    assert_eq!(seated.len(), 2, "{first:?}");
+    for u in seated {
+        let r = report(Follow::User(u.id));
+        assert_eq!(r.followed, Some(u.id), "{r:?}");
+        assert_eq!((r.followed_frames, r.longest_run), (6, 6), "{r:?}");
+        assert_eq!(r.bones, u.bones, "{r:?}");
+    }
 }

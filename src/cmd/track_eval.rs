@@ -3,7 +3,7 @@
 //! # Format
 //!
 //! `rigmap track-eval TAKE.rdepth [--tracker rigmap|extrema|baseline|nite] [--half] [--json]
-//! [--png DIR] [--worst-png FILE.png]`
+//! [--png DIR] [--worst-png FILE.png] [--follow first|nearest|ID]`
 //!
 //! Runs the tracker (`rigmap`, rigmap's own, by default) over every frame of a recording
 //! `rigmap synth` made and scores its nite joints against the truth ([`crate::track::eval`]):
@@ -35,11 +35,15 @@
 //! a Kinect are. The table's `in view` column is their `within_10cm`.
 //!
 //! A recording without truth (a real sensor's: a fakenect folder, a `.pcd`, PNGs, an
-//! `.rdepth` that `rigmap record` wrote) is measured for steadiness instead: the user seen in
-//! most frames, how long they were kept, and per nite bone its median length and the share of
-//! frames it stays within 10% of it (`--json`: `{"frames", "frames_with_users", "ids",
+//! `.rdepth` that `rigmap record` wrote) is measured for steadiness instead. Every user seen:
+//! in how many frames, how many in a row at most, in how many they were the one followed, how
+//! far away, and per nite bone its median length and the share of their frames it stays within
+//! 10% of it. Who is followed is chosen frame by frame by the service's own rule, as `--follow`
+//! says (`[source] follow`'s values; `first` by default, as there); the user followed in most
+//! frames is reported in full (`--json`: `{"frames", "frames_with_users", "ids", "follow",
 //! "followed", "followed_frames", "longest_run", "bones": [[name, median_mm, share], ...],
-//! "ms_per_frame"}`).
+//! "users": [{"id", "frames", "longest_run", "followed_frames", "distance_m", "bones"}, ...],
+//! "ms_per_frame"}`; `followed_frames` at the top is the frames the followed user was seen in).
 
 use std::path::PathBuf;
 
@@ -59,6 +63,10 @@ pub struct Args {
     /// tracker_resolution = "half"` does.
     #[arg(long)]
     pub half: bool,
+    /// On a recording without truth: whom to follow, as `[source] follow` says (first,
+    /// nearest or a user id); every user seen is reported, the followed one's bones in full.
+    #[arg(long, default_value = "first", value_name = "RULE")]
+    pub follow: crate::source::follow::Follow,
     /// Print one JSON document.
     #[arg(long)]
     pub json: bool,
@@ -165,7 +173,7 @@ pub fn run(args: &Args) -> Result<()> {
 
 /// The report on a recording without truth.
 fn steadiness(args: &Args, tracker: &mut dyn track::Tracker) -> Result<()> {
-    let r = eval::steadiness(&args.take, tracker)?;
+    let r = eval::steadiness(&args.take, tracker, args.follow)?;
     if args.json {
         println!("{}", serde_json::to_string(&r)?);
         return Ok(());
@@ -174,13 +182,39 @@ fn steadiness(args: &Args, tracker: &mut dyn track::Tracker) -> Result<()> {
         "{} on {} (no truth: steadiness): {} frames, someone seen in {}, {} ids, {:.2} ms a frame",
         r.tracker, r.recording, r.frames, r.frames_with_users, r.ids, r.ms_per_frame
     );
-    let Some(id) = r.followed else {
+    if r.users.is_empty() {
         println!("nobody was found");
+        return Ok(());
+    }
+    // Each user's bones, as the least steady, the median and the steadiest share.
+    println!(
+        "{:>5} {:>7} {:>8} {:>9} {:>11}  bones within 10% of their median length",
+        "user", "frames", "in a row", "followed", "distance"
+    );
+    for u in &r.users {
+        let mut shares: Vec<f64> = u.bones.iter().map(|b| b.2).collect();
+        shares.sort_by(f64::total_cmp);
+        let bones = match (shares.first(), shares.last()) {
+            (Some(lo), Some(hi)) => format!(
+                "{:.0}–{:.0}%, median {:.0}%",
+                100.0 * lo,
+                100.0 * hi,
+                100.0 * shares[shares.len() / 2]
+            ),
+            _ => "-".to_string(),
+        };
+        println!(
+            "{:>5} {:>7} {:>8} {:>9} {:>9.2} m  {bones}",
+            u.id, u.frames, u.longest_run, u.followed_frames, u.distance_m
+        );
+    }
+    let Some(id) = r.followed else {
+        println!("follow = {}: nobody was followed", r.follow);
         return Ok(());
     };
     println!(
-        "followed user {id}: seen in {} frames, {} in a row at most",
-        r.followed_frames, r.longest_run
+        "followed (follow = {}): user {id}, seen in {} frames, {} in a row at most",
+        r.follow, r.followed_frames, r.longest_run
     );
     println!("{:<16} {:>10} {:>12}", "bone", "median mm", "within 10%");
     for (name, median, steady) in &r.bones {

@@ -21,6 +21,32 @@ pub enum Follow {
     User(u32),
 }
 
+/// As `[source] follow` and `rigmap track-eval --follow` write it: `first`, `nearest`, or the id.
+impl std::fmt::Display for Follow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Follow::First => f.write_str("first"),
+            Follow::Nearest => f.write_str("nearest"),
+            Follow::User(id) => write!(f, "{id}"),
+        }
+    }
+}
+
+impl std::str::FromStr for Follow {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Follow, String> {
+        match s {
+            "first" => Ok(Follow::First),
+            "nearest" => Ok(Follow::Nearest),
+            _ => s
+                .parse()
+                .map(Follow::User)
+                .map_err(|_| format!("{s:?}: expected first, nearest or a user id")),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Tracked {
     id: u32,
@@ -211,5 +237,16 @@ mod tests {
             .filter(|&id| f.seen(id, 0.0, None, &mut |_| {}))
             .count();
         assert_eq!(kept, MAX_USERS);
+    }
+
+    #[test]
+    fn rules_read_as_they_are_written() {
+        for rule in ["first", "nearest", "12"] {
+            let f: Follow = rule.parse().unwrap();
+            assert_eq!(f.to_string(), rule);
+        }
+        assert_eq!("12".parse::<Follow>(), Ok(Follow::User(12)));
+        let e = "-1".parse::<Follow>().unwrap_err();
+        assert_eq!(e, "\"-1\": expected first, nearest or a user id");
     }
 }

@@ -162,9 +162,8 @@ impl SourceSettings {
     /// `kind = "osc", bind = "0.0.0.0:7110", format = "osceleton", ...`.
     pub fn describe(&self) -> String {
         let follow = |f: &Follow| match f {
-            Follow::First => "\"first\"".to_string(),
-            Follow::Nearest => "\"nearest\"".to_string(),
             Follow::User(u) => u.to_string(),
+            named => format!("{:?}", named.to_string()),
         };
         match self {
             SourceSettings::Demo => "kind = \"demo\"".into(),

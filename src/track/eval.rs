@@ -23,6 +23,8 @@ use crate::depth::picture::FAR_MM;
 use crate::depth::rdepth::Reader;
 use crate::depth::{DepthError, DepthFrame, DepthInfo};
 use crate::skeleton::Profile;
+use crate::source::follow::{Follow, Follower};
+use crate::source::tracked::LOST_AFTER_S;
 
 /// Fewer labelled pixels with a depth than this, and a person counts as out of view.
 pub const MIN_PIXELS: usize = 500;
@@ -482,9 +484,10 @@ pub fn evaluate(
     })
 }
 
-/// How steady a tracker's skeletons are on a recording without truth (a real sensor's): the
-/// user seen in most frames is the one followed; per nite bone, its median length and the
-/// share of that user's frames in which it stays within 10% of it.
+/// How steady a tracker's skeletons are on a recording without truth (a real sensor's): every
+/// user it saw, and the one the service would follow ([`Follow`], as `[source] follow` says,
+/// chosen frame by frame by the service's own rule); per nite bone, its median length and the
+/// share of the user's frames in which it stays within 10% of it.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Steadiness {
     pub recording: String,
@@ -494,19 +497,41 @@ pub struct Steadiness {
     pub frames_with_users: usize,
     /// Distinct ids the tracker gave.
     pub ids: usize,
-    /// The followed user: their id, the frames they were seen in, and the longest run of
-    /// frames in a row.
+    /// The rule that chose who is followed: `"first"`, `"nearest"` or a user id.
+    pub follow: String,
+    /// The user followed in most frames: their id, the frames they were seen in, the longest
+    /// run of frames in a row, and their bones (as in [`UserSteadiness`]).
     pub followed: Option<u32>,
     pub followed_frames: usize,
     pub longest_run: usize,
-    /// Per bone: (name, median length mm, share of frames within 10% of it).
     pub bones: Vec<(String, f64, f64)>,
+    /// Every user seen, by id.
+    pub users: Vec<UserSteadiness>,
     pub ms_per_frame: f64,
 }
 
+/// One user of a [`Steadiness`] report.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct UserSteadiness {
+    pub id: u32,
+    /// The frames they were seen in, and the most in a row.
+    pub frames: usize,
+    pub longest_run: usize,
+    /// The frames in which they were the one followed.
+    pub followed_frames: usize,
+    /// The median distance of their torso from the sensor, metres.
+    pub distance_m: f64,
+    /// Per bone: (name, median length mm, share of frames within 10% of it).
+    pub bones: Vec<(String, f64, f64)>,
+}
+
 /// Runs `tracker` over every frame of the depth file at `path` (any form rigmap reads) and
-/// measures how steady its skeletons are ([`Steadiness`]).
-pub fn steadiness(path: &Path, tracker: &mut dyn Tracker) -> Result<Steadiness, EvalError> {
+/// measures how steady its skeletons are ([`Steadiness`]), following whom `follow` says.
+pub fn steadiness(
+    path: &Path,
+    tracker: &mut dyn Tracker,
+    follow: Follow,
+) -> Result<Steadiness, EvalError> {
     use crate::depth::{Playback, Read, open_file};
     let mut source = open_file(
         path,
@@ -518,8 +543,11 @@ pub fn steadiness(path: &Path, tracker: &mut dyn Tracker) -> Result<Steadiness, 
     let info = source.info().clone();
     let mut frame = DepthFrame::new(info.width, info.height);
     let mut users: Vec<TrackedUser> = Vec::with_capacity(8);
-    // Per frame, each user's id and skeleton.
-    let mut seen: Vec<Vec<TrackedUser>> = Vec::new();
+    let mut follower = Follower::new(follow, LOST_AFTER_S);
+    let nite = Profile::Nite.skeleton();
+    let torso = nite.joints.iter().position(|j| j.name == "torso");
+    let mut each: BTreeMap<u32, Seen> = BTreeMap::new();
+    let (mut frames, mut frames_with_users) = (0, 0);
     let mut tracking_s = 0.0;
     loop {
         match source.read(&mut frame, std::time::Duration::from_secs(5))? {
@@ -530,68 +558,118 @@ pub fn steadiness(path: &Path, tracker: &mut dyn Tracker) -> Result<Steadiness, 
         let start = Instant::now();
         tracker.track(&info, &frame, &mut users);
         tracking_s += start.elapsed().as_secs_f64();
-        seen.push(users.clone());
-    }
-    let frames = seen.len();
-    let mut count: BTreeMap<u32, usize> = BTreeMap::new();
-    for u in seen.iter().flatten() {
-        *count.entry(u.id).or_default() += 1;
-    }
-    let followed = count.iter().max_by_key(|(_, n)| **n).map(|(id, _)| *id);
-    let (mut longest, mut run) = (0, 0);
-    let mut lengths: Vec<Vec<f64>> = Vec::new();
-    let nite = Profile::Nite.skeleton();
-    lengths.resize(nite.bones.len(), Vec::new());
-    for users in &seen {
-        match users.iter().find(|u| Some(u.id) == followed) {
-            Some(u) => {
-                run += 1;
-                longest = longest.max(run);
-                for (k, bone) in nite.bones.iter().enumerate() {
-                    let (a, b) = (u.skeleton.joints[bone.head], u.skeleton.joints[bone.tail]);
-                    if a.confidence > 0.0 && b.confidence > 0.0 {
-                        lengths[k].push(1000.0 * (a.position - b.position).norm());
-                    }
+        // Who is followed, as the service's depth source chooses ([`crate::source::tracked`]).
+        let now = frame.time_s;
+        for u in &users {
+            let off_axis = torso.map(|t| u.skeleton.joints[t].position.x.abs());
+            follower.seen(u.id, now, off_axis, &mut |_| {});
+        }
+        follower.tick(now, &mut |_| {});
+        frames += 1;
+        frames_with_users += usize::from(!users.is_empty());
+        for u in &users {
+            let s = each
+                .entry(u.id)
+                .or_insert_with(|| Seen::new(nite.bones.len()));
+            // A run goes on from the frame before, or starts again.
+            s.run = if s.last_frame + 1 == frames {
+                s.run + 1
+            } else {
+                1
+            };
+            s.last_frame = frames;
+            s.frames += 1;
+            s.longest_run = s.longest_run.max(s.run);
+            s.followed_frames += usize::from(follower.followed() == Some(u.id));
+            if let Some(t) = torso.map(|t| &u.skeleton.joints[t])
+                && t.confidence > 0.0
+            {
+                s.distances_m.push(to_sensor(&t.position).z / 1000.0);
+            }
+            for (k, bone) in nite.bones.iter().enumerate() {
+                let (a, b) = (u.skeleton.joints[bone.head], u.skeleton.joints[bone.tail]);
+                if a.confidence > 0.0 && b.confidence > 0.0 {
+                    s.lengths[k].push(1000.0 * (a.position - b.position).norm());
                 }
             }
-            None => run = 0,
         }
     }
-    let bones = nite
-        .bones
-        .iter()
-        .zip(&mut lengths)
-        .filter(|(_, l)| !l.is_empty())
-        .map(|(bone, l)| {
-            l.sort_by(f64::total_cmp);
-            let median = l[l.len() / 2];
-            let steady = l
+    let users: Vec<UserSteadiness> = each
+        .into_iter()
+        .map(|(id, mut s)| UserSteadiness {
+            id,
+            frames: s.frames,
+            longest_run: s.longest_run,
+            followed_frames: s.followed_frames,
+            distance_m: median(&mut s.distances_m).unwrap_or(f64::NAN),
+            bones: nite
+                .bones
                 .iter()
-                .filter(|&&x| (x - median).abs() <= 0.1 * median)
-                .count();
-            (
-                bone.name.to_string(),
-                median,
-                steady as f64 / l.len() as f64,
-            )
+                .zip(&mut s.lengths)
+                .filter_map(|(bone, l)| {
+                    let m = median(l)?;
+                    let steady = l.iter().filter(|&&x| (x - m).abs() <= 0.1 * m).count();
+                    Some((bone.name.to_string(), m, steady as f64 / l.len() as f64))
+                })
+                .collect(),
         })
         .collect();
+    // The user followed in most frames (of two as often, the one seen in more).
+    let followed = users
+        .iter()
+        .filter(|u| u.followed_frames > 0)
+        .max_by_key(|u| (u.followed_frames, u.frames));
     Ok(Steadiness {
         recording: path.display().to_string(),
         tracker: tracker.name().to_string(),
         frames,
-        frames_with_users: seen.iter().filter(|u| !u.is_empty()).count(),
-        ids: count.len(),
-        followed,
-        followed_frames: followed.map_or(0, |id| count[&id]),
-        longest_run: longest,
-        bones,
+        frames_with_users,
+        ids: users.len(),
+        follow: follow.to_string(),
+        followed: followed.map(|u| u.id),
+        followed_frames: followed.map_or(0, |u| u.frames),
+        longest_run: followed.map_or(0, |u| u.longest_run),
+        bones: followed.map_or_else(Vec::new, |u| u.bones.clone()),
         ms_per_frame: if frames == 0 {
             0.0
         } else {
             1000.0 * tracking_s / frames as f64
         },
+        users,
     })
+}
+
+/// What [`steadiness`] gathers of one user.
+struct Seen {
+    frames: usize,
+    /// The frames in a row up to the last they were seen in (counting from 1).
+    run: usize,
+    last_frame: usize,
+    longest_run: usize,
+    followed_frames: usize,
+    distances_m: Vec<f64>,
+    /// Per nite bone, its length in each frame both its joints were placed.
+    lengths: Vec<Vec<f64>>,
+}
+
+impl Seen {
+    fn new(bones: usize) -> Seen {
+        Seen {
+            frames: 0,
+            run: 0,
+            last_frame: 0,
+            longest_run: 0,
+            followed_frames: 0,
+            distances_m: Vec::new(),
+            lengths: vec![Vec::new(); bones],
+        }
+    }
+}
+
+/// The median of `values` (sorting them), if there are any.
+fn median(values: &mut [f64]) -> Option<f64> {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied()
 }
 
 #[cfg(test)]
