@@ -1,6 +1,6 @@
 //! Depth frames: reading each replay form, writing and reading rigmap's own recordings, the
 //! hand-off of a frame to its reader, libfreenect's raw-to-millimetre conversion, the baseline
-//! tracker and rigmap's own (320x240 and 640x480), and rendering synthetic frames. All on the data in `tests/data`.
+//! tracker and rigmap's own (320x240 and 640x480, and the halving alone), and rendering synthetic frames. All on the data in `tests/data`.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -23,6 +23,27 @@ fn scratch() -> PathBuf {
     let d = std::env::temp_dir().join(format!("rigmap-bench-depth-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Labels every pixel of the frames it is given 1, and finds no one.
+struct Labelled(Vec<u32>);
+
+impl Tracker for Labelled {
+    fn name(&self) -> &str {
+        "labelled"
+    }
+    fn track(
+        &mut self,
+        _: &rigmap::depth::DepthInfo,
+        frame: &DepthFrame,
+        users: &mut Vec<rigmap::track::TrackedUser>,
+    ) {
+        users.clear();
+        self.0.resize(frame.depth_mm.len(), 1);
+    }
+    fn labels(&self) -> Option<(&[u32], heapless::Vec<u32, 16>)> {
+        Some((&self.0, heapless::Vec::new()))
+    }
 }
 
 fn bench(c: &mut Criterion) {
@@ -170,6 +191,13 @@ fn bench(c: &mut Criterion) {
             })
         });
         if width >= rigmap::track::halve::HALVED_FROM_COLUMNS {
+            // The halving's own work: the half frame taken, and the segmentation given back
+            // at full size (behind it, a tracker that labels every pixel and finds no one).
+            let mut halving = rigmap::track::halve::Halved::new(Box::new(Labelled(Vec::new())));
+            c.bench_function(
+                &format!("tracker_resolution = half, the halving alone: a {width}x{height} frame"),
+                |b| b.iter(|| halving.track(&info, &frames[0], &mut users)),
+            );
             let mut tracker =
                 rigmap::track::halve::Halved::new(rigmap::track::by_name("rigmap").unwrap());
             let mut k = 0;

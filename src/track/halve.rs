@@ -107,15 +107,28 @@ impl Tracker for Halved {
             return;
         };
         self.people = people;
-        for v in 0..h {
-            for u in 0..w {
-                let i = v * w + u;
-                let (hu, hv) = ((u / 2).min(hw - 1), (v / 2).min(hh - 1));
-                self.labels[i] = if frame.depth_mm[i] == 0 {
-                    0
-                } else {
-                    labels.get(hv * hw + hu).copied().unwrap_or(0)
-                };
+        // Row by row, each half-size label on its 2×2 block (an odd last column or row takes
+        // the one before's).
+        let rows = self
+            .labels
+            .chunks_exact_mut(w)
+            .zip(frame.depth_mm.chunks_exact(w));
+        for (v, (row, depth)) in rows.enumerate() {
+            let hv = (v / 2).min(hh - 1);
+            let Some(half_row) = labels.get(hv * hw..hv * hw + hw) else {
+                row.fill(0);
+                continue;
+            };
+            let mut pairs = row.chunks_exact_mut(2);
+            for (pair, &l) in (&mut pairs).zip(half_row) {
+                pair[0] = l;
+                pair[1] = l;
+            }
+            if let (Some(last), Some(&l)) = (pairs.into_remainder().first_mut(), half_row.last()) {
+                *last = l;
+            }
+            for (p, &d) in row.iter_mut().zip(depth) {
+                *p = if d == 0 { 0 } else { *p };
             }
         }
     }
@@ -225,5 +238,52 @@ mod tests {
         let (labels, _) = t.labels().unwrap();
         assert_eq!(labels.len(), 320 * 240);
         assert_eq!(labels.iter().sum::<u32>(), 1);
+    }
+
+    /// Labels each pixel of the frame it is given by its index, from 1.
+    struct Numbered(Vec<u32>);
+
+    impl Tracker for Numbered {
+        fn name(&self) -> &str {
+            "numbered"
+        }
+        fn track(&mut self, _: &DepthInfo, frame: &DepthFrame, _: &mut Vec<TrackedUser>) {
+            self.0 = (1..=frame.depth_mm.len() as u32).collect();
+        }
+        fn labels(&self) -> Option<(&[u32], heapless::Vec<u32, 16>)> {
+            Some((&self.0, heapless::Vec::new()))
+        }
+    }
+
+    #[test]
+    fn each_half_size_label_lands_on_its_block_and_an_odd_edge_takes_the_one_before() {
+        let (w, h) = (641usize, 481usize);
+        let info = DepthInfo {
+            width: w as u16,
+            height: h as u16,
+            ..full_info()
+        };
+        let mut frame = DepthFrame::new(w as u16, h as u16);
+        frame.depth_mm.fill(2000);
+        // A few pixels without depth, an odd edge's among them.
+        for i in [0, 7, 640, 641 * 300 + 3, w * h - 1] {
+            frame.depth_mm[i] = 0;
+        }
+        let mut t = Halved::new(Box::new(Numbered(Vec::new())));
+        t.track(&info, &frame, &mut Vec::new());
+        let (hw, hh) = (w / 2, h / 2);
+        let (labels, _) = t.labels().unwrap();
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                let block = (v / 2).min(hh - 1) * hw + (u / 2).min(hw - 1);
+                let want = if frame.depth_mm[i] == 0 {
+                    0
+                } else {
+                    block as u32 + 1
+                };
+                assert_eq!(labels[i], want, "pixel ({u}, {v})");
+            }
+        }
     }
 }
