@@ -67,6 +67,8 @@ fn record_then_replay_reproduces_every_frame() {
         profile: None,
         tracker: None,
         half: false,
+        follow: rigmap::source::follow::Follow::First,
+        mirror: false,
     })
     .unwrap();
     let replayed = drain(&mut replay, 10_000);
@@ -114,6 +116,8 @@ fn replays_keep_their_own_rate_and_speed() {
             profile: None,
             tracker: None,
             half: false,
+            follow: rigmap::source::follow::Follow::First,
+            mirror: false,
         })
         .unwrap();
         let start = std::time::Instant::now();
@@ -158,6 +162,8 @@ fn bvh_and_kinect_captures_replay_their_frames() {
             profile: None,
             tracker: None,
             half: false,
+            follow: rigmap::source::follow::Follow::First,
+            mirror: false,
         })
         .unwrap();
         assert_eq!(r.profile(), motion.profile);
@@ -185,6 +191,8 @@ fn a_looping_replay_keeps_time_running_forward() {
         profile: None,
         tracker: None,
         half: false,
+        follow: rigmap::source::follow::Follow::First,
+        mirror: false,
     })
     .unwrap();
     let mut last = f64::NEG_INFINITY;

@@ -609,20 +609,27 @@ fn steadiness_reports_everyone_seen_and_follows_whom_the_service_would() {
         let mut tracker = rigmap::track::by_name("rigmap").unwrap();
         rigmap::track::eval::steadiness(&dir, tracker.as_mut(), follow).unwrap()
     };
-    // Whom the service's own depth source delivers frames of, most often.
-    let delivered = |follow| {
-        let depth = rigmap::depth::open_file(
-            &dir,
-            rigmap::depth::Playback {
-                speed: 0.0,
-                looping: false,
-            },
+    // Whom the service delivers frames of, most often, replaying the recording with a
+    // config's `follow`.
+    let delivered = |follow: Follow| {
+        let value = match follow {
+            Follow::User(id) => id.to_string(),
+            named => format!("{:?}", named.to_string()),
+        };
+        let text = format!(
+            "[armature]\nname = \"stick\"\n[[armature.bone]]\nname = \"a\"\ntail = [0.0, 0.0, 1.0]\n\
+             [source]\nkind = \"replay\"\nfile = {:?}\nspeed = 0\nloop = false\nfollow = {value}\n",
+            dir.display().to_string()
+        );
+        let config = rigmap::config::Config::from_str(
+            &text,
+            std::path::Path::new("desk.toml"),
+            &Default::default(),
         )
         .unwrap();
-        let tracker = rigmap::track::by_name("rigmap").unwrap();
-        let mut source = rigmap::source::tracked::TrackedSource::new(depth, tracker, follow, false);
+        let mut source = rigmap::source::open(&config.source).unwrap();
         let mut count = std::collections::BTreeMap::<u32, usize>::new();
-        use rigmap::source::{Event, Source};
+        use rigmap::source::Event;
         while let Ok(e) = source.next(std::time::Duration::from_secs(1)) {
             if let Some(Event::Frame(f)) = e {
                 *count.entry(f.user).or_default() += 1;
@@ -631,7 +638,6 @@ fn steadiness_reports_everyone_seen_and_follows_whom_the_service_would() {
         count.into_iter().max_by_key(|&(_, n)| n).map(|(id, _)| id)
     };
     let first = report(Follow::First);
-    eprintln!("{first:?}");
     assert_eq!(first.frames, 6);
     assert!(first.users.len() >= 3, "{first:?}");
     assert_eq!(first.ids, first.users.len());
@@ -656,6 +662,7 @@ fn steadiness_reports_everyone_seen_and_follows_whom_the_service_would() {
     for u in seated {
         let r = report(Follow::User(u.id));
         assert_eq!(r.followed, Some(u.id), "{r:?}");
+        assert_eq!(delivered(Follow::User(u.id)), Some(u.id));
         assert_eq!((r.followed_frames, r.longest_run), (6, 6), "{r:?}");
         assert_eq!(r.bones, u.bones, "{r:?}");
     }

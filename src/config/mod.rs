@@ -852,6 +852,22 @@ length = 1.0
             panic!("{:?}", c.source)
         };
         assert!(k.half);
+        // A depth file's replay is tracked as a sensor is: whom to follow, mirrored or not.
+        let c = load(&format!(
+            "{LAMP}\n[source]\nkind = \"replay\"\nfile = \"desk.rdepth\"\nfollow = \"nearest\"\nmirror = true\n"
+        ))
+        .unwrap();
+        let SourceSettings::Replay(r) = &c.source else {
+            panic!("{:?}", c.source)
+        };
+        assert_eq!((r.follow, r.mirror, r.half), (Follow::Nearest, true, false));
+        assert!(
+            c.source.describe().ends_with(
+                "tracker = \"rigmap\", tracker_resolution = \"full\", follow = \"nearest\", mirror = true"
+            ),
+            "{}",
+            c.source.describe()
+        );
 
         for (source, expect) in [
             (
@@ -910,6 +926,18 @@ length = 1.0
             (
                 "kind = \"osc\"\ntracker_resolution = \"half\"",
                 "source.tracker_resolution = …: is not a setting of a osc source",
+            ),
+            (
+                "kind = \"replay\"\nfile = \"clip.bvh\"\nfollow = \"nearest\"",
+                "c.toml:15: source.follow = …: clip.bvh is not depth frames",
+            ),
+            (
+                "kind = \"replay\"\nfile = \"show.csv\"\ntracker_resolution = \"half\"",
+                "source.tracker_resolution = …: show.csv is not depth frames",
+            ),
+            (
+                "kind = \"replay\"\nfile = \"take.rdepth\"\nfollow = \"last\"",
+                "source.follow = \"last\": expected \"first\", \"nearest\" or a user id",
             ),
             (
                 "kind = \"replay\"\nfile = \"gone.jsonl\"",

@@ -33,7 +33,7 @@ pub struct RawSource {
     pub scale: Option<Spanned<f64>>,
     pub lost_after_ms: Option<Spanned<f64>>,
     pub allow: Option<Spanned<Vec<String>>>,
-    // osc and kinect
+    // osc, kinect and a depth file's replay
     pub follow: Option<Spanned<toml::Value>>,
     pub mirror: Option<Spanned<bool>>,
     // kinect
@@ -76,6 +76,8 @@ pub fn parse_source(s: &str) -> Result<SourceSettings, String> {
             profile: None,
             tracker: None,
             half: false,
+            follow: Follow::First,
+            mirror: false,
         })),
         ("osc", rest) => {
             let mut o = OscSettings::default();
@@ -148,7 +150,15 @@ pub(super) fn source_settings(
     // Keys of other kinds are mistakes worth naming.
     let allowed: &[&str] = match kind {
         "demo" => &[],
-        "replay" => &["file", "speed", "loop", "tracker", "tracker_resolution"],
+        "replay" => &[
+            "file",
+            "speed",
+            "loop",
+            "tracker",
+            "tracker_resolution",
+            "follow",
+            "mirror",
+        ],
         "osc" => &[
             "bind",
             "format",
@@ -255,8 +265,33 @@ pub(super) fn source_settings(
                     "a replay needs the file to play".into(),
                 )
             })?;
+            let file = base.join(file.get_ref());
+            // What tracks depth frames into people means nothing to a file of skeletons.
+            if crate::depth::FileForm::of(&file).is_none() {
+                let depth_only = [
+                    ("tracker", raw.tracker.as_ref().map(|v| v.span())),
+                    (
+                        "tracker_resolution",
+                        raw.tracker_resolution.as_ref().map(|v| v.span()),
+                    ),
+                    ("follow", raw.follow.as_ref().map(|v| v.span())),
+                    ("mirror", raw.mirror.as_ref().map(|v| v.span())),
+                ];
+                if let Some((key, Some(span))) = depth_only.into_iter().find(|(_, s)| s.is_some()) {
+                    return Err(check.invalid(
+                        span,
+                        &format!("source.{key}"),
+                        "…".into(),
+                        format!(
+                            "{} is not depth frames (a fakenect folder, PNGs, .rdepth, .pcd, \
+                             .oni): this is for the depth files rigmap tracks",
+                            file.display()
+                        ),
+                    ));
+                }
+            }
             SourceSettings::Replay(ReplaySettings {
-                file: base.join(file.get_ref()),
+                file,
                 speed: check
                     .within_opt(&raw.speed, "source.speed", 0.0..=100.0)?
                     .unwrap_or(1.0),
@@ -275,6 +310,8 @@ pub(super) fn source_settings(
                     None => None,
                 },
                 half,
+                follow: follow(&raw.follow)?,
+                mirror: raw.mirror.as_ref().is_some_and(|m| *m.get_ref()),
             })
         }
         "osc" | "vmc" => {

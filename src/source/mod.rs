@@ -172,10 +172,17 @@ impl SourceSettings {
                 r.file.display().to_string(),
                 r.speed,
                 r.looping,
-                if r.half {
-                    ", tracker_resolution = \"half\""
+                // A depth file's tracking, as a Kinect source's.
+                if crate::depth::FileForm::of(&r.file).is_some() {
+                    format!(
+                        ", tracker = \"{}\", tracker_resolution = \"{}\", follow = {}, mirror = {}",
+                        r.tracker.unwrap_or(Tracker::Rigmap).name(),
+                        if r.half { "half" } else { "full" },
+                        follow(&r.follow),
+                        r.mirror
+                    )
                 } else {
-                    ""
+                    String::new()
                 }
             ),
             SourceSettings::Osc(o) => {
@@ -356,7 +363,7 @@ pub fn open(settings: &SourceSettings) -> Result<Box<dyn Source>, SourceError> {
                     message: "NiTE2 tracks OpenNI2 devices only: a depth file takes tracker = \"rigmap\", \"extrema\" or \"baseline\"".into(),
                 });
             };
-            Box::new(tracked::TrackedSource::new(depth, t, Follow::First, false))
+            Box::new(tracked::TrackedSource::new(depth, t, r.follow, r.mirror))
         }
         SourceSettings::Replay(r) => Box::new(replay::ReplaySource::open(r)?),
         SourceSettings::Osc(o) => Box::new(osc_in::OscSource::open(o.clone())?),

@@ -30,6 +30,10 @@ pub struct ReplaySettings {
     /// A depth file's frames 640 columns wide or wider are tracked at half their size
     /// (`tracker_resolution = "half"`).
     pub half: bool,
+    /// Of the people tracked in a depth file, whom to follow, and whether to mirror them, as
+    /// a Kinect source's `follow` and `mirror` say.
+    pub follow: super::follow::Follow,
+    pub mirror: bool,
 }
 
 pub struct ReplaySource {
