@@ -97,6 +97,10 @@ const REACH_SPREADS: f64 = 2.1;
 /// Planes tried by [`Segmenter::most_points_plane`].
 const PLANE_TRIES: usize = 40;
 
+/// The most people a frame is said to hold, as many as a depth source follows
+/// ([`crate::source::follow::MAX_USERS`]).
+pub const MAX_PEOPLE: usize = crate::source::follow::MAX_USERS;
+
 /// A person found in a frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Person {
@@ -696,6 +700,12 @@ impl Segmenter {
                 .iter()
                 .any(|t| t.id == p.id && t.frames >= CONFIRM_FRAMES)
         });
+        // At most MAX_PEOPLE, the largest in view (a view of noise can hold dozens).
+        while people.len() > MAX_PEOPLE {
+            if let Some(smallest) = (0..people.len()).min_by_key(|&k| people[k].pixels) {
+                people.remove(smallest);
+            }
+        }
         self.remember_owners(frame, people);
     }
 
