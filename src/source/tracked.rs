@@ -49,7 +49,7 @@ impl TrackedSource {
             frame: DepthFrame::new(info.width, info.height),
             depth,
             tracker,
-            users: Vec::with_capacity(8),
+            users: Vec::with_capacity(crate::track::segment::MAX_PEOPLE),
             follower: Follower::new(follow, LOST_AFTER_S),
             pending: heapless::Deque::new(),
             mirror,
