@@ -675,7 +675,7 @@ fn check_says_at_what_resolution_rigmaps_tracker_works() {
                 "kind = \"replay\"\nfile = {:?}\ntracker_resolution = \"half\"",
                 s(&desk)
             ),
-            "loop = true, tracker_resolution = \"half\"",
+            "loop = true, tracker = \"rigmap\", tracker_resolution = \"half\", follow = \"first\"",
         ),
     ] {
         let cfg = dir.join("rigmap.toml");
