@@ -612,14 +612,11 @@ fn steadiness_reports_everyone_seen_and_follows_whom_the_service_would() {
     // Whom the service delivers frames of, most often, replaying the recording with a
     // config's `follow`.
     let delivered = |follow: Follow| {
-        let value = match follow {
-            Follow::User(id) => id.to_string(),
-            named => format!("{:?}", named.to_string()),
-        };
         let text = format!(
             "[armature]\nname = \"stick\"\n[[armature.bone]]\nname = \"a\"\ntail = [0.0, 0.0, 1.0]\n\
-             [source]\nkind = \"replay\"\nfile = {:?}\nspeed = 0\nloop = false\nfollow = {value}\n",
-            dir.display().to_string()
+             [source]\nkind = \"replay\"\nfile = {:?}\nspeed = 0\nloop = false\nfollow = {}\n",
+            dir.display().to_string(),
+            follow.as_toml()
         );
         let config = rigmap::config::Config::from_str(
             &text,

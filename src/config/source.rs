@@ -216,9 +216,9 @@ pub(super) fn source_settings(
         ("tilt_deg", raw.tilt_deg.as_ref().map(|v| v.span())),
         ("orientations", raw.orientations.as_ref().map(|v| v.span())),
     ];
-    for (key, span) in given {
-        if let Some(span) = span
-            && !allowed.contains(&key)
+    for (key, span) in &given {
+        if let Some(span) = span.clone()
+            && !allowed.contains(key)
         {
             return Err(check.invalid(
                 span,
@@ -268,18 +268,13 @@ pub(super) fn source_settings(
             let file = base.join(file.get_ref());
             // What tracks depth frames into people means nothing to a file of skeletons.
             if crate::depth::FileForm::of(&file).is_none() {
-                let depth_only = [
-                    ("tracker", raw.tracker.as_ref().map(|v| v.span())),
-                    (
-                        "tracker_resolution",
-                        raw.tracker_resolution.as_ref().map(|v| v.span()),
-                    ),
-                    ("follow", raw.follow.as_ref().map(|v| v.span())),
-                    ("mirror", raw.mirror.as_ref().map(|v| v.span())),
-                ];
-                if let Some((key, Some(span))) = depth_only.into_iter().find(|(_, s)| s.is_some()) {
+                const DEPTH_ONLY: [&str; 4] = ["tracker", "tracker_resolution", "follow", "mirror"];
+                if let Some((key, Some(span))) = given
+                    .iter()
+                    .find(|(key, span)| DEPTH_ONLY.contains(key) && span.is_some())
+                {
                     return Err(check.invalid(
-                        span,
+                        span.clone(),
                         &format!("source.{key}"),
                         "…".into(),
                         format!(

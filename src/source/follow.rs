@@ -32,6 +32,16 @@ impl std::fmt::Display for Follow {
     }
 }
 
+impl Follow {
+    /// As a TOML value: `"first"`, `"nearest"`, or the id bare.
+    pub fn as_toml(&self) -> String {
+        match self {
+            Follow::User(id) => id.to_string(),
+            named => format!("{:?}", named.to_string()),
+        }
+    }
+}
+
 impl std::str::FromStr for Follow {
     type Err = String;
 
@@ -246,6 +256,8 @@ mod tests {
             assert_eq!(f.to_string(), rule);
         }
         assert_eq!("12".parse::<Follow>(), Ok(Follow::User(12)));
+        assert_eq!(Follow::Nearest.as_toml(), "\"nearest\"");
+        assert_eq!(Follow::User(12).as_toml(), "12");
         let e = "-1".parse::<Follow>().unwrap_err();
         assert_eq!(e, "\"-1\": expected first, nearest or a user id");
     }

@@ -161,10 +161,6 @@ impl SourceSettings {
     /// The settings in the TOML's own words, for `rigmap check`:
     /// `kind = "osc", bind = "0.0.0.0:7110", format = "osceleton", ...`.
     pub fn describe(&self) -> String {
-        let follow = |f: &Follow| match f {
-            Follow::User(u) => u.to_string(),
-            named => format!("{:?}", named.to_string()),
-        };
         match self {
             SourceSettings::Demo => "kind = \"demo\"".into(),
             SourceSettings::Replay(r) => format!(
@@ -178,7 +174,7 @@ impl SourceSettings {
                         ", tracker = \"{}\", tracker_resolution = \"{}\", follow = {}, mirror = {}",
                         r.tracker.unwrap_or(Tracker::Rigmap).name(),
                         if r.half { "half" } else { "full" },
-                        follow(&r.follow),
+                        r.follow.as_toml(),
                         r.mirror
                     )
                 } else {
@@ -206,7 +202,7 @@ impl SourceSettings {
                 format!(
                     "kind = \"{kind}\", bind = \"{}\"{format}, follow = {}, mirror = {}, lost_after_ms = {}, allow = [{}]",
                     o.bind,
-                    follow(&o.follow),
+                    o.follow.as_toml(),
                     o.mirror,
                     (o.lost_after_s * 1000.0).round(),
                     o.allow
@@ -228,7 +224,7 @@ impl SourceSettings {
                 k.device
                     .as_ref()
                     .map_or("the first found".to_string(), |d| format!("{d:?}")),
-                follow(&k.follow),
+                k.follow.as_toml(),
                 k.mirror,
                 k.tilt_deg
                     .map(|t| format!(", tilt_deg = {t}"))

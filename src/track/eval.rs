@@ -97,8 +97,6 @@ struct Tally {
 
 impl Tally {
     fn score(&mut self) -> Score {
-        self.errors.sort_by(f64::total_cmp);
-        self.jitter.sort_by(f64::total_cmp);
         let n = self.errors.len();
         Score {
             within_10cm: if self.count == 0 {
@@ -106,7 +104,7 @@ impl Tally {
             } else {
                 self.within as f64 / self.count as f64
             },
-            median_mm: if n == 0 { f64::NAN } else { self.errors[n / 2] },
+            median_mm: median(&mut self.errors).unwrap_or(f64::NAN),
             mean_mm: if n == 0 {
                 f64::NAN
             } else {
@@ -118,11 +116,7 @@ impl Tally {
                 (self.offset / n as f64).into()
             },
             count: self.count,
-            jitter_mm: self
-                .jitter
-                .get(self.jitter.len() / 2)
-                .copied()
-                .unwrap_or(f64::NAN),
+            jitter_mm: median(&mut self.jitter).unwrap_or(f64::NAN),
         }
     }
 }
